@@ -1,0 +1,86 @@
+# Ocellus: camera appliance firmware for robot compute boards.
+cmake_minimum_required(VERSION 3.25)
+project(ocellus VERSION 0.1.0 DESCRIPTION "Vision firmware for robot camera appliances" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+# ---- options: every optional part is an explicit switch, nothing is auto-detected -------------------
+option(OCELLUS_WITH_LIBCAMERA "Build the libcamera capture backend" ON)
+option(OCELLUS_WITH_GPIOD "Build the libgpiod GPIO backend" ON)
+option(OCELLUS_WITH_SYSTEMD "Link libsystemd for sd_notify" ON)
+option(OCELLUS_BUILD_TESTS "Build the unit, replay and system tests" ON)
+option(OCELLUS_BUILD_FUZZERS "Build the libFuzzer targets (needs clang)" OFF)
+set(OCELLUS_SANITIZE "" CACHE STRING "Sanitizers for project code: '', 'address,undefined' or 'thread'")
+set_property(CACHE OCELLUS_SANITIZE PROPERTY STRINGS "" "address,undefined" "thread")
+
+# ---- dependencies -------------------------------------------------------------------------------------
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio features2d calib3d video)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(tomlplusplus 3 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+if(OCELLUS_WITH_LIBCAMERA)
+    pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
+endif()
+if(OCELLUS_WITH_GPIOD)
+    pkg_check_modules(GPIODCXX REQUIRED IMPORTED_TARGET libgpiodcxx)
+endif()
+if(OCELLUS_WITH_SYSTEMD)
+    pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+endif()
+if(OCELLUS_BUILD_TESTS)
+    find_package(doctest 2.4 REQUIRED)
+endif()
+
+# ---- project-wide compile settings ----------------------------------------------------------------------
+add_library(ocellus_options INTERFACE)
+target_compile_options(ocellus_options INTERFACE -Wall -Wextra -Werror -Wshadow -Wnon-virtual-dtor)
+if(OCELLUS_SANITIZE)
+    target_compile_options(ocellus_options INTERFACE -fsanitize=${OCELLUS_SANITIZE} -fno-omit-frame-pointer
+                                                     -fno-sanitize-recover=all)
+    target_link_options(ocellus_options INTERFACE -fsanitize=${OCELLUS_SANITIZE})
+endif()
+if(OCELLUS_BUILD_FUZZERS)
+    # Coverage instrumentation for everything the fuzz targets reach; the targets add the fuzzer main.
+    target_compile_options(ocellus_options INTERFACE -fsanitize=fuzzer-no-link,address,undefined)
+    target_link_options(ocellus_options INTERFACE -fsanitize=address,undefined)
+endif()
+
+# Version and build facts for `ocellus version`.
+execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} rev-parse --short=12 HEAD
+                OUTPUT_VARIABLE OCELLUS_GIT_HASH OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT OCELLUS_GIT_HASH)
+    set(OCELLUS_GIT_HASH "unknown")
+endif()
+
+# ---- the three rooms ------------------------------------------------------------------------------------
+# algorithms/ links only the standard library, OpenCV and Eigen; drivers/ adds the device libraries;
+# app/ links both. Each room's include root is its own folder, so a header of another room is simply
+# not found unless the target links that room (tests/layering proves it).
+add_subdirectory(algorithms)
+add_subdirectory(drivers)
+add_subdirectory(app)
+
+if(OCELLUS_BUILD_TESTS OR OCELLUS_BUILD_FUZZERS)
+    include(CTest)
+    add_subdirectory(tests)
+endif()
+
+# ---- install and packaging ------------------------------------------------------------------------------
+include(GNUInstallDirs)
+install(TARGETS ocellus RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES config/ocellus.toml DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/ocellus)
+install(FILES config/sar.toml config/agv.toml config/head.toml config/slam.toml config/mot.toml
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/ocellus/examples)
+install(DIRECTORY tests/data/recordings/default DESTINATION ${CMAKE_INSTALL_DATADIR}/ocellus/recordings)
+install(FILES systemd/ocellus.service DESTINATION lib/systemd/system)
+install(FILES systemd/ocellus.sysusers RENAME ocellus.conf DESTINATION lib/sysusers.d)
+install(FILES systemd/80-ocellus-can0.network DESTINATION ${CMAKE_INSTALL_DATADIR}/ocellus/examples)
+include(toolchains/packaging.cmake)

@@ -1,0 +1,35 @@
+#include "core/latency.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace ocellus {
+
+LatencyRecorder::LatencyRecorder(std::size_t capacity) : ring_(std::max<std::size_t>(capacity, 1)), scratch_(ring_.size())
+{
+}
+
+void LatencyRecorder::record(double ms)
+{
+    ring_[next_] = ms;
+    next_ = (next_ + 1) % ring_.size();
+    ++count_;
+    max_ms_ = std::max(max_ms_, ms);
+}
+
+double LatencyRecorder::percentile(double p) const
+{
+    const std::size_t n = std::min<uint64_t>(count_, ring_.size());
+    if (n == 0) {
+        return 0.0;
+    }
+    std::copy_n(ring_.begin(), n, scratch_.begin());
+    const double clamped = std::clamp(p, 0.0, 100.0);
+    std::size_t rank = static_cast<std::size_t>(std::ceil(clamped / 100.0 * static_cast<double>(n)));
+    rank = std::clamp<std::size_t>(rank, 1, n);
+    auto nth = scratch_.begin() + static_cast<std::ptrdiff_t>(rank - 1);
+    std::nth_element(scratch_.begin(), nth, scratch_.begin() + static_cast<std::ptrdiff_t>(n));
+    return *nth;
+}
+
+}  // namespace ocellus

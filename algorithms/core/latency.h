@@ -1,0 +1,30 @@
+#pragma once
+// LatencyRecorder: per-stage timing with no allocation after construction. It keeps the total count
+// and the most recent `capacity` samples; percentiles are taken over those (nearest-rank method).
+
+#include <cstdint>
+#include <vector>
+
+namespace ocellus {
+
+class LatencyRecorder {
+public:
+    explicit LatencyRecorder(std::size_t capacity = 8192);
+
+    void record(double ms);
+    uint64_t count() const { return count_; }
+
+    // Nearest-rank percentile (0 < p <= 100) over the retained samples; 0 when there are none.
+    // Not thread-safe: take it from the thread that records, or after that thread has stopped.
+    double percentile(double p) const;
+    double max_ms() const { return max_ms_; }
+
+private:
+    std::vector<double> ring_;
+    mutable std::vector<double> scratch_;
+    std::size_t next_ = 0;
+    uint64_t count_ = 0;
+    double max_ms_ = 0.0;
+};
+
+}  // namespace ocellus

@@ -1,0 +1,35 @@
+# app/: decides when things run, on which thread, and what is done with results: pipelines, policy,
+# configuration, the command line and systemd glue. Links both other rooms.
+configure_file(version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/version.h @ONLY)
+
+add_library(ocellus_app_config STATIC config/config.cpp)
+target_include_directories(ocellus_app_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(ocellus_app_config PRIVATE ocellus_options tomlplusplus::tomlplusplus)
+
+add_library(ocellus_app_runtime STATIC
+    runtime/log.cpp
+    runtime/notify.cpp
+    runtime/signals.cpp
+    runtime/report.cpp
+    runtime/monitor_pipeline.cpp
+    runtime/record.cpp
+    runtime/sources.cpp)
+target_include_directories(ocellus_app_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+                                                      ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(ocellus_app_runtime
+    PUBLIC ocellus_app_config ocellus_algorithms ocellus_drivers nlohmann_json::nlohmann_json Threads::Threads
+    PRIVATE ocellus_options)
+if(OCELLUS_WITH_SYSTEMD)
+    target_link_libraries(ocellus_app_runtime PRIVATE PkgConfig::SYSTEMD)
+    target_compile_definitions(ocellus_app_runtime PRIVATE OCELLUS_WITH_SYSTEMD=1)
+endif()
+
+add_executable(ocellus main.cpp)
+target_link_libraries(ocellus PRIVATE ocellus_app_runtime ocellus_options)
+
+# Host tools: evaluation against ground truth and benchmarks against peers. Both write JSON
+# {"task", "input", "methods": {name: {metric: value}}}.
+add_executable(ocellus-eval tools/eval_main.cpp tools/json_out.cpp)
+target_link_libraries(ocellus-eval PRIVATE ocellus_app_runtime ocellus_options)
+add_executable(ocellus-bench tools/bench_main.cpp tools/json_out.cpp)
+target_link_libraries(ocellus-bench PRIVATE ocellus_app_runtime ocellus_options opencv_imgcodecs)

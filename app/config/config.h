@@ -1,0 +1,154 @@
+#pragma once
+// The Ocellus configuration: one TOML file, every key with an in-code default (the member
+// initialisers below), validated strictly by load_config(). The schema table in config.cpp is the
+// single place where keys, types, ranges and documentation live; `ocellus config-reference` prints it.
+//
+// Error convention of the app room: failures become a clear message naming the file, line and key at
+// fault, a log line, and a non-zero exit (2 for bad configuration or usage) or a safe state.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace ocellus {
+
+struct GeneralConfig {
+    std::string mode = "monitor";  // monitor | sar | agv | head | slam | mot
+    std::string log_level = "info";  // error | warning | info | debug
+};
+
+struct CameraConfig {
+    std::string backend = "replay";  // replay | v4l2 | libcamera
+    std::string input;               // replay: ASL folder, video file or image-pair folder
+    std::string device = "/dev/video0";
+    int width = 640;
+    int height = 480;
+    std::string format = "GREY";     // GREY | Y16 | YUYV | NV12 | MJPG | BGR3
+    double rate_hz = 30.0;
+    int buffers = 4;
+    int timeout_ms = 1000;           // a capture slower than this counts as a stall
+};
+
+struct ReplayConfig {
+    bool realtime = false;           // pace frames at their recorded timestamps
+    bool loop = false;               // start again at the end
+    int64_t max_frames = 0;          // 0: all
+    std::string on_error = "skip";   // skip | fail: what a corrupt frame or index line does
+    bool preload = false;            // decode the whole input into memory before starting
+    int detect_delay_frames = 2;     // slow-stage results arrive exactly this many frames late
+};
+
+struct RecordConfig {
+    std::string output;              // folder of the ASL recording
+    int64_t frames = 0;              // 0: until stopped
+    bool fsync = false;              // fsync each image and the index (power-loss safety, slower)
+};
+
+struct MonitorConfig {
+    int dark_level = 8;
+    int bright_level = 247;
+    int tile_px = 32;
+    double min_eigenvalue = 100.0;
+    int texture_every = 5;           // run the texture measure on every n-th frame
+};
+
+struct CanConfig {
+    std::string backend = "sim";     // sim | socketcan
+    std::string interface = "can0";
+    int bitrate = 500000;
+};
+
+struct GpioConfig {
+    std::string backend = "sim";     // sim | libgpiod
+    std::string chip = "gpiochip0";
+    std::string estop_line;          // name or offset of the e-stop input, empty: none
+    bool estop_active_low = true;
+};
+
+struct SarConfig {
+    std::string object;              // image of the planar object
+    int features = 500;
+    int min_tracked = 40;
+    int detect_every = 10;
+    int interval_frames = 100;       // adaptive threshold update interval
+    std::string threshold_method = "otsu";  // otsu | intermodes | isodata | moments | percentile
+};
+
+struct AgvConfig {
+    int max_disparity = 112;
+    int census_width = 9;
+    int census_height = 7;
+    std::string aggregation = "sgm4";  // wta | sgm4 | sgm8
+    int p1 = 10;
+    int p2 = 120;
+    double camera_height_m = 0.8;
+    double camera_tilt_deg = 10.0;
+    double corridor_width_m = 0.8;
+    double ttc_slow_s = 3.0;
+    double ttc_stop_s = 1.0;
+};
+
+struct HeadConfig {
+    std::string bind_address = "127.0.0.1";
+    int udp_port = 7411;
+    bool home_at_start = true;
+};
+
+struct SlamConfig {
+    double sigma_u_px = 0.5;
+    double sigma_v_px = 0.5;
+    double sigma_d_px = 0.3;
+    double depth_std_max_m = 0.1;
+    double gate_sigma = 0.8;
+    double accept_fraction = 0.8;
+    int features = 100;
+};
+
+struct MotConfig {
+    std::string detector = "hog";    // hog | cascade | file
+    std::string detections;          // det.txt when detector = "file"
+    int particles = 100;
+    std::string association = "nearest";  // nearest | hungarian
+    int histogram_bins = 10;
+    double lambda = 20.0;
+};
+
+struct Config {
+    std::string path;                // the file it was read from ("" for defaults)
+    GeneralConfig general;
+    CameraConfig camera;
+    ReplayConfig replay;
+    RecordConfig record;
+    MonitorConfig monitor;
+    CanConfig can;
+    GpioConfig gpio;
+    SarConfig sar;
+    AgvConfig agv;
+    HeadConfig head;
+    SlamConfig slam;
+    MotConfig mot;
+};
+
+struct ConfigError {
+    std::string file;
+    int line = 0;     // 1-based, 0 when the error is not tied to a line
+    int column = 0;
+    std::string key;  // dotted key path, e.g. "camera.width"
+    std::string message;
+
+    // "file:line:column: key: message", the form editors and CI logs understand.
+    std::string to_string() const;
+};
+
+// Parses and validates `path`. Relative paths in the file are resolved against the file's folder.
+// On failure returns false with every error found (not only the first); `out` is then unchanged.
+bool load_config(const std::string& path, Config* out, std::vector<ConfigError>* errors);
+
+// The same from text in memory (`name` is used in messages and to resolve relative paths).
+bool parse_config(std::string_view text, const std::string& name, Config* out,
+                  std::vector<ConfigError>* errors);
+
+// Markdown table of every key: name, type, default, range or choices, meaning.
+std::string config_reference_markdown();
+
+}  // namespace ocellus

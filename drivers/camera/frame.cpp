@@ -1,0 +1,89 @@
+#include "camera/frame.h"
+
+#include <cassert>
+#include <cstdio>
+#include <cstdlib>
+
+namespace ocellus {
+
+namespace {
+int mat_type(PixelFormat format)
+{
+    switch (format) {
+    case PixelFormat::Grey8: return CV_8UC1;
+    case PixelFormat::Grey16: return CV_16UC1;
+    case PixelFormat::Bgr8: return CV_8UC3;
+    case PixelFormat::Yuyv: return CV_8UC2;
+    case PixelFormat::Nv12: return CV_8UC1;
+    }
+    return CV_8UC1;
+}
+}  // namespace
+
+FramePool::FramePool(int buffers, int width, int height, PixelFormat format)
+    : width_(width), height_(height), format_(format), memory_(static_cast<std::size_t>(buffers)),
+      buffers_(static_cast<std::size_t>(buffers))
+{
+    const int rows = format == PixelFormat::Nv12 ? height * 3 / 2 : height;
+    free_.reserve(buffers_.size());
+    for (std::size_t i = 0; i < buffers_.size(); ++i) {
+        memory_[i].create(rows, width, mat_type(format));
+        FrameBuffer& b = buffers_[i];
+        b.view.data = memory_[i].data;
+        b.view.stride_bytes = static_cast<int>(memory_[i].step[0]);
+        b.view.width = width;
+        b.view.height = height;
+        b.view.format = format;
+        b.index = static_cast<uint32_t>(i);
+        b.source = this;
+        free_.push_back(static_cast<uint32_t>(buffers_.size() - 1 - i));
+    }
+}
+
+FramePool::~FramePool()
+{
+    // A handle that outlives its pool would point into freed memory: that is a programming error.
+    if (outstanding_.load() != 0) {
+        std::fprintf(stderr, "FramePool destroyed with %d frames still held\n", outstanding_.load());
+        std::abort();
+    }
+}
+
+Frame FramePool::acquire(cv::Mat* pixels, uint64_t sequence, int64_t t_ns)
+{
+    uint32_t index = 0;
+    {
+        std::lock_guard lock(mutex_);
+        if (free_.empty()) {
+            exhausted_.fetch_add(1, std::memory_order_relaxed);
+            return Frame();
+        }
+        index = free_.back();
+        free_.pop_back();
+    }
+    FrameBuffer& b = buffers_[index];
+    b.sequence = sequence;
+    b.view.t_ns = t_ns;
+    b.refs.store(1, std::memory_order_relaxed);
+    outstanding_.fetch_add(1, std::memory_order_relaxed);
+    if (pixels != nullptr) {
+        *pixels = memory_[index];
+    }
+    return Frame(&b);
+}
+
+int FramePool::free_count() const
+{
+    std::lock_guard lock(mutex_);
+    return static_cast<int>(free_.size());
+}
+
+void FramePool::recycle(FrameBuffer& buffer) noexcept
+{
+    assert(buffer.source == this);
+    outstanding_.fetch_sub(1, std::memory_order_relaxed);
+    std::lock_guard lock(mutex_);
+    free_.push_back(buffer.index);  // never reallocates: capacity is the pool size
+}
+
+}  // namespace ocellus
