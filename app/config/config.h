@@ -8,13 +8,17 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace ocellus {
 
+// The keys of GeneralConfig are written at the top level of the file, before the first [table]
+// (`mode = "sar"`); every other struct is the [table] of the same name.
 struct GeneralConfig {
     std::string mode = "monitor";  // monitor | sar | agv | head | slam | mot
     std::string log_level = "info";  // error | warning | info | debug
+    bool operator==(const GeneralConfig&) const = default;
 };
 
 struct CameraConfig {
@@ -27,6 +31,7 @@ struct CameraConfig {
     double rate_hz = 30.0;
     int buffers = 4;
     int timeout_ms = 1000;           // a capture slower than this counts as a stall
+    bool operator==(const CameraConfig&) const = default;
 };
 
 struct ReplayConfig {
@@ -36,12 +41,14 @@ struct ReplayConfig {
     std::string on_error = "skip";   // skip | fail: what a corrupt frame or index line does
     bool preload = false;            // decode the whole input into memory before starting
     int detect_delay_frames = 2;     // slow-stage results arrive exactly this many frames late
+    bool operator==(const ReplayConfig&) const = default;
 };
 
 struct RecordConfig {
     std::string output;              // folder of the ASL recording
     int64_t frames = 0;              // 0: until stopped
     bool fsync = false;              // fsync each image and the index (power-loss safety, slower)
+    bool operator==(const RecordConfig&) const = default;
 };
 
 struct MonitorConfig {
@@ -50,12 +57,14 @@ struct MonitorConfig {
     int tile_px = 32;
     double min_eigenvalue = 100.0;
     int texture_every = 5;           // run the texture measure on every n-th frame
+    bool operator==(const MonitorConfig&) const = default;
 };
 
 struct CanConfig {
     std::string backend = "sim";     // sim | socketcan
     std::string interface = "can0";
     int bitrate = 500000;
+    bool operator==(const CanConfig&) const = default;
 };
 
 struct GpioConfig {
@@ -63,6 +72,7 @@ struct GpioConfig {
     std::string chip = "gpiochip0";
     std::string estop_line;          // name or offset of the e-stop input, empty: none
     bool estop_active_low = true;
+    bool operator==(const GpioConfig&) const = default;
 };
 
 struct SarConfig {
@@ -72,6 +82,7 @@ struct SarConfig {
     int detect_every = 10;
     int interval_frames = 100;       // adaptive threshold update interval
     std::string threshold_method = "otsu";  // otsu | intermodes | isodata | moments | percentile
+    bool operator==(const SarConfig&) const = default;
 };
 
 struct AgvConfig {
@@ -86,12 +97,14 @@ struct AgvConfig {
     double corridor_width_m = 0.8;
     double ttc_slow_s = 3.0;
     double ttc_stop_s = 1.0;
+    bool operator==(const AgvConfig&) const = default;
 };
 
 struct HeadConfig {
     std::string bind_address = "127.0.0.1";
     int udp_port = 7411;
     bool home_at_start = true;
+    bool operator==(const HeadConfig&) const = default;
 };
 
 struct SlamConfig {
@@ -102,6 +115,7 @@ struct SlamConfig {
     double gate_sigma = 0.8;
     double accept_fraction = 0.8;
     int features = 100;
+    bool operator==(const SlamConfig&) const = default;
 };
 
 struct MotConfig {
@@ -111,6 +125,7 @@ struct MotConfig {
     std::string association = "nearest";  // nearest | hungarian
     int histogram_bins = 10;
     double lambda = 20.0;
+    bool operator==(const MotConfig&) const = default;
 };
 
 struct Config {
@@ -127,6 +142,7 @@ struct Config {
     HeadConfig head;
     SlamConfig slam;
     MotConfig mot;
+    bool operator==(const Config&) const = default;
 };
 
 struct ConfigError {
@@ -140,15 +156,21 @@ struct ConfigError {
     std::string to_string() const;
 };
 
-// Parses and validates `path`. Relative paths in the file are resolved against the file's folder.
-// On failure returns false with every error found (not only the first); `out` is then unchanged.
+// Parses and validates `path`. Keys the file leaves out take their defaults (not the values already in
+// `out`). Relative paths in the file are resolved against the file's folder. On failure returns false
+// and appends every error found (not only the first) to `errors`; `out` is then unchanged. Never
+// throws. `out` or `errors` may be null (to only validate, or to ignore the messages).
 bool load_config(const std::string& path, Config* out, std::vector<ConfigError>* errors);
 
 // The same from text in memory (`name` is used in messages and to resolve relative paths).
 bool parse_config(std::string_view text, const std::string& name, Config* out,
                   std::vector<ConfigError>* errors);
 
-// Markdown table of every key: name, type, default, range or choices, meaning.
+// Markdown table of every key: name, type, default, range or choices, meaning; then the constraints
+// between keys.
 std::string config_reference_markdown();
+
+// A complete TOML file setting every key to its default, each with its one-line meaning as a comment.
+std::string config_defaults_toml();
 
 }  // namespace ocellus
