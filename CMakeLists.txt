@@ -74,13 +74,46 @@ if(OCELLUS_BUILD_TESTS OR OCELLUS_BUILD_FUZZERS)
 endif()
 
 # ---- install and packaging ------------------------------------------------------------------------------
+# The layout of the Debian package (toolchains/packaging.cmake): prefix /usr, so the config goes to /etc and
+# the unit's ExecStart=/usr/bin/ocellus matches. Another prefix (--prefix /usr/local) gives a staging copy
+# whose unit still names /usr/bin.
+if(CMAKE_INSTALL_PREFIX_INITIALIZED_TO_DEFAULT)
+    set(CMAKE_INSTALL_PREFIX /usr CACHE PATH "Install prefix (the package installs into /usr)" FORCE)
+endif()
 include(GNUInstallDirs)
+set(OCELLUS_INSTALL_DATADIR ${CMAKE_INSTALL_DATADIR}/ocellus)
+set(OCELLUS_INSTALL_RECORDINGS ${CMAKE_INSTALL_FULL_DATADIR}/ocellus/recordings)
+
+# Installed configs: the source configs name their recordings as ../tests/data/recordings/<name>; the
+# installed copies name ${OCELLUS_INSTALL_RECORDINGS}/<name>. Generated at build time from config/.
+set(OCELLUS_EXAMPLE_CONFIGS sar agv head slam mot)
+set(_ocellus_installed_configs)
+foreach(_cfg IN ITEMS ocellus ${OCELLUS_EXAMPLE_CONFIGS})
+    set(_out ${CMAKE_BINARY_DIR}/packaging/config/${_cfg}.toml)
+    set(_require OFF)
+    if(_cfg STREQUAL "ocellus")
+        set(_require ON)
+    endif()
+    add_custom_command(OUTPUT ${_out}
+        COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_SOURCE_DIR}/config/${_cfg}.toml -DOUT=${_out}
+                -DRECORDINGS=${OCELLUS_INSTALL_RECORDINGS} -DREQUIRE_RECORDING=${_require}
+                -P ${CMAKE_SOURCE_DIR}/toolchains/install-config.cmake
+        DEPENDS ${CMAKE_SOURCE_DIR}/config/${_cfg}.toml ${CMAKE_SOURCE_DIR}/toolchains/install-config.cmake
+        COMMENT "Installed copy of config/${_cfg}.toml"
+        VERBATIM)
+    list(APPEND _ocellus_installed_configs ${_out})
+endforeach()
+add_custom_target(ocellus_installed_configs ALL DEPENDS ${_ocellus_installed_configs})
+
 install(TARGETS ocellus RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(FILES config/ocellus.toml DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/ocellus)
-install(FILES config/sar.toml config/agv.toml config/head.toml config/slam.toml config/mot.toml
-        DESTINATION ${CMAKE_INSTALL_DATADIR}/ocellus/examples)
-install(DIRECTORY tests/data/recordings/default DESTINATION ${CMAKE_INSTALL_DATADIR}/ocellus/recordings)
+install(FILES ${CMAKE_BINARY_DIR}/packaging/config/ocellus.toml
+        DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/ocellus)
+foreach(_cfg IN LISTS OCELLUS_EXAMPLE_CONFIGS)
+    install(FILES ${CMAKE_BINARY_DIR}/packaging/config/${_cfg}.toml DESTINATION ${OCELLUS_INSTALL_DATADIR}/examples)
+endforeach()
+install(FILES systemd/80-ocellus-can0.network DESTINATION ${OCELLUS_INSTALL_DATADIR}/examples)
+install(DIRECTORY tests/data/recordings/default/ DESTINATION ${OCELLUS_INSTALL_DATADIR}/recordings/default)
 install(FILES systemd/ocellus.service DESTINATION lib/systemd/system)
 install(FILES systemd/ocellus.sysusers RENAME ocellus.conf DESTINATION lib/sysusers.d)
-install(FILES systemd/80-ocellus-can0.network DESTINATION ${CMAKE_INSTALL_DATADIR}/ocellus/examples)
+install(FILES systemd/60-ocellus-gpio.rules DESTINATION lib/udev/rules.d)
 include(toolchains/packaging.cmake)
