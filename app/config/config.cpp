@@ -62,7 +62,7 @@ struct Range {
 };
 
 struct KeySpec {
-    std::string_view path{};  // dotted: "camera.width"; top-level keys have no dot
+    std::string_view path{};  // dotted: "<table>.<key>", e.g. "camera.width"
     FieldAccessor field = nullptr;
     std::optional<Range> range{};             // numbers
     std::vector<std::string_view> choices{};  // enumerated strings
@@ -72,15 +72,15 @@ struct KeySpec {
     std::string_view doc{};
 };
 
-// Every key of the configuration. Top-level keys first, then one group per [table], in file order.
+// Every key of the configuration, one group per [table], in the order of Config.
 const std::vector<KeySpec>& schema() {
     static const std::vector<KeySpec> kSchema = {
-        {.path = "mode",
+        {.path = "general.mode",
          .field = &field<&Config::general, &GeneralConfig::mode>,
          .choices = {"monitor", "sar", "agv", "head", "slam", "mot"},
          .doc = "What the appliance does: image-health monitor, planar-object tracking (SAR), AGV "
                 "obstacle stop, head tracking, stereo SLAM or multi-object tracking."},
-        {.path = "log_level",
+        {.path = "general.log_level",
          .field = &field<&Config::general, &GeneralConfig::log_level>,
          .choices = {"error", "warning", "info", "debug"},
          .doc = "Least severe log messages that are written."},
@@ -465,7 +465,7 @@ std::vector<std::string_view> sections() {
     return names;
 }
 
-// The key names (without the table) accepted in `section` ("" for the top level).
+// The key names (without the table) accepted in `section`.
 std::vector<std::string_view> keys_of(std::string_view section) {
     std::vector<std::string_view> names;
     for (const KeySpec& spec : schema()) {
@@ -624,9 +624,7 @@ public:
         const std::vector<std::string_view> tables = sections();
         for (const auto& [key, node] : root) {
             const std::string_view name = key.str();
-            if (const KeySpec* spec = find_spec(name)) {
-                apply(*spec, key, node);
-            } else if (std::find(tables.begin(), tables.end(), name) != tables.end()) {
+            if (std::find(tables.begin(), tables.end(), name) != tables.end()) {
                 validate_section(name, key, node);
             } else {
                 unknown_at_top(key, node, tables);
@@ -665,6 +663,7 @@ private:
         }
     }
 
+    // The top level holds only tables; a key there is most likely one of a table's keys.
     void unknown_at_top(const toml::key& key, const toml::node& node,
                         const std::vector<std::string_view>& tables) {
         const std::string name(key.str());
@@ -674,17 +673,23 @@ private:
             message = "unknown table [" + name + "]";
             const std::string_view near = suggest(name, tables);
             if (!near.empty()) message += "; did you mean [" + std::string(near) + "]?";
-            message += "; the tables are " + join(tables, ", ", "[", "]");
         } else {
-            message = "unknown key '" + name + "'";
-            const std::vector<std::string_view> top = keys_of("");
-            std::vector<std::string_view> candidates = top;
-            candidates.insert(candidates.end(), tables.begin(), tables.end());
-            const std::string_view near = suggest(name, candidates);
-            if (!near.empty()) message += "; did you mean '" + std::string(near) + "'?";
-            message += "; the top level accepts: " + join(top, ", ") + " and the tables " +
-                       join(tables, ", ", "[", "]");
+            message = "unknown key '" + name + "' at the top level";
+            std::vector<std::string_view> leaves;
+            for (const KeySpec& spec : schema()) leaves.push_back(leaf_of(spec.path));
+            const std::string_view near = suggest(name, leaves);
+            if (!near.empty()) {
+                for (const KeySpec& spec : schema()) {
+                    if (leaf_of(spec.path) == near) {
+                        message += "; did you mean '" + std::string(near) + "' in [" +
+                                   std::string(section_of(spec.path)) + "]?";
+                        break;
+                    }
+                }
+            }
+            message += "; the top level holds only tables";
         }
+        message += "; the tables are " + join(tables, ", ", "[", "]");
         error(position_of(key, node), name, std::move(message));
     }
 
@@ -987,8 +992,7 @@ std::string config_reference_markdown() {
                 markdown_cell(format_default(ref)) + "` | " + markdown_cell(limits) + " | " +
                 markdown_cell(spec.doc) + " |\n";
     }
-    text += "\nKeys without a table (`mode`, `log_level`) are written before the first `[table]`. "
-            "Relative paths are resolved against the folder of the configuration file. "
+    text += "\nThe key `camera.width` is `width` in the `[camera]` table. Relative paths are resolved against the folder of the configuration file. "
             "A float key also accepts an integer. Constraints between keys:\n\n";
     for (const Rule& rule : rules()) text += "- " + std::string(rule.doc) + "\n";
     return text;
@@ -1001,7 +1005,7 @@ std::string config_defaults_toml() {
     for (const KeySpec& spec : schema()) {
         const std::string_view section = section_of(spec.path);
         if (section != current) {
-            text += "\n[" + std::string(section) + "]\n";
+            text += (text.empty() ? "[" : "\n[") + std::string(section) + "]\n";
             current = section;
         }
         text += "# " + std::string(spec.doc) + "\n";

@@ -13,8 +13,7 @@
 
 namespace ocellus {
 
-// The keys of GeneralConfig are written at the top level of the file, before the first [table]
-// (`mode = "sar"`); every other struct is the [table] of the same name.
+// Each struct is the [table] of the same name in the file: `general.mode` is `mode` in [general].
 struct GeneralConfig {
     std::string mode = "monitor";  // monitor | sar | agv | head | slam | mot
     std::string log_level = "info";  // error | warning | info | debug

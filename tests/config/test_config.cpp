@@ -21,7 +21,7 @@ namespace fs = std::filesystem;
 // Every key of the configuration, written out by hand: a second list, so a key dropped from the
 // schema (or added without a test) shows up here.
 const std::vector<std::string> kAllKeys = {
-    "mode", "log_level",
+    "general.mode", "general.log_level",
     "camera.backend", "camera.input", "camera.device", "camera.width", "camera.height",
     "camera.format", "camera.rate_hz", "camera.buffers", "camera.timeout_ms",
     "replay.realtime", "replay.loop", "replay.max_frames", "replay.on_error", "replay.preload",
@@ -144,7 +144,7 @@ struct ErrorCase {
 };
 
 // Line 1..6 of every case are valid, so the error position is not trivially 1:1.
-#define PREAMBLE "mode = \"monitor\"\n# comment\n[camera]\nwidth = 640\nheight = 480\n[replay]\n"
+#define PREAMBLE "[general]\nmode = \"monitor\"\n[camera]\nwidth = 640\nheight = 480\n[replay]\n"
 
 const ErrorCase kErrorCases[] = {
     {"unknown key in a table", PREAMBLE "loop = true\nlooop = true\n", 8, 1, "replay.looop",
@@ -157,10 +157,15 @@ const ErrorCase kErrorCases[] = {
      "unknown key 'frobnicate' in [replay]; [replay] accepts:"},
     {"transposed letters are a near miss", "[camera]\nwidht = 640\n", 2, 1, "camera.widht",
      "did you mean 'width'?"},
-    {"unknown top-level key", "mdoe = \"sar\"\n", 1, 1, "mdoe",
-     "unknown key 'mdoe'; did you mean 'mode'?; the top level accepts: mode, log_level"},
+    {"unknown top-level key", "# comment\nmdoe = \"sar\"\n", 2, 1, "mdoe",
+     "unknown key 'mdoe' at the top level; did you mean 'mode' in [general]?; the top level holds "
+     "only tables; the tables are [general], [camera], [replay]"},
+    {"a table's key at the top level", "width = 640\n", 1, 1, "width",
+     "did you mean 'width' in [camera]?"},
+    {"unknown key in [general]", "[general]\nmodes = \"sar\"\n", 2, 1, "general.modes",
+     "unknown key 'modes' in [general]; did you mean 'mode'?; [general] accepts: mode, log_level"},
     {"unknown table", PREAMBLE "loop = true\n[camer]\nwidth = 1\n", 8, 2, "camer",
-     "unknown table [camer]; did you mean [camera]?; the tables are [camera], [replay]"},
+     "unknown table [camer]; did you mean [camera]?; the tables are [general], [camera], [replay]"},
     {"unknown table without a near name", "[network]\n", 1, 2, "network", "unknown table [network]"},
     {"unknown array of tables", "[[plugins]]\nname = \"x\"\n", 1, 3, "plugins",
      "unknown table [plugins]"},
@@ -175,10 +180,11 @@ const ErrorCase kErrorCases[] = {
      "expected float, got string"},
     {"boolean got integer", PREAMBLE "loop = 1\n", 7, 8, "replay.loop",
      "expected boolean, got integer"},
-    {"string got integer", "mode = 3\n", 1, 8, "mode", "expected string, got integer"},
+    {"string got integer", "[general]\nmode = 3\n", 2, 8, "general.mode", "expected string, got integer"},
     {"string got array", "[camera]\ninput = [\"a\"]\n", 2, 9, "camera.input",
      "expected string, got array"},
-    {"string got date", "log_level = 2024-01-01\n", 1, 13, "log_level", "expected string, got date"},
+    {"string got date", "[general]\nlog_level = 2024-01-01\n", 2, 13, "general.log_level",
+     "expected string, got date"},
     {"integer out of range", "[camera]\nwidth = 0\n", 2, 9, "camera.width",
      "camera.width = 0 is outside 16..8192"},
     {"integer far out of range", "[camera]\nwidth = 9223372036854775807\n", 2, 9, "camera.width",
@@ -202,8 +208,8 @@ const ErrorCase kErrorCases[] = {
     {"bad choice", "[camera]\nformat = \"GRAY\"\n", 2, 10, "camera.format",
      "camera.format = \"GRAY\" is not one of \"GREY\", \"Y16\", \"YUYV\", \"NV12\", \"MJPG\", "
      "\"BGR3\"; did you mean \"GREY\"?"},
-    {"bad mode", "mode = \"follow\"\n", 1, 8, "mode",
-     "mode = \"follow\" is not one of \"monitor\", \"sar\", \"agv\", \"head\", \"slam\", \"mot\""},
+    {"bad mode", "[general]\nmode = \"follow\"\n", 2, 8, "general.mode",
+     "general.mode = \"follow\" is not one of \"monitor\", \"sar\", \"agv\", \"head\", \"slam\", \"mot\""},
     {"choices are case-sensitive", "[can]\nbackend = \"SocketCAN\"\n", 2, 11, "can.backend",
      "is not one of \"sim\", \"socketcan\""},
     {"p1 not below p2, p2 later", "[agv]\np1 = 50\np2 = 40\n", 3, 6, "agv.p2",
@@ -220,11 +226,11 @@ const ErrorCase kErrorCases[] = {
     {"file detector needs detections", "[mot]\ndetector = \"file\"\n", 2, 12, "mot.detector",
      "mot.detector = \"file\" needs mot.detections"},
     {"syntax error", PREAMBLE "loop = \n", 7, 8, "", "syntax error:"},
-    {"syntax error: unterminated string", "mode = \"monitor\n", 1, 16, "", "syntax error:"},
+    {"syntax error: unterminated string", "[general]\nmode = \"monitor\n", 2, 16, "", "syntax error:"},
     {"syntax error: duplicate key", "[camera]\nwidth = 640\nwidth = 320\n", 3, 9, "",
      "syntax error:"},
     {"syntax error: duplicate table", "[camera]\n[camera]\n", 2, 1, "", "syntax error:"},
-    {"syntax error: invalid UTF-8", "mode = \"\xff\"\n", 1, 8, "", "syntax error:"},
+    {"syntax error: invalid UTF-8", "[general]\nmode = \"\xff\"\n", 2, 8, "", "syntax error:"},
 };
 
 TEST_CASE("each kind of error names the file, line, column and key") {
@@ -257,24 +263,25 @@ TEST_CASE("to_string has the file:line:column: key: message form") {
 
 TEST_CASE("every error in a file is reported, in file order") {
     const char* const kText =
-        "mode = \"fly\"\n"           // 1: bad choice
+        "[general]\n"
+        "mode = \"fly\"\n"           // 2: bad choice
         "[camera]\n"
-        "width = \"wide\"\n"         // 3: wrong type
-        "height = 1\n"               // 4: out of range
-        "colour = true\n"            // 5: unknown key
+        "width = \"wide\"\n"         // 4: wrong type
+        "height = 1\n"               // 5: out of range
+        "colour = true\n"            // 6: unknown key
         "[agv]\n"
         "p1 = 500\n"
-        "p2 = 400\n"                 // 8: rule
-        "[tuning]\n"                 // 9: unknown table
+        "p2 = 400\n"                 // 9: rule
+        "[tuning]\n"                 // 10: unknown table
         "[mot]\n"
-        "particles = 0\n";           // 11: out of range
+        "particles = 0\n";           // 12: out of range
     Config config;
     std::vector<ConfigError> errors;
     CHECK_FALSE(parse_config(kText, "many.toml", &config, &errors));
     INFO(joined(errors));
     REQUIRE(errors.size() == 7);
-    const int kLines[] = {1, 3, 4, 5, 8, 9, 11};
-    const char* const kKeys[] = {"mode",   "camera.width", "camera.height", "camera.colour",
+    const int kLines[] = {2, 4, 5, 6, 9, 10, 12};
+    const char* const kKeys[] = {"general.mode", "camera.width", "camera.height", "camera.colour",
                                  "agv.p2", "tuning",       "mot.particles"};
     for (std::size_t i = 0; i < errors.size(); ++i) {
         CHECK(errors[i].line == kLines[i]);
@@ -298,7 +305,7 @@ TEST_CASE("errors are appended and out is unchanged on error") {
     const Config before = config;
     std::vector<ConfigError> errors = {ConfigError{"earlier.toml", 1, 1, "", "kept"}};
     // Valid keys first: they must not leak into `out` when a later key fails.
-    CHECK_FALSE(parse_config("mode = \"slam\"\n[camera]\nheight = 720\nwidth = 1\n", "x.toml",
+    CHECK_FALSE(parse_config("[general]\nmode = \"slam\"\n[camera]\nheight = 720\nwidth = 1\n", "x.toml",
                              &config, &errors));
     CHECK(config == before);
     REQUIRE(errors.size() == 2);
@@ -308,11 +315,11 @@ TEST_CASE("errors are appended and out is unchanged on error") {
 
 TEST_CASE("null out or errors are allowed") {
     std::vector<ConfigError> errors;
-    CHECK(parse_config("mode = \"sar\"\n", "x.toml", nullptr, &errors));
-    CHECK_FALSE(parse_config("mode = 1\n", "x.toml", nullptr, &errors));
+    CHECK(parse_config("[general]\nmode = \"sar\"\n", "x.toml", nullptr, &errors));
+    CHECK_FALSE(parse_config("[general]\nmode = 1\n", "x.toml", nullptr, &errors));
     CHECK(errors.size() == 1);
     Config config;
-    CHECK_FALSE(parse_config("mode = 1\n", "x.toml", &config, nullptr));
+    CHECK_FALSE(parse_config("[general]\nmode = 1\n", "x.toml", &config, nullptr));
     CHECK(load_config("/nonexistent/ocellus.toml", nullptr, nullptr) == false);
 }
 
@@ -343,7 +350,7 @@ TEST_CASE("a file that cannot be read is an error naming it") {
     }
     if (::geteuid() != 0) {
         SUBCASE("unreadable") {
-            const fs::path file = dir.write("secret.toml", "mode = \"sar\"\n");
+            const fs::path file = dir.write("secret.toml", "[general]\nmode = \"sar\"\n");
             fs::permissions(file, fs::perms::none);
             std::vector<ConfigError> errors;
             CHECK_FALSE(load_config(file.string(), nullptr, &errors));
@@ -355,7 +362,7 @@ TEST_CASE("a file that cannot be read is an error naming it") {
 
 TEST_CASE("load_config reports errors with the path it was given") {
     TempDir dir;
-    const fs::path file = dir.write("typo.toml", "mode = \"sar\"\n\n[sar]\nfeatures = 500\n\n\nfeatres = 3\n");
+    const fs::path file = dir.write("typo.toml", "[general]\nmode = \"sar\"\n[sar]\nfeatures = 500\n\n\nfeatres = 3\n");
     std::vector<ConfigError> errors;
     CHECK_FALSE(load_config(file.string(), nullptr, &errors));
     REQUIRE(errors.size() == 1);
@@ -411,7 +418,7 @@ TEST_CASE("relative paths are resolved against the file's folder") {
 
 TEST_CASE("values of every type are stored") {
     const char* const kText =
-        "mode = \"agv\"\nlog_level = \"debug\"\n"
+        "[general]\nmode = \"agv\"\nlog_level = \"debug\"\n"
         "[camera]\nrate_hz = 25\nwidth = 1280\n"       // a float key accepts an integer literal
         "[replay]\nmax_frames = 1000000000\nloop = true\n"
         "[agv]\ncamera_tilt_deg = -5\nttc_slow_s = 2.5\nttc_stop_s = 0.5\n"
