@@ -1,0 +1,251 @@
+#include "make_recordings.h"
+
+#include "camera/frame.h"
+#include "recording/writer.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <numbers>
+
+namespace ocellus::testdata {
+
+namespace {
+
+constexpr int64_t kStartNs = 1700000000000000000;
+constexpr double kNsPerSecond = 1e9;
+constexpr uint64_t kOdometrySeed = 20240601;
+
+constexpr int kMonoFrames = 20;  // ~185 KB each: tests/data stays well below 8 MB
+constexpr int kMonoWidth = 640;
+constexpr int kMonoHeight = 480;
+constexpr double kMonoRateHz = 30.0;
+
+constexpr int kStereoPairs = 20;
+constexpr int kStereoWidth = 320;
+constexpr int kStereoHeight = 240;
+constexpr double kStereoRateHz = 20.0;
+constexpr double kStereoBaselineM = 0.1;
+
+int64_t frame_t_ns(int i, double rate_hz)
+{
+    return kStartNs + static_cast<int64_t>(std::llround(i * kNsPerSecond / rate_hz));
+}
+
+// The motion of the default recording: the 640x480 window at the centre of the source, rotated,
+// scaled, translated and slightly tilted, all smooth in the frame index. Maps source to frame pixels.
+cv::Matx33d mono_homography(int i, cv::Size source)
+{
+    const double phase = 2.0 * std::numbers::pi * i / kMonoFrames;
+    const double angle_rad = 0.06 * std::sin(phase);
+    const double scale = 1.0 + 0.05 * std::sin(0.5 * phase);
+    const double tx = 12.0 * std::sin(phase);
+    const double ty = 8.0 * (1.0 - std::cos(phase));
+    const double tilt = 2e-5 * std::sin(phase);
+    const cv::Point2d c_src(0.5 * (source.width - 1), 0.5 * (source.height - 1));
+    const cv::Point2d c_dst(0.5 * (kMonoWidth - 1), 0.5 * (kMonoHeight - 1));
+    const cv::Matx33d to_origin(1, 0, -c_src.x, 0, 1, -c_src.y, 0, 0, 1);
+    const double ca = std::cos(angle_rad) * scale;
+    const double sa = std::sin(angle_rad) * scale;
+    const cv::Matx33d rotate(ca, -sa, 0, sa, ca, 0, tilt, 0, 1);
+    const cv::Matx33d to_frame(1, 0, c_dst.x + tx, 0, 1, c_dst.y + ty, 0, 0, 1);
+    return to_frame * rotate * to_origin;
+}
+
+bool write_text(const std::string& path, const std::string& text, std::string* why)
+{
+    std::ofstream f(path, std::ios::binary);
+    f << text;
+    f.close();
+    if (!f) {
+        *why = path + ": cannot write";
+        return false;
+    }
+    return true;
+}
+
+bool load_grey(const std::string& path, cv::Mat* out, std::string* why)
+{
+    *out = cv::imread(path, cv::IMREAD_GRAYSCALE);
+    if (out->empty()) {
+        *why = path + ": cannot read (is opencv-doc installed?)";
+        return false;
+    }
+    return true;
+}
+
+// A writable frame of `pool` stamped t_ns, its pixels in *pixels.
+Frame frame_of(FramePool& pool, const cv::Mat& image, uint64_t sequence, int64_t t_ns)
+{
+    cv::Mat pixels;
+    Frame f = pool.acquire(&pixels, sequence, t_ns);
+    image.copyTo(pixels);
+    return f;
+}
+
+bool make_default(const std::string& data, const std::string& dir, std::string* why)
+{
+    cv::Mat source;
+    if (!load_grey(data + "/graf1.png", &source, why)) {
+        return false;
+    }
+    CameraInfo info;
+    info.name = "graf1.png under a smooth homography";
+    info.width = kMonoWidth;
+    info.height = kMonoHeight;
+    info.format = PixelFormat::Grey8;
+    info.rate_hz = kMonoRateHz;
+    info.calibration[0].known = true;
+    info.calibration[0].fx = 500.0;
+    info.calibration[0].fy = 500.0;
+    info.calibration[0].cx = 319.5;
+    info.calibration[0].cy = 239.5;
+    auto writer = RecordingWriter::create(dir, info, false, why);
+    if (!writer) {
+        return false;
+    }
+    FramePool pool(1, kMonoWidth, kMonoHeight, PixelFormat::Grey8);
+    std::string homographies = "#timestamp [ns],h00,h01,h02,h10,h11,h12,h20,h21,h22\n";
+    cv::Mat frame;
+    for (int i = 0; i < kMonoFrames; ++i) {
+        const int64_t t_ns = frame_t_ns(i, kMonoRateHz);
+        const cv::Matx33d H = mono_homography(i, source.size());
+        cv::warpPerspective(source, frame, H, cv::Size(kMonoWidth, kMonoHeight), cv::INTER_LINEAR,
+                            cv::BORDER_REFLECT);
+        Capture capture;
+        capture.frames[0] = frame_of(pool, frame, static_cast<uint64_t>(i), t_ns);
+        capture.cameras = 1;
+        capture.sequence = static_cast<uint64_t>(i);
+        capture.t_ns = t_ns;
+        if (writer->write(capture) != 0) {
+            *why = writer->last_error();
+            return false;
+        }
+        homographies += std::to_string(t_ns);
+        for (int k = 0; k < 9; ++k) {
+            char buf[32];
+            std::snprintf(buf, sizeof buf, ",%.9g", H.val[k] / H.val[8]);
+            homographies += buf;
+        }
+        homographies += '\n';
+    }
+
+    // Wheel odometry at 30 Hz, 5 ms after each frame: a gentle arc with fixed-seed noise.
+    cv::RNG rng(kOdometrySeed);
+    constexpr int kOdometryRows = kMonoFrames;
+    constexpr int64_t kOdometryDelayNs = 5'000'000;
+    for (int k = 0; k < kOdometryRows; ++k) {
+        OdometrySample s;
+        s.t_ns = frame_t_ns(k, kMonoRateHz) + kOdometryDelayNs;
+        const double noise_v = std::round(rng.gaussian(0.01) * 1e4) / 1e4;
+        const double noise_w = std::round(rng.gaussian(0.005) * 1e4) / 1e4;
+        s.v_mps = 0.5 + 0.1 * std::sin(0.3 * k) + noise_v;
+        s.omega_radps = 0.1 * std::cos(0.3 * k) + noise_w;
+        s.v_mps = std::round(s.v_mps * 1e6) / 1e6;
+        s.omega_radps = std::round(s.omega_radps * 1e6) / 1e6;
+        if (writer->write_odometry(s) != 0) {
+            *why = writer->last_error();
+            return false;
+        }
+    }
+    // A trigger input on line 17 toggling every 5 frames, a button on line 22 pressed once.
+    const asl::GpioEvent edges[] = {
+        {frame_t_ns(0, kMonoRateHz), 17, 1},  {frame_t_ns(5, kMonoRateHz), 17, 0},
+        {frame_t_ns(10, kMonoRateHz), 17, 1}, {frame_t_ns(10, kMonoRateHz), 22, 1},
+        {frame_t_ns(13, kMonoRateHz), 22, 0}, {frame_t_ns(15, kMonoRateHz), 17, 0},
+    };
+    for (const asl::GpioEvent& e : edges) {
+        if (writer->write_gpio(e) != 0) {
+            *why = writer->last_error();
+            return false;
+        }
+    }
+    return write_text(dir + "/homography.csv", homographies, why);
+}
+
+cv::Mat stereo_view(const cv::Mat& full)
+{
+    // Centre crop to 4:3, then scale to 320x240.
+    const int crop_w = std::min(full.cols, full.rows * 4 / 3);
+    const int crop_h = crop_w * 3 / 4;
+    const cv::Rect roi((full.cols - crop_w) / 2, (full.rows - crop_h) / 2, crop_w, crop_h);
+    cv::Mat small;
+    cv::resize(full(roi), small, cv::Size(kStereoWidth, kStereoHeight), 0, 0, cv::INTER_AREA);
+    return small;
+}
+
+bool make_stereo(const std::string& data, const std::string& dir, std::string* why)
+{
+    cv::Mat left_full;
+    cv::Mat right_full;
+    if (!load_grey(data + "/aloeL.jpg", &left_full, why) || !load_grey(data + "/aloeR.jpg", &right_full, why)) {
+        return false;
+    }
+    const cv::Mat left = stereo_view(left_full);
+    const cv::Mat right = stereo_view(right_full);
+    CameraInfo info;
+    info.name = "aloe stereo pair";
+    info.cameras = 2;
+    info.width = kStereoWidth;
+    info.height = kStereoHeight;
+    info.format = PixelFormat::Grey8;
+    info.rate_hz = kStereoRateHz;
+    for (int c = 0; c < 2; ++c) {
+        CameraCalibration& k = info.calibration[c];
+        k.known = true;
+        k.fx = 300.0;
+        k.fy = 300.0;
+        k.cx = 159.5;
+        k.cy = 119.5;
+    }
+    info.calibration[1].T_BS[3] = kStereoBaselineM;  // right camera 10 cm along body x
+    auto writer = RecordingWriter::create(dir, info, false, why);
+    if (!writer) {
+        return false;
+    }
+    FramePool pool(2, kStereoWidth, kStereoHeight, PixelFormat::Grey8);
+    cv::Mat shifted[2];
+    for (int i = 0; i < kStereoPairs; ++i) {
+        const int64_t t_ns = frame_t_ns(i, kStereoRateHz);
+        const double phase = 2.0 * std::numbers::pi * i / kStereoPairs;
+        const cv::Matx23d shift(1, 0, 3.0 * std::sin(phase), 0, 1, 2.0 * std::sin(2.0 * phase));
+        cv::warpAffine(left, shifted[0], shift, left.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+        cv::warpAffine(right, shifted[1], shift, right.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+        Capture capture;
+        for (int c = 0; c < 2; ++c) {
+            capture.frames[static_cast<std::size_t>(c)] = frame_of(pool, shifted[c], static_cast<uint64_t>(i), t_ns);
+        }
+        capture.cameras = 2;
+        capture.sequence = static_cast<uint64_t>(i);
+        capture.t_ns = t_ns;
+        if (writer->write(capture) != 0) {
+            *why = writer->last_error();
+            return false;
+        }
+    }
+    constexpr int kOdometryRows = 10;
+    constexpr int64_t kOdometryPeriodNs = 100'000'000;  // 10 Hz over the 1 s of the recording
+    for (int k = 0; k < kOdometryRows; ++k) {
+        OdometrySample s;
+        s.t_ns = kStartNs + static_cast<int64_t>(k) * kOdometryPeriodNs;
+        s.v_mps = 0.25;
+        s.omega_radps = k < kOdometryRows / 2 ? 0.0 : 0.05;
+        if (writer->write_odometry(s) != 0) {
+            *why = writer->last_error();
+            return false;
+        }
+    }
+    return true;
+}
+
+}  // namespace
+
+bool make_recordings(const std::string& opencv_data, const std::string& out, std::string* why)
+{
+    return make_default(opencv_data, out + "/default", why) && make_stereo(opencv_data, out + "/stereo", why);
+}
+
+}  // namespace ocellus::testdata
