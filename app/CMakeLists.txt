@@ -7,11 +7,13 @@ target_include_directories(ocellus_app_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 target_link_libraries(ocellus_app_config PRIVATE ocellus_options tomlplusplus::tomlplusplus)
 
 add_library(ocellus_app_runtime STATIC
+    tools/json_out.cpp
     runtime/log.cpp
     runtime/notify.cpp
     runtime/signals.cpp
-    runtime/report.cpp
-    runtime/monitor_pipeline.cpp
+    runtime/pipeline.cpp
+    modes/monitor.cpp
+    modes/modes.cpp
     runtime/record.cpp
     runtime/sources.cpp)
 target_include_directories(ocellus_app_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
@@ -29,7 +31,9 @@ target_link_libraries(ocellus PRIVATE ocellus_app_runtime ocellus_options)
 
 # Host tools: evaluation against ground truth and benchmarks against peers. Both write JSON
 # {"task", "input", "methods": {name: {metric: value}}}.
-add_executable(ocellus-eval tools/eval_main.cpp tools/json_out.cpp)
+add_executable(ocellus-eval tools/eval_main.cpp)
 target_link_libraries(ocellus-eval PRIVATE ocellus_app_runtime ocellus_options)
-add_executable(ocellus-bench tools/bench_main.cpp tools/json_out.cpp)
+add_executable(ocellus-bench tools/bench_main.cpp)
 target_link_libraries(ocellus-bench PRIVATE ocellus_app_runtime ocellus_options opencv_imgcodecs)
+target_compile_definitions(ocellus-bench PRIVATE
+    OCELLUS_DEFAULT_RECORDING="${CMAKE_SOURCE_DIR}/tests/data/recordings/default")

@@ -1,1 +1,354 @@
-int main() { return 0; }
+// ocellus: the appliance binary. Subcommands run the daemon, replay and record recordings, and
+// check configurations. Exit status: 0 success, 1 runtime failure, 2 bad usage or configuration.
+
+#include "camera/replay_camera.h"
+#include "camera/v4l2_enumerate.h"
+#include "config/config.h"
+#include "modes/modes.h"
+#include "runtime/log.h"
+#include "runtime/notify.h"
+#include "runtime/pipeline.h"
+#include "runtime/record.h"
+#include "runtime/signals.h"
+#include "runtime/sources.h"
+#include "version.h"
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace ocellus {
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitFailure = 1;
+constexpr int kExitUsage = 2;
+
+const char* const kUsage = R"(usage: ocellus [-v|-q] <command> [options]
+
+commands:
+  run --config FILE [--report FILE.json]        run the configured pipeline (the daemon)
+  replay --config FILE --input PATH --report FILE.json [--max-frames N] [--realtime]
+                                                replay a recording through the pipeline
+  record --config FILE --output DIR [--frames N]
+                                                record the configured camera as an ASL folder
+  check-config FILE                             validate a configuration, start nothing
+  config-reference                              print every configuration key (markdown)
+  list-cameras                                  list V4L2 capture devices
+  version                                       version, git hash and enabled features
+
+options:
+  -v  debug logging      -q  warnings and errors only
+)";
+
+struct Args {
+    std::vector<std::string> items;
+    std::size_t next = 0;
+};
+
+// Fetches the value of `--name VALUE`; reports a usage error when it is missing.
+bool take_value(const std::vector<std::string>& argv, std::size_t* i, std::string* out)
+{
+    if (*i + 1 >= argv.size()) {
+        std::fprintf(stderr, "ocellus: %s needs a value\n", argv[*i].c_str());
+        return false;
+    }
+    *out = argv[++*i];
+    return true;
+}
+
+bool parse_count(const std::string& option, const std::string& text, int64_t* out)
+{
+    char* end = nullptr;
+    errno = 0;
+    const long long v = std::strtoll(text.c_str(), &end, 10);
+    if (errno != 0 || end == text.c_str() || *end != '\0' || v < 0) {
+        std::fprintf(stderr, "ocellus: %s: '%s' is not a non-negative integer\n", option.c_str(), text.c_str());
+        return false;
+    }
+    *out = v;
+    return true;
+}
+
+bool load(const std::string& path, Config* config)
+{
+    std::vector<ConfigError> errors;
+    if (!load_config(path, config, &errors)) {
+        for (const ConfigError& e : errors) {
+            std::fprintf(stderr, "%s\n", e.to_string().c_str());
+        }
+        return false;
+    }
+    return true;
+}
+
+void apply_log_level(const Config& config, std::optional<LogLevel> forced)
+{
+    LogLevel level = LogLevel::Info;
+    if (forced) {
+        level = *forced;
+    } else if (!parse_log_level(config.general.log_level, &level)) {
+        level = LogLevel::Info;
+    }
+    set_log_level(level);
+}
+
+bool write_json(const std::string& path, const nlohmann::json& json)
+{
+    const std::string tmp = path + ".tmp";
+    {
+        std::ofstream out(tmp);
+        if (!out) {
+            OCELLUS_LOG_ERROR("cannot write %s: %s", tmp.c_str(), std::strerror(errno));
+            return false;
+        }
+        out << json.dump(2) << '\n';
+        if (!out.good()) {
+            OCELLUS_LOG_ERROR("cannot write %s", tmp.c_str());
+            return false;
+        }
+    }
+    std::error_code ec;
+    std::filesystem::rename(tmp, path, ec);
+    if (ec) {
+        OCELLUS_LOG_ERROR("cannot rename %s to %s: %s", tmp.c_str(), path.c_str(), ec.message().c_str());
+        return false;
+    }
+    return true;
+}
+
+int run_pipeline_command(Config config, const std::string& report_path)
+{
+    std::string why;
+    std::unique_ptr<ModeProcessor> processor = make_processor(config.general.mode, &why);
+    if (!processor) {
+        std::fprintf(stderr, "%s: %s\n", config.path.c_str(), why.c_str());
+        return kExitUsage;
+    }
+    std::unique_ptr<Camera> camera = open_camera(config, &why);
+    if (!camera) {
+        std::fprintf(stderr, "%s\n", why.c_str());
+        return kExitFailure;
+    }
+    ProcessorContext context;
+    context.deterministic = replay_is_deterministic(config);
+    context.detect_delay_frames = config.replay.detect_delay_frames;
+    context.expected_frames = std::max<int64_t>(0, replay_capture_count(*camera));
+    if (config.replay.max_frames > 0 && (context.expected_frames == 0 || config.replay.max_frames < context.expected_frames)) {
+        context.expected_frames = config.replay.max_frames;
+    }
+    if (!processor->configure(config, camera->info(), context, &why)) {
+        std::fprintf(stderr, "%s: %s\n", config.path.c_str(), why.c_str());
+        return kExitUsage;
+    }
+
+    install_stop_signals();
+    Notifier notifier;
+    PipelineOptions options;
+    options.deterministic = context.deterministic;
+    options.max_frames = config.replay.max_frames;
+    options.timeout_ms = config.camera.timeout_ms;
+    OCELLUS_LOG_INFO("%s mode on %s (%dx%d %s, %s)", config.general.mode.c_str(), camera->info().name.c_str(),
+                     camera->info().width, camera->info().height, std::string(to_string(camera->info().format)).c_str(),
+                     context.deterministic ? "replay, deterministic" : "live");
+    PipelineResult result;
+    run_pipeline(*camera, *processor, options, notifier, &result);
+    notifier.stopping();
+    OCELLUS_LOG_INFO("processed %llu of %llu frames (%llu dropped, %llu skipped) in %.2f s, %.1f fps",
+                     static_cast<unsigned long long>(result.frames_processed),
+                     static_cast<unsigned long long>(result.frames_in),
+                     static_cast<unsigned long long>(result.frames_dropped),
+                     static_cast<unsigned long long>(result.camera.skipped), result.wall_s, result.fps);
+    if (!report_path.empty()) {
+        if (!write_json(report_path, make_report(result, *processor, camera->info(), config.general.mode))) {
+            return kExitFailure;
+        }
+        OCELLUS_LOG_INFO("report written to %s", report_path.c_str());
+    }
+    if (!result.ok) {
+        OCELLUS_LOG_ERROR("%s", result.error.c_str());
+        return kExitFailure;
+    }
+    return kExitOk;
+}
+
+int cmd_version()
+{
+    std::printf("ocellus %s (git %s) %s\n", OCELLUS_VERSION, OCELLUS_GIT_HASH, OCELLUS_SYSTEM_PROCESSOR);
+    std::printf("modes: %s\n", available_modes());
+    std::printf("features: replay record%s%s%s\n", OCELLUS_WITH_LIBCAMERA ? " libcamera" : "",
+                OCELLUS_WITH_GPIOD ? " libgpiod" : "", OCELLUS_WITH_SYSTEMD ? " systemd" : "");
+    return kExitOk;
+}
+
+int cmd_list_cameras()
+{
+    std::string why;
+    std::vector<V4l2DeviceInfo> devices;
+    if (int rc = enumerate_v4l2_devices("/dev", &devices, &why); rc < 0) {
+        std::fprintf(stderr, "ocellus: list-cameras: %s\n", why.c_str());
+        return kExitFailure;
+    }
+    if (devices.empty()) {
+        std::printf("no V4L2 capture devices under /dev\n");
+    }
+    for (const V4l2DeviceInfo& d : devices) {
+        std::printf("%s: %s (driver %s, bus %s)%s\n", d.path.c_str(), d.card.c_str(), d.driver.c_str(),
+                    d.bus.c_str(), d.capture ? "" : " [no capture]");
+        for (const std::string& format : d.formats) {
+            std::printf("    %s\n", format.c_str());
+        }
+    }
+    return kExitOk;
+}
+
+int main_impl(int argc, char** argv)
+{
+    std::vector<std::string> args(argv + 1, argv + argc);
+    std::optional<LogLevel> forced_level;
+    std::size_t i = 0;
+    for (; i < args.size() && args[i].size() > 1 && args[i][0] == '-'; ++i) {
+        if (args[i] == "-v") {
+            forced_level = LogLevel::Debug;
+        } else if (args[i] == "-q") {
+            forced_level = LogLevel::Warning;
+        } else if (args[i] == "-h" || args[i] == "--help") {
+            std::fputs(kUsage, stdout);
+            return kExitOk;
+        } else {
+            std::fprintf(stderr, "ocellus: unknown option %s\n%s", args[i].c_str(), kUsage);
+            return kExitUsage;
+        }
+    }
+    if (i >= args.size()) {
+        std::fputs(kUsage, stderr);
+        return kExitUsage;
+    }
+    const std::string command = args[i++];
+    set_log_level(forced_level.value_or(LogLevel::Info));
+
+    if (command == "version") {
+        return cmd_version();
+    }
+    if (command == "config-reference") {
+        std::fputs(config_reference_markdown().c_str(), stdout);
+        return kExitOk;
+    }
+    if (command == "list-cameras") {
+        return cmd_list_cameras();
+    }
+    if (command == "check-config") {
+        if (i + 1 != args.size()) {
+            std::fprintf(stderr, "usage: ocellus check-config FILE\n");
+            return kExitUsage;
+        }
+        Config config;
+        if (!load(args[i], &config)) {
+            return kExitUsage;
+        }
+        std::printf("%s: ok (mode %s)\n", args[i].c_str(), config.general.mode.c_str());
+        return kExitOk;
+    }
+
+    std::string config_path;
+    std::string report;
+    std::string input;
+    std::string output;
+    std::optional<int64_t> max_frames;
+    std::optional<int64_t> frames;
+    bool realtime = false;
+    for (; i < args.size(); ++i) {
+        const std::string& a = args[i];
+        bool ok = true;
+        if (a == "--config") {
+            ok = take_value(args, &i, &config_path);
+        } else if (a == "--report" && (command == "run" || command == "replay")) {
+            ok = take_value(args, &i, &report);
+        } else if (a == "--input" && command == "replay") {
+            ok = take_value(args, &i, &input);
+        } else if (a == "--max-frames" && command == "replay") {
+            std::string v;
+            int64_t n = 0;
+            ok = take_value(args, &i, &v) && parse_count(a, v, &n);
+            max_frames = n;
+        } else if (a == "--realtime" && command == "replay") {
+            realtime = true;
+        } else if (a == "--output" && command == "record") {
+            ok = take_value(args, &i, &output);
+        } else if (a == "--frames" && command == "record") {
+            std::string v;
+            int64_t n = 0;
+            ok = take_value(args, &i, &v) && parse_count(a, v, &n);
+            frames = n;
+        } else {
+            std::fprintf(stderr, "ocellus %s: unknown argument %s\n%s", command.c_str(), a.c_str(), kUsage);
+            return kExitUsage;
+        }
+        if (!ok) {
+            return kExitUsage;
+        }
+    }
+    if (command != "run" && command != "replay" && command != "record") {
+        std::fprintf(stderr, "ocellus: unknown command %s\n%s", command.c_str(), kUsage);
+        return kExitUsage;
+    }
+    if (config_path.empty()) {
+        std::fprintf(stderr, "ocellus %s: --config FILE is required\n", command.c_str());
+        return kExitUsage;
+    }
+    Config config;
+    if (!load(config_path, &config)) {
+        return kExitUsage;
+    }
+    apply_log_level(config, forced_level);
+
+    if (command == "run") {
+        return run_pipeline_command(config, report);
+    }
+    if (command == "replay") {
+        if (input.empty() || report.empty()) {
+            std::fprintf(stderr, "ocellus replay: --input PATH and --report FILE.json are required\n");
+            return kExitUsage;
+        }
+        config.camera.backend = "replay";
+        config.camera.input = input;
+        config.replay.realtime = realtime;
+        if (max_frames) {
+            config.replay.max_frames = *max_frames;
+        }
+        return run_pipeline_command(config, report);
+    }
+    // record
+    if (output.empty()) {
+        std::fprintf(stderr, "ocellus record: --output DIR is required\n");
+        return kExitUsage;
+    }
+    install_stop_signals();
+    Notifier notifier;
+    const RecordResult r = run_record(config, output, frames.value_or(config.record.frames), notifier);
+    notifier.stopping();
+    OCELLUS_LOG_INFO("wrote %llu frames to %s", static_cast<unsigned long long>(r.frames_written), output.c_str());
+    if (!r.ok) {
+        OCELLUS_LOG_ERROR("%s", r.error.c_str());
+        return kExitFailure;
+    }
+    return kExitOk;
+}
+
+}  // namespace
+}  // namespace ocellus
+
+int main(int argc, char** argv)
+{
+    try {
+        return ocellus::main_impl(argc, argv);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "ocellus: fatal: %s\n", e.what());
+        return 1;
+    }
+}

@@ -3,7 +3,8 @@
 add_library(ocellus_drivers_camera STATIC
     camera/camera.cpp
     camera/frame.cpp
-    camera/replay_camera.cpp)
+    camera/replay_camera.cpp
+    camera/v4l2_enumerate.cpp)
 target_include_directories(ocellus_drivers_camera PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ocellus_drivers_camera
     PUBLIC ocellus_algorithms_core ocellus_drivers_recording Threads::Threads

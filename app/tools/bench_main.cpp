@@ -1,1 +1,128 @@
-int main() { return 0; }
+// ocellus-bench: times Ocellus against peers on the same input in one run, single thread.
+// Absolute times on shared machines are noisy; compare the ratios.
+//
+//   ocellus-bench monitor [--input PATH] [--repeat N] --json FILE
+//       per-frame image measures: Ocellus's FrameStats + TextureTiles against the same measures made
+//       of stock OpenCV calls (cv::mean, cv::Laplacian + cv::meanStdDev, cv::cornerMinEigenVal).
+
+#include "camera/replay_camera.h"
+#include "core/frame_stats.h"
+#include "tools/json_out.h"
+
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+namespace {
+
+constexpr int kExitUsage = 2;
+const char* const kDefaultInput = OCELLUS_DEFAULT_RECORDING;
+
+double median(std::vector<double> v)
+{
+    if (v.empty()) {
+        return 0.0;
+    }
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+}
+
+template <typename F>
+double time_ms(F&& f)
+{
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+int bench_monitor(const std::string& input, int repeat, const std::string& json_path)
+{
+    using namespace ocellus;
+    cv::setNumThreads(1);
+    ReplayOptions options;
+    options.input = input;
+    std::string why;
+    std::unique_ptr<Camera> camera = open_replay_camera(options, &why);
+    if (!camera || camera->start() < 0) {
+        std::fprintf(stderr, "ocellus-bench monitor: %s\n", camera ? camera->last_error().c_str() : why.c_str());
+        return 1;
+    }
+    std::vector<cv::Mat> frames;
+    Capture capture;
+    while (camera->next(capture, 1000) == 0) {
+        frames.push_back(capture.frames[0].view().mat().clone());
+        capture.reset();
+    }
+    if (frames.empty()) {
+        std::fprintf(stderr, "ocellus-bench monitor: %s has no frames\n", input.c_str());
+        return 1;
+    }
+    FrameStats stats;
+    TextureTiles tiles;
+    const TextureTilesParams tp;
+    stats.configure({}, &why);
+    tiles.configure(tp, &why);
+    std::vector<double> ours;
+    std::vector<double> theirs;
+    cv::Mat lap;
+    cv::Mat eig;
+    volatile double sink = 0;
+    for (int r = 0; r < repeat; ++r) {
+        for (const cv::Mat& f : frames) {
+            const ImageView v = view_of(f, 0);
+            ours.push_back(time_ms([&] {
+                sink = sink + stats.process(v).focus + tiles.process(v).textured_tiles;
+            }));
+            theirs.push_back(time_ms([&] {
+                const double m = cv::mean(f)[0];
+                cv::Laplacian(f, lap, CV_16S);
+                cv::Scalar mean;
+                cv::Scalar sd;
+                cv::meanStdDev(lap, mean, sd);
+                cv::cornerMinEigenVal(f, eig, tp.tile_px / 4);
+                sink = sink + m + sd[0] + cv::mean(eig)[0];
+            }));
+        }
+    }
+    const double ours_ms = median(ours);
+    const double theirs_ms = median(theirs);
+    nlohmann::json doc = tool_document("monitor", input);
+    doc["frames"] = frames.size();
+    doc["repeat"] = repeat;
+    doc["methods"]["ocellus"] = {{"ms_median", ours_ms}, {"ratio_to_opencv", theirs_ms > 0 ? ours_ms / theirs_ms : 0.0}};
+    doc["methods"]["opencv"] = {{"ms_median", theirs_ms}};
+    return write_tool_json(json_path, doc) ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv)
+{
+    std::vector<std::string> args(argv + 1, argv + argc);
+    const char* usage = "usage: ocellus-bench monitor [--input PATH] [--repeat N] --json FILE\n";
+    if (args.empty() || args[0] != "monitor") {
+        std::fputs(usage, stderr);
+        return kExitUsage;
+    }
+    std::string input = kDefaultInput;
+    std::string json = "-";
+    int repeat = 3;
+    for (std::size_t i = 1; i < args.size(); ++i) {
+        if (args[i] == "--input" && i + 1 < args.size()) {
+            input = args[++i];
+        } else if (args[i] == "--json" && i + 1 < args.size()) {
+            json = args[++i];
+        } else if (args[i] == "--repeat" && i + 1 < args.size()) {
+            repeat = std::max(1, std::atoi(args[++i].c_str()));
+        } else {
+            std::fprintf(stderr, "ocellus-bench: unknown argument %s\n%s", args[i].c_str(), usage);
+            return kExitUsage;
+        }
+    }
+    return bench_monitor(input, repeat, json);
+}

@@ -1,0 +1,18 @@
+#include "modes/modes.h"
+
+#include "modes/monitor.h"
+
+namespace ocellus {
+
+std::unique_ptr<ModeProcessor> make_processor(const std::string& mode, std::string* why)
+{
+    if (mode == "monitor") {
+        return std::make_unique<MonitorProcessor>();
+    }
+    *why = "general.mode: the \"" + mode + "\" mode is not part of this build yet (available: " + available_modes() + ")";
+    return nullptr;
+}
+
+const char* available_modes() { return "monitor"; }
+
+}  // namespace ocellus
