@@ -474,6 +474,14 @@ std::vector<std::string_view> keys_of(std::string_view section) {
     return names;
 }
 
+// The first table that has a key named `leaf`, or empty.
+std::string_view table_holding(std::string_view leaf) {
+    for (const KeySpec& spec : schema()) {
+        if (leaf_of(spec.path) == leaf) return section_of(spec.path);
+    }
+    return {};
+}
+
 const KeySpec* find_spec(std::string_view path) {
     for (const KeySpec& spec : schema()) {
         if (spec.path == path) return &spec;
@@ -657,7 +665,12 @@ private:
             std::string message = child.is_table() ? "unknown table [" + path + "]"
                                                    : "unknown key '" + std::string(child_key.str()) +
                                                          "' in [" + std::string(section) + "]";
-            if (!near.empty()) message += "; did you mean '" + std::string(near) + "'?";
+            if (!near.empty()) {
+                message += "; did you mean '" + std::string(near) + "'?";
+            } else if (const std::string_view home = table_holding(child_key.str()); !home.empty()) {
+                message += "; '" + std::string(child_key.str()) + "' belongs in [" +
+                           std::string(home) + "]";
+            }
             message += "; [" + std::string(section) + "] accepts: " + join(known, ", ");
             error(position_of(child_key, child), path, std::move(message));
         }

@@ -153,6 +153,8 @@ const ErrorCase kErrorCases[] = {
      "did you mean 'realtime'?"},
     {"unknown key lists the table's keys", PREAMBLE "zzzz = 1\n", 7, 1, "replay.zzzz",
      "[replay] accepts: realtime, loop, max_frames, on_error, preload, detect_delay_frames"},
+    {"a key in the wrong table", "[camera]\nrealtime = true\n", 2, 1, "camera.realtime",
+     "unknown key 'realtime' in [camera]; 'realtime' belongs in [replay]; [camera] accepts:"},
     {"unknown key without a near name", PREAMBLE "frobnicate = 1\n", 7, 1, "replay.frobnicate",
      "unknown key 'frobnicate' in [replay]; [replay] accepts:"},
     {"transposed letters are a near miss", "[camera]\nwidht = 640\n", 2, 1, "camera.widht",
