@@ -9,7 +9,7 @@ trap 'rm -rf "$work"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
 json_check() {  # json_check FILE PYTHON_EXPRESSION (with the document as d)
-    python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert $2, 'check failed: $2'" "$1"
+    python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert $2, 'check failed: ' + sys.argv[2]" "$1" "$2"
 }
 
 case "$case_name" in
@@ -83,6 +83,9 @@ record_kill9)
         out="$work/rec-$delay"
         "$ocellus" -q record --config "$work/rec.toml" --output "$out" &
         pid=$!
+        # Start the clock once the recording exists (start-up under the sanitizers is slow).
+        tries=0
+        while [ ! -f "$out/cam0/data.csv" ] && [ "$tries" -lt 200 ]; do sleep 0.05; tries=$((tries + 1)); done
         sleep "$delay"
         kill -9 "$pid"
         wait "$pid" 2>/dev/null || true
