@@ -170,9 +170,9 @@ set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
     ${_ocellus_ctl}/conffiles ${_ocellus_ctl}/postinst ${_ocellus_ctl}/prerm ${_ocellus_ctl}/postrm)
 set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
 
-# For tests/package.
-set(OCELLUS_PACKAGE_FILE ${CMAKE_BINARY_DIR}/${CPACK_DEBIAN_FILE_NAME})
-set(OCELLUS_PACKAGE_CONTROL_DIR ${_ocellus_ctl})
+# For tests/package: the hand-written list, checked against dpkg-shlibdeps on native builds.
+string(REPLACE ";" "\n" _ocellus_deps_text "${OCELLUS_DEBIAN_DEPENDS}")
+file(WRITE ${_ocellus_ctl}/hand-depends.txt "${_ocellus_deps_text}\n")
 
 include(CPack)
 unset(_ocellus_deb_arch)

@@ -24,7 +24,12 @@ add_test(NAME package_install COMMAND bash ${_pkg}/package-install.sh
                                       ${_work}/deb/ocellus_${PROJECT_VERSION}_${_arch}.deb ${_work}/install)
 add_test(NAME package_maintscripts COMMAND bash ${_pkg}/package-maintscripts.sh
                                            ${_work}/deb/ocellus_${PROJECT_VERSION}_${_arch}.deb ${_work}/maint)
-set_tests_properties(package_contents package_install package_maintscripts PROPERTIES FIXTURES_REQUIRED ocellus_deb)
+add_test(NAME package_depends COMMAND bash ${_pkg}/package-depends.sh
+                                      ${_work}/deb/ocellus_${PROJECT_VERSION}_${_arch}.deb
+                                      ${CMAKE_BINARY_DIR}/packaging/debian/hand-depends.txt)
+set_tests_properties(package_contents package_install package_maintscripts package_depends
+                     PROPERTIES FIXTURES_REQUIRED ocellus_deb)
 
 set_tests_properties(unit_verify unit_security package_build package_contents package_install package_maintscripts
+                     package_depends
                      PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 60)
