@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# Ocellus developer entry point, for a Debian 12 machine (as root, or with sudo for the setup step).
+#
+#   toolchains/dev.sh run     install what is needed, build the release preset and run the embedded
+#                             default (the bundled recording, simulated CAN bus and GPIO)
+#   toolchains/dev.sh test    install what is needed, build and pass every test: unit, replay and
+#                             system tests under ASan+UBSan, threaded tests under TSan, the fuzz
+#                             smoke runs, and the aarch64 cross build with its unit tests under qemu-user
+#   toolchains/dev.sh setup   only install the Debian packages
+#
+# Caches live outside the tree: ${OCELLUS_CACHE:-/var/cache/ocellus} holds ccache and the cross
+# sysroots; each is rebuilt when absent.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+export OCELLUS_CACHE=${OCELLUS_CACHE:-/var/cache/ocellus}
+export CCACHE_DIR=${CCACHE_DIR:-$OCELLUS_CACHE/ccache}
+export CCACHE_MAXSIZE=${CCACHE_MAXSIZE:-5G}
+mkdir -p "$CCACHE_DIR"
+
+packages=(
+    # build
+    cmake ninja-build ccache pkg-config g++ clang libclang-rt-14-dev git file python3
+    # libraries (see README: Dependencies)
+    libopencv-dev libeigen3-dev libgpiod-dev libcamera-dev libsystemd-dev doctest-dev libhwy-dev
+    libtomlplusplus-dev nlohmann-json3-dev libturbojpeg0-dev
+    # test data: Middlebury aloe, chessboards, graf, vtest.avi ...
+    opencv-doc
+    # service and packaging checks
+    systemd dpkg-dev
+    # cross builds
+    mmdebstrap qemu-user-static g++-aarch64-linux-gnu g++-arm-linux-gnueabihf
+)
+
+setup() {
+    local missing=()
+    for p in "${packages[@]}"; do
+        dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+    done
+    if [ ${#missing[@]} -eq 0 ]; then
+        return
+    fi
+    echo "installing: ${missing[*]}"
+    local sudo=""
+    [ "$(id -u)" = 0 ] || sudo=sudo
+    $sudo apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+}
+
+step() {
+    local name=$1
+    shift
+    local t0=$SECONDS
+    echo "=== $name"
+    "$@"
+    echo "=== $name: $((SECONDS - t0)) s"
+}
+
+run() {
+    setup
+    cmake --preset release >/dev/null
+    cmake --build --preset release
+    build/release/bin/ocellus run --config config/ocellus.toml --report build/release/default-run.json
+    echo "report: build/release/default-run.json"
+}
+
+fuzz() {
+    cmake --workflow --preset fuzz
+    ctest --test-dir build/fuzz -L fuzz -j2 --output-on-failure
+}
+
+test_all() {
+    setup
+    local t0=$SECONDS
+    step "debug: unit, replay, system tests under ASan+UBSan" cmake --workflow --preset debug
+    step "tsan: threaded tests under ThreadSanitizer" cmake --workflow --preset tsan
+    step "fuzz: libFuzzer smoke runs" fuzz
+    step "aarch64: cross build, unit tests under qemu-user" cmake --workflow --preset aarch64
+    echo "all tests passed in $((SECONDS - t0)) s"
+}
+
+case "${1:-}" in
+    setup) setup ;;
+    run) run ;;
+    test) test_all ;;
+    *) echo "usage: toolchains/dev.sh run|test|setup" >&2; exit 2 ;;
+esac
