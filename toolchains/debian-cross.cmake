@@ -37,21 +37,36 @@ endif()
 set(OCELLUS_SYSROOT "${_ocellus_sysroot}" CACHE PATH "Debian sysroot for the ${OCELLUS_DEBIAN_ARCH} cross build")
 list(APPEND CMAKE_TRY_COMPILE_PLATFORM_VARIABLES OCELLUS_SYSROOT)
 
-# Build it if it is not there: once per configure of the top project, never inside try_compile. A sysroot
-# made by the script carries a stamp; a user-supplied OCELLUS_SYSROOT without one is used as is.
-if(NOT CMAKE_IN_TRY_COMPILE AND NOT EXISTS "${_ocellus_sysroot}/.ocellus-sysroot"
-   AND NOT EXISTS "${_ocellus_sysroot}/usr/lib/${OCELLUS_CROSS_TRIPLET}/libc.so")
-    message(STATUS "Ocellus: no ${OCELLUS_DEBIAN_ARCH} sysroot at ${_ocellus_sysroot}; building it with "
-                   "toolchains/make-sysroot.sh (mmdebstrap, a few minutes)")
+# Make or refresh it with toolchains/make-sysroot.sh: once per configure of the top project, never inside
+# try_compile. The script returns at once when the sysroot's stamp matches its package list, so this also
+# picks up packages added to the script. A user-supplied sysroot (one without the script's stamp) is used
+# as is; a stale stamped one is kept, with a warning, when the refresh fails (no archive reachable).
+set(_ocellus_stamp "${_ocellus_sysroot}/.ocellus-sysroot")
+set(_ocellus_foreign FALSE)
+if(EXISTS "${_ocellus_sysroot}/usr/lib/${OCELLUS_CROSS_TRIPLET}/libc.so" AND NOT EXISTS "${_ocellus_stamp}")
+    set(_ocellus_foreign TRUE)
+endif()
+if(NOT CMAKE_IN_TRY_COMPILE AND NOT _ocellus_foreign)
+    if(NOT EXISTS "${_ocellus_stamp}")
+        message(STATUS "Ocellus: no ${OCELLUS_DEBIAN_ARCH} sysroot at ${_ocellus_sysroot}; building it with "
+                       "toolchains/make-sysroot.sh (mmdebstrap, a few minutes)")
+    endif()
     execute_process(
         COMMAND bash "${CMAKE_CURRENT_LIST_DIR}/make-sysroot.sh" ${OCELLUS_DEBIAN_ARCH} "${_ocellus_sysroot}"
-        RESULT_VARIABLE _ocellus_rc)
+        RESULT_VARIABLE _ocellus_rc OUTPUT_VARIABLE _ocellus_out ERROR_VARIABLE _ocellus_out)
     if(NOT _ocellus_rc EQUAL 0)
-        message(FATAL_ERROR
-            "Ocellus: toolchains/make-sysroot.sh ${OCELLUS_DEBIAN_ARCH} ${_ocellus_sysroot} failed (${_ocellus_rc}). "
-            "It needs mmdebstrap, write access to the cache directory and the Debian archive. Make the sysroot "
-            "by hand with that command, or point -DOCELLUS_SYSROOT=<dir> at an existing Debian 12 "
+        set(_ocellus_msg
+            "toolchains/make-sysroot.sh ${OCELLUS_DEBIAN_ARCH} ${_ocellus_sysroot} failed (${_ocellus_rc}):\n"
+            "${_ocellus_out}\nIt needs mmdebstrap, write access to the cache directory and the Debian "
+            "archive. Run that command by hand, or point -DOCELLUS_SYSROOT=<dir> at an existing Debian 12 "
             "${OCELLUS_DEBIAN_ARCH} sysroot.")
+        if(EXISTS "${_ocellus_stamp}")
+            message(WARNING "Ocellus: keeping the existing, possibly outdated sysroot. " ${_ocellus_msg})
+        else()
+            message(FATAL_ERROR "Ocellus: " ${_ocellus_msg})
+        endif()
+    elseif(NOT _ocellus_out MATCHES "is up to date")
+        message(STATUS "Ocellus: ${_ocellus_out}")
     endif()
 endif()
 if(NOT EXISTS "${_ocellus_sysroot}/usr/lib/${OCELLUS_CROSS_TRIPLET}/libc.so")
@@ -96,3 +111,7 @@ endif()
 
 unset(_ocellus_cache)
 unset(_ocellus_rc)
+unset(_ocellus_out)
+unset(_ocellus_msg)
+unset(_ocellus_foreign)
+unset(_ocellus_stamp)

@@ -26,7 +26,17 @@ packages=(
 )
 want=$(printf '%s\n' "${packages[@]}" | sort | tr '\n' ' ')
 
-if [ -f "$dir/.ocellus-sysroot" ] && [ "$(cat "$dir/.ocellus-sysroot")" = "$want" ]; then
+up_to_date() { [ -f "$dir/.ocellus-sysroot" ] && [ "$(cat "$dir/.ocellus-sysroot")" = "$want" ]; }
+if up_to_date; then
+    echo "sysroot $dir is up to date"
+    exit 0
+fi
+
+# Two configures on a fresh machine (a preset and a hand-made build dir) must not both build it.
+mkdir -p "$(dirname "$dir")"
+exec 9>"$dir.lock"
+flock 9
+if up_to_date; then
     echo "sysroot $dir is up to date"
     exit 0
 fi
