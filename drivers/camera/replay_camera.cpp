@@ -285,8 +285,10 @@ struct ReplayCamera::Impl {
         return rate > 0 ? static_cast<int64_t>(std::llround(kNsPerSecond / rate)) : 0;
     }
 
-    // Decodes image `path` into `dst` (a pool buffer, or an empty Mat to get a fresh one when
-    // `first`). Returns an empty string or the reason it failed.
+    // Decodes image `path` into `dst`: a pool buffer (the pixels are copied in, its geometry must
+    // match), or an empty Mat that receives a fresh image. Returns an empty string or the reason.
+    // (cv::imdecode cannot decode into the pool buffer itself: it leaves a given Mat untouched when
+    // no decoder recognises the data, so a failure would look like success.)
     std::string decode_file(const std::string& path, PixelFormat format, cv::Mat& dst)
     {
         const int rc = read_file(path, file_buf);
@@ -296,20 +298,25 @@ struct ReplayCamera::Impl {
         if (file_buf.empty()) {
             return path + ": empty file";
         }
-        const uchar* before = dst.data;
-        const int rows = dst.rows;
-        const int cols = dst.cols;
+        cv::Mat decoded;
         try {
-            cv::imdecode(file_buf, imread_flags(format), &dst);
+            decoded = cv::imdecode(file_buf, imread_flags(format));
         } catch (const cv::Exception& e) {
             return path + ": cannot decode: " + e.err;
         }
-        if (dst.empty()) {
+        if (decoded.empty()) {
             return path + ": cannot decode (truncated or not an image)";
         }
-        if (before != nullptr && (dst.data != before || dst.rows != rows || dst.cols != cols)) {
-            return path + ": size " + std::to_string(dst.cols) + "x" + std::to_string(dst.rows) +
-                   " differs from the first frame's " + std::to_string(cols) + "x" + std::to_string(rows);
+        if (dst.empty()) {
+            dst = decoded;
+            return {};
+        }
+        if (decoded.rows != dst.rows || decoded.cols != dst.cols) {
+            return path + ": size " + std::to_string(decoded.cols) + "x" + std::to_string(decoded.rows) +
+                   " differs from the first frame's " + std::to_string(dst.cols) + "x" + std::to_string(dst.rows);
+        }
+        if (!convert_into(decoded, format, dst)) {
+            return path + ": cannot convert to " + std::string(to_string(format));
         }
         return {};
     }
@@ -579,7 +586,7 @@ int ReplayCamera::next(Capture& out, int timeout_ms)
             r.delivered_in_pass = 0;
             if (r.video_streamed) {
                 try {
-                    r.video.open(r.options.input);
+                    r.video.open(r.options.input, cv::CAP_FFMPEG);
                 } catch (const cv::Exception& e) {
                     return r.fail_io(r.info.name + ": cannot reopen the video: " + e.err);
                 }
@@ -799,7 +806,7 @@ std::unique_ptr<Camera> open_replay_camera(const ReplayOptions& options, std::st
     } else {
         r->kind = ReplayInput::Video;
         try {
-            if (!r->video.open(options.input)) {
+            if (!r->video.open(options.input, cv::CAP_FFMPEG)) {
                 reason = options.input + ": cannot open as a video";
                 return nullptr;
             }
@@ -815,7 +822,7 @@ std::unique_ptr<Camera> open_replay_camera(const ReplayOptions& options, std::st
                 reason = options.input + ": no readable frame";
                 return nullptr;
             }
-            r->video.open(options.input);  // back to the first frame, portably
+            r->video.open(options.input, cv::CAP_FFMPEG);  // back to the first frame, portably
         } catch (const cv::Exception& e) {
             reason = options.input + ": cannot open as a video: " + e.err;
             return nullptr;

@@ -2,12 +2,13 @@
 // ReplayCamera: the host double of the Camera interface. Replays
 //   - an EuRoC/ASL recording folder (see recording/asl.h): mono (cam0) or stereo (cam0 + cam1, paired
 //     by equal timestamps). A real EuRoC sequence folder works as is, with or without its mav0/ level;
-//   - a video file (anything cv::VideoCapture opens); timestamps are frame index / the file's fps
+//   - a video file (anything OpenCV's FFmpeg backend opens; GStreamer is not tried, so a bad file
+//     fails fast and quietly); timestamps are frame index / the file's fps
 //     (ReplayOptions::rate_hz when the file has none), starting at 0;
 //   - a folder of image pairs left<S>.png|jpg + right<S>.png|jpg (sorted by name); timestamps are
 //     synthetic at ReplayOptions::rate_hz, starting at 0.
 //
-// Frames are decoded straight into the camera's own fixed pool of `buffers` buffers per sensor
+// Frames are decoded into the camera's own fixed pool of `buffers` buffers per sensor
 // (Grey8 for grey images, Grey16 for 16-bit grey PNGs, Bgr8 for colour; geometry and format are those
 // of the first frame) and handed out as zero-copy Frame handles. A buffer returns to the pool when its
 // last handle drops. Replay never drops a frame for want of a buffer: next() waits (on a condition
