@@ -6,3 +6,7 @@ foreach(case IN LISTS cli_cases)
              COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${case} $<TARGET_FILE:ocellus> ${CMAKE_SOURCE_DIR})
     set_tests_properties(cli_${case} PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 300)
 endforeach()
+
+add_test(NAME cli_sd_notify COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/notify_test.py $<TARGET_FILE:ocellus>
+                                    ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli_sd_notify PROPERTIES LABELS "system;threaded" TIMEOUT 60)
