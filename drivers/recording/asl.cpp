@@ -535,11 +535,23 @@ std::string format_sensor_yaml(const SensorInfo& info)
         }
         return t;
     };
-    std::string comment = info.comment;
-    for (char& c : comment) {
-        if (c == '\n' || c == '\r' || c == '#' || c == ':') {
-            c = ' ';
+    // A plain YAML scalar: letters, digits and a few harmless marks; anything else becomes a space.
+    std::string comment;
+    for (const char c : info.comment) {
+        const bool alnum = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9');
+        const bool mark = c == ' ' || c == '_' || c == '.' || c == '(' || c == ')' || c == '-' || c == '/' || c == '+';
+        const char out = (alnum || mark) ? c : ' ';
+        if (out == ' ' && (comment.empty() || comment.back() == ' ')) {
+            continue;
         }
+        comment += out;
+    }
+    while (!comment.empty() && comment.back() == ' ') {
+        comment.pop_back();
+    }
+    // OpenCV's YAML reader takes a scalar that starts with a digit or a sign for a number.
+    if (!comment.empty() && !((comment[0] >= 'a' && comment[0] <= 'z') || (comment[0] >= 'A' && comment[0] <= 'Z'))) {
+        comment = "camera " + comment;
     }
     s << "# General sensor definitions.\n";
     s << "sensor_type: camera\n";

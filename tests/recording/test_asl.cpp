@@ -301,7 +301,7 @@ TEST_CASE("sensor.yaml")
         for (int i = 0; i < 16; ++i) {
             CHECK(out.calibration.T_BS[i] == doctest::Approx(in.calibration.T_BS[i]));
         }
-        CHECK(out.comment == "left  test   camera");
+        CHECK(out.comment == "left test camera");
     }
     SUBCASE("bad files name the file and the fault")
     {
