@@ -622,12 +622,8 @@ int ReplayCamera::next(Capture& out, int timeout_ms)
         t_ns += r.pass_offset_ns;
 
         // Pacing at the recorded timestamps.
-        if (r.options.realtime) {
-            if (!r.paced) {
-                r.paced = true;
-                r.wall0 = Clock::now();
-                r.t0_ns = t_ns;
-            }
+        // The first capture after start() comes at once and sets the origin.
+        if (r.options.realtime && r.paced) {
             const Clock::time_point due = r.wall0 + std::chrono::nanoseconds(t_ns - r.t0_ns);
             if (!forever && due > deadline) {
                 std::this_thread::sleep_until(deadline);
@@ -700,6 +696,11 @@ int ReplayCamera::next(Capture& out, int timeout_ms)
         out.t_ns = t_ns;
         ++r.delivered_in_pass;
         r.count(&CameraCounters::captures);
+        if (r.options.realtime && !r.paced) {
+            r.paced = true;
+            r.wall0 = Clock::now();
+            r.t0_ns = t_ns;
+        }
         return 0;
     }
 }

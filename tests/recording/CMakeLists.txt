@@ -12,3 +12,4 @@ ocellus_add_test(test_replay_threaded SOURCES test_replay_threaded.cpp
                  LIBS ocellus_drivers_camera Threads::Threads LABELS "unit;threaded")
 ocellus_add_test(test_bundled_recordings SOURCES test_bundled_recordings.cpp
                  LIBS ocellus_testdata opencv_imgcodecs LABELS unit)
+ocellus_add_test(test_replay_noalloc SOURCES test_replay_noalloc.cpp LIBS ocellus_drivers_camera LABELS unit)
