@@ -7,6 +7,8 @@
 #include <opencv2/videoio.hpp>
 
 #include <algorithm>
+#include <atomic>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -257,7 +259,6 @@ struct ReplayCamera::Impl {
     int64_t pass_span_ns = 0;       // last - first timestamp of one pass, plus one period
     int64_t delivered_in_pass = 0;
     uint64_t sequence = 0;
-    int64_t first_t_ns = 0;
     bool paced = false;             // realtime: the wall clock origin is set
     Clock::time_point wall0;
     int64_t t0_ns = 0;

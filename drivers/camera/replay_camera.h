@@ -14,7 +14,8 @@
 // last handle drops. Replay never drops a frame for want of a buffer: next() waits (on a condition
 // variable) until one is recycled, up to timeout_ms, then returns -EAGAIN and the same frame is
 // delivered by the following call. Without `realtime` captures come as fast as they are decoded; with
-// it they are paced at the recorded timestamps. With `preload` everything is decoded at open so next()
+// it they are paced at the recorded timestamps: the first capture after start() comes at once and
+// the others at their recorded offsets from it. With `preload` everything is decoded at open so next()
 // does no decoding and no allocation (copy into a pool buffer only); a preload larger than 2 GiB is
 // refused (cap it with max_frames).
 //

@@ -320,6 +320,24 @@ TEST_CASE("corrupt recordings under both policies")
     }
 }
 
+TEST_CASE("a corrupt right image skips the pair and names cam1")
+{
+    TempDir tmp;
+    const std::string rec = copy_recording("stereo", tmp);
+    fs::remove(rec + "/cam1/data/" + index_of(rec, 1)[4].filename);
+    auto cam = open(options_for(rec));
+    const Run run = drain(*cam);
+    CHECK(run.t_ns.size() == kStereoPairs - 1);
+    CHECK(cam->counters().skipped == 1);
+    INFO(cam->last_error());
+    CHECK(cam->last_error().find("cam1/data.csv:6") != std::string::npos);
+    ReplayOptions o = options_for(rec);
+    o.skip_corrupt = false;
+    auto strict = open(o);
+    CHECK(drain(*strict).rc == -EIO);
+    CHECK(strict->last_error().find("cam1/data.csv:6") != std::string::npos);
+}
+
 TEST_CASE("recordings as EuRoC writes them")
 {
     TempDir tmp;
