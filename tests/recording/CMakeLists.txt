@@ -9,7 +9,8 @@ ocellus_add_test(test_replay_camera SOURCES test_replay_camera.cpp
 ocellus_add_test(test_replay_inputs SOURCES test_replay_inputs.cpp
                  LIBS ocellus_drivers_camera opencv_imgcodecs opencv_videoio LABELS unit)
 ocellus_add_test(test_replay_threaded SOURCES test_replay_threaded.cpp
-                 LIBS ocellus_drivers_camera Threads::Threads LABELS "unit;threaded")
+                 LIBS ocellus_drivers_camera Threads::Threads LABELS "unit;threaded"
+                 ENV "TSAN_OPTIONS=halt_on_error=1 suppressions=${CMAKE_CURRENT_SOURCE_DIR}/tsan.supp")
 ocellus_add_test(test_bundled_recordings SOURCES test_bundled_recordings.cpp
                  LIBS ocellus_testdata opencv_imgcodecs LABELS unit)
 ocellus_add_test(test_replay_noalloc SOURCES test_replay_noalloc.cpp LIBS ocellus_drivers_camera LABELS unit)
