@@ -15,7 +15,9 @@ namespace ocellus {
 namespace {
 
 constexpr std::size_t kRingLines = 64;
-constexpr std::size_t kLineChars = 256;
+constexpr std::size_t kMessageChars = 256;
+// A ring line holds a message plus its "hh:mm:ss L " prefix (whose fields the compiler bounds loosely).
+constexpr std::size_t kLineChars = kMessageChars + 64;
 
 std::atomic<int> g_level{static_cast<int>(LogLevel::Info)};
 std::atomic<int> g_journal{-1};  // -1: detect
@@ -83,7 +85,7 @@ void vlog(LogLevel level, const char* format, va_list args)
     if (g_journal.load() < 0) {
         g_journal.store(stderr_is_journal() ? 1 : 0);
     }
-    std::array<char, kLineChars> message{};
+    std::array<char, kMessageChars> message{};
     std::vsnprintf(message.data(), message.size(), format, args);
 
     timespec now {};

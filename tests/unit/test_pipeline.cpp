@@ -9,6 +9,7 @@
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
+#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
@@ -27,6 +28,30 @@ struct Run {
     uint64_t digest = 0;
 };
 
+// Counts processed frames where another thread can see them.
+class CountingMonitor final : public ModeProcessor {
+public:
+    bool configure(const Config& c, const CameraInfo& i, const ProcessorContext& x, std::string* why) override
+    {
+        return inner.configure(c, i, x, why);
+    }
+    void start() override { inner.start(); }
+    void stop() override { inner.stop(); }
+    void process(int64_t frame_index, const Capture& capture) override
+    {
+        inner.process(frame_index, capture);
+        processed.fetch_add(1);
+    }
+    StageTimings stage_timings() const override { return inner.stage_timings(); }
+    nlohmann::json results() const override { return inner.results(); }
+    std::string status_text() const override { return {}; }
+
+    MonitorProcessor inner;
+    std::atomic<int64_t> processed{0};
+};
+
+std::atomic<std::atomic<int64_t>*> g_processed{nullptr};
+
 Run replay_default(bool realtime = false, bool loop = false, int delay = 2)
 {
     ReplayOptions options;
@@ -41,15 +66,17 @@ Run replay_default(bool realtime = false, bool loop = false, int delay = 2)
     context.deterministic = !realtime;
     context.detect_delay_frames = delay;
     context.expected_frames = std::max<int64_t>(0, replay_capture_count(*camera));
-    MonitorProcessor processor;
+    CountingMonitor processor;
+    g_processed.store(&processor.processed);
     REQUIRE_MESSAGE(processor.configure(config, camera->info(), context, &why), why);
     PipelineOptions po;
     po.deterministic = !realtime;
     Notifier notifier;
     Run run;
     run_pipeline(*camera, processor, po, notifier, &run.result);
+    g_processed.store(nullptr);
     run.results = processor.results();
-    run.digest = processor.digest();
+    run.digest = processor.inner.digest();
     return run;
 }
 
@@ -113,7 +140,11 @@ TEST_CASE("a stop request ends a live replay within one second")
     clear_stop_request();
     std::chrono::steady_clock::time_point requested;
     std::thread stopper([&] {
-        std::this_thread::sleep_for(std::chrono::milliseconds(400));
+        // Stop once frames flow (start-up time depends on the build and the machine's load).
+        std::atomic<int64_t>* processed = nullptr;
+        while ((processed = g_processed.load()) == nullptr || processed->load() < 5) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        }
         requested = std::chrono::steady_clock::now();
         request_stop();
     });
