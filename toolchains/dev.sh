@@ -16,6 +16,9 @@ cd "$(dirname "$0")/.."
 export OCELLUS_CACHE=${OCELLUS_CACHE:-/var/cache/ocellus}
 export CCACHE_DIR=${CCACHE_DIR:-$OCELLUS_CACHE/ccache}
 export CCACHE_MAXSIZE=${CCACHE_MAXSIZE:-5G}
+# Relative paths in the cache key, so a fresh clone in another folder hits the same cache.
+export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$PWD}
+export CCACHE_NOHASHDIR=${CCACHE_NOHASHDIR:-true}
 mkdir -p "$CCACHE_DIR"
 
 packages=(
