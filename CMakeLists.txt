@@ -82,7 +82,8 @@ if(CMAKE_INSTALL_PREFIX_INITIALIZED_TO_DEFAULT)
 endif()
 include(GNUInstallDirs)
 set(OCELLUS_INSTALL_DATADIR ${CMAKE_INSTALL_DATADIR}/ocellus)
-set(OCELLUS_INSTALL_RECORDINGS ${CMAKE_INSTALL_FULL_DATADIR}/ocellus/recordings)
+# The path the installed configs name; the package's, whatever the build dir's prefix.
+set(OCELLUS_INSTALL_RECORDINGS /usr/${CMAKE_INSTALL_DATADIR}/ocellus/recordings)
 
 # Installed configs: the source configs name their recordings as ../tests/data/recordings/<name>; the
 # installed copies name ${OCELLUS_INSTALL_RECORDINGS}/<name>. Generated at build time from config/.
@@ -106,8 +107,18 @@ endforeach()
 add_custom_target(ocellus_installed_configs ALL DEPENDS ${_ocellus_installed_configs})
 
 install(TARGETS ocellus RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(FILES ${CMAKE_BINARY_DIR}/packaging/config/ocellus.toml
-        DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/ocellus)
+# /etc/ocellus for the prefixes /usr (the package) and /, <prefix>/etc/ocellus for any other. Decided at
+# install time, so that cpack, which always installs with prefix /usr, gives /etc in every build dir, also
+# one whose cache still says /usr/local.
+install(CODE [[
+    if(CMAKE_INSTALL_PREFIX STREQUAL "/usr" OR CMAKE_INSTALL_PREFIX STREQUAL "/")
+        set(_ocellus_etc /etc/ocellus)
+    else()
+        set(_ocellus_etc "${CMAKE_INSTALL_PREFIX}/etc/ocellus")
+    endif()
+]])
+install(CODE "file(INSTALL DESTINATION \"\${_ocellus_etc}\" TYPE FILE
+                   FILES \"${CMAKE_BINARY_DIR}/packaging/config/ocellus.toml\")")
 foreach(_cfg IN LISTS OCELLUS_EXAMPLE_CONFIGS)
     install(FILES ${CMAKE_BINARY_DIR}/packaging/config/${_cfg}.toml DESTINATION ${OCELLUS_INSTALL_DATADIR}/examples)
 endforeach()

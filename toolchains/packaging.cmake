@@ -50,7 +50,10 @@ set(CPACK_PACKAGE_DESCRIPTION
     "libcamera), detection and tracking, GPIO triggers, SocketCAN output and a projector display.\n"
     "Recordings are written to /var/lib/ocellus. The service is installed but not enabled.")
 string(REPLACE ";" "" CPACK_PACKAGE_DESCRIPTION "${CPACK_PACKAGE_DESCRIPTION}")
-set(CPACK_PACKAGING_INSTALL_PREFIX ${CMAKE_INSTALL_PREFIX})
+# Always /usr, whatever CMAKE_INSTALL_PREFIX says: cpack installs with DESTDIR=<staging> and prefix /usr.
+set(CPACK_SET_DESTDIR ON)
+set(CPACK_INSTALL_PREFIX /usr)
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_STRIP_FILES ON)
 set(CPACK_SOURCE_IGNORE_FILES "/build/;/\\\\.git/")
 
@@ -75,6 +78,7 @@ endif()
 if(OCELLUS_WITH_SYSTEMD)
     list(APPEND OCELLUS_DEBIAN_DEPENDS libsystemd0)
 endif()
+list(APPEND OCELLUS_DEBIAN_DEPENDS libtomlplusplus3)
 # Packages the maintainer scripts and the unit need, whatever the binary links.
 set(OCELLUS_DEBIAN_SCRIPT_DEPENDS "systemd-sysusers | adduser")
 
@@ -92,8 +96,7 @@ set(CPACK_DEBIAN_PACKAGE_SUGGESTS "v4l-utils, can-utils")
 
 # ---- control files: conffiles and maintainer scripts ------------------------------------------------
 set(_ocellus_ctl ${CMAKE_BINARY_DIR}/packaging/debian)
-set(_ocellus_etc ${CMAKE_INSTALL_FULL_SYSCONFDIR}/ocellus)
-set(_ocellus_state /var/lib/ocellus)
+set(_ocellus_etc /etc/ocellus)
 
 file(WRITE ${_ocellus_ctl}/conffiles "${_ocellus_etc}/ocellus.toml\n")
 
