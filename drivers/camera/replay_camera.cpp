@@ -2,6 +2,8 @@
 
 #include "recording/asl.h"
 
+#include <system_error>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -14,16 +16,13 @@
 #include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
+#include <fcntl.h>
 #include <filesystem>
 #include <map>
 #include <mutex>
-#include <system_error>
 #include <thread>
-#include <vector>
-
-#include <fcntl.h>
 #include <unistd.h>
+#include <vector>
 
 namespace ocellus {
 
@@ -34,8 +33,8 @@ using Clock = std::chrono::steady_clock;
 
 constexpr double kNsPerSecond = 1e9;
 constexpr int kMaxBuffers = 64;
-constexpr uint64_t kMaxPreloadBytes = uint64_t{2} << 30;
-constexpr std::size_t kMaxImageFileBytes = std::size_t{256} << 20;
+constexpr uint64_t kMaxPreloadBytes = uint64_t {2} << 30;
+constexpr std::size_t kMaxImageFileBytes = std::size_t {256} << 20;
 
 int mat_type(PixelFormat format)
 {
@@ -140,8 +139,8 @@ int read_file(const std::string& path, std::vector<uchar>& buf)
 // A fixed set of buffers of one geometry; acquire() blocks until a buffer is free.
 class BlockingPool final : public FrameSource {
 public:
-    BlockingPool(int buffers, int width, int height, PixelFormat format)
-        : memory_(static_cast<std::size_t>(buffers)), buffers_(static_cast<std::size_t>(buffers))
+    BlockingPool(int buffers, int width, int height, PixelFormat format) :
+        memory_(static_cast<std::size_t>(buffers)), buffers_(static_cast<std::size_t>(buffers))
     {
         free_.reserve(buffers_.size());
         for (std::size_t i = 0; i < buffers_.size(); ++i) {
@@ -160,7 +159,7 @@ public:
     ~BlockingPool()
     {
         if (outstanding_.load() != 0) {
-            std::fprintf(stderr, "ReplayCamera destroyed with %d frames still held\n", outstanding_.load());
+            (void)std::fprintf(stderr, "ReplayCamera destroyed with %d frames still held\n", outstanding_.load());
             std::abort();
         }
     }
@@ -196,7 +195,7 @@ public:
         outstanding_.fetch_sub(1, std::memory_order_relaxed);
         {
             std::lock_guard lock(mutex_);
-            free_.push_back(buffer.index);  // capacity is the pool size: never reallocates
+            free_.push_back(buffer.index); // capacity is the pool size: never reallocates
         }
         cv_.notify_one();
     }
@@ -218,20 +217,20 @@ private:
     mutable std::mutex mutex_;
     std::condition_variable cv_;
     std::vector<uint32_t> free_;
-    std::atomic<int> outstanding_{0};
+    std::atomic<int> outstanding_ {0};
 };
 
-}  // namespace
+} // namespace
 
 // One step of the replay plan, in delivery order.
 struct PlanItem {
     enum class Kind : uint8_t { Capture, Corrupt, Unpaired };
     Kind kind = Kind::Capture;
     int64_t t_ns = 0;
-    std::string path[kMaxCameras];   // image files (ASL, image pairs)
-    std::string where[kMaxCameras];  // "<index file>:<line>" for messages
-    std::string problem;             // Corrupt / Unpaired: what is wrong
-    cv::Mat preloaded[kMaxCameras];  // with preload
+    std::string path[kMaxCameras]; // image files (ASL, image pairs)
+    std::string where[kMaxCameras]; // "<index file>:<line>" for messages
+    std::string problem; // Corrupt / Unpaired: what is wrong
+    cv::Mat preloaded[kMaxCameras]; // with preload
 };
 
 struct ReplayCamera::Impl {
@@ -241,8 +240,8 @@ struct ReplayCamera::Impl {
     DeviceState state = DeviceState::Closed;
     std::string last_error;
 
-    std::vector<PlanItem> plan;  // ASL and image pairs, and preloaded videos
-    bool video_streamed = false;  // a video decoded in next()
+    std::vector<PlanItem> plan; // ASL and image pairs, and preloaded videos
+    bool video_streamed = false; // a video decoded in next()
     cv::VideoCapture video;
     cv::Mat video_frame;
     int64_t video_frame_count = 0;
@@ -253,13 +252,13 @@ struct ReplayCamera::Impl {
     std::unique_ptr<BlockingPool> pools[kMaxCameras];
     std::vector<uchar> file_buf;
 
-    std::size_t position = 0;       // next plan item
-    int64_t loops = 0;              // completed passes
-    int64_t pass_offset_ns = 0;     // added to recorded timestamps in the current pass
-    int64_t pass_span_ns = 0;       // last - first timestamp of one pass, plus one period
+    std::size_t position = 0; // next plan item
+    int64_t loops = 0; // completed passes
+    int64_t pass_offset_ns = 0; // added to recorded timestamps in the current pass
+    int64_t pass_span_ns = 0; // last - first timestamp of one pass, plus one period
     int64_t delivered_in_pass = 0;
     uint64_t sequence = 0;
-    bool paced = false;             // realtime: the wall clock origin is set
+    bool paced = false; // realtime: the wall clock origin is set
     Clock::time_point wall0;
     int64_t t0_ns = 0;
 
@@ -294,7 +293,7 @@ struct ReplayCamera::Impl {
     {
         const int rc = read_file(path, file_buf);
         if (rc != 0) {
-            return path + ": cannot read: " + std::strerror(-rc);
+            return path + ": cannot read: " + std::generic_category().message(-rc);
         }
         if (file_buf.empty()) {
             return path + ": empty file";
@@ -314,7 +313,7 @@ struct ReplayCamera::Impl {
         }
         if (decoded.rows != dst.rows || decoded.cols != dst.cols) {
             return path + ": size " + std::to_string(decoded.cols) + "x" + std::to_string(decoded.rows) +
-                   " differs from the first frame's " + std::to_string(dst.cols) + "x" + std::to_string(dst.rows);
+                " differs from the first frame's " + std::to_string(dst.cols) + "x" + std::to_string(dst.rows);
         }
         if (!convert_into(decoded, format, dst)) {
             return path + ": cannot convert to " + std::string(to_string(format));
@@ -434,7 +433,7 @@ bool plan_asl(ReplayCamera::Impl& r, const std::string& root, std::string* why)
         emit_problems_before(INT32_MAX);
     }
     std::stable_sort(keyed.begin(), keyed.end(),
-                     [](const Keyed& a, const Keyed& b) { return a.t != b.t ? a.t < b.t : a.order < b.order; });
+        [](const Keyed& a, const Keyed& b) { return a.t != b.t ? a.t < b.t : a.order < b.order; });
     r.plan.reserve(keyed.size());
     for (Keyed& k : keyed) {
         r.plan.push_back(std::move(k.item));
@@ -482,19 +481,33 @@ bool plan_image_pairs(ReplayCamera::Impl& r, const std::string& dir, std::string
     return true;
 }
 
-}  // namespace
+} // namespace
 
-ReplayCamera::ReplayCamera(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+ReplayCamera::ReplayCamera(std::unique_ptr<Impl> impl) : impl_(std::move(impl))
+{
+}
 ReplayCamera::~ReplayCamera()
 {
     // Release decoded memory before the pools check for outstanding handles.
     impl_->plan.clear();
 }
 
-const CameraInfo& ReplayCamera::info() const { return impl_->info; }
-DeviceState ReplayCamera::state() const { return impl_->state; }
-const std::string& ReplayCamera::last_error() const { return impl_->last_error; }
-ReplayInput ReplayCamera::input_kind() const { return impl_->kind; }
+const CameraInfo& ReplayCamera::info() const
+{
+    return impl_->info;
+}
+DeviceState ReplayCamera::state() const
+{
+    return impl_->state;
+}
+const std::string& ReplayCamera::last_error() const
+{
+    return impl_->last_error;
+}
+ReplayInput ReplayCamera::input_kind() const
+{
+    return impl_->kind;
+}
 
 CameraCounters ReplayCamera::counters() const
 {
@@ -502,7 +515,10 @@ CameraCounters ReplayCamera::counters() const
     return impl_->counters;
 }
 
-int ReplayCamera::pool_size() const { return impl_->pools[0] ? impl_->pools[0]->size() : 0; }
+int ReplayCamera::pool_size() const
+{
+    return impl_->pools[0] ? impl_->pools[0]->size() : 0;
+}
 int ReplayCamera::pool_free(int camera) const
 {
     return camera >= 0 && camera < impl_->info.cameras ? impl_->pools[camera]->free_count() : 0;
@@ -574,9 +590,9 @@ int ReplayCamera::next(Capture& out, int timeout_ms)
 
     for (;;) {
         // End of a pass: loop or finish.
-        const bool at_end = r.video_streamed ? (r.video_ended || (r.video_frame_count > 0 &&
-                                                                  r.video_index >= r.video_frame_count))
-                                             : r.position >= r.plan.size();
+        const bool at_end = r.video_streamed
+            ? (r.video_ended || (r.video_frame_count > 0 && r.video_index >= r.video_frame_count))
+            : r.position >= r.plan.size();
         if (at_end) {
             if (!r.options.loop || r.delivered_in_pass == 0) {
                 return -ENODATA;
@@ -639,7 +655,7 @@ int ReplayCamera::next(Capture& out, int timeout_ms)
         for (int c = 0; c < r.info.cameras; ++c) {
             frames[c] = r.pools[c]->acquire(&pixels[c], r.sequence, t_ns, deadline, forever);
             if (!frames[c]) {
-                return timed_out();  // handles already taken go back to the pool here
+                return timed_out(); // handles already taken go back to the pool here
             }
         }
 
@@ -661,8 +677,8 @@ int ReplayCamera::next(Capture& out, int timeout_ms)
             ++r.video_index;
             if (!convert_into(r.video_frame, r.info.format, pixels[0])) {
                 problem = r.info.name + ": frame " + std::to_string(r.video_index - 1) + ": size " +
-                          std::to_string(r.video_frame.cols) + "x" + std::to_string(r.video_frame.rows) +
-                          " differs from the first frame's";
+                    std::to_string(r.video_frame.cols) + "x" + std::to_string(r.video_frame.rows) +
+                    " differs from the first frame's";
             }
         } else {
             for (int c = 0; c < r.info.cameras && problem.empty(); ++c) {
@@ -685,7 +701,7 @@ int ReplayCamera::next(Capture& out, int timeout_ms)
             }
             r.last_error = problem;
             r.count(&CameraCounters::skipped);
-            continue;  // the handles go back to the pool
+            continue; // the handles go back to the pool
         }
 
         out.reset();
@@ -736,7 +752,7 @@ bool probe_plan(ReplayCamera::Impl& r, int c, int* width, int* height, PixelForm
     return false;
 }
 
-}  // namespace
+} // namespace
 
 std::unique_ptr<Camera> open_replay_camera(const ReplayOptions& options, std::string* why)
 {
@@ -802,8 +818,9 @@ std::unique_ptr<Camera> open_replay_camera(const ReplayOptions& options, std::st
                     ++n;
                 }
             }
-            r->info.rate_hz = n > 1 && last > first ? static_cast<double>(n - 1) * kNsPerSecond / static_cast<double>(last - first)
-                                                    : 0.0;
+            r->info.rate_hz = n > 1 && last > first
+                ? static_cast<double>(n - 1) * kNsPerSecond / static_cast<double>(last - first)
+                : 0.0;
         }
     } else {
         r->kind = ReplayInput::Video;
@@ -824,7 +841,7 @@ std::unique_ptr<Camera> open_replay_camera(const ReplayOptions& options, std::st
                 reason = options.input + ": no readable frame";
                 return nullptr;
             }
-            r->video.open(options.input, cv::CAP_FFMPEG);  // back to the first frame, portably
+            r->video.open(options.input, cv::CAP_FFMPEG); // back to the first frame, portably
         } catch (const cv::Exception& e) {
             reason = options.input + ": cannot open as a video: " + e.err;
             return nullptr;
@@ -869,7 +886,7 @@ std::unique_ptr<Camera> open_replay_camera(const ReplayOptions& options, std::st
     r->info.format = format[0];
     if (r->info.cameras == 2 && (width[1] != width[0] || height[1] != height[0] || format[1] != format[0])) {
         reason = options.input + ": cam1 images (" + std::to_string(width[1]) + "x" + std::to_string(height[1]) +
-                 ") differ from cam0's (" + std::to_string(width[0]) + "x" + std::to_string(height[0]) + ")";
+            ") differ from cam0's (" + std::to_string(width[0]) + "x" + std::to_string(height[0]) + ")";
         return nullptr;
     }
 
@@ -895,8 +912,8 @@ std::unique_ptr<Camera> open_replay_camera(const ReplayOptions& options, std::st
                 if (m.cols != width[0] || m.rows != height[0]) {
                     item.kind = PlanItem::Kind::Corrupt;
                     item.problem = item.where[c] + ": " + item.path[c] + ": size " + std::to_string(m.cols) + "x" +
-                                   std::to_string(m.rows) + " differs from the first frame's " +
-                                   std::to_string(width[0]) + "x" + std::to_string(height[0]);
+                        std::to_string(m.rows) + " differs from the first frame's " + std::to_string(width[0]) + "x" +
+                        std::to_string(height[0]);
                     continue;
                 }
                 bytes += m.total() * m.elemSize();
@@ -913,7 +930,8 @@ std::unique_ptr<Camera> open_replay_camera(const ReplayOptions& options, std::st
     // Span of one pass, for timestamps that keep increasing across loops.
     const int64_t period = std::max<int64_t>(1, r->period_ns());
     if (r->video_streamed) {
-        r->pass_span_ns = static_cast<int64_t>(std::llround(static_cast<double>(r->video_frame_count) * kNsPerSecond / r->video_fps));
+        r->pass_span_ns =
+            static_cast<int64_t>(std::llround(static_cast<double>(r->video_frame_count) * kNsPerSecond / r->video_fps));
     } else {
         int64_t first = INT64_MIN;
         int64_t last = INT64_MIN;
@@ -945,4 +963,4 @@ int64_t replay_capture_count(const Camera& camera)
     return replay != nullptr ? replay->capture_count() : -1;
 }
 
-}  // namespace ocellus
+} // namespace ocellus

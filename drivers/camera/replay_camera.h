@@ -44,14 +44,14 @@
 namespace ocellus {
 
 struct ReplayOptions {
-    std::string input;         // ASL folder, video file or image-pair folder
-    bool realtime = false;     // pace captures at their recorded timestamps
-    bool loop = false;         // start over at the end (timestamps keep increasing)
-    int64_t max_frames = 0;    // stop after this many captures (all loops together); 0 = no limit
-    bool skip_corrupt = true;  // see the corrupt input policy above
-    bool preload = false;      // decode everything at open
-    int buffers = 4;           // pool buffers per sensor
-    double rate_hz = 30.0;     // for inputs without timestamps (image pairs, videos without fps)
+    std::string input; // ASL folder, video file or image-pair folder
+    bool realtime = false; // pace captures at their recorded timestamps
+    bool loop = false; // start over at the end (timestamps keep increasing)
+    int64_t max_frames = 0; // stop after this many captures (all loops together); 0 = no limit
+    bool skip_corrupt = true; // see the corrupt input policy above
+    bool preload = false; // decode everything at open
+    int buffers = 4; // pool buffers per sensor
+    double rate_hz = 30.0; // for inputs without timestamps (image pairs, videos without fps)
 };
 
 enum class ReplayInput : uint8_t { Asl, Video, ImagePairs };
@@ -80,9 +80,9 @@ public:
     int64_t capture_count() const;
 
     // Pool introspection (tests and diagnostics).
-    int pool_size() const;                                  // buffers per sensor
-    int pool_free(int camera) const;                        // free buffers of sensor `camera`
-    const uint8_t* pool_buffer(int camera, int index) const;  // pixel memory of a buffer
+    int pool_size() const; // buffers per sensor
+    int pool_free(int camera) const; // free buffers of sensor `camera`
+    const uint8_t* pool_buffer(int camera, int index) const; // pixel memory of a buffer
 
 private:
     std::unique_ptr<Impl> impl_;
@@ -96,4 +96,4 @@ std::unique_ptr<Camera> open_replay_camera(const ReplayOptions& options, std::st
 // ReplayCamera::capture_count() of a replay camera, -1 for any other camera.
 int64_t replay_capture_count(const Camera& camera);
 
-}  // namespace ocellus
+} // namespace ocellus

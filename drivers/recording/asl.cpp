@@ -1,5 +1,7 @@
 #include "recording/asl.h"
 
+#include <system_error>
+
 #include <opencv2/core.hpp>
 
 #include <cerrno>
@@ -14,7 +16,7 @@ namespace ocellus::asl {
 
 namespace {
 
-constexpr int kLongestReportedField = 40;  // characters of a bad field quoted in a message
+constexpr int kLongestReportedField = 40; // characters of a bad field quoted in a message
 
 std::string_view trim(std::string_view s)
 {
@@ -74,8 +76,8 @@ bool parse_int64(std::string_view field, const char* what, int64_t* out, std::st
     const auto [end, ec] = std::from_chars(field.data(), field.data() + field.size(), v);
     if (field.empty() || ec != std::errc() || end != field.data() + field.size()) {
         if (why != nullptr) {
-            *why = std::string(ec == std::errc::result_out_of_range ? "out-of-range " : "non-numeric ") + what +
-                   " " + quote(field);
+            *why = std::string(ec == std::errc::result_out_of_range ? "out-of-range " : "non-numeric ") + what + " " +
+                quote(field);
         }
         return false;
     }
@@ -125,8 +127,8 @@ bool is_blank_or_comment(std::string_view line)
 // Runs `parse_line` over every line of `text`, calling `accept(row, line_no, why)` for each row that
 // parsed; `accept` returns false (with a reason) to reject a row on file-level grounds (ordering).
 template <typename Row, typename ParseLine, typename Accept>
-std::vector<Problem> for_each_row(std::string_view text, const std::string& file_name, ParsePolicy policy,
-                                  ParseLine parse_line, Accept accept)
+std::vector<Problem> for_each_row(
+    std::string_view text, const std::string& file_name, ParsePolicy policy, ParseLine parse_line, Accept accept)
 {
     std::vector<Problem> problems;
     int line_no = 0;
@@ -140,7 +142,7 @@ std::vector<Problem> for_each_row(std::string_view text, const std::string& file
         const std::string_view line = text.substr(pos, eol - pos);
         pos = eol + 1;
         ++line_no;
-        Row row{};
+        Row row {};
         why.clear();
         const LineKind kind = parse_line(line, &row, &why);
         if (kind == LineKind::Blank) {
@@ -149,7 +151,7 @@ std::vector<Problem> for_each_row(std::string_view text, const std::string& file
         if (kind == LineKind::Row && accept(row, line_no, &why)) {
             continue;
         }
-        problems.push_back(Problem{file_name, line_no, why});
+        problems.push_back(Problem {file_name, line_no, why});
         if (policy == ParsePolicy::StopAtFirst) {
             break;
         }
@@ -157,7 +159,7 @@ std::vector<Problem> for_each_row(std::string_view text, const std::string& file
     return problems;
 }
 
-}  // namespace
+} // namespace
 
 std::string Problem::to_string() const
 {
@@ -207,8 +209,8 @@ IndexFile parse_index(std::string_view text, const std::string& file_name, Parse
         text, file_name, policy, parse_index_line, [&file](IndexEntry& e, int line_no, std::string* why) {
             if (!file.entries.empty() && e.t_ns <= file.entries.back().t_ns) {
                 *why = (e.t_ns == file.entries.back().t_ns ? "duplicate timestamp " : "timestamp not increasing: ") +
-                       std::to_string(e.t_ns) + " after " + std::to_string(file.entries.back().t_ns) + " (line " +
-                       std::to_string(file.entries.back().line) + ")";
+                    std::to_string(e.t_ns) + " after " + std::to_string(file.entries.back().t_ns) + " (line " +
+                    std::to_string(file.entries.back().line) + ")";
                 return false;
             }
             e.line = line_no;
@@ -261,8 +263,8 @@ OdometryFile parse_odometry(std::string_view text, const std::string& file_name,
         text, file_name, policy, parse_odometry_line, [&file](const OdometrySample& s, int line_no, std::string* why) {
             if (!file.samples.empty() && s.t_ns <= file.samples.back().t_ns) {
                 *why = (s.t_ns == file.samples.back().t_ns ? "duplicate timestamp " : "timestamp not increasing: ") +
-                       std::to_string(s.t_ns) + " after " + std::to_string(file.samples.back().t_ns) + " (line " +
-                       std::to_string(file.lines.back()) + ")";
+                    std::to_string(s.t_ns) + " after " + std::to_string(file.samples.back().t_ns) + " (line " +
+                    std::to_string(file.lines.back()) + ")";
                 return false;
             }
             file.samples.push_back(s);
@@ -275,8 +277,8 @@ OdometryFile parse_odometry(std::string_view text, const std::string& file_name,
 std::string format_odometry_line(const OdometrySample& sample)
 {
     char buf[96];
-    std::snprintf(buf, sizeof buf, "%lld,%.9g,%.9g\n", static_cast<long long>(sample.t_ns), sample.v_mps,
-                  sample.omega_radps);
+    (void)std::snprintf(
+        buf, sizeof buf, "%lld,%.9g,%.9g\n", static_cast<long long>(sample.t_ns), sample.v_mps, sample.omega_radps);
     return buf;
 }
 
@@ -298,7 +300,7 @@ LineKind parse_gpio_line(std::string_view line, GpioEvent* out, std::string* why
         !parse_int64(fields[2], "value", &value, why)) {
         return LineKind::Bad;
     }
-    constexpr int64_t kMaxLineOffset = 1 << 16;  // far above any gpiochip
+    constexpr int64_t kMaxLineOffset = 1 << 16; // far above any gpiochip
     if (line_offset < 0 || line_offset > kMaxLineOffset) {
         if (why != nullptr) {
             *why = "line offset " + quote(fields[1]) + " out of range";
@@ -326,7 +328,7 @@ GpioFile parse_gpio(std::string_view text, const std::string& file_name, ParsePo
         text, file_name, policy, parse_gpio_line, [&file](const GpioEvent& e, int line_no, std::string* why) {
             if (!file.events.empty() && e.t_ns < file.events.back().t_ns) {
                 *why = "timestamp not increasing: " + std::to_string(e.t_ns) + " after " +
-                       std::to_string(file.events.back().t_ns) + " (line " + std::to_string(file.lines.back()) + ")";
+                    std::to_string(file.events.back().t_ns) + " (line " + std::to_string(file.lines.back()) + ")";
                 return false;
             }
             file.events.push_back(e);
@@ -345,7 +347,7 @@ std::string format_gpio_line(const GpioEvent& event)
 
 namespace {
 
-constexpr std::size_t kMaxSensorYamlBytes = 1 << 20;  // a sensor.yaml is a few hundred bytes
+constexpr std::size_t kMaxSensorYamlBytes = 1 << 20; // a sensor.yaml is a few hundred bytes
 
 bool read_numbers(const cv::FileNode& node, std::size_t count, double* out, const char* key, std::string* why)
 {
@@ -464,13 +466,14 @@ bool read_sensor(const cv::FileStorage& fs, SensorInfo* out, std::string* why)
         return false;
     }
     const cv::FileNode distortion = root["distortion_coefficients"];
-    if (!distortion.empty() && !read_numbers(distortion, 4, out->calibration.distortion, "distortion_coefficients", why)) {
+    if (!distortion.empty() &&
+        !read_numbers(distortion, 4, out->calibration.distortion, "distortion_coefficients", why)) {
         return false;
     }
     return true;
 }
 
-}  // namespace
+} // namespace
 
 bool parse_sensor_yaml(std::string_view text, const std::string& file_name, SensorInfo* out, std::string* why)
 {
@@ -527,7 +530,7 @@ std::string format_sensor_yaml(const SensorInfo& info)
     s.precision(17);
     const auto num = [](double v) {
         char buf[40];
-        std::snprintf(buf, sizeof buf, "%.12g", v);
+        (void)std::snprintf(buf, sizeof buf, "%.12g", v);
         std::string t = buf;
         // Keep floats recognisable as floats for YAML readers that type by syntax.
         if (t.find_first_of(".eEn") == std::string::npos) {
@@ -583,7 +586,7 @@ bool read_text_file(const std::string& path, std::string* text, std::string* why
     std::FILE* f = std::fopen(path.c_str(), "rb");
     if (f == nullptr) {
         if (why != nullptr) {
-            *why = path + ": " + std::strerror(errno);
+            *why = path + ": " + std::generic_category().message(errno);
         }
         return false;
     }
@@ -594,7 +597,7 @@ bool read_text_file(const std::string& path, std::string* text, std::string* why
         text->append(buf, n);
     }
     const bool failed = std::ferror(f) != 0;
-    std::fclose(f);
+    (void)std::fclose(f);
     if (failed) {
         if (why != nullptr) {
             *why = path + ": read error";
@@ -604,4 +607,4 @@ bool read_text_file(const std::string& path, std::string* text, std::string* why
     return true;
 }
 
-}  // namespace ocellus::asl
+} // namespace ocellus::asl

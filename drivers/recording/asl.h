@@ -31,11 +31,11 @@ inline constexpr std::string_view kGpioHeader = "#t_ns,line,value";
 
 // One thing wrong with one line of one file.
 struct Problem {
-    std::string file;  // as given to the parser, e.g. "cam0/data.csv"
-    int line = 0;      // 1-based
+    std::string file; // as given to the parser, e.g. "cam0/data.csv"
+    int line = 0; // 1-based
     std::string message;
 
-    std::string to_string() const;  // "cam0/data.csv:12: timestamp not increasing"
+    std::string to_string() const; // "cam0/data.csv:12: timestamp not increasing"
 };
 
 // What a whole-file parser does on a bad line: skip it and go on (every problem is listed), or stop
@@ -43,22 +43,22 @@ struct Problem {
 enum class ParsePolicy : uint8_t { SkipBad, StopAtFirst };
 
 enum class LineKind : uint8_t {
-    Row,    // a data row, parsed into the output
-    Blank,  // empty, whitespace or a '#' comment/header: nothing to do
-    Bad,    // malformed; the reason is in *why
+    Row, // a data row, parsed into the output
+    Blank, // empty, whitespace or a '#' comment/header: nothing to do
+    Bad, // malformed; the reason is in *why
 };
 
 // ---- cam<N>/data.csv ---------------------------------------------------------------------------------
 
 struct IndexEntry {
     int64_t t_ns = 0;
-    std::string filename;  // relative to cam<N>/data/, never contains '/'
-    int line = 0;          // 1-based line in the index file
+    std::string filename; // relative to cam<N>/data/, never contains '/'
+    int line = 0; // 1-based line in the index file
 };
 
 struct IndexFile {
-    std::vector<IndexEntry> entries;  // strictly increasing t_ns
-    std::vector<Problem> problems;    // in line order
+    std::vector<IndexEntry> entries; // strictly increasing t_ns
+    std::vector<Problem> problems; // in line order
 };
 
 // One line without its end-of-line (a trailing '\r' is tolerated).
@@ -66,23 +66,22 @@ LineKind parse_index_line(std::string_view line, IndexEntry* out, std::string* w
 
 // Timestamps must be strictly increasing: a line whose timestamp equals the previous good one is a
 // "duplicate", one that is smaller "not increasing"; both are problems and are not returned.
-IndexFile parse_index(std::string_view text, const std::string& file_name,
-                      ParsePolicy policy = ParsePolicy::SkipBad);
+IndexFile parse_index(std::string_view text, const std::string& file_name, ParsePolicy policy = ParsePolicy::SkipBad);
 
-std::string format_index_line(int64_t t_ns, std::string_view filename);  // with '\n'
+std::string format_index_line(int64_t t_ns, std::string_view filename); // with '\n'
 
 // ---- odometry.csv --------------------------------------------------------------------------------------
 
 struct OdometryFile {
-    std::vector<OdometrySample> samples;  // strictly increasing t_ns
-    std::vector<int> lines;               // 1-based line of each sample
+    std::vector<OdometrySample> samples; // strictly increasing t_ns
+    std::vector<int> lines; // 1-based line of each sample
     std::vector<Problem> problems;
 };
 
 LineKind parse_odometry_line(std::string_view line, OdometrySample* out, std::string* why);
-OdometryFile parse_odometry(std::string_view text, const std::string& file_name,
-                            ParsePolicy policy = ParsePolicy::SkipBad);
-std::string format_odometry_line(const OdometrySample& sample);  // with '\n'
+OdometryFile parse_odometry(
+    std::string_view text, const std::string& file_name, ParsePolicy policy = ParsePolicy::SkipBad);
+std::string format_odometry_line(const OdometrySample& sample); // with '\n'
 
 // ---- gpio.csv ------------------------------------------------------------------------------------------
 
@@ -94,31 +93,29 @@ struct GpioEvent {
 };
 
 struct GpioFile {
-    std::vector<GpioEvent> events;  // non-decreasing t_ns (several lines may change at one instant)
-    std::vector<int> lines;         // 1-based line of each event
+    std::vector<GpioEvent> events; // non-decreasing t_ns (several lines may change at one instant)
+    std::vector<int> lines; // 1-based line of each event
     std::vector<Problem> problems;
 };
 
 LineKind parse_gpio_line(std::string_view line, GpioEvent* out, std::string* why);
-GpioFile parse_gpio(std::string_view text, const std::string& file_name,
-                    ParsePolicy policy = ParsePolicy::SkipBad);
-std::string format_gpio_line(const GpioEvent& event);  // with '\n'
+GpioFile parse_gpio(std::string_view text, const std::string& file_name, ParsePolicy policy = ParsePolicy::SkipBad);
+std::string format_gpio_line(const GpioEvent& event); // with '\n'
 
 // ---- cam<N>/sensor.yaml --------------------------------------------------------------------------------
 
 struct SensorInfo {
-    std::string comment;  // free text, e.g. "VI-Sensor cam0 (MT9M034)"
-    CameraCalibration calibration;  // known = intrinsics present
-    int width = 0;                  // pixels, 0 when absent
+    std::string comment; // free text, e.g. "VI-Sensor cam0 (MT9M034)"
+    CameraCalibration calibration; // known = intrinsics present
+    int width = 0; // pixels, 0 when absent
     int height = 0;
-    double rate_hz = 0.0;  // 0 when absent
+    double rate_hz = 0.0; // 0 when absent
 };
 
 // Reads an EuRoC sensor.yaml (with or without a %YAML header). Returns false with the reason (naming
 // file_name and, where OpenCV reports it, the line) when the text is not YAML, sensor_type is not
 // "camera", or a present key has the wrong shape. Missing optional keys keep their defaults.
-bool parse_sensor_yaml(std::string_view text, const std::string& file_name, SensorInfo* out,
-                       std::string* why);
+bool parse_sensor_yaml(std::string_view text, const std::string& file_name, SensorInfo* out, std::string* why);
 
 // Writes the EuRoC layout (no %YAML header, so Kalibr's and OpenVINS' readers take it as is).
 std::string format_sensor_yaml(const SensorInfo& info);
@@ -131,4 +128,4 @@ std::string image_name(int64_t t_ns);
 // Reads a whole file; false with the reason (path and strerror) when it cannot.
 bool read_text_file(const std::string& path, std::string* text, std::string* why);
 
-}  // namespace ocellus::asl
+} // namespace ocellus::asl

@@ -1,14 +1,13 @@
 #include "recording/writer.h"
 
+#include <sys/stat.h>
+#include <system_error>
+
 #include <opencv2/imgcodecs.hpp>
 
 #include <cerrno>
-#include <cstring>
-#include <filesystem>
-#include <system_error>
-
 #include <fcntl.h>
-#include <sys/stat.h>
+#include <filesystem>
 #include <unistd.h>
 
 namespace ocellus {
@@ -18,11 +17,11 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr mode_t kFileMode = 0644;
-constexpr int kPngCompression = 3;  // OpenCV's default: fast enough for 30 Hz VGA on a Cortex-A
+constexpr int kPngCompression = 3; // OpenCV's default: fast enough for 30 Hz VGA on a Cortex-A
 
 std::string errno_text(int err)
 {
-    return std::strerror(err);
+    return std::generic_category().message(err); // thread-safe, unlike strerror()
 }
 
 // Writes all of `data`, retrying on EINTR and short writes. Returns 0 or -errno.
@@ -57,10 +56,10 @@ void close_fd(int& fd)
     }
 }
 
-}  // namespace
+} // namespace
 
-std::unique_ptr<RecordingWriter> RecordingWriter::create(const std::string& dir, const CameraInfo& info, bool fsync,
-                                                         std::string* why)
+std::unique_ptr<RecordingWriter> RecordingWriter::create(
+    const std::string& dir, const CameraInfo& info, bool fsync, std::string* why)
 {
     std::string local_why;
     std::string& reason = why != nullptr ? *why : local_why;
@@ -227,14 +226,15 @@ int RecordingWriter::write_image(int camera, const ImageView& view, int64_t t_ns
 int RecordingWriter::write(const Capture& capture)
 {
     if (capture.cameras < info_.cameras) {
-        return fail(-EINVAL, dir_ + ": capture has " + std::to_string(capture.cameras) + " frames, the recording " +
-                                 std::to_string(info_.cameras));
+        return fail(-EINVAL,
+            dir_ + ": capture has " + std::to_string(capture.cameras) + " frames, the recording " +
+                std::to_string(info_.cameras));
     }
     const int64_t t_ns = capture.t_ns;
     if (t_ns < 0 || t_ns <= last_t_ns_) {
         ++counters_.out_of_order;
-        return fail(-EINVAL, dir_ + ": capture timestamp " + std::to_string(t_ns) + " is not after " +
-                                 std::to_string(last_t_ns_));
+        return fail(-EINVAL,
+            dir_ + ": capture timestamp " + std::to_string(t_ns) + " is not after " + std::to_string(last_t_ns_));
     }
     for (int c = 0; c < info_.cameras; ++c) {
         if (!capture.frames[static_cast<std::size_t>(c)]) {
@@ -307,4 +307,4 @@ int RecordingWriter::write_gpio(const asl::GpioEvent& event)
     return rc;
 }
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -23,13 +23,13 @@
 namespace ocellus {
 
 struct RecordingCounters {
-    uint64_t captures = 0;        // captures written (all cameras)
-    uint64_t images = 0;          // image files written
-    uint64_t bytes = 0;           // bytes of image files written
-    uint64_t odometry = 0;        // odometry rows
-    uint64_t gpio = 0;            // gpio rows
-    uint64_t errors = 0;          // failed writes (nothing was added to any index)
-    uint64_t out_of_order = 0;    // captures refused because their t_ns was not increasing
+    uint64_t captures = 0; // captures written (all cameras)
+    uint64_t images = 0; // image files written
+    uint64_t bytes = 0; // bytes of image files written
+    uint64_t odometry = 0; // odometry rows
+    uint64_t gpio = 0; // gpio rows
+    uint64_t errors = 0; // failed writes (nothing was added to any index)
+    uint64_t out_of_order = 0; // captures refused because their t_ns was not increasing
 };
 
 class RecordingWriter {
@@ -37,8 +37,8 @@ public:
     // Creates `dir` (and its parents), cam0/ (and cam1/ for info.cameras == 2) with data/, data.csv
     // and a sensor.yaml from info.calibration, info.width/height and info.rate_hz. Returns nullptr
     // with the reason in *why when `dir` exists and is not empty, or on any I/O failure.
-    static std::unique_ptr<RecordingWriter> create(const std::string& dir, const CameraInfo& info, bool fsync,
-                                                   std::string* why);
+    static std::unique_ptr<RecordingWriter> create(
+        const std::string& dir, const CameraInfo& info, bool fsync, std::string* why);
     ~RecordingWriter();
     RecordingWriter(const RecordingWriter&) = delete;
     RecordingWriter& operator=(const RecordingWriter&) = delete;
@@ -73,10 +73,10 @@ private:
     int64_t last_t_ns_ = INT64_MIN;
     int64_t last_odometry_t_ns_ = INT64_MIN;
     int64_t last_gpio_t_ns_ = INT64_MIN;
-    std::vector<unsigned char> encoded_;  // re-used PNG buffer
-    cv::Mat converted_;                   // re-used conversion buffer for YUYV/NV12 frames
+    std::vector<unsigned char> encoded_; // re-used PNG buffer
+    cv::Mat converted_; // re-used conversion buffer for YUYV/NV12 frames
     RecordingCounters counters_;
     std::string last_error_;
 };
 
-}  // namespace ocellus
+} // namespace ocellus

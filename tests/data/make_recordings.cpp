@@ -19,7 +19,7 @@ constexpr int64_t kStartNs = 1700000000000000000;
 constexpr double kNsPerSecond = 1e9;
 constexpr uint64_t kOdometrySeed = 20240601;
 
-constexpr int kMonoFrames = 20;  // ~185 KB each: tests/data stays well below 8 MB
+constexpr int kMonoFrames = 20; // ~185 KB each: tests/data stays well below 8 MB
 constexpr int kMonoWidth = 640;
 constexpr int kMonoHeight = 480;
 constexpr double kMonoRateHz = 30.0;
@@ -113,8 +113,7 @@ bool make_default(const std::string& data, const std::string& dir, std::string* 
     for (int i = 0; i < kMonoFrames; ++i) {
         const int64_t t_ns = frame_t_ns(i, kMonoRateHz);
         const cv::Matx33d H = mono_homography(i, source.size());
-        cv::warpPerspective(source, frame, H, cv::Size(kMonoWidth, kMonoHeight), cv::INTER_LINEAR,
-                            cv::BORDER_REFLECT);
+        cv::warpPerspective(source, frame, H, cv::Size(kMonoWidth, kMonoHeight), cv::INTER_LINEAR, cv::BORDER_REFLECT);
         Capture capture;
         capture.frames[0] = frame_of(pool, frame, static_cast<uint64_t>(i), t_ns);
         capture.cameras = 1;
@@ -127,7 +126,7 @@ bool make_default(const std::string& data, const std::string& dir, std::string* 
         homographies += std::to_string(t_ns);
         for (int k = 0; k < 9; ++k) {
             char buf[32];
-            std::snprintf(buf, sizeof buf, ",%.9g", H.val[k] / H.val[8]);
+            (void)std::snprintf(buf, sizeof buf, ",%.9g", H.val[k] / H.val[8]);
             homographies += buf;
         }
         homographies += '\n';
@@ -153,9 +152,12 @@ bool make_default(const std::string& data, const std::string& dir, std::string* 
     }
     // A trigger input on line 17 toggling every 5 frames, a button on line 22 pressed once.
     const asl::GpioEvent edges[] = {
-        {frame_t_ns(0, kMonoRateHz), 17, 1},  {frame_t_ns(5, kMonoRateHz), 17, 0},
-        {frame_t_ns(10, kMonoRateHz), 17, 1}, {frame_t_ns(10, kMonoRateHz), 22, 1},
-        {frame_t_ns(13, kMonoRateHz), 22, 0}, {frame_t_ns(15, kMonoRateHz), 17, 0},
+        {frame_t_ns(0, kMonoRateHz), 17, 1},
+        {frame_t_ns(5, kMonoRateHz), 17, 0},
+        {frame_t_ns(10, kMonoRateHz), 17, 1},
+        {frame_t_ns(10, kMonoRateHz), 22, 1},
+        {frame_t_ns(13, kMonoRateHz), 22, 0},
+        {frame_t_ns(15, kMonoRateHz), 17, 0},
     };
     for (const asl::GpioEvent& e : edges) {
         if (writer->write_gpio(e) != 0) {
@@ -201,7 +203,7 @@ bool make_stereo(const std::string& data, const std::string& dir, std::string* w
         k.cx = 159.5;
         k.cy = 119.5;
     }
-    info.calibration[1].T_BS[3] = kStereoBaselineM;  // right camera 10 cm along body x
+    info.calibration[1].T_BS[3] = kStereoBaselineM; // right camera 10 cm along body x
     auto writer = RecordingWriter::create(dir, info, false, why);
     if (!writer) {
         return false;
@@ -227,7 +229,7 @@ bool make_stereo(const std::string& data, const std::string& dir, std::string* w
         }
     }
     constexpr int kOdometryRows = 10;
-    constexpr int64_t kOdometryPeriodNs = 100'000'000;  // 10 Hz over the 1 s of the recording
+    constexpr int64_t kOdometryPeriodNs = 100'000'000; // 10 Hz over the 1 s of the recording
     for (int k = 0; k < kOdometryRows; ++k) {
         OdometrySample s;
         s.t_ns = kStartNs + static_cast<int64_t>(k) * kOdometryPeriodNs;
@@ -241,11 +243,11 @@ bool make_stereo(const std::string& data, const std::string& dir, std::string* w
     return true;
 }
 
-}  // namespace
+} // namespace
 
 bool make_recordings(const std::string& opencv_data, const std::string& out, std::string* why)
 {
     return make_default(opencv_data, out + "/default", why) && make_stereo(opencv_data, out + "/stereo", why);
 }
 
-}  // namespace ocellus::testdata
+} // namespace ocellus::testdata

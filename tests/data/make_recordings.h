@@ -18,4 +18,4 @@ inline constexpr const char* kOpenCvDocData = "/usr/share/doc/opencv-doc/example
 // Writes <out>/default and <out>/stereo (neither may exist yet). false with the reason on failure.
 bool make_recordings(const std::string& opencv_data, const std::string& out, std::string* why);
 
-}  // namespace ocellus::testdata
+} // namespace ocellus::testdata

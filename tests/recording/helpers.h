@@ -97,4 +97,4 @@ inline void require_opencv_doc()
     }
 }
 
-}  // namespace ocellus::test
+} // namespace ocellus::test

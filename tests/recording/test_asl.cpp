@@ -18,15 +18,15 @@ TEST_CASE("parse_index_line")
         LineKind kind;
         int64_t t_ns;
         const char* filename;
-        const char* why;  // substring of the reason
+        const char* why; // substring of the reason
     };
     const Case cases[] = {
         {"plain", "1403636579763555584,1403636579763555584.png", LineKind::Row, 1403636579763555584,
-         "1403636579763555584.png", ""},
+            "1403636579763555584.png", ""},
         {"CRLF", "1403636579763555584,1403636579763555584.png\r", LineKind::Row, 1403636579763555584,
-         "1403636579763555584.png", ""},
+            "1403636579763555584.png", ""},
         {"space after comma", "1403636579763555584, 1403636579763555584.png", LineKind::Row, 1403636579763555584,
-         "1403636579763555584.png", ""},
+            "1403636579763555584.png", ""},
         {"tabs and spaces", "  17 ,\t17.png  \r", LineKind::Row, 17, "17.png", ""},
         {"header", "#timestamp [ns],filename", LineKind::Blank, 0, "", ""},
         {"empty", "", LineKind::Blank, 0, "", ""},
@@ -63,7 +63,7 @@ TEST_CASE("parse_index over whole files")
         const char* name;
         std::string text;
         std::vector<int64_t> t_ns;
-        std::vector<std::string> problems;  // expected Problem::to_string() prefixes
+        std::vector<std::string> problems; // expected Problem::to_string() prefixes
     };
     const Case cases[] = {
         {"EuRoC header and CRLF", "#timestamp [ns],filename\r\n10,10.png\r\n20, 20.png\r\n", {10, 20}, {}},
@@ -71,13 +71,11 @@ TEST_CASE("parse_index over whole files")
         {"blank lines", "\n10,10.png\n\n20,20.png\n\n", {10, 20}, {}},
         {"bad line", "#h\n10,10.png\ngarbage\n20,20.png\n", {10, 20}, {"cam0/data.csv:3: expected 2"}},
         {"non-numeric", "#h\n10,10.png\nx1,x1.png\n", {10}, {"cam0/data.csv:3: non-numeric timestamp"}},
-        {"backwards", "#h\n10,10.png\n30,30.png\n20,20.png\n40,40.png\n",
-         {10, 30, 40},
-         {"cam0/data.csv:4: timestamp not increasing: 20 after 30 (line 3)"}},
-        {"duplicate", "#h\n10,10.png\n10,10.png\n20,20.png\n", {10, 20},
-         {"cam0/data.csv:3: duplicate timestamp 10"}},
+        {"backwards", "#h\n10,10.png\n30,30.png\n20,20.png\n40,40.png\n", {10, 30, 40},
+            {"cam0/data.csv:4: timestamp not increasing: 20 after 30 (line 3)"}},
+        {"duplicate", "#h\n10,10.png\n10,10.png\n20,20.png\n", {10, 20}, {"cam0/data.csv:3: duplicate timestamp 10"}},
         {"several problems", "#h\nx\n10,10.png\n5,5.png\n10,a.png\n", {10},
-         {"cam0/data.csv:2:", "cam0/data.csv:4:", "cam0/data.csv:5: duplicate"}},
+            {"cam0/data.csv:2:", "cam0/data.csv:4:", "cam0/data.csv:5: duplicate"}},
         {"truncated last line", "#h\n10,10.png\n20,", {10}, {"cam0/data.csv:3: empty filename"}},
     };
     for (const Case& c : cases) {
@@ -113,7 +111,7 @@ TEST_CASE("parse_index over whole files")
     SUBCASE("format round trip")
     {
         const std::string text = std::string(kIndexHeader) + "\n" + format_index_line(5, image_name(5)) +
-                                 format_index_line(1700000000000000000, image_name(1700000000000000000));
+            format_index_line(1700000000000000000, image_name(1700000000000000000));
         const IndexFile f = parse_index(text, "i.csv");
         CHECK(f.problems.empty());
         REQUIRE(f.entries.size() == 2);
@@ -130,7 +128,8 @@ TEST_CASE("parse_odometry")
         std::vector<std::string> problems;
     };
     const Case cases[] = {
-        {"good", "#timestamp [ns],v [m/s],omega [rad/s]\n1,0.5,-0.1\n2, 1e-3 , 2\r\n", {{1, 0.5, -0.1}, {2, 1e-3, 2}}, {}},
+        {"good", "#timestamp [ns],v [m/s],omega [rad/s]\n1,0.5,-0.1\n2, 1e-3 , 2\r\n", {{1, 0.5, -0.1}, {2, 1e-3, 2}},
+            {}},
         {"bad number", "#h\n1,0.5,x\n2,0.1,0.2\n", {{2, 0.1, 0.2}}, {"odometry.csv:2: non-numeric yaw rate 'x'"}},
         {"nan", "#h\n1,nan,0\n", {}, {"odometry.csv:2: non-numeric speed"}},
         {"inf", "#h\n1,0,inf\n", {}, {"odometry.csv:2: non-numeric yaw rate"}},
@@ -159,7 +158,7 @@ TEST_CASE("parse_odometry")
     }
     SUBCASE("format round trip")
     {
-        const OdometrySample s{1700000000000000000, 0.123456789, -1.5};
+        const OdometrySample s {1700000000000000000, 0.123456789, -1.5};
         const OdometryFile f = parse_odometry(std::string(kOdometryHeader) + "\n" + format_odometry_line(s), "o");
         REQUIRE(f.samples.size() == 1);
         CHECK(f.samples[0].t_ns == s.t_ns);
@@ -177,7 +176,8 @@ TEST_CASE("parse_gpio")
         std::vector<std::string> problems;
     };
     const Case cases[] = {
-        {"good with # header", "#t_ns,line,value\n10,17,1\n10,22,0\n20,17,0\n", {{10, 17, 1}, {10, 22, 0}, {20, 17, 0}}, {}},
+        {"good with # header", "#t_ns,line,value\n10,17,1\n10,22,0\n20,17,0\n", {{10, 17, 1}, {10, 22, 0}, {20, 17, 0}},
+            {}},
         {"plain header", "t_ns,line,value\r\n10,17,1\r\n", {{10, 17, 1}}, {}},
         {"value not 0/1", "#h\n10,17,2\n", {}, {"gpio.csv:2: value '2' is not 0 or 1"}},
         {"negative line", "#h\n10,-1,1\n", {}, {"gpio.csv:2: line offset '-1' out of range"}},
@@ -204,7 +204,7 @@ TEST_CASE("parse_gpio")
     }
     SUBCASE("format round trip")
     {
-        const GpioEvent e{1700000000000000000, 17, 1};
+        const GpioEvent e {1700000000000000000, 17, 1};
         const GpioFile f = parse_gpio(std::string(kGpioHeader) + "\n" + format_gpio_line(e), "g");
         REQUIRE(f.events.size() == 1);
         CHECK(f.events[0].t_ns == e.t_ns);

@@ -4,10 +4,9 @@
 #include "helpers.h"
 #include "make_recordings.h"
 
+#include <doctest/doctest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
-
-#include <doctest/doctest.h>
 
 #include <set>
 
@@ -26,7 +25,7 @@ std::set<std::string> files_under(const std::string& root)
     return files;
 }
 
-}  // namespace
+} // namespace
 
 TEST_CASE("bundled recordings match the generator")
 {

@@ -4,16 +4,15 @@
 #include "recording/asl.h"
 #include "recording/writer.h"
 
-#include <opencv2/imgcodecs.hpp>
+#include <sys/wait.h>
 
 #include <doctest/doctest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include <chrono>
 #include <random>
-#include <thread>
-
 #include <signal.h>
-#include <sys/wait.h>
+#include <thread>
 #include <unistd.h>
 
 using namespace ocellus;
@@ -79,7 +78,7 @@ CameraInfo info_for(int cameras, int width, int height, int type)
     return info;
 }
 
-}  // namespace
+} // namespace
 
 TEST_CASE("write then replay gives identical pixels")
 {
@@ -142,8 +141,8 @@ TEST_CASE("write then replay gives identical pixels")
                 CHECK(got.t_ns == kT0 + i * kPeriodNs);
                 for (int k = 0; k < c.cameras; ++k) {
                     const cv::Mat m = got.frames[static_cast<std::size_t>(k)].view().mat();
-                    CHECK(cv::norm(written[static_cast<std::size_t>(i)][static_cast<std::size_t>(k)], m,
-                                   cv::NORM_INF) == 0);
+                    CHECK(cv::norm(
+                              written[static_cast<std::size_t>(i)][static_cast<std::size_t>(k)], m, cv::NORM_INF) == 0);
                 }
             }
             CHECK(cam->next(got, kNoWait) == -ENODATA);
@@ -157,12 +156,12 @@ TEST_CASE("odometry and gpio rows")
     std::string why;
     auto w = RecordingWriter::create(tmp / "rec", info_for(1, 8, 8, CV_8UC1), false, &why);
     REQUIRE(w != nullptr);
-    CHECK_FALSE(fs::exists(tmp / "rec/odometry.csv"));  // created on first use
+    CHECK_FALSE(fs::exists(tmp / "rec/odometry.csv")); // created on first use
     REQUIRE(w->write_odometry({10, 0.5, -0.25}) == 0);
     REQUIRE(w->write_odometry({20, 0.75, 0.125}) == 0);
     CHECK(w->write_odometry({20, 1.0, 0.0}) == -EINVAL);
     REQUIRE(w->write_gpio({10, 17, 1}) == 0);
-    REQUIRE(w->write_gpio({10, 22, 0}) == 0);  // same instant, other line
+    REQUIRE(w->write_gpio({10, 22, 0}) == 0); // same instant, other line
     CHECK(w->write_gpio({9, 17, 0}) == -EINVAL);
     CHECK(w->counters().odometry == 2);
     CHECK(w->counters().gpio == 2);
@@ -214,7 +213,7 @@ TEST_CASE("the writer refuses what would damage a recording")
         CHECK(w->write(capture_of(pool, {img, img}, 1, 100)) == -EINVAL);
         CHECK(w->write(capture_of(pool, {img, img}, 1, 50)) == -EINVAL);
         CHECK(w->counters().out_of_order == 2);
-        CHECK(w->write(capture_of(pool, {img}, 1, 200)) == -EINVAL);  // stereo recording, one frame
+        CHECK(w->write(capture_of(pool, {img}, 1, 200)) == -EINVAL); // stereo recording, one frame
         CHECK(w->counters().captures == 1);
         const asl::IndexFile idx = asl::parse_index(read_file(tmp / "rec/cam1/data.csv"), "cam1/data.csv");
         CHECK(idx.problems.empty());
@@ -269,7 +268,7 @@ TEST_CASE("kill -9 at any moment leaves only complete frames in the index")
 
         INFO("round " << round << ", killed after " << delay << " ms, fsync " << fsync);
         if (!fs::exists(dir + "/cam0/data.csv")) {
-            continue;  // killed before the recording existed
+            continue; // killed before the recording existed
         }
         const std::string index_path = dir + "/cam0/data.csv";
         const asl::IndexFile idx = asl::parse_index(read_file(index_path), index_path);
@@ -288,8 +287,8 @@ TEST_CASE("kill -9 at any moment leaves only complete frames in the index")
             CHECK(m.at<uint8_t>(0, 0) == 255 - i % 256);
         }
         total += idx.entries.size();
-        MESSAGE("round " << round << ": killed after " << delay << " ms with " << idx.entries.size()
-                         << " frames indexed");
+        MESSAGE(
+            "round " << round << ": killed after " << delay << " ms with " << idx.entries.size() << " frames indexed");
 
         // The replay camera agrees, strictly: every indexed frame replays, *.tmp is ignored.
         if (!idx.entries.empty()) {

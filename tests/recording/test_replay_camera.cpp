@@ -4,9 +4,8 @@
 #include "helpers.h"
 #include "recording/asl.h"
 
-#include <opencv2/imgcodecs.hpp>
-
 #include <doctest/doctest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include <chrono>
 #include <set>
@@ -18,7 +17,7 @@ namespace {
 
 constexpr int kDefaultFrames = 20;
 constexpr int kStereoPairs = 20;
-constexpr int kNoWait = 1000;  // ms; replays that do not pace never wait this long
+constexpr int kNoWait = 1000; // ms; replays that do not pace never wait this long
 
 std::unique_ptr<ReplayCamera> open(const ReplayOptions& options)
 {
@@ -52,7 +51,7 @@ bool in_pool(const ReplayCamera& cam, int camera, const uint8_t* data)
 struct Run {
     std::vector<int64_t> t_ns;
     std::vector<uint64_t> sequence;
-    int rc = 0;  // the return code that ended the run
+    int rc = 0; // the return code that ended the run
 };
 
 // Pulls captures until next() fails; checks each capture on the way.
@@ -90,7 +89,7 @@ std::vector<asl::IndexEntry> index_of(const std::string& recording, int camera =
     return f.entries;
 }
 
-}  // namespace
+} // namespace
 
 TEST_CASE("bundled mono recording")
 {
@@ -123,8 +122,8 @@ TEST_CASE("bundled mono recording")
             CHECK(c.sequence == static_cast<uint64_t>(i));
             CHECK(c.frames[0].sequence() == static_cast<uint64_t>(i));
             CHECK(c.frames[0].view().format == PixelFormat::Grey8);
-            const cv::Mat expected = cv::imread(input + "/cam0/data/" + entries[static_cast<std::size_t>(i)].filename,
-                                                cv::IMREAD_UNCHANGED);
+            const cv::Mat expected =
+                cv::imread(input + "/cam0/data/" + entries[static_cast<std::size_t>(i)].filename, cv::IMREAD_UNCHANGED);
             CHECK(cv::norm(expected, c.frames[0].view().mat(), cv::NORM_INF) == 0);
         }
         CHECK(cam->next(c, kNoWait) == -ENODATA);
@@ -162,7 +161,7 @@ TEST_CASE("bundled mono recording")
         CHECK(cam->pool_free(0) == 1);
         REQUIRE(cam->next(c, kNoWait) == 0);
         CHECK(c.frames[0].view().data == released);
-        CHECK(c.sequence == 4);  // the frame that timed out was not dropped
+        CHECK(c.sequence == 4); // the frame that timed out was not dropped
         CHECK(cam->counters().drops == 0);
         c.reset();
         for (Capture& h : held) {
@@ -217,7 +216,7 @@ TEST_CASE("stereo pairs by equal timestamps; unpaired frames are drops")
     TempDir tmp;
     const std::string rec = copy_recording("stereo", tmp);
     auto lines = lines_of(read_file(rec + "/cam1/data.csv"));
-    lines.erase(lines.begin() + 6);  // entry 5 (line 7) has no right image now
+    lines.erase(lines.begin() + 6); // entry 5 (line 7) has no right image now
     write_file(rec + "/cam1/data.csv", join_lines(lines));
     auto cam = open(options_for(rec));
     CHECK(cam->capture_count() == kStereoPairs - 1);
@@ -226,57 +225,57 @@ TEST_CASE("stereo pairs by equal timestamps; unpaired frames are drops")
     CHECK(cam->counters().drops == 1);
     CHECK(cam->counters().skipped == 0);
     CHECK(run.sequence[4] == 4);
-    CHECK(run.sequence[5] == 6);  // the gap of the drop
+    CHECK(run.sequence[5] == 6); // the gap of the drop
 }
 
 TEST_CASE("corrupt recordings under both policies")
 {
     struct Case {
         const char* name;
-        int entry;              // 0-based entry of cam0 made corrupt (its line is entry + 2)
-        const char* where;      // expected in last_error()
+        int entry; // 0-based entry of cam0 made corrupt (its line is entry + 2)
+        const char* where; // expected in last_error()
         void (*corrupt)(const std::string& rec, const std::string& image, int line);
     };
     const Case cases[] = {
         {"missing image", 3, "cam0/data.csv:5",
-         [](const std::string&, const std::string& image, int) { fs::remove(image); }},
+            [](const std::string&, const std::string& image, int) { fs::remove(image); }},
         {"truncated image", 6, "cam0/data.csv:8",
-         [](const std::string&, const std::string& image, int) {
-             fs::resize_file(image, fs::file_size(image) / 2);
-         }},
+            [](const std::string&, const std::string& image, int) {
+                fs::resize_file(image, fs::file_size(image) / 2);
+            }},
         {"empty image", 7, "cam0/data.csv:9",
-         [](const std::string&, const std::string& image, int) { fs::resize_file(image, 0); }},
+            [](const std::string&, const std::string& image, int) { fs::resize_file(image, 0); }},
         {"not an image", 8, "cam0/data.csv:10",
-         [](const std::string&, const std::string& image, int) { write_file(image, "this is not a PNG"); }},
+            [](const std::string&, const std::string& image, int) { write_file(image, "this is not a PNG"); }},
         {"bad CSV line", 9, "cam0/data.csv:11",
-         [](const std::string& rec, const std::string&, int line) {
-             auto lines = lines_of(read_file(rec + "/cam0/data.csv"));
-             lines[static_cast<std::size_t>(line - 1)] = "garbage without a comma";
-             write_file(rec + "/cam0/data.csv", join_lines(lines));
-         }},
+            [](const std::string& rec, const std::string&, int line) {
+                auto lines = lines_of(read_file(rec + "/cam0/data.csv"));
+                lines[static_cast<std::size_t>(line - 1)] = "garbage without a comma";
+                write_file(rec + "/cam0/data.csv", join_lines(lines));
+            }},
         {"non-numeric timestamp", 10, "cam0/data.csv:12",
-         [](const std::string& rec, const std::string&, int line) {
-             auto lines = lines_of(read_file(rec + "/cam0/data.csv"));
-             lines[static_cast<std::size_t>(line - 1)][0] = 'x';
-             write_file(rec + "/cam0/data.csv", join_lines(lines));
-         }},
+            [](const std::string& rec, const std::string&, int line) {
+                auto lines = lines_of(read_file(rec + "/cam0/data.csv"));
+                lines[static_cast<std::size_t>(line - 1)][0] = 'x';
+                write_file(rec + "/cam0/data.csv", join_lines(lines));
+            }},
         {"timestamp going backwards", 11, "cam0/data.csv:13",
-         [](const std::string& rec, const std::string&, int line) {
-             auto lines = lines_of(read_file(rec + "/cam0/data.csv"));
-             // Point line 13 at the image of line 3: an existing file, an earlier timestamp.
-             lines[static_cast<std::size_t>(line - 1)] = lines[2];
-             write_file(rec + "/cam0/data.csv", join_lines(lines));
-         }},
+            [](const std::string& rec, const std::string&, int line) {
+                auto lines = lines_of(read_file(rec + "/cam0/data.csv"));
+                // Point line 13 at the image of line 3: an existing file, an earlier timestamp.
+                lines[static_cast<std::size_t>(line - 1)] = lines[2];
+                write_file(rec + "/cam0/data.csv", join_lines(lines));
+            }},
         {"duplicate timestamp", 12, "cam0/data.csv:14",
-         [](const std::string& rec, const std::string&, int line) {
-             auto lines = lines_of(read_file(rec + "/cam0/data.csv"));
-             lines[static_cast<std::size_t>(line - 1)] = lines[static_cast<std::size_t>(line - 2)];
-             write_file(rec + "/cam0/data.csv", join_lines(lines));
-         }},
+            [](const std::string& rec, const std::string&, int line) {
+                auto lines = lines_of(read_file(rec + "/cam0/data.csv"));
+                lines[static_cast<std::size_t>(line - 1)] = lines[static_cast<std::size_t>(line - 2)];
+                write_file(rec + "/cam0/data.csv", join_lines(lines));
+            }},
         {"image size differs", 14, "cam0/data.csv:16",
-         [](const std::string&, const std::string& image, int) {
-             REQUIRE(cv::imwrite(image, cv::Mat(240, 320, CV_8UC1, cv::Scalar(7))));
-         }},
+            [](const std::string&, const std::string& image, int) {
+                REQUIRE(cv::imwrite(image, cv::Mat(240, 320, CV_8UC1, cv::Scalar(7))));
+            }},
     };
     for (const Case& c : cases) {
         SUBCASE(c.name)
@@ -500,7 +499,7 @@ TEST_CASE("realtime pacing follows the recorded timestamps")
     auto cam = open(o);
     REQUIRE(cam->start() == 0);
     Capture c;
-    REQUIRE(cam->next(c, kNoWait) == 0);  // at once; its return is the pacing origin
+    REQUIRE(cam->next(c, kNoWait) == 0); // at once; its return is the pacing origin
     const auto t0 = Clock::now();
     const int64_t first_ns = c.t_ns;
     // The next frame is due in 33 ms: a 5 ms timeout expires first.
@@ -512,8 +511,8 @@ TEST_CASE("realtime pacing follows the recorded timestamps")
         last_ns = c.t_ns;
     }
     const double elapsed_s = std::chrono::duration<double>(Clock::now() - t0).count();
-    const double recorded_s = static_cast<double>(last_ns - first_ns) * 1e-9;  // 0.3 s
+    const double recorded_s = static_cast<double>(last_ns - first_ns) * 1e-9; // 0.3 s
     CHECK(elapsed_s >= recorded_s - 0.002);
-    CHECK(elapsed_s <= recorded_s + 0.5);  // generous: CI machines are loaded
+    CHECK(elapsed_s <= recorded_s + 0.5); // generous: CI machines are loaded
     CHECK(cam->next(c, kNoWait) == -ENODATA);
 }

@@ -3,10 +3,9 @@
 #include "camera/replay_camera.h"
 #include "helpers.h"
 
+#include <doctest/doctest.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
-
-#include <doctest/doctest.h>
 
 using namespace ocellus;
 using namespace ocellus::test;
@@ -28,7 +27,7 @@ std::unique_ptr<ReplayCamera> open(const ReplayOptions& options)
     return std::unique_ptr<ReplayCamera>(replay);
 }
 
-}  // namespace
+} // namespace
 
 TEST_CASE("video file")
 {
@@ -92,7 +91,7 @@ TEST_CASE("folder of image pairs")
         fs::copy(kOpenCvData + "/left" + s + ".jpg", tmp / (std::string("left") + s + ".jpg"));
         fs::copy(kOpenCvData + "/right" + s + ".jpg", tmp / (std::string("right") + s + ".jpg"));
     }
-    fs::copy(kOpenCvData + "/left06.jpg", tmp / "left06.jpg");  // no partner: a drop
+    fs::copy(kOpenCvData + "/left06.jpg", tmp / "left06.jpg"); // no partner: a drop
     write_file(tmp / "README.txt", "not an image");
 
     ReplayOptions o;
@@ -103,7 +102,7 @@ TEST_CASE("folder of image pairs")
     CHECK(cam->info().cameras == 2);
     CHECK(cam->info().width == 640);
     CHECK(cam->info().height == 480);
-    CHECK(cam->info().format == PixelFormat::Grey8);  // opencv-doc's chessboard JPEGs are grey
+    CHECK(cam->info().format == PixelFormat::Grey8); // opencv-doc's chessboard JPEGs are grey
     CHECK(cam->capture_count() == 5);
     REQUIRE(cam->start() == 0);
     Capture c;
@@ -126,7 +125,7 @@ TEST_CASE("colour image pairs replay as Bgr8; a differing size is corrupt")
     TempDir tmp;
     fs::copy(kOpenCvData + "/aloeL.jpg", tmp / "left_a.jpg");
     fs::copy(kOpenCvData + "/aloeR.jpg", tmp / "right_a.jpg");
-    fs::copy(kOpenCvData + "/left.jpg", tmp / "left_b.jpg");  // 612x459, not 1282x1110
+    fs::copy(kOpenCvData + "/left.jpg", tmp / "left_b.jpg"); // 612x459, not 1282x1110
     fs::copy(kOpenCvData + "/right.jpg", tmp / "right_b.jpg");
     ReplayOptions o;
     o.input = tmp.path();

@@ -10,9 +10,9 @@
 #include <new>
 
 namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-}  // namespace
+std::atomic<bool> g_counting {false};
+std::atomic<long> g_allocations {0};
+} // namespace
 
 void* operator new(std::size_t size)
 {
@@ -24,7 +24,10 @@ void* operator new(std::size_t size)
     }
     throw std::bad_alloc();
 }
-void* operator new[](std::size_t size) { return operator new(size); }
+void* operator new[](std::size_t size)
+{
+    return operator new(size);
+}
 void* operator new(std::size_t size, const std::nothrow_t&) noexcept
 {
     if (g_counting.load(std::memory_order_relaxed)) {
@@ -32,13 +35,34 @@ void* operator new(std::size_t size, const std::nothrow_t&) noexcept
     }
     return std::malloc(size == 0 ? 1 : size);
 }
-void* operator new[](std::size_t size, const std::nothrow_t& tag) noexcept { return operator new(size, tag); }
-void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
-void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void* operator new[](std::size_t size, const std::nothrow_t& tag) noexcept
+{
+    return operator new(size, tag);
+}
+void operator delete(void* p, const std::nothrow_t&) noexcept
+{
+    std::free(p);
+}
+void operator delete[](void* p, const std::nothrow_t&) noexcept
+{
+    std::free(p);
+}
+void operator delete(void* p) noexcept
+{
+    std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept
+{
+    std::free(p);
+}
+void operator delete[](void* p) noexcept
+{
+    std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept
+{
+    std::free(p);
+}
 
 using namespace ocellus;
 using namespace ocellus::test;
@@ -52,7 +76,7 @@ TEST_CASE("preloaded replay: next() does not allocate")
             o.input = kRecordings + "/" + name;
             o.preload = true;
             o.loop = true;
-            o.max_frames = 50;  // two and a half passes
+            o.max_frames = 50; // two and a half passes
             std::string why;
             auto cam = open_replay_camera(o, &why);
             REQUIRE_MESSAGE(cam != nullptr, why);

@@ -46,7 +46,7 @@ TEST_CASE("a slow consumer thread: no drops, every capture in order")
                         c = std::move(queue.front());
                         queue.pop_front();
                     }
-                    std::this_thread::sleep_for(std::chrono::milliseconds(3));  // "processing"
+                    std::this_thread::sleep_for(std::chrono::milliseconds(3)); // "processing"
                     sequences.push_back(c.sequence);
                     // c's frames go back to the pool here, on this thread.
                 }
@@ -56,7 +56,7 @@ TEST_CASE("a slow consumer thread: no drops, every capture in order")
             int timeouts = 0;
             for (;;) {
                 Capture c;
-                rc = cam->next(c, 1);  // short timeouts: some calls find the pool empty
+                rc = cam->next(c, 1); // short timeouts: some calls find the pool empty
                 if (rc == -EAGAIN) {
                     ++timeouts;
                     continue;
