@@ -235,9 +235,12 @@ TEST_CASE("kill -9 at any moment leaves only complete frames in the index")
         const std::string dir = tmp / ("round" + std::to_string(round));
         const int delay = delay_ms(rng);
         const bool fsync = round % 2 == 1;
+        int ready[2] = {-1, -1};
+        REQUIRE(::pipe(ready) == 0);
         const pid_t child = ::fork();
         REQUIRE(child >= 0);
         if (child == 0) {
+            ::close(ready[0]);
             // The child writes as fast as it can until it is killed; it never returns into doctest.
             std::string why;
             auto w = RecordingWriter::create(dir, info_for(1, kWidth, kHeight, CV_8UC1), fsync, &why);
@@ -256,9 +259,25 @@ TEST_CASE("kill -9 at any moment leaves only complete frames in the index")
                 if (w->write(c) != 0) {
                     ::_exit(3);
                 }
+                if (i == 0) {
+                    // Started: OpenCV's codecs are initialised and one frame is in. The kill lands
+                    // at a random moment of the steady writing that follows.
+                    const char byte = 1;
+                    (void)!::write(ready[1], &byte, 1);
+                    ::close(ready[1]);
+                }
             }
             ::_exit(0);
         }
+        ::close(ready[1]);
+        char byte = 0;
+        const ssize_t started = ::read(ready[0], &byte, 1);
+        ::close(ready[0]);
+        if (started != 1) {
+            ::kill(child, SIGKILL); // never leave a writer running behind a failed test
+            ::waitpid(child, nullptr, 0);
+        }
+        REQUIRE(started == 1);
         std::this_thread::sleep_for(std::chrono::milliseconds(delay));
         REQUIRE(::kill(child, SIGKILL) == 0);
         int status = 0;
@@ -267,9 +286,6 @@ TEST_CASE("kill -9 at any moment leaves only complete frames in the index")
         CHECK(WTERMSIG(status) == SIGKILL);
 
         INFO("round " << round << ", killed after " << delay << " ms, fsync " << fsync);
-        if (!fs::exists(dir + "/cam0/data.csv")) {
-            continue; // killed before the recording existed
-        }
         const std::string index_path = dir + "/cam0/data.csv";
         const asl::IndexFile idx = asl::parse_index(read_file(index_path), index_path);
         for (const asl::Problem& p : idx.problems) {
@@ -286,6 +302,7 @@ TEST_CASE("kill -9 at any moment leaves only complete frames in the index")
             CHECK(m.at<uint8_t>(kHeight - 1, kWidth - 1) == i % 256);
             CHECK(m.at<uint8_t>(0, 0) == 255 - i % 256);
         }
+        CHECK(!idx.entries.empty());
         total += idx.entries.size();
         MESSAGE(
             "round " << round << ": killed after " << delay << " ms with " << idx.entries.size() << " frames indexed");
