@@ -9,8 +9,9 @@ ocellus_add_test(test_replay_camera SOURCES test_replay_camera.cpp
 ocellus_add_test(test_replay_inputs SOURCES test_replay_inputs.cpp
                  LIBS ocellus_drivers_camera opencv_imgcodecs opencv_videoio LABELS unit)
 ocellus_add_test(test_replay_threaded SOURCES test_replay_threaded.cpp
-                 LIBS ocellus_drivers_camera Threads::Threads LABELS "unit;threaded"
-                 ENV "TSAN_OPTIONS=halt_on_error=1 suppressions=${CMAKE_CURRENT_SOURCE_DIR}/tsan.supp")
+                 LIBS ocellus_drivers_camera Threads::Threads LABELS "unit;threaded")
+# (GDAL's internal lock order, reached through imgcodecs, is suppressed by tests/tsan.supp, which the
+# tsan test preset passes in TSAN_OPTIONS.)
 ocellus_add_test(test_bundled_recordings SOURCES test_bundled_recordings.cpp
                  LIBS ocellus_testdata opencv_imgcodecs LABELS unit)
 ocellus_add_test(test_replay_noalloc SOURCES test_replay_noalloc.cpp LIBS ocellus_drivers_camera LABELS unit)
