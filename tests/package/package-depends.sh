@@ -13,6 +13,8 @@ found=$(dpkg-deb -f "$deb" Depends | names)
 listed=$(names < "$hand")
 echo "dpkg-shlibdeps + scripts: $(echo $found)"
 echo "hand-written (cross):     $(echo $listed)"
-missing=$(comm -23 <(printf '%s\n' "$found" | grep -v '^systemd-sysusers$') <(printf '%s\n' "$listed"))
+# Sanitizer runtimes appear only in sanitizer builds (debug, tsan), never in a release package.
+missing=$(comm -23 <(printf '%s\n' "$found" | grep -vE '^(systemd-sysusers|lib[aut]san[0-9]+|libubsan[0-9]+)$') \
+    <(printf '%s\n' "$listed"))
 [ -z "$missing" ] || fail "packages missing from OCELLUS_DEBIAN_DEPENDS in toolchains/packaging.cmake: $(echo $missing)"
 echo "hand-written Depends cover dpkg-shlibdeps"
