@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Unpack the package into an empty root with dpkg. `--unpack` runs no maintainer script (the package has no
 # preinst: package-contents checks that), so nothing runs against the host, and it works without root
-# (--force-not-root) and without the dependencies (--force-depends).
+# (--force-not-root), without the dependencies (--force-depends) and for a cross package
+# (--force-architecture: package-install.sh build/aarch64/.../ocellus_<v>_arm64.deb /tmp/x works too).
 #   package-install.sh <deb> <workdir>
 set -euo pipefail
 . "$(dirname "$0")/common.sh"
@@ -9,7 +10,7 @@ deb=${1:?}; work=${2:?}
 need dpkg
 root=$work/root
 make_root "$root"
-dpkg --root="$root" --force-not-root --force-depends --force-unsafe-io --unpack "$deb" > "$work/dpkg.log" 2>&1 ||
+dpkg --root="$root" --force-not-root --force-depends --force-architecture --force-unsafe-io --unpack "$deb" > "$work/dpkg.log" 2>&1 ||
     { cat "$work/dpkg.log"; fail "dpkg --unpack failed"; }
 # A conffile stays <name>.dpkg-new until configure (which package-maintscripts runs).
 for f in usr/bin/ocellus usr/lib/systemd/system/ocellus.service usr/lib/sysusers.d/ocellus.conf \

@@ -29,7 +29,7 @@ exit 1
 STUB
 chmod +x "$work/stubs"/*
 export PATH="$work/stubs:$PATH"
-dpkg_root() { dpkg --root="$root" --force-not-root --force-depends --force-unsafe-io --force-script-chrootless "$@"; }
+dpkg_root() { dpkg --root="$root" --force-not-root --force-depends --force-architecture --force-unsafe-io --force-script-chrootless "$@"; }
 
 dpkg_root -i "$deb" > "$work/install.log" 2>&1 || { cat "$work/install.log" "$log"; fail "dpkg -i failed"; }
 echo "--- calls during install:"; cat "$log"
