@@ -13,8 +13,8 @@ else()
                     OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
 endif()
 
-add_test(NAME unit_verify COMMAND bash ${_pkg}/verify-unit.sh ${_unit} $<TARGET_FILE:ocellus>)
-add_test(NAME unit_security COMMAND bash ${_pkg}/security-unit.sh ${_unit} ${OCELLUS_MAX_EXPOSURE})
+add_test(NAME systemd_verify COMMAND bash ${_pkg}/verify-unit.sh ${_unit} $<TARGET_FILE:ocellus>)
+add_test(NAME systemd_security COMMAND bash ${_pkg}/security-unit.sh ${_unit} ${OCELLUS_MAX_EXPOSURE})
 
 add_test(NAME package_build COMMAND bash ${_pkg}/package-build.sh ${CMAKE_CPACK_COMMAND} ${CMAKE_BINARY_DIR} ${_work}/deb)
 set_tests_properties(package_build PROPERTIES FIXTURES_SETUP ocellus_deb)
@@ -30,6 +30,6 @@ add_test(NAME package_depends COMMAND bash ${_pkg}/package-depends.sh
 set_tests_properties(package_contents package_install package_maintscripts package_depends
                      PROPERTIES FIXTURES_REQUIRED ocellus_deb)
 
-set_tests_properties(unit_verify unit_security package_build package_contents package_install package_maintscripts
+set_tests_properties(systemd_verify systemd_security package_build package_contents package_install package_maintscripts
                      package_depends
                      PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 60)
