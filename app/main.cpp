@@ -139,7 +139,8 @@ int run_pipeline_command(Config config, const std::string& report_path)
     context.deterministic = replay_is_deterministic(config);
     context.detect_delay_frames = config.replay.detect_delay_frames;
     context.expected_frames = std::max<int64_t>(0, replay_capture_count(*camera));
-    if (config.replay.max_frames > 0 && (context.expected_frames == 0 || config.replay.max_frames < context.expected_frames)) {
+    if (config.replay.max_frames > 0 &&
+        (context.expected_frames == 0 || config.replay.max_frames < context.expected_frames)) {
         context.expected_frames = config.replay.max_frames;
     }
     if (!processor->configure(config, camera->info(), context, &why)) {
@@ -154,16 +155,15 @@ int run_pipeline_command(Config config, const std::string& report_path)
     options.max_frames = config.replay.max_frames;
     options.timeout_ms = config.camera.timeout_ms;
     OCELLUS_LOG_INFO("%s mode on %s (%dx%d %s, %s)", config.general.mode.c_str(), camera->info().name.c_str(),
-                     camera->info().width, camera->info().height, std::string(to_string(camera->info().format)).c_str(),
-                     context.deterministic ? "replay, deterministic" : "live");
+        camera->info().width, camera->info().height, std::string(to_string(camera->info().format)).c_str(),
+        context.deterministic ? "replay, deterministic" : "live");
     PipelineResult result;
     run_pipeline(*camera, *processor, options, notifier, &result);
     notifier.stopping();
     OCELLUS_LOG_INFO("processed %llu of %llu frames (%llu dropped, %llu skipped) in %.2f s, %.1f fps",
-                     static_cast<unsigned long long>(result.frames_processed),
-                     static_cast<unsigned long long>(result.frames_in),
-                     static_cast<unsigned long long>(result.frames_dropped),
-                     static_cast<unsigned long long>(result.camera.skipped), result.wall_s, result.fps);
+        static_cast<unsigned long long>(result.frames_processed), static_cast<unsigned long long>(result.frames_in),
+        static_cast<unsigned long long>(result.frames_dropped), static_cast<unsigned long long>(result.camera.skipped),
+        result.wall_s, result.fps);
     if (!report_path.empty()) {
         if (!write_json(report_path, make_report(result, *processor, camera->info(), config.general.mode))) {
             return kExitFailure;
@@ -182,7 +182,7 @@ int cmd_version()
     std::printf("ocellus %s (git %s) %s\n", OCELLUS_VERSION, OCELLUS_GIT_HASH, OCELLUS_SYSTEM_PROCESSOR);
     std::printf("modes: %s\n", available_modes());
     std::printf("features: replay record%s%s%s\n", OCELLUS_WITH_LIBCAMERA ? " libcamera" : "",
-                OCELLUS_WITH_GPIOD ? " libgpiod" : "", OCELLUS_WITH_SYSTEMD ? " systemd" : "");
+        OCELLUS_WITH_GPIOD ? " libgpiod" : "", OCELLUS_WITH_SYSTEMD ? " systemd" : "");
     return kExitOk;
 }
 
@@ -198,8 +198,8 @@ int cmd_list_cameras()
         std::printf("no V4L2 capture devices under /dev\n");
     }
     for (const V4l2DeviceInfo& d : devices) {
-        std::printf("%s: %s (driver %s, bus %s)%s\n", d.path.c_str(), d.card.c_str(), d.driver.c_str(),
-                    d.bus.c_str(), d.capture ? "" : " [no capture]");
+        std::printf("%s: %s (driver %s, bus %s)%s\n", d.path.c_str(), d.card.c_str(), d.driver.c_str(), d.bus.c_str(),
+            d.capture ? "" : " [no capture]");
         for (const std::string& format : d.formats) {
             std::printf("    %s\n", format.c_str());
         }
@@ -340,8 +340,8 @@ int main_impl(int argc, char** argv)
     return kExitOk;
 }
 
-}  // namespace
-}  // namespace ocellus
+} // namespace
+} // namespace ocellus
 
 int main(int argc, char** argv)
 {

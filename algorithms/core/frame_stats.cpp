@@ -9,7 +9,7 @@ namespace {
 constexpr int kMaxLevel = 255;
 constexpr int kMinTilePx = 4;
 constexpr int kMaxTilePx = 512;
-}  // namespace
+} // namespace
 
 bool FrameStatsParams::valid(std::string* why) const
 {
@@ -142,4 +142,4 @@ TextureTilesResult TextureTiles::process(const ImageView& image)
     return r;
 }
 
-}  // namespace ocellus
+} // namespace ocellus

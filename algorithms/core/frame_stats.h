@@ -15,7 +15,7 @@
 namespace ocellus {
 
 struct FrameStatsParams {
-    int dark_level = 8;     // pixels at or below this level count as under-exposed
+    int dark_level = 8; // pixels at or below this level count as under-exposed
     int bright_level = 247; // pixels at or above this level count as over-exposed
 
     bool valid(std::string* why) const;
@@ -23,10 +23,10 @@ struct FrameStatsParams {
 
 struct FrameStatsResult {
     int64_t t_ns = 0;
-    double mean_level = 0.0;       // 0..255
-    double dark_fraction = 0.0;    // 0..1
-    double bright_fraction = 0.0;  // 0..1
-    double focus = 0.0;            // variance of the Laplacian, grey levels squared
+    double mean_level = 0.0; // 0..255
+    double dark_fraction = 0.0; // 0..1
+    double bright_fraction = 0.0; // 0..1
+    double focus = 0.0; // variance of the Laplacian, grey levels squared
 };
 
 class FrameStats {
@@ -41,16 +41,16 @@ private:
 };
 
 struct TextureTilesParams {
-    int tile_px = 32;               // tile side, pixels
-    double min_eigenvalue = 100.0;  // per-pixel mean of the smaller structure-tensor eigenvalue, grey levels^2
+    int tile_px = 32; // tile side, pixels
+    double min_eigenvalue = 100.0; // per-pixel mean of the smaller structure-tensor eigenvalue, grey levels^2
 
     bool valid(std::string* why) const;
 };
 
 struct TextureTilesResult {
     int64_t t_ns = 0;
-    int tiles = 0;           // tiles that fit in the image
-    int textured_tiles = 0;  // tiles whose score passes min_eigenvalue
+    int tiles = 0; // tiles that fit in the image
+    int textured_tiles = 0; // tiles whose score passes min_eigenvalue
 };
 
 class TextureTiles {
@@ -63,4 +63,4 @@ private:
     cv::Mat grey_;
 };
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -73,7 +73,7 @@ void to_grey(const ImageView& in, cv::Mat& out)
     case PixelFormat::Grey16: m.convertTo(out, CV_8U, 1.0 / 256.0); break;
     case PixelFormat::Bgr8: cv::cvtColor(m, out, cv::COLOR_BGR2GRAY); break;
     case PixelFormat::Yuyv: cv::cvtColor(m, out, cv::COLOR_YUV2GRAY_YUYV); break;
-    case PixelFormat::Nv12: m.copyTo(out); break;  // the Y plane is the grey image
+    case PixelFormat::Nv12: m.copyTo(out); break; // the Y plane is the grey image
     }
 }
 
@@ -91,12 +91,12 @@ void to_bgr(const ImageView& in, cv::Mat& out)
     case PixelFormat::Bgr8: m.copyTo(out); break;
     case PixelFormat::Yuyv: cv::cvtColor(m, out, cv::COLOR_YUV2BGR_YUYV); break;
     case PixelFormat::Nv12: {
-        const cv::Mat both(in.height * 3 / 2, in.width, CV_8UC1, const_cast<uint8_t*>(in.data),
-                           static_cast<size_t>(in.stride_bytes));
+        const cv::Mat both(
+            in.height * 3 / 2, in.width, CV_8UC1, const_cast<uint8_t*>(in.data), static_cast<size_t>(in.stride_bytes));
         cv::cvtColor(both, out, cv::COLOR_YUV2BGR_NV12);
         break;
     }
     }
 }
 
-}  // namespace ocellus
+} // namespace ocellus

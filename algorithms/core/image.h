@@ -11,23 +11,23 @@
 namespace ocellus {
 
 enum class PixelFormat : uint8_t {
-    Grey8,   // 8-bit luminance
-    Grey16,  // 16-bit luminance, little endian
-    Bgr8,    // 8-bit interleaved B, G, R (OpenCV's order)
-    Yuyv,    // packed 4:2:2, Y0 U Y1 V
-    Nv12,    // planar Y, then interleaved UV at half resolution
+    Grey8, // 8-bit luminance
+    Grey16, // 16-bit luminance, little endian
+    Bgr8, // 8-bit interleaved B, G, R (OpenCV's order)
+    Yuyv, // packed 4:2:2, Y0 U Y1 V
+    Nv12, // planar Y, then interleaved UV at half resolution
 };
 
 std::string_view to_string(PixelFormat format);
-int bytes_per_pixel(PixelFormat format);  // of the first plane; Yuyv counts 2, Nv12 counts 1
+int bytes_per_pixel(PixelFormat format); // of the first plane; Yuyv counts 2, Nv12 counts 1
 
 struct ImageView {
     const uint8_t* data = nullptr;
-    int stride_bytes = 0;  // bytes from one row to the next (of the first plane)
-    int width = 0;         // pixels
-    int height = 0;        // rows (of the first plane)
+    int stride_bytes = 0; // bytes from one row to the next (of the first plane)
+    int width = 0; // pixels
+    int height = 0; // rows (of the first plane)
     PixelFormat format = PixelFormat::Grey8;
-    int64_t t_ns = 0;  // exposure timestamp
+    int64_t t_ns = 0; // exposure timestamp
 
     bool empty() const { return data == nullptr || width <= 0 || height <= 0; }
 
@@ -45,4 +45,4 @@ void to_grey(const ImageView& in, cv::Mat& out);
 // Converts any view to BGR into `out` (re-using its memory when the size matches).
 void to_bgr(const ImageView& in, cv::Mat& out);
 
-}  // namespace ocellus
+} // namespace ocellus

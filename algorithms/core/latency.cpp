@@ -5,7 +5,8 @@
 
 namespace ocellus {
 
-LatencyRecorder::LatencyRecorder(std::size_t capacity) : ring_(std::max<std::size_t>(capacity, 1)), scratch_(ring_.size())
+LatencyRecorder::LatencyRecorder(std::size_t capacity) :
+    ring_(std::max<std::size_t>(capacity, 1)), scratch_(ring_.size())
 {
 }
 
@@ -32,4 +33,4 @@ double LatencyRecorder::percentile(double p) const
     return *nth;
 }
 
-}  // namespace ocellus
+} // namespace ocellus

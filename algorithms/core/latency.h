@@ -27,4 +27,4 @@ private:
     double max_ms_ = 0.0;
 };
 
-}  // namespace ocellus
+} // namespace ocellus

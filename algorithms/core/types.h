@@ -11,9 +11,9 @@ namespace ocellus {
 
 // Wheel odometry of a planar robot, as recorded in odometry.csv.
 struct OdometrySample {
-    int64_t t_ns = 0;          // CLOCK_MONOTONIC (live) or the recording's clock (replay)
-    double v_mps = 0.0;        // forward speed of the body frame origin
-    double omega_radps = 0.0;  // yaw rate, counter-clockwise positive
+    int64_t t_ns = 0; // CLOCK_MONOTONIC (live) or the recording's clock (replay)
+    double v_mps = 0.0; // forward speed of the body frame origin
+    double omega_radps = 0.0; // yaw rate, counter-clockwise positive
 };
 
-}  // namespace ocellus
+} // namespace ocellus

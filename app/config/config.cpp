@@ -12,9 +12,10 @@
 
 #include "config/config.h"
 
-#include <fcntl.h>
 #include <sys/stat.h>
-#include <unistd.h>
+#include <system_error>
+
+#include <toml++/toml.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -22,18 +23,17 @@
 #include <cmath>
 #include <cstddef>
 #include <exception>
+#include <fcntl.h>
 #include <filesystem>
 #include <limits>
 #include <map>
 #include <optional>
 #include <string_view>
-#include <system_error>
 #include <tuple>
 #include <type_traits>
+#include <unistd.h>
 #include <utility>
 #include <variant>
-
-#include <toml++/toml.h>
 
 namespace ocellus {
 
@@ -49,7 +49,8 @@ using FieldAccessor = FieldRef (*)(Config&);
 
 // The Config member a key sets: field<&Config::camera, &CameraConfig::width>.
 template <auto kSection, auto kMember>
-FieldRef field(Config& config) {
+FieldRef field(Config& config)
+{
     return &((config.*kSection).*kMember);
 }
 
@@ -62,343 +63,345 @@ struct Range {
 };
 
 struct KeySpec {
-    std::string_view path{};  // dotted: "<table>.<key>", e.g. "camera.width"
+    std::string_view path {}; // dotted: "<table>.<key>", e.g. "camera.width"
     FieldAccessor field = nullptr;
-    std::optional<Range> range{};             // numbers
-    std::vector<std::string_view> choices{};  // enumerated strings
-    int multiple_of = 0;                    // integers: must be a multiple of this (0: any)
-    bool odd = false;                       // integers: must be odd
-    bool is_path = false;                   // strings: relative values resolved against the file's folder
-    std::string_view doc{};
+    std::optional<Range> range {}; // numbers
+    std::vector<std::string_view> choices {}; // enumerated strings
+    int multiple_of = 0; // integers: must be a multiple of this (0: any)
+    bool odd = false; // integers: must be odd
+    bool is_path = false; // strings: relative values resolved against the file's folder
+    std::string_view doc {};
 };
 
 // Every key of the configuration, one group per [table], in the order of Config.
-const std::vector<KeySpec>& schema() {
+const std::vector<KeySpec>& schema()
+{
     static const std::vector<KeySpec> kSchema = {
         {.path = "general.mode",
-         .field = &field<&Config::general, &GeneralConfig::mode>,
-         .choices = {"monitor", "sar", "agv", "head", "slam", "mot"},
-         .doc = "What the appliance does: image-health monitor, planar-object tracking (SAR), AGV "
-                "obstacle stop, head tracking, stereo SLAM or multi-object tracking."},
+            .field = &field<&Config::general, &GeneralConfig::mode>,
+            .choices = {"monitor", "sar", "agv", "head", "slam", "mot"},
+            .doc = "What the appliance does: image-health monitor, planar-object tracking (SAR), AGV "
+                   "obstacle stop, head tracking, stereo SLAM or multi-object tracking."},
         {.path = "general.log_level",
-         .field = &field<&Config::general, &GeneralConfig::log_level>,
-         .choices = {"error", "warning", "info", "debug"},
-         .doc = "Least severe log messages that are written."},
+            .field = &field<&Config::general, &GeneralConfig::log_level>,
+            .choices = {"error", "warning", "info", "debug"},
+            .doc = "Least severe log messages that are written."},
 
         {.path = "camera.backend",
-         .field = &field<&Config::camera, &CameraConfig::backend>,
-         .choices = {"replay", "v4l2", "libcamera"},
-         .doc = "Frame source: a recording, a V4L2 device or a libcamera camera."},
+            .field = &field<&Config::camera, &CameraConfig::backend>,
+            .choices = {"replay", "v4l2", "libcamera"},
+            .doc = "Frame source: a recording, a V4L2 device or a libcamera camera."},
         {.path = "camera.input",
-         .field = &field<&Config::camera, &CameraConfig::input>,
-         .is_path = true,
-         .doc = "Replay input: ASL recording folder, video file or image-pair folder."},
+            .field = &field<&Config::camera, &CameraConfig::input>,
+            .is_path = true,
+            .doc = "Replay input: ASL recording folder, video file or image-pair folder."},
         {.path = "camera.device",
-         .field = &field<&Config::camera, &CameraConfig::device>,
-         .doc = "Capture device node of the v4l2 backend."},
+            .field = &field<&Config::camera, &CameraConfig::device>,
+            .doc = "Capture device node of the v4l2 backend."},
         {.path = "camera.width",
-         .field = &field<&Config::camera, &CameraConfig::width>,
-         .range = Range{16, 8192},
-         .doc = "Frame width in pixels."},
+            .field = &field<&Config::camera, &CameraConfig::width>,
+            .range = Range {16, 8192},
+            .doc = "Frame width in pixels."},
         {.path = "camera.height",
-         .field = &field<&Config::camera, &CameraConfig::height>,
-         .range = Range{16, 8192},
-         .doc = "Frame height in pixels."},
+            .field = &field<&Config::camera, &CameraConfig::height>,
+            .range = Range {16, 8192},
+            .doc = "Frame height in pixels."},
         {.path = "camera.format",
-         .field = &field<&Config::camera, &CameraConfig::format>,
-         .choices = {"GREY", "Y16", "YUYV", "NV12", "MJPG", "BGR3"},
-         .doc = "Pixel format, as a V4L2 fourcc."},
+            .field = &field<&Config::camera, &CameraConfig::format>,
+            .choices = {"GREY", "Y16", "YUYV", "NV12", "MJPG", "BGR3"},
+            .doc = "Pixel format, as a V4L2 fourcc."},
         {.path = "camera.rate_hz",
-         .field = &field<&Config::camera, &CameraConfig::rate_hz>,
-         .range = Range{0, 1000, true, false},
-         .doc = "Requested frame rate in frames per second."},
+            .field = &field<&Config::camera, &CameraConfig::rate_hz>,
+            .range = Range {0, 1000, true, false},
+            .doc = "Requested frame rate in frames per second."},
         {.path = "camera.buffers",
-         .field = &field<&Config::camera, &CameraConfig::buffers>,
-         .range = Range{2, 32},
-         .doc = "Capture buffers queued to the driver."},
+            .field = &field<&Config::camera, &CameraConfig::buffers>,
+            .range = Range {2, 32},
+            .doc = "Capture buffers queued to the driver."},
         {.path = "camera.timeout_ms",
-         .field = &field<&Config::camera, &CameraConfig::timeout_ms>,
-         .range = Range{10, 60000},
-         .doc = "A capture slower than this, in milliseconds, counts as a stall."},
+            .field = &field<&Config::camera, &CameraConfig::timeout_ms>,
+            .range = Range {10, 60000},
+            .doc = "A capture slower than this, in milliseconds, counts as a stall."},
 
         {.path = "replay.realtime",
-         .field = &field<&Config::replay, &ReplayConfig::realtime>,
-         .doc = "Pace frames at their recorded timestamps; false replays as fast as possible."},
+            .field = &field<&Config::replay, &ReplayConfig::realtime>,
+            .doc = "Pace frames at their recorded timestamps; false replays as fast as possible."},
         {.path = "replay.loop",
-         .field = &field<&Config::replay, &ReplayConfig::loop>,
-         .doc = "Start again at the end of the input."},
+            .field = &field<&Config::replay, &ReplayConfig::loop>,
+            .doc = "Start again at the end of the input."},
         {.path = "replay.max_frames",
-         .field = &field<&Config::replay, &ReplayConfig::max_frames>,
-         .range = Range{0, 1e9},
-         .doc = "Stop after this many frames; 0 plays them all."},
+            .field = &field<&Config::replay, &ReplayConfig::max_frames>,
+            .range = Range {0, 1e9},
+            .doc = "Stop after this many frames; 0 plays them all."},
         {.path = "replay.on_error",
-         .field = &field<&Config::replay, &ReplayConfig::on_error>,
-         .choices = {"skip", "fail"},
-         .doc = "What a corrupt frame or index line does: skip it (and count it) or fail the run."},
+            .field = &field<&Config::replay, &ReplayConfig::on_error>,
+            .choices = {"skip", "fail"},
+            .doc = "What a corrupt frame or index line does: skip it (and count it) or fail the run."},
         {.path = "replay.preload",
-         .field = &field<&Config::replay, &ReplayConfig::preload>,
-         .doc = "Decode the whole input into memory before starting."},
+            .field = &field<&Config::replay, &ReplayConfig::preload>,
+            .doc = "Decode the whole input into memory before starting."},
         {.path = "replay.detect_delay_frames",
-         .field = &field<&Config::replay, &ReplayConfig::detect_delay_frames>,
-         .range = Range{0, 100},
-         .doc = "Slow-stage results arrive exactly this many frames late, so replays are "
-                "deterministic."},
+            .field = &field<&Config::replay, &ReplayConfig::detect_delay_frames>,
+            .range = Range {0, 100},
+            .doc = "Slow-stage results arrive exactly this many frames late, so replays are "
+                   "deterministic."},
 
         {.path = "record.output",
-         .field = &field<&Config::record, &RecordConfig::output>,
-         .is_path = true,
-         .doc = "Folder of the ASL recording that is written; empty: nothing is recorded."},
+            .field = &field<&Config::record, &RecordConfig::output>,
+            .is_path = true,
+            .doc = "Folder of the ASL recording that is written; empty: nothing is recorded."},
         {.path = "record.frames",
-         .field = &field<&Config::record, &RecordConfig::frames>,
-         .range = Range{0, 1e9},
-         .doc = "Frames to record; 0 records until stopped."},
+            .field = &field<&Config::record, &RecordConfig::frames>,
+            .range = Range {0, 1e9},
+            .doc = "Frames to record; 0 records until stopped."},
         {.path = "record.fsync",
-         .field = &field<&Config::record, &RecordConfig::fsync>,
-         .doc = "fsync each image and the index: safe against power loss, but slower."},
+            .field = &field<&Config::record, &RecordConfig::fsync>,
+            .doc = "fsync each image and the index: safe against power loss, but slower."},
 
         {.path = "monitor.dark_level",
-         .field = &field<&Config::monitor, &MonitorConfig::dark_level>,
-         .range = Range{0, 255},
-         .doc = "Pixels at or below this 8-bit level count as under-exposed."},
+            .field = &field<&Config::monitor, &MonitorConfig::dark_level>,
+            .range = Range {0, 255},
+            .doc = "Pixels at or below this 8-bit level count as under-exposed."},
         {.path = "monitor.bright_level",
-         .field = &field<&Config::monitor, &MonitorConfig::bright_level>,
-         .range = Range{0, 255},
-         .doc = "Pixels at or above this 8-bit level count as over-exposed."},
+            .field = &field<&Config::monitor, &MonitorConfig::bright_level>,
+            .range = Range {0, 255},
+            .doc = "Pixels at or above this 8-bit level count as over-exposed."},
         {.path = "monitor.tile_px",
-         .field = &field<&Config::monitor, &MonitorConfig::tile_px>,
-         .range = Range{4, 512},
-         .doc = "Side of the square tiles of the texture measure, in pixels."},
+            .field = &field<&Config::monitor, &MonitorConfig::tile_px>,
+            .range = Range {4, 512},
+            .doc = "Side of the square tiles of the texture measure, in pixels."},
         {.path = "monitor.min_eigenvalue",
-         .field = &field<&Config::monitor, &MonitorConfig::min_eigenvalue>,
-         .range = Range{0, 1e9},
-         .doc = "A tile whose smaller structure-tensor eigenvalue is below this counts as "
-                "textureless."},
+            .field = &field<&Config::monitor, &MonitorConfig::min_eigenvalue>,
+            .range = Range {0, 1e9},
+            .doc = "A tile whose smaller structure-tensor eigenvalue is below this counts as "
+                   "textureless."},
         {.path = "monitor.texture_every",
-         .field = &field<&Config::monitor, &MonitorConfig::texture_every>,
-         .range = Range{1, 1000},
-         .doc = "Run the texture measure on every n-th frame."},
+            .field = &field<&Config::monitor, &MonitorConfig::texture_every>,
+            .range = Range {1, 1000},
+            .doc = "Run the texture measure on every n-th frame."},
 
         {.path = "can.backend",
-         .field = &field<&Config::can, &CanConfig::backend>,
-         .choices = {"sim", "socketcan"},
-         .doc = "CAN bus: an in-process simulated bus or a Linux SocketCAN interface."},
+            .field = &field<&Config::can, &CanConfig::backend>,
+            .choices = {"sim", "socketcan"},
+            .doc = "CAN bus: an in-process simulated bus or a Linux SocketCAN interface."},
         {.path = "can.interface",
-         .field = &field<&Config::can, &CanConfig::interface>,
-         .doc = "SocketCAN interface name."},
+            .field = &field<&Config::can, &CanConfig::interface>,
+            .doc = "SocketCAN interface name."},
         {.path = "can.bitrate",
-         .field = &field<&Config::can, &CanConfig::bitrate>,
-         .range = Range{10000, 1000000},
-         .doc = "CAN bit rate in bit/s."},
+            .field = &field<&Config::can, &CanConfig::bitrate>,
+            .range = Range {10000, 1000000},
+            .doc = "CAN bit rate in bit/s."},
 
         {.path = "gpio.backend",
-         .field = &field<&Config::gpio, &GpioConfig::backend>,
-         .choices = {"sim", "libgpiod"},
-         .doc = "GPIO lines: simulated or through libgpiod."},
+            .field = &field<&Config::gpio, &GpioConfig::backend>,
+            .choices = {"sim", "libgpiod"},
+            .doc = "GPIO lines: simulated or through libgpiod."},
         {.path = "gpio.chip",
-         .field = &field<&Config::gpio, &GpioConfig::chip>,
-         .doc = "GPIO chip name or device node of the libgpiod backend."},
+            .field = &field<&Config::gpio, &GpioConfig::chip>,
+            .doc = "GPIO chip name or device node of the libgpiod backend."},
         {.path = "gpio.estop_line",
-         .field = &field<&Config::gpio, &GpioConfig::estop_line>,
-         .doc = "Name or offset of the emergency-stop input line; empty: no e-stop input."},
+            .field = &field<&Config::gpio, &GpioConfig::estop_line>,
+            .doc = "Name or offset of the emergency-stop input line; empty: no e-stop input."},
         {.path = "gpio.estop_active_low",
-         .field = &field<&Config::gpio, &GpioConfig::estop_active_low>,
-         .doc = "The e-stop input reads low when the stop is pressed."},
+            .field = &field<&Config::gpio, &GpioConfig::estop_active_low>,
+            .doc = "The e-stop input reads low when the stop is pressed."},
 
         {.path = "sar.object",
-         .field = &field<&Config::sar, &SarConfig::object>,
-         .is_path = true,
-         .doc = "Image of the planar object to find and track."},
+            .field = &field<&Config::sar, &SarConfig::object>,
+            .is_path = true,
+            .doc = "Image of the planar object to find and track."},
         {.path = "sar.features",
-         .field = &field<&Config::sar, &SarConfig::features>,
-         .range = Range{10, 10000},
-         .doc = "Features detected in the object image and in each detection frame."},
+            .field = &field<&Config::sar, &SarConfig::features>,
+            .range = Range {10, 10000},
+            .doc = "Features detected in the object image and in each detection frame."},
         {.path = "sar.min_tracked",
-         .field = &field<&Config::sar, &SarConfig::min_tracked>,
-         .range = Range{4, 10000},
-         .doc = "With fewer tracked features than this the object counts as lost and is detected "
-                "again."},
+            .field = &field<&Config::sar, &SarConfig::min_tracked>,
+            .range = Range {4, 10000},
+            .doc = "With fewer tracked features than this the object counts as lost and is detected "
+                   "again."},
         {.path = "sar.detect_every",
-         .field = &field<&Config::sar, &SarConfig::detect_every>,
-         .range = Range{1, 1000},
-         .doc = "Run feature detection on every n-th frame."},
+            .field = &field<&Config::sar, &SarConfig::detect_every>,
+            .range = Range {1, 1000},
+            .doc = "Run feature detection on every n-th frame."},
         {.path = "sar.interval_frames",
-         .field = &field<&Config::sar, &SarConfig::interval_frames>,
-         .range = Range{1, 100000},
-         .doc = "Frames between updates of the adaptive threshold."},
+            .field = &field<&Config::sar, &SarConfig::interval_frames>,
+            .range = Range {1, 100000},
+            .doc = "Frames between updates of the adaptive threshold."},
         {.path = "sar.threshold_method",
-         .field = &field<&Config::sar, &SarConfig::threshold_method>,
-         .choices = {"otsu", "intermodes", "isodata", "moments", "percentile"},
-         .doc = "Histogram method that picks the adaptive threshold."},
+            .field = &field<&Config::sar, &SarConfig::threshold_method>,
+            .choices = {"otsu", "intermodes", "isodata", "moments", "percentile"},
+            .doc = "Histogram method that picks the adaptive threshold."},
 
         {.path = "agv.max_disparity",
-         .field = &field<&Config::agv, &AgvConfig::max_disparity>,
-         .range = Range{16, 256},
-         .multiple_of = 16,
-         .doc = "Largest disparity searched, in pixels."},
+            .field = &field<&Config::agv, &AgvConfig::max_disparity>,
+            .range = Range {16, 256},
+            .multiple_of = 16,
+            .doc = "Largest disparity searched, in pixels."},
         {.path = "agv.census_width",
-         .field = &field<&Config::agv, &AgvConfig::census_width>,
-         .range = Range{3, 9},
-         .odd = true,
-         .doc = "Width of the census transform window, in pixels."},
+            .field = &field<&Config::agv, &AgvConfig::census_width>,
+            .range = Range {3, 9},
+            .odd = true,
+            .doc = "Width of the census transform window, in pixels."},
         {.path = "agv.census_height",
-         .field = &field<&Config::agv, &AgvConfig::census_height>,
-         .range = Range{3, 7},
-         .odd = true,
-         .doc = "Height of the census transform window, in pixels."},
+            .field = &field<&Config::agv, &AgvConfig::census_height>,
+            .range = Range {3, 7},
+            .odd = true,
+            .doc = "Height of the census transform window, in pixels."},
         {.path = "agv.aggregation",
-         .field = &field<&Config::agv, &AgvConfig::aggregation>,
-         .choices = {"wta", "sgm4", "sgm8"},
-         .doc = "Cost aggregation: winner-takes-all, or semi-global matching along 4 or 8 paths."},
+            .field = &field<&Config::agv, &AgvConfig::aggregation>,
+            .choices = {"wta", "sgm4", "sgm8"},
+            .doc = "Cost aggregation: winner-takes-all, or semi-global matching along 4 or 8 paths."},
         {.path = "agv.p1",
-         .field = &field<&Config::agv, &AgvConfig::p1>,
-         .range = Range{1, 1000},
-         .doc = "SGM penalty for a disparity change of one pixel between neighbours."},
+            .field = &field<&Config::agv, &AgvConfig::p1>,
+            .range = Range {1, 1000},
+            .doc = "SGM penalty for a disparity change of one pixel between neighbours."},
         {.path = "agv.p2",
-         .field = &field<&Config::agv, &AgvConfig::p2>,
-         .range = Range{1, 10000},
-         .doc = "SGM penalty for a disparity change of more than one pixel between neighbours."},
+            .field = &field<&Config::agv, &AgvConfig::p2>,
+            .range = Range {1, 10000},
+            .doc = "SGM penalty for a disparity change of more than one pixel between neighbours."},
         {.path = "agv.camera_height_m",
-         .field = &field<&Config::agv, &AgvConfig::camera_height_m>,
-         .range = Range{0, 10, true, false},
-         .doc = "Height of the camera above the floor, in metres."},
+            .field = &field<&Config::agv, &AgvConfig::camera_height_m>,
+            .range = Range {0, 10, true, false},
+            .doc = "Height of the camera above the floor, in metres."},
         {.path = "agv.camera_tilt_deg",
-         .field = &field<&Config::agv, &AgvConfig::camera_tilt_deg>,
-         .range = Range{-90, 90},
-         .doc = "Downward tilt of the camera's optical axis, in degrees."},
+            .field = &field<&Config::agv, &AgvConfig::camera_tilt_deg>,
+            .range = Range {-90, 90},
+            .doc = "Downward tilt of the camera's optical axis, in degrees."},
         {.path = "agv.corridor_width_m",
-         .field = &field<&Config::agv, &AgvConfig::corridor_width_m>,
-         .range = Range{0, 20, true, false},
-         .doc = "Width of the driving corridor checked for obstacles, in metres."},
+            .field = &field<&Config::agv, &AgvConfig::corridor_width_m>,
+            .range = Range {0, 20, true, false},
+            .doc = "Width of the driving corridor checked for obstacles, in metres."},
         {.path = "agv.ttc_slow_s",
-         .field = &field<&Config::agv, &AgvConfig::ttc_slow_s>,
-         .range = Range{0, 60, true, false},
-         .doc = "Below this time to collision, in seconds, the vehicle is told to slow down."},
+            .field = &field<&Config::agv, &AgvConfig::ttc_slow_s>,
+            .range = Range {0, 60, true, false},
+            .doc = "Below this time to collision, in seconds, the vehicle is told to slow down."},
         {.path = "agv.ttc_stop_s",
-         .field = &field<&Config::agv, &AgvConfig::ttc_stop_s>,
-         .range = Range{0, 60, true, false},
-         .doc = "Below this time to collision, in seconds, the vehicle is told to stop."},
+            .field = &field<&Config::agv, &AgvConfig::ttc_stop_s>,
+            .range = Range {0, 60, true, false},
+            .doc = "Below this time to collision, in seconds, the vehicle is told to stop."},
 
         {.path = "head.bind_address",
-         .field = &field<&Config::head, &HeadConfig::bind_address>,
-         .doc = "Local IP address of the head's UDP socket."},
+            .field = &field<&Config::head, &HeadConfig::bind_address>,
+            .doc = "Local IP address of the head's UDP socket."},
         {.path = "head.udp_port",
-         .field = &field<&Config::head, &HeadConfig::udp_port>,
-         .range = Range{1, 65535},
-         .doc = "UDP port of the head's socket."},
+            .field = &field<&Config::head, &HeadConfig::udp_port>,
+            .range = Range {1, 65535},
+            .doc = "UDP port of the head's socket."},
         {.path = "head.home_at_start",
-         .field = &field<&Config::head, &HeadConfig::home_at_start>,
-         .doc = "Move the head to its home position at start."},
+            .field = &field<&Config::head, &HeadConfig::home_at_start>,
+            .doc = "Move the head to its home position at start."},
 
         {.path = "slam.sigma_u_px",
-         .field = &field<&Config::slam, &SlamConfig::sigma_u_px>,
-         .range = Range{0, 100, true, false},
-         .doc = "Standard deviation of a feature's column measurement, in pixels."},
+            .field = &field<&Config::slam, &SlamConfig::sigma_u_px>,
+            .range = Range {0, 100, true, false},
+            .doc = "Standard deviation of a feature's column measurement, in pixels."},
         {.path = "slam.sigma_v_px",
-         .field = &field<&Config::slam, &SlamConfig::sigma_v_px>,
-         .range = Range{0, 100, true, false},
-         .doc = "Standard deviation of a feature's row measurement, in pixels."},
+            .field = &field<&Config::slam, &SlamConfig::sigma_v_px>,
+            .range = Range {0, 100, true, false},
+            .doc = "Standard deviation of a feature's row measurement, in pixels."},
         {.path = "slam.sigma_d_px",
-         .field = &field<&Config::slam, &SlamConfig::sigma_d_px>,
-         .range = Range{0, 100, true, false},
-         .doc = "Standard deviation of a feature's disparity measurement, in pixels."},
+            .field = &field<&Config::slam, &SlamConfig::sigma_d_px>,
+            .range = Range {0, 100, true, false},
+            .doc = "Standard deviation of a feature's disparity measurement, in pixels."},
         {.path = "slam.depth_std_max_m",
-         .field = &field<&Config::slam, &SlamConfig::depth_std_max_m>,
-         .range = Range{0, 100, true, false},
-         .doc = "Features whose depth standard deviation exceeds this, in metres, are not used."},
+            .field = &field<&Config::slam, &SlamConfig::depth_std_max_m>,
+            .range = Range {0, 100, true, false},
+            .doc = "Features whose depth standard deviation exceeds this, in metres, are not used."},
         {.path = "slam.gate_sigma",
-         .field = &field<&Config::slam, &SlamConfig::gate_sigma>,
-         .range = Range{0, 100, true, false},
-         .doc = "Matching gate, in standard deviations of the predicted measurement."},
+            .field = &field<&Config::slam, &SlamConfig::gate_sigma>,
+            .range = Range {0, 100, true, false},
+            .doc = "Matching gate, in standard deviations of the predicted measurement."},
         {.path = "slam.accept_fraction",
-         .field = &field<&Config::slam, &SlamConfig::accept_fraction>,
-         .range = Range{0, 1, true, false},
-         .doc = "Fraction of matched features that must agree for a pose update to be accepted."},
+            .field = &field<&Config::slam, &SlamConfig::accept_fraction>,
+            .range = Range {0, 1, true, false},
+            .doc = "Fraction of matched features that must agree for a pose update to be accepted."},
         {.path = "slam.features",
-         .field = &field<&Config::slam, &SlamConfig::features>,
-         .range = Range{1, 10000},
-         .doc = "Features tracked per frame."},
+            .field = &field<&Config::slam, &SlamConfig::features>,
+            .range = Range {1, 10000},
+            .doc = "Features tracked per frame."},
 
         {.path = "mot.detector",
-         .field = &field<&Config::mot, &MotConfig::detector>,
-         .choices = {"hog", "cascade", "file"},
-         .doc = "Person detector: OpenCV HOG, a cascade classifier, or detections read from a file."},
+            .field = &field<&Config::mot, &MotConfig::detector>,
+            .choices = {"hog", "cascade", "file"},
+            .doc = "Person detector: OpenCV HOG, a cascade classifier, or detections read from a file."},
         {.path = "mot.detections",
-         .field = &field<&Config::mot, &MotConfig::detections>,
-         .is_path = true,
-         .doc = "MOTChallenge det.txt read when mot.detector = \"file\"."},
+            .field = &field<&Config::mot, &MotConfig::detections>,
+            .is_path = true,
+            .doc = "MOTChallenge det.txt read when mot.detector = \"file\"."},
         {.path = "mot.particles",
-         .field = &field<&Config::mot, &MotConfig::particles>,
-         .range = Range{1, 10000},
-         .doc = "Particles per track."},
+            .field = &field<&Config::mot, &MotConfig::particles>,
+            .range = Range {1, 10000},
+            .doc = "Particles per track."},
         {.path = "mot.association",
-         .field = &field<&Config::mot, &MotConfig::association>,
-         .choices = {"nearest", "hungarian"},
-         .doc = "Detection-to-track association: nearest neighbour or the Hungarian method."},
+            .field = &field<&Config::mot, &MotConfig::association>,
+            .choices = {"nearest", "hungarian"},
+            .doc = "Detection-to-track association: nearest neighbour or the Hungarian method."},
         {.path = "mot.histogram_bins",
-         .field = &field<&Config::mot, &MotConfig::histogram_bins>,
-         .range = Range{2, 256},
-         .doc = "Bins per channel of the colour-histogram appearance model."},
+            .field = &field<&Config::mot, &MotConfig::histogram_bins>,
+            .range = Range {2, 256},
+            .doc = "Bins per channel of the colour-histogram appearance model."},
         {.path = "mot.lambda",
-         .field = &field<&Config::mot, &MotConfig::lambda>,
-         .range = Range{0, 1000, true, false},
-         .doc = "Sharpness of the appearance likelihood (larger: sharper)."},
+            .field = &field<&Config::mot, &MotConfig::lambda>,
+            .range = Range {0, 1000, true, false},
+            .doc = "Sharpness of the appearance likelihood (larger: sharper)."},
     };
     return kSchema;
 }
 
 // A constraint between keys, checked once every key on its own is valid.
 struct Rule {
-    std::vector<std::string_view> keys;  // the keys it reads; reported at the one latest in the file
+    std::vector<std::string_view> keys; // the keys it reads; reported at the one latest in the file
     std::string_view doc;
     // Empty when the rule holds, else the message.
     std::string (*check)(const Config&);
 };
 
-const std::vector<Rule>& rules() {
+const std::vector<Rule>& rules()
+{
     static const std::vector<Rule> kRules = {
-        {{"monitor.dark_level", "monitor.bright_level"},
-         "`monitor.dark_level` < `monitor.bright_level`",
-         [](const Config& c) -> std::string {
-             if (c.monitor.dark_level < c.monitor.bright_level) return {};
-             return "monitor.dark_level = " + std::to_string(c.monitor.dark_level) +
-                    " must be less than monitor.bright_level = " +
-                    std::to_string(c.monitor.bright_level);
-         }},
-        {{"sar.min_tracked", "sar.features"},
-         "`sar.min_tracked` <= `sar.features`",
-         [](const Config& c) -> std::string {
-             if (c.sar.min_tracked <= c.sar.features) return {};
-             return "sar.min_tracked = " + std::to_string(c.sar.min_tracked) +
+        {{"monitor.dark_level", "monitor.bright_level"}, "`monitor.dark_level` < `monitor.bright_level`",
+            [](const Config& c) -> std::string {
+                if (c.monitor.dark_level < c.monitor.bright_level)
+                    return {};
+                return "monitor.dark_level = " + std::to_string(c.monitor.dark_level) +
+                    " must be less than monitor.bright_level = " + std::to_string(c.monitor.bright_level);
+            }},
+        {{"sar.min_tracked", "sar.features"}, "`sar.min_tracked` <= `sar.features`",
+            [](const Config& c) -> std::string {
+                if (c.sar.min_tracked <= c.sar.features)
+                    return {};
+                return "sar.min_tracked = " + std::to_string(c.sar.min_tracked) +
                     " must not exceed sar.features = " + std::to_string(c.sar.features);
-         }},
+            }},
         {{"agv.census_width", "agv.census_height"},
-         "`agv.census_width` * `agv.census_height` <= 64 (the census bits fit in 64 bits)",
-         [](const Config& c) -> std::string {
-             constexpr int kMaxCensusBits = 64;
-             if (c.agv.census_width * c.agv.census_height <= kMaxCensusBits) return {};
-             return "census window " + std::to_string(c.agv.census_width) + "x" +
-                    std::to_string(c.agv.census_height) + " has more than " +
-                    std::to_string(kMaxCensusBits) + " pixels";
-         }},
-        {{"agv.p1", "agv.p2"},
-         "`agv.p1` < `agv.p2`",
-         [](const Config& c) -> std::string {
-             if (c.agv.p1 < c.agv.p2) return {};
-             return "agv.p1 = " + std::to_string(c.agv.p1) + " must be less than agv.p2 = " +
-                    std::to_string(c.agv.p2);
-         }},
-        {{"agv.ttc_stop_s", "agv.ttc_slow_s"},
-         "`agv.ttc_stop_s` < `agv.ttc_slow_s`",
-         [](const Config& c) -> std::string {
-             if (c.agv.ttc_stop_s < c.agv.ttc_slow_s) return {};
-             return "agv.ttc_stop_s must be less than agv.ttc_slow_s";
-         }},
-        {{"mot.detector", "mot.detections"},
-         "`mot.detections` is set when `mot.detector` = `\"file\"`",
-         [](const Config& c) -> std::string {
-             if (c.mot.detector != "file" || !c.mot.detections.empty()) return {};
-             return "mot.detector = \"file\" needs mot.detections (the det.txt to read)";
-         }},
+            "`agv.census_width` * `agv.census_height` <= 64 (the census bits fit in 64 bits)",
+            [](const Config& c) -> std::string {
+                constexpr int kMaxCensusBits = 64;
+                if (c.agv.census_width * c.agv.census_height <= kMaxCensusBits)
+                    return {};
+                return "census window " + std::to_string(c.agv.census_width) + "x" +
+                    std::to_string(c.agv.census_height) + " has more than " + std::to_string(kMaxCensusBits) +
+                    " pixels";
+            }},
+        {{"agv.p1", "agv.p2"}, "`agv.p1` < `agv.p2`",
+            [](const Config& c) -> std::string {
+                if (c.agv.p1 < c.agv.p2)
+                    return {};
+                return "agv.p1 = " + std::to_string(c.agv.p1) +
+                    " must be less than agv.p2 = " + std::to_string(c.agv.p2);
+            }},
+        {{"agv.ttc_stop_s", "agv.ttc_slow_s"}, "`agv.ttc_stop_s` < `agv.ttc_slow_s`",
+            [](const Config& c) -> std::string {
+                if (c.agv.ttc_stop_s < c.agv.ttc_slow_s)
+                    return {};
+                return "agv.ttc_stop_s must be less than agv.ttc_slow_s";
+            }},
+        {{"mot.detector", "mot.detections"}, "`mot.detections` is set when `mot.detector` = `\"file\"`",
+            [](const Config& c) -> std::string {
+                if (c.mot.detector != "file" || !c.mot.detections.empty())
+                    return {};
+                return "mot.detector = \"file\" needs mot.detections (the det.txt to read)";
+            }},
     };
     return kRules;
 }
@@ -407,54 +410,60 @@ const std::vector<Rule>& rules() {
 
 enum class ValueType { kString, kInteger, kFloat, kBoolean };
 
-ValueType value_type(const FieldRef& ref) {
+ValueType value_type(const FieldRef& ref)
+{
     switch (ref.index()) {
-        case 0: return ValueType::kString;
-        case 1:
-        case 2: return ValueType::kInteger;
-        case 3: return ValueType::kFloat;
-        default: return ValueType::kBoolean;
+    case 0: return ValueType::kString;
+    case 1:
+    case 2: return ValueType::kInteger;
+    case 3: return ValueType::kFloat;
+    default: return ValueType::kBoolean;
     }
 }
 
-std::string_view type_name(ValueType type) {
+std::string_view type_name(ValueType type)
+{
     switch (type) {
-        case ValueType::kString: return "string";
-        case ValueType::kInteger: return "integer";
-        case ValueType::kFloat: return "float";
-        case ValueType::kBoolean: return "boolean";
+    case ValueType::kString: return "string";
+    case ValueType::kInteger: return "integer";
+    case ValueType::kFloat: return "float";
+    case ValueType::kBoolean: return "boolean";
     }
     return "?";
 }
 
-std::string_view type_name(toml::node_type type) {
+std::string_view type_name(toml::node_type type)
+{
     switch (type) {
-        case toml::node_type::string: return "string";
-        case toml::node_type::integer: return "integer";
-        case toml::node_type::floating_point: return "float";
-        case toml::node_type::boolean: return "boolean";
-        case toml::node_type::date: return "date";
-        case toml::node_type::time: return "time";
-        case toml::node_type::date_time: return "date-time";
-        case toml::node_type::array: return "array";
-        case toml::node_type::table: return "table";
-        case toml::node_type::none: break;
+    case toml::node_type::string: return "string";
+    case toml::node_type::integer: return "integer";
+    case toml::node_type::floating_point: return "float";
+    case toml::node_type::boolean: return "boolean";
+    case toml::node_type::date: return "date";
+    case toml::node_type::time: return "time";
+    case toml::node_type::date_time: return "date-time";
+    case toml::node_type::array: return "array";
+    case toml::node_type::table: return "table";
+    case toml::node_type::none: break;
     }
     return "nothing";
 }
 
-std::string_view section_of(std::string_view path) {
+std::string_view section_of(std::string_view path)
+{
     const auto dot = path.find('.');
-    return dot == std::string_view::npos ? std::string_view{} : path.substr(0, dot);
+    return dot == std::string_view::npos ? std::string_view {} : path.substr(0, dot);
 }
 
-std::string_view leaf_of(std::string_view path) {
+std::string_view leaf_of(std::string_view path)
+{
     const auto dot = path.find('.');
     return dot == std::string_view::npos ? path : path.substr(dot + 1);
 }
 
 // The tables, in schema order.
-std::vector<std::string_view> sections() {
+std::vector<std::string_view> sections()
+{
     std::vector<std::string_view> names;
     for (const KeySpec& spec : schema()) {
         const std::string_view section = section_of(spec.path);
@@ -466,36 +475,45 @@ std::vector<std::string_view> sections() {
 }
 
 // The key names (without the table) accepted in `section`.
-std::vector<std::string_view> keys_of(std::string_view section) {
+std::vector<std::string_view> keys_of(std::string_view section)
+{
     std::vector<std::string_view> names;
     for (const KeySpec& spec : schema()) {
-        if (section_of(spec.path) == section) names.push_back(leaf_of(spec.path));
+        if (section_of(spec.path) == section)
+            names.push_back(leaf_of(spec.path));
     }
     return names;
 }
 
 // The first table that has a key named `leaf`, or empty.
-std::string_view table_holding(std::string_view leaf) {
+std::string_view table_holding(std::string_view leaf)
+{
     for (const KeySpec& spec : schema()) {
-        if (leaf_of(spec.path) == leaf) return section_of(spec.path);
+        if (leaf_of(spec.path) == leaf)
+            return section_of(spec.path);
     }
     return {};
 }
 
-const KeySpec* find_spec(std::string_view path) {
+const KeySpec* find_spec(std::string_view path)
+{
     for (const KeySpec& spec : schema()) {
-        if (spec.path == path) return &spec;
+        if (spec.path == path)
+            return &spec;
     }
     return nullptr;
 }
 
 // Optimal string alignment distance (Levenshtein plus adjacent transpositions), or a value above
 // `limit` as soon as the distance is certain to exceed it.
-std::size_t edit_distance(std::string_view a, std::string_view b, std::size_t limit) {
+std::size_t edit_distance(std::string_view a, std::string_view b, std::size_t limit)
+{
     const std::size_t length_gap = a.size() > b.size() ? a.size() - b.size() : b.size() - a.size();
-    if (length_gap > limit) return limit + 1;
+    if (length_gap > limit)
+        return limit + 1;
     std::vector<std::size_t> before(b.size() + 1), previous(b.size() + 1), current(b.size() + 1);
-    for (std::size_t j = 0; j <= b.size(); ++j) previous[j] = j;
+    for (std::size_t j = 0; j <= b.size(); ++j)
+        previous[j] = j;
     for (std::size_t i = 1; i <= a.size(); ++i) {
         current[0] = i;
         for (std::size_t j = 1; j <= b.size(); ++j) {
@@ -512,7 +530,8 @@ std::size_t edit_distance(std::string_view a, std::string_view b, std::size_t li
 }
 
 // The closest of `candidates` within kMaxSuggestionDistance edits, or empty.
-std::string_view suggest(std::string_view name, const std::vector<std::string_view>& candidates) {
+std::string_view suggest(std::string_view name, const std::vector<std::string_view>& candidates)
+{
     std::string_view best;
     std::size_t best_distance = kMaxSuggestionDistance + 1;
     for (std::string_view candidate : candidates) {
@@ -525,11 +544,13 @@ std::string_view suggest(std::string_view name, const std::vector<std::string_vi
     return best;
 }
 
-std::string join(const std::vector<std::string_view>& names, std::string_view separator,
-                 std::string_view before = "", std::string_view after = "") {
+std::string join(const std::vector<std::string_view>& names, std::string_view separator, std::string_view before = "",
+    std::string_view after = "")
+{
     std::string text;
     for (std::size_t i = 0; i < names.size(); ++i) {
-        if (i > 0) text += separator;
+        if (i > 0)
+            text += separator;
         text += before;
         text += names[i];
         text += after;
@@ -538,7 +559,8 @@ std::string join(const std::vector<std::string_view>& names, std::string_view se
 }
 
 // A string value as TOML would write it, with control characters escaped.
-std::string quote(std::string_view text) {
+std::string quote(std::string_view text)
+{
     constexpr std::size_t kMaxShown = 80;
     std::string quoted = "\"";
     for (std::size_t i = 0; i < text.size() && i < kMaxShown; ++i) {
@@ -555,15 +577,19 @@ std::string quote(std::string_view text) {
             quoted += static_cast<char>(c);
         }
     }
-    if (text.size() > kMaxShown) quoted += "...";
+    if (text.size() > kMaxShown)
+        quoted += "...";
     quoted += '"';
     return quoted;
 }
 
 // Shortest text that reads back as `value`: "0.5", "1000", "nan".
-std::string format_number(double value) {
-    if (std::isnan(value)) return "nan";
-    if (std::isinf(value)) return value > 0 ? "inf" : "-inf";
+std::string format_number(double value)
+{
+    if (std::isnan(value))
+        return "nan";
+    if (std::isinf(value))
+        return value > 0 ? "inf" : "-inf";
     // Whole numbers in plain digits ("1000000000", not "1e+09") while that is exact.
     constexpr double kMaxPlainInteger = 1e15;
     if (value == std::trunc(value) && std::fabs(value) < kMaxPlainInteger) {
@@ -575,22 +601,25 @@ std::string format_number(double value) {
 }
 
 // A float as a TOML float literal: always with a point or exponent ("30.0").
-std::string format_float(double value) {
+std::string format_float(double value)
+{
     std::string text = format_number(value);
-    if (text.find_first_of(".eian") == std::string::npos) text += ".0";
+    if (text.find_first_of(".eian") == std::string::npos)
+        text += ".0";
     return text;
 }
 
-std::string format_range(const Range& range, ValueType type) {
+std::string format_range(const Range& range, ValueType type)
+{
     if (type == ValueType::kInteger) {
-        return std::to_string(static_cast<int64_t>(range.min)) + ".." +
-               std::to_string(static_cast<int64_t>(range.max));
+        return std::to_string(static_cast<int64_t>(range.min)) + ".." + std::to_string(static_cast<int64_t>(range.max));
     }
-    return std::string(range.min_open ? "(" : "[") + format_number(range.min) + ", " +
-           format_number(range.max) + (range.max_open ? ")" : "]");
+    return std::string(range.min_open ? "(" : "[") + format_number(range.min) + ", " + format_number(range.max) +
+        (range.max_open ? ")" : "]");
 }
 
-std::string format_default(const FieldRef& ref) {
+std::string format_default(const FieldRef& ref)
+{
     struct Visitor {
         std::string operator()(const std::string* v) const { return quote(*v); }
         std::string operator()(const int* v) const { return std::to_string(*v); }
@@ -598,24 +627,24 @@ std::string format_default(const FieldRef& ref) {
         std::string operator()(const double* v) const { return format_float(*v); }
         std::string operator()(const bool* v) const { return *v ? "true" : "false"; }
     };
-    return std::visit(Visitor{}, ref);
+    return std::visit(Visitor {}, ref);
 }
 
 struct Position {
     int line = 0;
     int column = 0;
-    bool operator<(const Position& other) const {
-        return std::tie(line, column) < std::tie(other.line, other.column);
-    }
+    bool operator<(const Position& other) const { return std::tie(line, column) < std::tie(other.line, other.column); }
 };
 
-Position position_of(const toml::source_region& region) {
+Position position_of(const toml::source_region& region)
+{
     return {static_cast<int>(region.begin.line), static_cast<int>(region.begin.column)};
 }
 
 // Where a key is written; falls back to its value when toml++ has no position for the key itself
 // (tables that only exist implicitly, as in [camera.extra]).
-Position position_of(const toml::key& key, const toml::node& value) {
+Position position_of(const toml::key& key, const toml::node& value)
+{
     const Position at_key = position_of(key.source());
     return at_key.line > 0 ? at_key : position_of(value.source());
 }
@@ -624,11 +653,14 @@ Position position_of(const toml::key& key, const toml::node& value) {
 
 class Validator {
 public:
-    Validator(const std::string& name, std::filesystem::path base_dir, Config* config,
-              std::vector<ConfigError>* errors)
-        : name_(name), base_dir_(std::move(base_dir)), config_(config), errors_(errors) {}
+    Validator(
+        const std::string& name, std::filesystem::path base_dir, Config* config, std::vector<ConfigError>* errors) :
+        name_(name), base_dir_(std::move(base_dir)), config_(config), errors_(errors)
+    {
+    }
 
-    void validate(const toml::table& root) {
+    void validate(const toml::table& root)
+    {
         const std::vector<std::string_view> tables = sections();
         for (const auto& [key, node] : root) {
             const std::string_view name = key.str();
@@ -642,16 +674,18 @@ public:
     }
 
 private:
-    void error(Position at, std::string key, std::string message) {
+    void error(Position at, std::string key, std::string message)
+    {
         errors_->push_back({name_, at.line, at.column, std::move(key), std::move(message)});
         ++error_count_;
     }
 
-    void validate_section(std::string_view section, const toml::key& key, const toml::node& node) {
+    void validate_section(std::string_view section, const toml::key& key, const toml::node& node)
+    {
         const toml::table* table = node.as_table();
         if (table == nullptr) {
             error(position_of(key, node), std::string(section),
-                  "expected table, got " + std::string(type_name(node.type())));
+                "expected table, got " + std::string(type_name(node.type())));
             return;
         }
         for (const auto& [child_key, child] : *table) {
@@ -662,14 +696,13 @@ private:
             }
             const std::vector<std::string_view> known = keys_of(section);
             const std::string_view near = suggest(child_key.str(), known);
-            std::string message = child.is_table() ? "unknown table [" + path + "]"
-                                                   : "unknown key '" + std::string(child_key.str()) +
-                                                         "' in [" + std::string(section) + "]";
+            std::string message = child.is_table()
+                ? "unknown table [" + path + "]"
+                : "unknown key '" + std::string(child_key.str()) + "' in [" + std::string(section) + "]";
             if (!near.empty()) {
                 message += "; did you mean '" + std::string(near) + "'?";
             } else if (const std::string_view home = table_holding(child_key.str()); !home.empty()) {
-                message += "; '" + std::string(child_key.str()) + "' belongs in [" +
-                           std::string(home) + "]";
+                message += "; '" + std::string(child_key.str()) + "' belongs in [" + std::string(home) + "]";
             }
             message += "; [" + std::string(section) + "] accepts: " + join(known, ", ");
             error(position_of(child_key, child), path, std::move(message));
@@ -677,25 +710,27 @@ private:
     }
 
     // The top level holds only tables; a key there is most likely one of a table's keys.
-    void unknown_at_top(const toml::key& key, const toml::node& node,
-                        const std::vector<std::string_view>& tables) {
+    void unknown_at_top(const toml::key& key, const toml::node& node, const std::vector<std::string_view>& tables)
+    {
         const std::string name(key.str());
         const bool is_table = node.is_table() || node.is_array_of_tables();
         std::string message;
         if (is_table) {
             message = "unknown table [" + name + "]";
             const std::string_view near = suggest(name, tables);
-            if (!near.empty()) message += "; did you mean [" + std::string(near) + "]?";
+            if (!near.empty())
+                message += "; did you mean [" + std::string(near) + "]?";
         } else {
             message = "unknown key '" + name + "' at the top level";
             std::vector<std::string_view> leaves;
-            for (const KeySpec& spec : schema()) leaves.push_back(leaf_of(spec.path));
+            for (const KeySpec& spec : schema())
+                leaves.push_back(leaf_of(spec.path));
             const std::string_view near = suggest(name, leaves);
             if (!near.empty()) {
                 for (const KeySpec& spec : schema()) {
                     if (leaf_of(spec.path) == near) {
                         message += "; did you mean '" + std::string(near) + "' in [" +
-                                   std::string(section_of(spec.path)) + "]?";
+                            std::string(section_of(spec.path)) + "]?";
                         break;
                     }
                 }
@@ -706,82 +741,82 @@ private:
         error(position_of(key, node), name, std::move(message));
     }
 
-    void apply(const KeySpec& spec, const toml::key& key, const toml::node& node) {
+    void apply(const KeySpec& spec, const toml::key& key, const toml::node& node)
+    {
         const std::string path(spec.path);
-        const Position at = position_of(node.source()).line > 0 ? position_of(node.source())
-                                                                : position_of(key, node);
+        const Position at = position_of(node.source()).line > 0 ? position_of(node.source()) : position_of(key, node);
         const FieldRef ref = spec.field(*config_);
         const ValueType expected = value_type(ref);
         const std::size_t errors_before = error_count_;
         auto wrong_type = [&] {
             error(at, path,
-                  "expected " + std::string(type_name(expected)) + ", got " +
-                      std::string(type_name(node.type())));
+                "expected " + std::string(type_name(expected)) + ", got " + std::string(type_name(node.type())));
         };
 
         switch (expected) {
-            case ValueType::kString: {
-                const auto* value = node.as_string();
-                if (value == nullptr) {
-                    wrong_type();
-                    break;
-                }
-                const std::string& text = value->get();
-                if (!spec.choices.empty() &&
-                    std::find(spec.choices.begin(), spec.choices.end(), text) == spec.choices.end()) {
-                    std::string message = path + " = " + quote(text) + " is not one of " +
-                                          join(spec.choices, ", ", "\"", "\"");
-                    const std::string_view near = suggest(text, spec.choices);
-                    if (!near.empty()) message += "; did you mean \"" + std::string(near) + "\"?";
-                    error(at, path, std::move(message));
-                    break;
-                }
-                *std::get<std::string*>(ref) = spec.is_path ? resolve(text) : text;
+        case ValueType::kString: {
+            const auto* value = node.as_string();
+            if (value == nullptr) {
+                wrong_type();
                 break;
             }
-            case ValueType::kInteger: {
-                const auto* value = node.as_integer();
-                if (value == nullptr) {
-                    wrong_type();
-                    break;
-                }
-                const int64_t number = value->get();
-                if (!check_integer(spec, at, number)) break;
-                if (std::holds_alternative<int*>(ref)) {
-                    *std::get<int*>(ref) = static_cast<int>(number);
-                } else {
-                    *std::get<int64_t*>(ref) = number;
-                }
+            const std::string& text = value->get();
+            if (!spec.choices.empty() &&
+                std::find(spec.choices.begin(), spec.choices.end(), text) == spec.choices.end()) {
+                std::string message =
+                    path + " = " + quote(text) + " is not one of " + join(spec.choices, ", ", "\"", "\"");
+                const std::string_view near = suggest(text, spec.choices);
+                if (!near.empty())
+                    message += "; did you mean \"" + std::string(near) + "\"?";
+                error(at, path, std::move(message));
                 break;
             }
-            case ValueType::kFloat: {
-                double number = 0.0;
-                if (const auto* real = node.as_floating_point()) {
-                    number = real->get();
-                } else if (const auto* integer = node.as_integer()) {
-                    number = static_cast<double>(integer->get());
-                } else {
-                    wrong_type();
-                    break;
-                }
-                if (spec.range && !in_range(*spec.range, number)) {
-                    error(at, path,
-                          path + " = " + format_number(number) + " is outside " +
-                              format_range(*spec.range, expected));
-                    break;
-                }
-                *std::get<double*>(ref) = number;
+            *std::get<std::string*>(ref) = spec.is_path ? resolve(text) : text;
+            break;
+        }
+        case ValueType::kInteger: {
+            const auto* value = node.as_integer();
+            if (value == nullptr) {
+                wrong_type();
                 break;
             }
-            case ValueType::kBoolean: {
-                const auto* value = node.as_boolean();
-                if (value == nullptr) {
-                    wrong_type();
-                    break;
-                }
-                *std::get<bool*>(ref) = value->get();
+            const int64_t number = value->get();
+            if (!check_integer(spec, at, number))
+                break;
+            if (std::holds_alternative<int*>(ref)) {
+                *std::get<int*>(ref) = static_cast<int>(number);
+            } else {
+                *std::get<int64_t*>(ref) = number;
+            }
+            break;
+        }
+        case ValueType::kFloat: {
+            double number = 0.0;
+            if (const auto* real = node.as_floating_point()) {
+                number = real->get();
+            } else if (const auto* integer = node.as_integer()) {
+                number = static_cast<double>(integer->get());
+            } else {
+                wrong_type();
                 break;
             }
+            if (spec.range && !in_range(*spec.range, number)) {
+                error(at, path,
+                    path + " = " + format_number(number) + " is outside " + format_range(*spec.range, expected));
+                break;
+            }
+            *std::get<double*>(ref) = number;
+            break;
+        }
+        case ValueType::kBoolean: {
+            const auto* value = node.as_boolean();
+            if (value == nullptr) {
+                wrong_type();
+                break;
+            }
+            *std::get<bool*>(ref) = value->get();
+            break;
+        }
         }
         if (error_count_ == errors_before) {
             set_at_[spec.path] = at;
@@ -790,20 +825,19 @@ private:
         }
     }
 
-    bool check_integer(const KeySpec& spec, Position at, int64_t number) {
+    bool check_integer(const KeySpec& spec, Position at, int64_t number)
+    {
         const std::string path(spec.path);
-        Range range = spec.range.value_or(Range{static_cast<double>(std::numeric_limits<int>::min()),
-                                                static_cast<double>(std::numeric_limits<int>::max())});
+        Range range = spec.range.value_or(Range {static_cast<double>(std::numeric_limits<int>::min()),
+            static_cast<double>(std::numeric_limits<int>::max())});
         if (!in_range(range, static_cast<double>(number))) {
             error(at, path,
-                  path + " = " + std::to_string(number) + " is outside " +
-                      format_range(range, ValueType::kInteger));
+                path + " = " + std::to_string(number) + " is outside " + format_range(range, ValueType::kInteger));
             return false;
         }
         if (spec.multiple_of > 0 && number % spec.multiple_of != 0) {
             error(at, path,
-                  path + " = " + std::to_string(number) + " is not a multiple of " +
-                      std::to_string(spec.multiple_of));
+                path + " = " + std::to_string(number) + " is not a multiple of " + std::to_string(spec.multiple_of));
             return false;
         }
         if (spec.odd && number % 2 == 0) {
@@ -813,27 +847,33 @@ private:
         return true;
     }
 
-    static bool in_range(const Range& range, double value) {
+    static bool in_range(const Range& range, double value)
+    {
         // Written so that NaN fails every comparison and is rejected.
         const bool above_min = range.min_open ? value > range.min : value >= range.min;
         const bool below_max = range.max_open ? value < range.max : value <= range.max;
         return above_min && below_max;
     }
 
-    std::string resolve(const std::string& value) const {
-        if (value.empty() || base_dir_.empty()) return value;
+    std::string resolve(const std::string& value) const
+    {
+        if (value.empty() || base_dir_.empty())
+            return value;
         const std::filesystem::path path(value);
-        if (path.is_absolute()) return value;
+        if (path.is_absolute())
+            return value;
         return (base_dir_ / path).lexically_normal().string();
     }
 
-    void check_rules() {
+    void check_rules()
+    {
         for (const Rule& rule : rules()) {
             bool skipped = false;
             std::optional<Position> latest;
             std::string_view latest_key;
             for (std::string_view key : rule.keys) {
-                if (std::find(failed_.begin(), failed_.end(), key) != failed_.end()) skipped = true;
+                if (std::find(failed_.begin(), failed_.end(), key) != failed_.end())
+                    skipped = true;
                 const auto found = set_at_.find(key);
                 if (found != set_at_.end() && (!latest || *latest < found->second)) {
                     latest = found->second;
@@ -842,9 +882,11 @@ private:
             }
             // A rule whose keys are all defaults holds (the defaults are tested to satisfy it); one
             // whose key already failed on its own would only repeat that error.
-            if (skipped || !latest) continue;
+            if (skipped || !latest)
+                continue;
             std::string message = rule.check(*config_);
-            if (!message.empty()) error(*latest, std::string(latest_key), std::move(message));
+            if (!message.empty())
+                error(*latest, std::string(latest_key), std::move(message));
         }
     }
 
@@ -853,13 +895,13 @@ private:
     Config* config_;
     std::vector<ConfigError>* errors_;
     std::size_t error_count_ = 0;
-    std::map<std::string_view, Position> set_at_;  // keys set without error, where
-    std::vector<std::string_view> failed_;         // keys set with an error
+    std::map<std::string_view, Position> set_at_; // keys set without error, where
+    std::vector<std::string_view> failed_; // keys set with an error
 };
 
-bool parse_with_base(std::string_view text, const std::string& name,
-                     const std::filesystem::path& base_dir, Config* out,
-                     std::vector<ConfigError>* errors) {
+bool parse_with_base(std::string_view text, const std::string& name, const std::filesystem::path& base_dir, Config* out,
+    std::vector<ConfigError>* errors)
+{
     std::vector<ConfigError> found;
     try {
         Config parsed;
@@ -869,15 +911,16 @@ bool parse_with_base(std::string_view text, const std::string& name,
             root = toml::parse(text, std::string_view(name));
         } catch (const toml::parse_error& e) {
             const Position at = position_of(e.source());
-            found.push_back({name, at.line, at.column, "",
-                             "syntax error: " + std::string(e.description())});
+            found.push_back({name, at.line, at.column, "", "syntax error: " + std::string(e.description())});
         }
-        if (found.empty()) Validator(name, base_dir, &parsed, &found).validate(root);
+        if (found.empty())
+            Validator(name, base_dir, &parsed, &found).validate(root);
         std::stable_sort(found.begin(), found.end(), [](const ConfigError& a, const ConfigError& b) {
             return std::tie(a.line, a.column) < std::tie(b.line, b.column);
         });
         if (found.empty()) {
-            if (out != nullptr) *out = std::move(parsed);
+            if (out != nullptr)
+                *out = std::move(parsed);
             return true;
         }
     } catch (const std::exception& e) {
@@ -886,14 +929,14 @@ bool parse_with_base(std::string_view text, const std::string& name,
         found.push_back({name, 0, 0, "", "internal error"});
     }
     if (errors != nullptr) {
-        errors->insert(errors->end(), std::make_move_iterator(found.begin()),
-                       std::make_move_iterator(found.end()));
+        errors->insert(errors->end(), std::make_move_iterator(found.begin()), std::make_move_iterator(found.end()));
     }
     return false;
 }
 
 // Reads a whole regular file, or says why not.
-std::optional<std::string> read_file(const std::string& path, std::string* why) {
+std::optional<std::string> read_file(const std::string& path, std::string* why)
+{
     const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd < 0) {
         *why = "cannot open: " + std::generic_category().message(errno);
@@ -902,8 +945,8 @@ std::optional<std::string> read_file(const std::string& path, std::string* why) 
     struct FdCloser {
         int fd;
         ~FdCloser() { ::close(fd); }
-    } closer{fd};
-    struct stat info {};
+    } closer {fd};
+    struct stat info { };
     if (::fstat(fd, &info) != 0) {
         *why = "cannot read: " + std::generic_category().message(errno);
         return std::nullopt;
@@ -917,11 +960,13 @@ std::optional<std::string> read_file(const std::string& path, std::string* why) 
     for (;;) {
         const ssize_t n = ::read(fd, buffer, sizeof buffer);
         if (n < 0) {
-            if (errno == EINTR) continue;
+            if (errno == EINTR)
+                continue;
             *why = "cannot read: " + std::generic_category().message(errno);
             return std::nullopt;
         }
-        if (n == 0) break;
+        if (n == 0)
+            break;
         text.append(buffer, static_cast<std::size_t>(n));
         if (text.size() > kMaxFileBytes) {
             *why = "cannot read: larger than " + std::to_string(kMaxFileBytes) + " bytes";
@@ -932,86 +977,103 @@ std::optional<std::string> read_file(const std::string& path, std::string* why) 
 }
 
 // Escapes what would break a markdown table cell.
-std::string markdown_cell(std::string_view text) {
+std::string markdown_cell(std::string_view text)
+{
     std::string cell;
     for (const char c : text) {
-        if (c == '|') cell += '\\';
+        if (c == '|')
+            cell += '\\';
         cell += c;
     }
     return cell;
 }
 
-}  // namespace
+} // namespace
 
-std::string ConfigError::to_string() const {
+std::string ConfigError::to_string() const
+{
     std::string text = file.empty() ? "<config>" : file;
     text += ':';
-    if (line > 0) text += std::to_string(line) + ':' + std::to_string(column) + ':';
+    if (line > 0)
+        text += std::to_string(line) + ':' + std::to_string(column) + ':';
     text += ' ';
-    if (!key.empty()) text += key + ": ";
+    if (!key.empty())
+        text += key + ": ";
     text += message;
     return text;
 }
 
-bool load_config(const std::string& path, Config* out, std::vector<ConfigError>* errors) {
+bool load_config(const std::string& path, Config* out, std::vector<ConfigError>* errors)
+{
     try {
         std::string why;
         const std::optional<std::string> text = read_file(path, &why);
         if (!text) {
-            if (errors != nullptr) errors->push_back({path, 0, 0, "", why});
+            if (errors != nullptr)
+                errors->push_back({path, 0, 0, "", why});
             return false;
         }
         std::error_code ec;
         std::filesystem::path absolute = std::filesystem::absolute(path, ec);
-        if (ec) absolute = path;
+        if (ec)
+            absolute = path;
         return parse_with_base(*text, path, absolute.parent_path(), out, errors);
     } catch (const std::exception& e) {
         if (errors != nullptr) {
             errors->push_back({path, 0, 0, "", std::string("internal error: ") + e.what()});
         }
     } catch (...) {
-        if (errors != nullptr) errors->push_back({path, 0, 0, "", "internal error"});
+        if (errors != nullptr)
+            errors->push_back({path, 0, 0, "", "internal error"});
     }
     return false;
 }
 
-bool parse_config(std::string_view text, const std::string& name, Config* out,
-                  std::vector<ConfigError>* errors) {
+bool parse_config(std::string_view text, const std::string& name, Config* out, std::vector<ConfigError>* errors)
+{
     try {
         return parse_with_base(text, name, std::filesystem::path(name).parent_path(), out, errors);
     } catch (...) {
         // parse_with_base catches everything itself; only building the base path can get here.
-        if (errors != nullptr) errors->push_back({name, 0, 0, "", "internal error"});
+        if (errors != nullptr)
+            errors->push_back({name, 0, 0, "", "internal error"});
     }
     return false;
 }
 
-std::string config_reference_markdown() {
+std::string config_reference_markdown()
+{
     Config defaults;
-    std::string text =
-        "| Key | Type | Default | Range or choices | Meaning |\n"
-        "|---|---|---|---|---|\n";
+    std::string text = "| Key | Type | Default | Range or choices | Meaning |\n"
+                       "|---|---|---|---|---|\n";
     for (const KeySpec& spec : schema()) {
         const FieldRef ref = spec.field(defaults);
         const ValueType type = value_type(ref);
         std::string type_text(type_name(type));
-        if (spec.is_path) type_text += " (path)";
+        if (spec.is_path)
+            type_text += " (path)";
         std::string limits;
-        if (spec.range) limits = format_range(*spec.range, type);
-        if (spec.multiple_of > 0) limits += ", multiple of " + std::to_string(spec.multiple_of);
-        if (spec.odd) limits += ", odd";
-        if (!spec.choices.empty()) limits = join(spec.choices, ", ", "`\"", "\"`");
-        text += "| `" + std::string(spec.path) + "` | " + type_text + " | `" +
-                markdown_cell(format_default(ref)) + "` | " + markdown_cell(limits) + " | " +
-                markdown_cell(spec.doc) + " |\n";
+        if (spec.range)
+            limits = format_range(*spec.range, type);
+        if (spec.multiple_of > 0)
+            limits += ", multiple of " + std::to_string(spec.multiple_of);
+        if (spec.odd)
+            limits += ", odd";
+        if (!spec.choices.empty())
+            limits = join(spec.choices, ", ", "`\"", "\"`");
+        text += "| `" + std::string(spec.path) + "` | " + type_text + " | `" + markdown_cell(format_default(ref)) +
+            "` | " + markdown_cell(limits) + " | " + markdown_cell(spec.doc) + " |\n";
     }
-    text += "\nThe key `camera.width` is `width` in the `[camera]` table. Relative paths are resolved against the folder of the configuration file. "
+    text += "\nThe key `camera.width` is `width` in the `[camera]` table. Relative paths are resolved against the "
+            "folder of the configuration file. "
             "A float key also accepts an integer. Constraints between keys:\n\n";
-    for (const Rule& rule : rules()) text += "- " + std::string(rule.doc) + "\n";
+    for (const Rule& rule : rules())
+        text += "- " + std::string(rule.doc) + "\n";
     return text;
 }
 
-std::string config_defaults_toml() {
+std::string config_defaults_toml()
+{
     Config defaults;
     std::string text;
     std::string_view current;
@@ -1027,4 +1089,4 @@ std::string config_defaults_toml() {
     return text;
 }
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -15,38 +15,38 @@ namespace ocellus {
 
 // Each struct is the [table] of the same name in the file: `general.mode` is `mode` in [general].
 struct GeneralConfig {
-    std::string mode = "monitor";  // monitor | sar | agv | head | slam | mot
-    std::string log_level = "info";  // error | warning | info | debug
+    std::string mode = "monitor"; // monitor | sar | agv | head | slam | mot
+    std::string log_level = "info"; // error | warning | info | debug
     bool operator==(const GeneralConfig&) const = default;
 };
 
 struct CameraConfig {
-    std::string backend = "replay";  // replay | v4l2 | libcamera
-    std::string input;               // replay: ASL folder, video file or image-pair folder
+    std::string backend = "replay"; // replay | v4l2 | libcamera
+    std::string input; // replay: ASL folder, video file or image-pair folder
     std::string device = "/dev/video0";
     int width = 640;
     int height = 480;
-    std::string format = "GREY";     // GREY | Y16 | YUYV | NV12 | MJPG | BGR3
+    std::string format = "GREY"; // GREY | Y16 | YUYV | NV12 | MJPG | BGR3
     double rate_hz = 30.0;
     int buffers = 4;
-    int timeout_ms = 1000;           // a capture slower than this counts as a stall
+    int timeout_ms = 1000; // a capture slower than this counts as a stall
     bool operator==(const CameraConfig&) const = default;
 };
 
 struct ReplayConfig {
-    bool realtime = false;           // pace frames at their recorded timestamps
-    bool loop = false;               // start again at the end
-    int64_t max_frames = 0;          // 0: all
-    std::string on_error = "skip";   // skip | fail: what a corrupt frame or index line does
-    bool preload = false;            // decode the whole input into memory before starting
-    int detect_delay_frames = 2;     // slow-stage results arrive exactly this many frames late
+    bool realtime = false; // pace frames at their recorded timestamps
+    bool loop = false; // start again at the end
+    int64_t max_frames = 0; // 0: all
+    std::string on_error = "skip"; // skip | fail: what a corrupt frame or index line does
+    bool preload = false; // decode the whole input into memory before starting
+    int detect_delay_frames = 2; // slow-stage results arrive exactly this many frames late
     bool operator==(const ReplayConfig&) const = default;
 };
 
 struct RecordConfig {
-    std::string output;              // folder of the ASL recording
-    int64_t frames = 0;              // 0: until stopped
-    bool fsync = false;              // fsync each image and the index (power-loss safety, slower)
+    std::string output; // folder of the ASL recording
+    int64_t frames = 0; // 0: until stopped
+    bool fsync = false; // fsync each image and the index (power-loss safety, slower)
     bool operator==(const RecordConfig&) const = default;
 };
 
@@ -55,32 +55,32 @@ struct MonitorConfig {
     int bright_level = 247;
     int tile_px = 32;
     double min_eigenvalue = 100.0;
-    int texture_every = 5;           // run the texture measure on every n-th frame
+    int texture_every = 5; // run the texture measure on every n-th frame
     bool operator==(const MonitorConfig&) const = default;
 };
 
 struct CanConfig {
-    std::string backend = "sim";     // sim | socketcan
+    std::string backend = "sim"; // sim | socketcan
     std::string interface = "can0";
     int bitrate = 500000;
     bool operator==(const CanConfig&) const = default;
 };
 
 struct GpioConfig {
-    std::string backend = "sim";     // sim | libgpiod
+    std::string backend = "sim"; // sim | libgpiod
     std::string chip = "gpiochip0";
-    std::string estop_line;          // name or offset of the e-stop input, empty: none
+    std::string estop_line; // name or offset of the e-stop input, empty: none
     bool estop_active_low = true;
     bool operator==(const GpioConfig&) const = default;
 };
 
 struct SarConfig {
-    std::string object;              // image of the planar object
+    std::string object; // image of the planar object
     int features = 500;
     int min_tracked = 40;
     int detect_every = 10;
-    int interval_frames = 100;       // adaptive threshold update interval
-    std::string threshold_method = "otsu";  // otsu | intermodes | isodata | moments | percentile
+    int interval_frames = 100; // adaptive threshold update interval
+    std::string threshold_method = "otsu"; // otsu | intermodes | isodata | moments | percentile
     bool operator==(const SarConfig&) const = default;
 };
 
@@ -88,7 +88,7 @@ struct AgvConfig {
     int max_disparity = 112;
     int census_width = 9;
     int census_height = 7;
-    std::string aggregation = "sgm4";  // wta | sgm4 | sgm8
+    std::string aggregation = "sgm4"; // wta | sgm4 | sgm8
     int p1 = 10;
     int p2 = 120;
     double camera_height_m = 0.8;
@@ -118,17 +118,17 @@ struct SlamConfig {
 };
 
 struct MotConfig {
-    std::string detector = "hog";    // hog | cascade | file
-    std::string detections;          // det.txt when detector = "file"
+    std::string detector = "hog"; // hog | cascade | file
+    std::string detections; // det.txt when detector = "file"
     int particles = 100;
-    std::string association = "nearest";  // nearest | hungarian
+    std::string association = "nearest"; // nearest | hungarian
     int histogram_bins = 10;
     double lambda = 20.0;
     bool operator==(const MotConfig&) const = default;
 };
 
 struct Config {
-    std::string path;                // the file it was read from ("" for defaults)
+    std::string path; // the file it was read from ("" for defaults)
     GeneralConfig general;
     CameraConfig camera;
     ReplayConfig replay;
@@ -146,9 +146,9 @@ struct Config {
 
 struct ConfigError {
     std::string file;
-    int line = 0;     // 1-based, 0 when the error is not tied to a line
+    int line = 0; // 1-based, 0 when the error is not tied to a line
     int column = 0;
-    std::string key;  // dotted key path, e.g. "camera.width"
+    std::string key; // dotted key path, e.g. "camera.width"
     std::string message;
 
     // "file:line:column: key: message", the form editors and CI logs understand.
@@ -162,8 +162,7 @@ struct ConfigError {
 bool load_config(const std::string& path, Config* out, std::vector<ConfigError>* errors);
 
 // The same from text in memory (`name` is used in messages and to resolve relative paths).
-bool parse_config(std::string_view text, const std::string& name, Config* out,
-                  std::vector<ConfigError>* errors);
+bool parse_config(std::string_view text, const std::string& name, Config* out, std::vector<ConfigError>* errors);
 
 // Markdown table of every key: name, type, default, range or choices, meaning; then the constraints
 // between keys.
@@ -172,4 +171,4 @@ std::string config_reference_markdown();
 // A complete TOML file setting every key to its default, each with its one-line meaning as a comment.
 std::string config_defaults_toml();
 
-}  // namespace ocellus
+} // namespace ocellus

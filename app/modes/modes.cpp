@@ -9,10 +9,14 @@ std::unique_ptr<ModeProcessor> make_processor(const std::string& mode, std::stri
     if (mode == "monitor") {
         return std::make_unique<MonitorProcessor>();
     }
-    *why = "general.mode: the \"" + mode + "\" mode is not part of this build yet (available: " + available_modes() + ")";
+    *why =
+        "general.mode: the \"" + mode + "\" mode is not part of this build yet (available: " + available_modes() + ")";
     return nullptr;
 }
 
-const char* available_modes() { return "monitor"; }
+const char* available_modes()
+{
+    return "monitor";
+}
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -14,4 +14,4 @@ std::unique_ptr<ModeProcessor> make_processor(const std::string& mode, std::stri
 // Modes this build can run, for `ocellus version`.
 const char* available_modes();
 
-}  // namespace ocellus
+} // namespace ocellus

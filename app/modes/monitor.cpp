@@ -18,10 +18,10 @@ void fnv1a(uint64_t* h, const void* data, std::size_t size)
         *h *= 1099511628211ULL;
     }
 }
-}  // namespace
+} // namespace
 
-bool MonitorProcessor::configure(const Config& config, const CameraInfo& /*camera*/, const ProcessorContext& context,
-                                 std::string* why)
+bool MonitorProcessor::configure(
+    const Config& config, const CameraInfo& /*camera*/, const ProcessorContext& context, std::string* why)
 {
     FrameStatsParams sp;
     sp.dark_level = config.monitor.dark_level;
@@ -42,9 +42,15 @@ bool MonitorProcessor::configure(const Config& config, const CameraInfo& /*camer
     return true;
 }
 
-void MonitorProcessor::start() { texture_stage_->start(); }
+void MonitorProcessor::start()
+{
+    texture_stage_->start();
+}
 
-void MonitorProcessor::stop() { texture_stage_->stop(); }
+void MonitorProcessor::stop()
+{
+    texture_stage_->stop();
+}
 
 void MonitorProcessor::process(int64_t frame_index, const Capture& capture)
 {
@@ -95,30 +101,24 @@ nlohmann::json MonitorProcessor::results() const
 {
     nlohmann::json frames = nlohmann::json::array();
     for (const MonitorFrameResult& r : frames_) {
-        frames.push_back({{"t_ns", r.t_ns},
-                          {"mean_level", r.stats.mean_level},
-                          {"dark_fraction", r.stats.dark_fraction},
-                          {"bright_fraction", r.stats.bright_fraction},
-                          {"focus", r.stats.focus},
-                          {"textured_tiles", r.textured_tiles},
-                          {"tiles", r.tiles}});
+        frames.push_back({{"t_ns", r.t_ns}, {"mean_level", r.stats.mean_level},
+            {"dark_fraction", r.stats.dark_fraction}, {"bright_fraction", r.stats.bright_fraction},
+            {"focus", r.stats.focus}, {"textured_tiles", r.textured_tiles}, {"tiles", r.tiles}});
     }
     char digest_text[17];
     std::snprintf(digest_text, sizeof digest_text, "%016llx", static_cast<unsigned long long>(digest()));
-    return {{"frames_seen", frames_seen_},
-            {"frames_kept", frames_.size()},
-            {"texture_skipped", texture_stage_ ? texture_stage_->skipped() : 0},
-            {"texture_delay_frames", context_.deterministic ? context_.detect_delay_frames : -1},
-            {"digest", digest_text},
-            {"frames", frames}};
+    return {{"frames_seen", frames_seen_}, {"frames_kept", frames_.size()},
+        {"texture_skipped", texture_stage_ ? texture_stage_->skipped() : 0},
+        {"texture_delay_frames", context_.deterministic ? context_.detect_delay_frames : -1}, {"digest", digest_text},
+        {"frames", frames}};
 }
 
 std::string MonitorProcessor::status_text() const
 {
     char text[96];
     std::snprintf(text, sizeof text, "level %.0f, focus %.0f, texture %d/%d", last_.stats.mean_level, last_.stats.focus,
-                  last_.textured_tiles, last_.tiles);
+        last_.textured_tiles, last_.tiles);
     return text;
 }
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -16,14 +16,14 @@ namespace ocellus {
 struct MonitorFrameResult {
     int64_t t_ns = 0;
     FrameStatsResult stats;
-    int textured_tiles = -1;  // the newest texture result in effect at this frame, -1 before the first
+    int textured_tiles = -1; // the newest texture result in effect at this frame, -1 before the first
     int tiles = 0;
 };
 
 class MonitorProcessor final : public ModeProcessor {
 public:
-    bool configure(const Config& config, const CameraInfo& camera, const ProcessorContext& context,
-                   std::string* why) override;
+    bool configure(
+        const Config& config, const CameraInfo& camera, const ProcessorContext& context, std::string* why) override;
     void start() override;
     void process(int64_t frame_index, const Capture& capture) override;
     void stop() override;
@@ -44,10 +44,10 @@ private:
     LatencyRecorder stats_ms_;
     TextureTilesResult latest_texture_;
     bool have_texture_ = false;
-    std::vector<MonitorFrameResult> frames_;  // reserved at configure; kept up to its capacity
+    std::vector<MonitorFrameResult> frames_; // reserved at configure; kept up to its capacity
     std::size_t capacity_ = 0;
     uint64_t frames_seen_ = 0;
     MonitorFrameResult last_;
 };
 
-}  // namespace ocellus
+} // namespace ocellus

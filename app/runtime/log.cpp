@@ -19,10 +19,10 @@ constexpr std::size_t kMessageChars = 256;
 // A ring line holds a message plus its "hh:mm:ss L " prefix (whose fields the compiler bounds loosely).
 constexpr std::size_t kLineChars = kMessageChars + 64;
 
-std::atomic<int> g_level{static_cast<int>(LogLevel::Info)};
-std::atomic<int> g_journal{-1};  // -1: detect
+std::atomic<int> g_level {static_cast<int>(LogLevel::Info)};
+std::atomic<int> g_journal {-1}; // -1: detect
 std::mutex g_ring_mutex;
-std::array<std::array<char, kLineChars>, kRingLines> g_ring{};
+std::array<std::array<char, kLineChars>, kRingLines> g_ring {};
 std::size_t g_ring_next = 0;
 std::size_t g_ring_count = 0;
 
@@ -37,7 +37,7 @@ bool stderr_is_journal()
     if (std::sscanf(stream, "%llu:%llu", &dev, &ino) != 2) {
         return false;
     }
-    struct stat st {};
+    struct stat st { };
     if (fstat(2, &st) != 0) {
         return false;
     }
@@ -55,11 +55,20 @@ char level_letter(LogLevel level)
     return '?';
 }
 
-}  // namespace
+} // namespace
 
-void set_log_level(LogLevel level) { g_level.store(static_cast<int>(level)); }
-LogLevel log_level() { return static_cast<LogLevel>(g_level.load()); }
-void set_log_journal(bool journal) { g_journal.store(journal ? 1 : 0); }
+void set_log_level(LogLevel level)
+{
+    g_level.store(static_cast<int>(level));
+}
+LogLevel log_level()
+{
+    return static_cast<LogLevel>(g_level.load());
+}
+void set_log_journal(bool journal)
+{
+    g_journal.store(journal ? 1 : 0);
+}
 
 bool parse_log_level(const std::string& text, LogLevel* out)
 {
@@ -85,7 +94,7 @@ void vlog(LogLevel level, const char* format, va_list args)
     if (g_journal.load() < 0) {
         g_journal.store(stderr_is_journal() ? 1 : 0);
     }
-    std::array<char, kMessageChars> message{};
+    std::array<char, kMessageChars> message {};
     std::vsnprintf(message.data(), message.size(), format, args);
 
     timespec now {};
@@ -98,10 +107,10 @@ void vlog(LogLevel level, const char* format, va_list args)
         std::fprintf(stderr, "<%d>%s\n", static_cast<int>(level), message.data());
     } else {
         std::fprintf(stderr, "%02d:%02d:%02d.%03ld %c %s\n", local.tm_hour, local.tm_min, local.tm_sec,
-                     now.tv_nsec / 1000000, level_letter(level), message.data());
+            now.tv_nsec / 1000000, level_letter(level), message.data());
     }
     std::snprintf(g_ring[g_ring_next].data(), kLineChars, "%02d:%02d:%02d %c %s", local.tm_hour, local.tm_min,
-                  local.tm_sec, level_letter(level), message.data());
+        local.tm_sec, level_letter(level), message.data());
     g_ring_next = (g_ring_next + 1) % kRingLines;
     g_ring_count = std::min(g_ring_count + 1, kRingLines);
 }
@@ -127,4 +136,4 @@ std::vector<std::string> recent_log_lines(std::size_t max_lines)
     return out;
 }
 
-}  // namespace ocellus
+} // namespace ocellus

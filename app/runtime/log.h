@@ -29,4 +29,4 @@ std::vector<std::string> recent_log_lines(std::size_t max_lines);
 #define OCELLUS_LOG_INFO(...) ::ocellus::log(::ocellus::LogLevel::Info, __VA_ARGS__)
 #define OCELLUS_LOG_DEBUG(...) ::ocellus::log(::ocellus::LogLevel::Debug, __VA_ARGS__)
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -11,7 +11,7 @@ namespace ocellus {
 namespace {
 constexpr auto kStatusPeriod = std::chrono::seconds(1);
 constexpr int kKicksPerInterval = 4;
-}  // namespace
+} // namespace
 
 Notifier::Notifier()
 {
@@ -65,6 +65,9 @@ void Notifier::status(const std::string& text, std::chrono::steady_clock::time_p
     send(line.c_str());
 }
 
-void Notifier::stopping() { send("STOPPING=1"); }
+void Notifier::stopping()
+{
+    send("STOPPING=1");
+}
 
-}  // namespace ocellus
+} // namespace ocellus

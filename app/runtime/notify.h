@@ -29,10 +29,10 @@ private:
 
     bool enabled_ = false;
     bool ready_sent_ = false;
-    std::chrono::microseconds watchdog_interval_{0};
-    std::chrono::steady_clock::time_point last_kick_{};
-    std::chrono::steady_clock::time_point last_status_{};
+    std::chrono::microseconds watchdog_interval_ {0};
+    std::chrono::steady_clock::time_point last_kick_ {};
+    std::chrono::steady_clock::time_point last_status_ {};
     uint64_t watchdog_kicks_ = 0;
 };
 
-}  // namespace ocellus
+} // namespace ocellus

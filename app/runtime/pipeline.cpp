@@ -20,15 +20,15 @@ double ms_since(Clock::time_point t0)
     return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-}  // namespace
+} // namespace
 
 void run_pipeline(Camera& camera, ModeProcessor& processor, const PipelineOptions& options, Notifier& notifier,
-                  PipelineResult* result)
+    PipelineResult* result)
 {
     LatestValue<Capture> queue(options.deterministic ? Backpressure::Block : Backpressure::DropOldest);
-    std::atomic<bool> capture_failed{false};
+    std::atomic<bool> capture_failed {false};
     std::string capture_error;
-    std::atomic<uint64_t> stalls{0};
+    std::atomic<uint64_t> stalls {0};
 
     const auto start_time = Clock::now();
     if (int rc = camera.start(); rc < 0) {
@@ -44,7 +44,8 @@ void run_pipeline(Camera& camera, ModeProcessor& processor, const PipelineOption
         const int poll_ms = static_cast<int>(kPollPeriod.count());
         int waited_ms = 0;
         uint64_t delivered = 0;
-        while (!stop_requested() && (options.max_frames == 0 || delivered < static_cast<uint64_t>(options.max_frames))) {
+        while (
+            !stop_requested() && (options.max_frames == 0 || delivered < static_cast<uint64_t>(options.max_frames))) {
             Capture capture;
             const auto t0 = Clock::now();
             const int rc = camera.next(capture, poll_ms);
@@ -88,7 +89,7 @@ void run_pipeline(Camera& camera, ModeProcessor& processor, const PipelineOption
         }
         const auto t0 = Clock::now();
         processor.process(frame_index, *capture);
-        capture->reset();  // return the buffers before waiting for the next capture
+        capture->reset(); // return the buffers before waiting for the next capture
         result->frame_ms.record(ms_since(t0));
         ++frame_index;
         ++result->frames_processed;
@@ -98,12 +99,12 @@ void run_pipeline(Camera& camera, ModeProcessor& processor, const PipelineOption
         notifier.frame_processed(now);
         if (notifier.enabled() && now - last_status >= std::chrono::seconds(1)) {
             const double fps = static_cast<double>(result->frames_processed - frames_at_status) /
-                               std::chrono::duration<double>(now - last_status).count();
+                std::chrono::duration<double>(now - last_status).count();
             char text[160];
             std::snprintf(text, sizeof text, "%.1f fps, %llu frames, %llu dropped, %s", fps,
-                          static_cast<unsigned long long>(result->frames_processed),
-                          static_cast<unsigned long long>(queue.dropped() + camera.counters().drops),
-                          processor.status_text().c_str());
+                static_cast<unsigned long long>(result->frames_processed),
+                static_cast<unsigned long long>(queue.dropped() + camera.counters().drops),
+                processor.status_text().c_str());
             notifier.status(text, now, true);
             last_status = now;
             frames_at_status = result->frames_processed;
@@ -135,10 +136,10 @@ nlohmann::json stage_json(const LatencyRecorder& r)
 {
     return {{"p50_ms", r.percentile(50)}, {"p99_ms", r.percentile(99)}, {"count", r.count()}};
 }
-}  // namespace
+} // namespace
 
-nlohmann::json make_report(const PipelineResult& result, const ModeProcessor& processor, const CameraInfo& info,
-                           const std::string& mode)
+nlohmann::json make_report(
+    const PipelineResult& result, const ModeProcessor& processor, const CameraInfo& info, const std::string& mode)
 {
     nlohmann::json report;
     report["mode"] = mode;
@@ -160,20 +161,14 @@ nlohmann::json make_report(const PipelineResult& result, const ModeProcessor& pr
     }
     report["stages"] = stages;
     report["counters"] = {{"camera",
-                           {{"captures", result.camera.captures},
-                            {"drops", result.camera.drops},
-                            {"skipped", result.camera.skipped},
-                            {"timeouts", result.camera.timeouts},
-                            {"errors", result.camera.errors},
-                            {"reconnects", result.camera.reconnects}}},
-                          {"pipeline", {{"queue_drops", result.queue_drops}, {"stalls", result.stalls}}}};
-    report["camera"] = {{"cameras", info.cameras},
-                        {"width", info.width},
-                        {"height", info.height},
-                        {"format", std::string(to_string(info.format))},
-                        {"rate_hz", info.rate_hz}};
+                              {{"captures", result.camera.captures}, {"drops", result.camera.drops},
+                                  {"skipped", result.camera.skipped}, {"timeouts", result.camera.timeouts},
+                                  {"errors", result.camera.errors}, {"reconnects", result.camera.reconnects}}},
+        {"pipeline", {{"queue_drops", result.queue_drops}, {"stalls", result.stalls}}}};
+    report["camera"] = {{"cameras", info.cameras}, {"width", info.width}, {"height", info.height},
+        {"format", std::string(to_string(info.format))}, {"rate_hz", info.rate_hz}};
     report["results"] = processor.results();
     return report;
 }
 
-}  // namespace ocellus
+} // namespace ocellus

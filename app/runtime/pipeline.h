@@ -24,9 +24,9 @@
 namespace ocellus {
 
 struct ProcessorContext {
-    bool deterministic = false;    // replay as fast as possible
-    int detect_delay_frames = 2;   // deterministic slow-stage delay
-    int64_t expected_frames = 0;   // for reserving result buffers; 0 when unknown (live)
+    bool deterministic = false; // replay as fast as possible
+    int detect_delay_frames = 2; // deterministic slow-stage delay
+    int64_t expected_frames = 0; // for reserving result buffers; 0 when unknown (live)
 };
 
 using StageTimings = std::vector<std::pair<std::string, const LatencyRecorder*>>;
@@ -35,44 +35,44 @@ using StageTimings = std::vector<std::pair<std::string, const LatencyRecorder*>>
 class ModeProcessor {
 public:
     virtual ~ModeProcessor() = default;
-    virtual bool configure(const Config& config, const CameraInfo& camera, const ProcessorContext& context,
-                           std::string* why) = 0;
-    virtual void start() {}  // start worker threads
+    virtual bool configure(
+        const Config& config, const CameraInfo& camera, const ProcessorContext& context, std::string* why) = 0;
+    virtual void start() { } // start worker threads
     virtual void process(int64_t frame_index, const Capture& capture) = 0;
-    virtual void stop() {}   // join worker threads; results stay readable
+    virtual void stop() { } // join worker threads; results stay readable
     virtual StageTimings stage_timings() const = 0;
     virtual nlohmann::json results() const = 0;
-    virtual std::string status_text() const = 0;  // a few words for systemd's STATUS= line
+    virtual std::string status_text() const = 0; // a few words for systemd's STATUS= line
 };
 
 struct PipelineOptions {
     bool deterministic = false;
-    int64_t max_frames = 0;  // 0: until the input ends or a stop is requested
-    int timeout_ms = 1000;   // a capture wait longer than this is a stall
+    int64_t max_frames = 0; // 0: until the input ends or a stop is requested
+    int timeout_ms = 1000; // a capture wait longer than this is a stall
 };
 
 struct PipelineResult {
     bool ok = true;
-    std::string error;          // why the run ended early, when !ok
-    uint64_t frames_in = 0;     // captures delivered by the camera
+    std::string error; // why the run ended early, when !ok
+    uint64_t frames_in = 0; // captures delivered by the camera
     uint64_t frames_processed = 0;
-    uint64_t frames_dropped = 0;  // camera drops + frames replaced in the queue
+    uint64_t frames_dropped = 0; // camera drops + frames replaced in the queue
     uint64_t queue_drops = 0;
     uint64_t stalls = 0;
     double wall_s = 0.0;
-    double fps = 0.0;           // processed frames per wall-clock second
+    double fps = 0.0; // processed frames per wall-clock second
     CameraCounters camera;
-    LatencyRecorder capture_ms;  // time spent in Camera::next()
-    LatencyRecorder frame_ms;    // whole frame-loop iteration
+    LatencyRecorder capture_ms; // time spent in Camera::next()
+    LatencyRecorder frame_ms; // whole frame-loop iteration
 };
 
 // Runs until the input ends, max_frames are processed, a stop is requested, or the camera fails.
 void run_pipeline(Camera& camera, ModeProcessor& processor, const PipelineOptions& options, Notifier& notifier,
-                  PipelineResult* result);
+    PipelineResult* result);
 
 // The replay report: frames_in, frames_processed, frames_dropped, stages, camera counters and the
 // mode's results.
-nlohmann::json make_report(const PipelineResult& result, const ModeProcessor& processor, const CameraInfo& info,
-                           const std::string& mode);
+nlohmann::json make_report(
+    const PipelineResult& result, const ModeProcessor& processor, const CameraInfo& info, const std::string& mode);
 
-}  // namespace ocellus
+} // namespace ocellus

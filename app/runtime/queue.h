@@ -23,7 +23,7 @@ enum class Backpressure : uint8_t { DropOldest, Block };
 template <typename T>
 class LatestValue {
 public:
-    explicit LatestValue(Backpressure policy = Backpressure::DropOldest) : policy_(policy) {}
+    explicit LatestValue(Backpressure policy = Backpressure::DropOldest) : policy_(policy) { }
 
     // Returns false only when the queue is closed (the value is then dropped).
     bool publish(T&& value)
@@ -177,11 +177,11 @@ private:
     mutable std::mutex mutex_;
     std::condition_variable readable_;
     std::condition_variable writable_;
-    std::array<T, N> ring_{};
+    std::array<T, N> ring_ {};
     std::size_t head_ = 0;
     std::size_t count_ = 0;
     bool closed_ = false;
     uint64_t refused_ = 0;
 };
 
-}  // namespace ocellus
+} // namespace ocellus

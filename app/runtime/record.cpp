@@ -21,7 +21,8 @@ RecordResult run_record(const Config& config, const std::string& output, int64_t
         result.error = why;
         return result;
     }
-    std::unique_ptr<RecordingWriter> writer = RecordingWriter::create(output, camera->info(), config.record.fsync, &why);
+    std::unique_ptr<RecordingWriter> writer =
+        RecordingWriter::create(output, camera->info(), config.record.fsync, &why);
     if (!writer) {
         result.ok = false;
         result.error = why;
@@ -60,4 +61,4 @@ RecordResult run_record(const Config& config, const std::string& output, int64_t
     return result;
 }
 
-}  // namespace ocellus
+} // namespace ocellus

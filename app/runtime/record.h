@@ -18,4 +18,4 @@ struct RecordResult {
 // Records until `frames` captures are written (0: until the input ends or a stop is requested).
 RecordResult run_record(const Config& config, const std::string& output, int64_t frames, Notifier& notifier);
 
-}  // namespace ocellus
+} // namespace ocellus

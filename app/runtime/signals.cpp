@@ -1,15 +1,14 @@
 #include "runtime/signals.h"
 
-#include <unistd.h>
-
 #include <atomic>
 #include <csignal>
+#include <unistd.h>
 
 namespace ocellus {
 
 namespace {
-std::atomic<int> g_stop_count{0};
-std::atomic<bool> g_internal_stop{false};
+std::atomic<int> g_stop_count {0};
+std::atomic<bool> g_internal_stop {false};
 
 extern "C" void on_stop_signal(int signal)
 {
@@ -17,11 +16,11 @@ extern "C" void on_stop_signal(int signal)
         _exit(128 + signal);
     }
 }
-}  // namespace
+} // namespace
 
 void install_stop_signals()
 {
-    struct sigaction action {};
+    struct sigaction action { };
     action.sa_handler = on_stop_signal;
     sigemptyset(&action.sa_mask);
     action.sa_flags = SA_RESTART;
@@ -35,7 +34,10 @@ bool stop_requested()
     return g_stop_count.load(std::memory_order_relaxed) > 0 || g_internal_stop.load(std::memory_order_relaxed);
 }
 
-void request_stop() { g_internal_stop.store(true); }
+void request_stop()
+{
+    g_internal_stop.store(true);
+}
 
 void clear_stop_request()
 {
@@ -43,4 +45,4 @@ void clear_stop_request()
     g_stop_count.store(0);
 }
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -6,7 +6,7 @@ namespace ocellus {
 
 void install_stop_signals();
 bool stop_requested();
-void request_stop();  // the same as a first signal, for tests and internal failures
-void clear_stop_request();  // for tests that run several pipelines in one process
+void request_stop(); // the same as a first signal, for tests and internal failures
+void clear_stop_request(); // for tests that run several pipelines in one process
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -13,10 +13,10 @@
 #include "core/latency.h"
 #include "runtime/queue.h"
 
-#include <chrono>
-#include <cstdint>
 #include <array>
 #include <atomic>
+#include <chrono>
+#include <cstdint>
 #include <functional>
 #include <optional>
 #include <thread>
@@ -30,8 +30,8 @@ class SlowStage {
 public:
     using Function = std::function<Out(const In&)>;
 
-    SlowStage(StageMode mode, int delay_frames, Function fn)
-        : mode_(mode), delay_frames_(delay_frames < 0 ? 0 : delay_frames), fn_(std::move(fn))
+    SlowStage(StageMode mode, int delay_frames, Function fn) :
+        mode_(mode), delay_frames_(delay_frames < 0 ? 0 : delay_frames), fn_(std::move(fn))
     {
     }
     ~SlowStage() { stop(); }
@@ -60,7 +60,7 @@ public:
                 ++skipped_;
                 return false;
             }
-            if (!jobs_.try_push(Job{frame_index, std::move(input)})) {
+            if (!jobs_.try_push(Job {frame_index, std::move(input)})) {
                 busy_.store(false);
                 ++skipped_;
                 return false;
@@ -68,10 +68,10 @@ public:
             return true;
         }
         if (submitted_head_ - submitted_tail_ + (next_due_ ? 1 : 0) >= kInFlight) {
-            ++skipped_;  // more jobs in flight than the delay can need: the caller submits too often
+            ++skipped_; // more jobs in flight than the delay can need: the caller submits too often
             return false;
         }
-        if (!jobs_.push_wait(Job{frame_index, std::move(input)}, std::chrono::steady_clock::time_point::max())) {
+        if (!jobs_.push_wait(Job {frame_index, std::move(input)}, std::chrono::steady_clock::time_point::max())) {
             return false;
         }
         submitted_[submitted_head_++ & (kInFlight - 1)] = frame_index;
@@ -111,7 +111,7 @@ public:
     }
 
     uint64_t skipped() const { return skipped_; }
-    const LatencyRecorder& timing() const { return timing_; }  // read after stop()
+    const LatencyRecorder& timing() const { return timing_; } // read after stop()
     int delay_frames() const { return delay_frames_; }
 
 private:
@@ -119,11 +119,11 @@ private:
 
     struct Job {
         int64_t frame_index = 0;
-        In input{};
+        In input {};
     };
     struct Result {
         int64_t frame_index = 0;
-        Out out{};
+        Out out {};
     };
 
     void refresh_due()
@@ -144,8 +144,8 @@ private:
                 continue;
             }
             const auto t0 = std::chrono::steady_clock::now();
-            Result r{job->frame_index, fn_(job->input)};
-            job->input = In{};  // release the input (a frame goes back to its pool) before publishing
+            Result r {job->frame_index, fn_(job->input)};
+            job->input = In {}; // release the input (a frame goes back to its pool) before publishing
             timing_.record(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
             results_.push_wait(std::move(r), std::chrono::steady_clock::time_point::max());
             busy_.store(false);
@@ -159,15 +159,15 @@ private:
     Fifo<Job, kInFlight> jobs_;
     Fifo<Result, kInFlight> results_;
     std::thread worker_;
-    std::atomic<bool> busy_{false};
-    std::atomic<bool> worker_done_{false};
+    std::atomic<bool> busy_ {false};
+    std::atomic<bool> worker_done_ {false};
     uint64_t skipped_ = 0;
     LatencyRecorder timing_;
     // Deterministic bookkeeping (frame thread only).
-    std::array<int64_t, kInFlight> submitted_{};
+    std::array<int64_t, kInFlight> submitted_ {};
     std::size_t submitted_head_ = 0;
     std::size_t submitted_tail_ = 0;
     std::optional<int64_t> next_due_;
 };
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -9,8 +9,9 @@ std::unique_ptr<Camera> open_camera(const Config& config, std::string* why)
     const CameraConfig& c = config.camera;
     if (c.backend == "replay") {
         if (c.input.empty()) {
-            *why = config.path + ": camera.input: the replay backend needs an input (ASL folder, video file or "
-                                 "image-pair folder)";
+            *why = config.path +
+                ": camera.input: the replay backend needs an input (ASL folder, video file or "
+                "image-pair folder)";
             return nullptr;
         }
         ReplayOptions options;
@@ -38,4 +39,4 @@ bool replay_is_deterministic(const Config& config)
     return config.camera.backend == "replay" && !config.replay.realtime;
 }
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -15,4 +15,4 @@ std::unique_ptr<Camera> open_camera(const Config& config, std::string* why);
 // Replay as fast as possible: every frame is processed and slow stages run deterministically.
 bool replay_is_deterministic(const Config& config);
 
-}  // namespace ocellus
+} // namespace ocellus

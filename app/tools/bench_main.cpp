@@ -75,9 +75,7 @@ int bench_monitor(const std::string& input, int repeat, const std::string& json_
     for (int r = 0; r < repeat; ++r) {
         for (const cv::Mat& f : frames) {
             const ImageView v = view_of(f, 0);
-            ours.push_back(time_ms([&] {
-                sink = sink + stats.process(v).focus + tiles.process(v).textured_tiles;
-            }));
+            ours.push_back(time_ms([&] { sink = sink + stats.process(v).focus + tiles.process(v).textured_tiles; }));
             theirs.push_back(time_ms([&] {
                 const double m = cv::mean(f)[0];
                 cv::Laplacian(f, lap, CV_16S);
@@ -94,12 +92,13 @@ int bench_monitor(const std::string& input, int repeat, const std::string& json_
     nlohmann::json doc = tool_document("monitor", input);
     doc["frames"] = frames.size();
     doc["repeat"] = repeat;
-    doc["methods"]["ocellus"] = {{"ms_median", ours_ms}, {"ratio_to_opencv", theirs_ms > 0 ? ours_ms / theirs_ms : 0.0}};
+    doc["methods"]["ocellus"] = {
+        {"ms_median", ours_ms}, {"ratio_to_opencv", theirs_ms > 0 ? ours_ms / theirs_ms : 0.0}};
     doc["methods"]["opencv"] = {{"ms_median", theirs_ms}};
     return write_tool_json(json_path, doc) ? 0 : 1;
 }
 
-}  // namespace
+} // namespace
 
 int main(int argc, char** argv)
 {

@@ -93,15 +93,14 @@ int eval_monitor(const std::string& input, const std::string& json_path)
         capture.reset();
     }
     nlohmann::json doc = tool_document("monitor", input);
-    doc["methods"]["ocellus"] = {{"frames", frames},
-                                 {"mean_level_max_abs_err", max_mean_err},
-                                 {"focus_max_rel_err", max_focus_rel_err},
-                                 {"texture_tile_disagreement_rate",
-                                  tiles_total > 0 ? static_cast<double>(tile_disagreements) / tiles_total : 0.0}};
+    doc["methods"]["ocellus"] = {{"frames", frames}, {"mean_level_max_abs_err", max_mean_err},
+        {"focus_max_rel_err", max_focus_rel_err},
+        {"texture_tile_disagreement_rate",
+            tiles_total > 0 ? static_cast<double>(tile_disagreements) / tiles_total : 0.0}};
     return ocellus::write_tool_json(json_path, doc) ? 0 : 1;
 }
 
-}  // namespace
+} // namespace
 
 int main(int argc, char** argv)
 {

@@ -28,4 +28,4 @@ bool write_tool_json(const std::string& path, const nlohmann::json& doc)
     return out.good();
 }
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -14,4 +14,4 @@ nlohmann::json tool_document(const std::string& task, const std::string& input);
 // Writes `doc` to `path` ("-" for stdout); false with a message on stderr when it cannot.
 bool write_tool_json(const std::string& path, const nlohmann::json& doc);
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -13,4 +13,4 @@ const char* to_string(DeviceState state)
     return "?";
 }
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -20,28 +20,28 @@ const char* to_string(DeviceState state);
 // Camera intrinsics as recorded in an ASL sensor.yaml (pinhole, radial-tangential).
 struct CameraCalibration {
     bool known = false;
-    double fx = 0, fy = 0, cx = 0, cy = 0;        // pixels
-    double distortion[4] = {0, 0, 0, 0};         // k1, k2, p1, p2
-    double T_BS[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};  // row-major, sensor in body frame
+    double fx = 0, fy = 0, cx = 0, cy = 0; // pixels
+    double distortion[4] = {0, 0, 0, 0}; // k1, k2, p1, p2
+    double T_BS[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}; // row-major, sensor in body frame
 };
 
 struct CameraInfo {
-    std::string name;  // device path, recording folder or file
-    int cameras = 1;   // 2 for a stereo pair
+    std::string name; // device path, recording folder or file
+    int cameras = 1; // 2 for a stereo pair
     int width = 0;
     int height = 0;
     PixelFormat format = PixelFormat::Grey8;
-    double rate_hz = 0.0;  // nominal, 0 when unknown
+    double rate_hz = 0.0; // nominal, 0 when unknown
     CameraCalibration calibration[kMaxCameras];
 };
 
 struct CameraCounters {
-    uint64_t captures = 0;     // captures delivered
-    uint64_t drops = 0;        // sequence gaps and frames lost for want of a free buffer
-    uint64_t skipped = 0;      // corrupt input skipped by policy (replay)
-    uint64_t timeouts = 0;     // next() calls that timed out
-    uint64_t errors = 0;       // I/O errors
-    uint64_t reconnects = 0;   // successful re-opens after ENODEV/EIO
+    uint64_t captures = 0; // captures delivered
+    uint64_t drops = 0; // sequence gaps and frames lost for want of a free buffer
+    uint64_t skipped = 0; // corrupt input skipped by policy (replay)
+    uint64_t timeouts = 0; // next() calls that timed out
+    uint64_t errors = 0; // I/O errors
+    uint64_t reconnects = 0; // successful re-opens after ENODEV/EIO
 };
 
 class Camera {
@@ -63,4 +63,4 @@ public:
     virtual const std::string& last_error() const = 0;
 };
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -18,11 +18,14 @@ int mat_type(PixelFormat format)
     }
     return CV_8UC1;
 }
-}  // namespace
+} // namespace
 
-FramePool::FramePool(int buffers, int width, int height, PixelFormat format)
-    : width_(width), height_(height), format_(format), memory_(static_cast<std::size_t>(buffers)),
-      buffers_(static_cast<std::size_t>(buffers))
+FramePool::FramePool(int buffers, int width, int height, PixelFormat format) :
+    width_(width),
+    height_(height),
+    format_(format),
+    memory_(static_cast<std::size_t>(buffers)),
+    buffers_(static_cast<std::size_t>(buffers))
 {
     const int rows = format == PixelFormat::Nv12 ? height * 3 / 2 : height;
     free_.reserve(buffers_.size());
@@ -83,7 +86,7 @@ void FramePool::recycle(FrameBuffer& buffer) noexcept
     assert(buffer.source == this);
     outstanding_.fetch_sub(1, std::memory_order_relaxed);
     std::lock_guard lock(mutex_);
-    free_.push_back(buffer.index);  // never reallocates: capacity is the pool size
+    free_.push_back(buffer.index); // never reallocates: capacity is the pool size
 }
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -21,11 +21,11 @@ class FrameSource;
 
 // One buffer slot of a source. The source owns it; handles only point at it.
 struct FrameBuffer {
-    ImageView view;            // valid while at least one handle is alive
-    uint64_t sequence = 0;     // driver sequence number of the frame in this buffer
-    uint32_t index = 0;        // the source's slot index
+    ImageView view; // valid while at least one handle is alive
+    uint64_t sequence = 0; // driver sequence number of the frame in this buffer
+    uint32_t index = 0; // the source's slot index
     FrameSource* source = nullptr;
-    std::atomic<int> refs{0};
+    std::atomic<int> refs {0};
 };
 
 // Receives buffers whose last handle was dropped. May be called from any thread.
@@ -41,7 +41,7 @@ class Frame {
 public:
     Frame() = default;
     // Adopts a buffer whose reference count the source has set to 1.
-    explicit Frame(FrameBuffer* buffer) : buffer_(buffer) {}
+    explicit Frame(FrameBuffer* buffer) : buffer_(buffer) { }
     ~Frame() { reset(); }
 
     Frame(const Frame&) = delete;
@@ -88,9 +88,9 @@ inline constexpr int kMaxCameras = 2;
 
 struct Capture {
     std::array<Frame, kMaxCameras> frames;
-    int cameras = 0;        // frames[0..cameras) are set
-    uint64_t sequence = 0;  // capture counter of the camera, gaps are drops
-    int64_t t_ns = 0;       // timestamp of frames[0]
+    int cameras = 0; // frames[0..cameras) are set
+    uint64_t sequence = 0; // capture counter of the camera, gaps are drops
+    int64_t t_ns = 0; // timestamp of frames[0]
 
     void reset()
     {
@@ -130,9 +130,9 @@ private:
     std::vector<cv::Mat> memory_;
     std::vector<FrameBuffer> buffers_;
     mutable std::mutex mutex_;
-    std::vector<uint32_t> free_;  // stack of free slot indices, capacity fixed at construction
-    std::atomic<uint64_t> exhausted_{0};
-    std::atomic<int> outstanding_{0};
+    std::vector<uint32_t> free_; // stack of free slot indices, capacity fixed at construction
+    std::atomic<uint64_t> exhausted_ {0};
+    std::atomic<int> outstanding_ {0};
 };
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -1,14 +1,14 @@
 #include "camera/v4l2_enumerate.h"
 
-#include <fcntl.h>
 #include <linux/videodev2.h>
 #include <sys/ioctl.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <fcntl.h>
 #include <filesystem>
+#include <unistd.h>
 
 namespace ocellus {
 
@@ -62,13 +62,12 @@ void list_formats(int fd, uint32_t buf_type, V4l2DeviceInfo* info)
             any = true;
             if (size.type == V4L2_FRMSIZE_TYPE_DISCRETE) {
                 info->formats.push_back(name + " " + std::to_string(size.discrete.width) + "x" +
-                                        std::to_string(size.discrete.height) +
-                                        rates(fd, desc.pixelformat, size.discrete.width, size.discrete.height));
+                    std::to_string(size.discrete.height) +
+                    rates(fd, desc.pixelformat, size.discrete.width, size.discrete.height));
             } else {
                 info->formats.push_back(name + " " + std::to_string(size.stepwise.min_width) + "x" +
-                                        std::to_string(size.stepwise.min_height) + " to " +
-                                        std::to_string(size.stepwise.max_width) + "x" +
-                                        std::to_string(size.stepwise.max_height));
+                    std::to_string(size.stepwise.min_height) + " to " + std::to_string(size.stepwise.max_width) + "x" +
+                    std::to_string(size.stepwise.max_height));
                 break;
             }
         }
@@ -78,7 +77,7 @@ void list_formats(int fd, uint32_t buf_type, V4l2DeviceInfo* info)
     }
 }
 
-}  // namespace
+} // namespace
 
 int enumerate_v4l2_devices(const std::string& dev_dir, std::vector<V4l2DeviceInfo>* out, std::string* why)
 {
@@ -127,4 +126,4 @@ int enumerate_v4l2_devices(const std::string& dev_dir, std::vector<V4l2DeviceInf
     return 0;
 }
 
-}  // namespace ocellus
+} // namespace ocellus

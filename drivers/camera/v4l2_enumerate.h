@@ -12,12 +12,12 @@ struct V4l2DeviceInfo {
     std::string driver;
     std::string card;
     std::string bus;
-    bool capture = false;               // single- or multi-planar video capture
-    std::vector<std::string> formats;   // "YUYV 640x480 @ 30/1 fps ..." lines
+    bool capture = false; // single- or multi-planar video capture
+    std::vector<std::string> formats; // "YUYV 640x480 @ 30/1 fps ..." lines
 };
 
 // Returns 0, or a negative errno when `dev_dir` cannot be read. Devices that cannot be opened are
 // listed with their error as the card name.
 int enumerate_v4l2_devices(const std::string& dev_dir, std::vector<V4l2DeviceInfo>* out, std::string* why);
 
-}  // namespace ocellus
+} // namespace ocellus

@@ -1,17 +1,16 @@
 // Tests of the configuration loader: defaults, the shipped files, every kind of error with its exact
 // position and key, error collection, path resolution and the generated key reference.
 
-#include <doctest/doctest.h>
+#include "config/config.h"
 
-#include <unistd.h>
+#include <doctest/doctest.h>
 
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <unistd.h>
 #include <vector>
-
-#include "config/config.h"
 
 namespace ocellus {
 namespace {
@@ -21,59 +20,111 @@ namespace fs = std::filesystem;
 // Every key of the configuration, written out by hand: a second list, so a key dropped from the
 // schema (or added without a test) shows up here.
 const std::vector<std::string> kAllKeys = {
-    "general.mode", "general.log_level",
-    "camera.backend", "camera.input", "camera.device", "camera.width", "camera.height",
-    "camera.format", "camera.rate_hz", "camera.buffers", "camera.timeout_ms",
-    "replay.realtime", "replay.loop", "replay.max_frames", "replay.on_error", "replay.preload",
+    "general.mode",
+    "general.log_level",
+    "camera.backend",
+    "camera.input",
+    "camera.device",
+    "camera.width",
+    "camera.height",
+    "camera.format",
+    "camera.rate_hz",
+    "camera.buffers",
+    "camera.timeout_ms",
+    "replay.realtime",
+    "replay.loop",
+    "replay.max_frames",
+    "replay.on_error",
+    "replay.preload",
     "replay.detect_delay_frames",
-    "record.output", "record.frames", "record.fsync",
-    "monitor.dark_level", "monitor.bright_level", "monitor.tile_px", "monitor.min_eigenvalue",
+    "record.output",
+    "record.frames",
+    "record.fsync",
+    "monitor.dark_level",
+    "monitor.bright_level",
+    "monitor.tile_px",
+    "monitor.min_eigenvalue",
     "monitor.texture_every",
-    "can.backend", "can.interface", "can.bitrate",
-    "gpio.backend", "gpio.chip", "gpio.estop_line", "gpio.estop_active_low",
-    "sar.object", "sar.features", "sar.min_tracked", "sar.detect_every", "sar.interval_frames",
+    "can.backend",
+    "can.interface",
+    "can.bitrate",
+    "gpio.backend",
+    "gpio.chip",
+    "gpio.estop_line",
+    "gpio.estop_active_low",
+    "sar.object",
+    "sar.features",
+    "sar.min_tracked",
+    "sar.detect_every",
+    "sar.interval_frames",
     "sar.threshold_method",
-    "agv.max_disparity", "agv.census_width", "agv.census_height", "agv.aggregation", "agv.p1",
-    "agv.p2", "agv.camera_height_m", "agv.camera_tilt_deg", "agv.corridor_width_m",
-    "agv.ttc_slow_s", "agv.ttc_stop_s",
-    "head.bind_address", "head.udp_port", "head.home_at_start",
-    "slam.sigma_u_px", "slam.sigma_v_px", "slam.sigma_d_px", "slam.depth_std_max_m",
-    "slam.gate_sigma", "slam.accept_fraction", "slam.features",
-    "mot.detector", "mot.detections", "mot.particles", "mot.association", "mot.histogram_bins",
+    "agv.max_disparity",
+    "agv.census_width",
+    "agv.census_height",
+    "agv.aggregation",
+    "agv.p1",
+    "agv.p2",
+    "agv.camera_height_m",
+    "agv.camera_tilt_deg",
+    "agv.corridor_width_m",
+    "agv.ttc_slow_s",
+    "agv.ttc_stop_s",
+    "head.bind_address",
+    "head.udp_port",
+    "head.home_at_start",
+    "slam.sigma_u_px",
+    "slam.sigma_v_px",
+    "slam.sigma_d_px",
+    "slam.depth_std_max_m",
+    "slam.gate_sigma",
+    "slam.accept_fraction",
+    "slam.features",
+    "mot.detector",
+    "mot.detections",
+    "mot.particles",
+    "mot.association",
+    "mot.histogram_bins",
     "mot.lambda",
 };
 
-std::string joined(const std::vector<ConfigError>& errors) {
+std::string joined(const std::vector<ConfigError>& errors)
+{
     std::string text;
-    for (const ConfigError& e : errors) text += e.to_string() + "\n";
+    for (const ConfigError& e : errors)
+        text += e.to_string() + "\n";
     return text;
 }
 
 // A temporary folder removed at the end of the test.
 struct TempDir {
     fs::path path;
-    TempDir() {
+    TempDir()
+    {
         std::string pattern = (fs::temp_directory_path() / "ocellus-config-XXXXXX").string();
         REQUIRE(::mkdtemp(pattern.data()) != nullptr);
         path = pattern;
     }
-    ~TempDir() {
+    ~TempDir()
+    {
         std::error_code ec;
         fs::remove_all(path, ec);
     }
-    fs::path write(const std::string& name, const std::string& text) const {
+    fs::path write(const std::string& name, const std::string& text) const
+    {
         const fs::path file = path / name;
         std::ofstream(file) << text;
         return file;
     }
 };
 
-TEST_CASE("an empty file gives the in-code defaults") {
+TEST_CASE("an empty file gives the in-code defaults")
+{
     const char* const kTexts[] = {"", "\n\n", "# only a comment\n", "[camera]\n[agv]\n"};
     for (const char* text : kTexts) {
-        SUBCASE(text) {
+        SUBCASE(text)
+        {
             Config config;
-            config.camera.width = 1;  // overwritten: keys left out take their defaults
+            config.camera.width = 1; // overwritten: keys left out take their defaults
             std::vector<ConfigError> errors;
             REQUIRE_MESSAGE(parse_config(text, "empty.toml", &config, &errors), joined(errors));
             CHECK(errors.empty());
@@ -84,7 +135,8 @@ TEST_CASE("an empty file gives the in-code defaults") {
     }
 }
 
-TEST_CASE("the full list of defaults is itself a valid file") {
+TEST_CASE("the full list of defaults is itself a valid file")
+{
     // Proves every default lies inside its own range and satisfies the rules between keys.
     const std::string text = config_defaults_toml();
     Config config;
@@ -99,28 +151,33 @@ TEST_CASE("the full list of defaults is itself a valid file") {
     }
 }
 
-TEST_CASE("every shipped config loads") {
+TEST_CASE("every shipped config loads")
+{
     const fs::path folder = fs::path(OCELLUS_SOURCE_DIR) / "config";
     std::vector<fs::path> files;
     for (const auto& entry : fs::directory_iterator(folder)) {
-        if (entry.path().extension() == ".toml") files.push_back(entry.path());
+        if (entry.path().extension() == ".toml")
+            files.push_back(entry.path());
     }
     std::sort(files.begin(), files.end());
     REQUIRE(files.size() >= 6);
     for (const fs::path& file : files) {
-        SUBCASE(file.filename().string().c_str()) {
+        SUBCASE(file.filename().string().c_str())
+        {
             Config config;
             std::vector<ConfigError> errors;
             REQUIRE_MESSAGE(load_config(file.string(), &config, &errors), joined(errors));
             CHECK(config.path == file.string());
             const std::string stem = file.stem().string();
             CHECK(config.general.mode == (stem == "ocellus" ? "monitor" : stem));
-            if (!config.camera.input.empty()) CHECK(fs::path(config.camera.input).is_absolute());
+            if (!config.camera.input.empty())
+                CHECK(fs::path(config.camera.input).is_absolute());
         }
     }
 }
 
-TEST_CASE("the embedded default replays the bundled recording") {
+TEST_CASE("the embedded default replays the bundled recording")
+{
     const fs::path file = fs::path(OCELLUS_SOURCE_DIR) / "config" / "ocellus.toml";
     Config config;
     std::vector<ConfigError> errors;
@@ -128,7 +185,7 @@ TEST_CASE("the embedded default replays the bundled recording") {
     CHECK(config.general.mode == "monitor");
     CHECK(config.camera.backend == "replay");
     CHECK(fs::path(config.camera.input) ==
-          (fs::absolute(OCELLUS_SOURCE_DIR) / "tests/data/recordings/default").lexically_normal());
+        (fs::absolute(OCELLUS_SOURCE_DIR) / "tests/data/recordings/default").lexically_normal());
     CHECK_FALSE(config.replay.realtime);
     CHECK(config.can.backend == "sim");
     CHECK(config.gpio.backend == "sim");
@@ -140,7 +197,7 @@ struct ErrorCase {
     int line;
     int column;
     const char* key;
-    const char* message;  // a part of the message
+    const char* message; // a part of the message
 };
 
 // Line 1..6 of every case are valid, so the error position is not trivially 1:1.
@@ -148,96 +205,84 @@ struct ErrorCase {
 
 const ErrorCase kErrorCases[] = {
     {"unknown key in a table", PREAMBLE "loop = true\nlooop = true\n", 8, 1, "replay.looop",
-     "unknown key 'looop' in [replay]; did you mean 'loop'?"},
-    {"unknown key on line 7", PREAMBLE "relatime = true\n", 7, 1, "replay.relatime",
-     "did you mean 'realtime'?"},
+        "unknown key 'looop' in [replay]; did you mean 'loop'?"},
+    {"unknown key on line 7", PREAMBLE "relatime = true\n", 7, 1, "replay.relatime", "did you mean 'realtime'?"},
     {"unknown key lists the table's keys", PREAMBLE "zzzz = 1\n", 7, 1, "replay.zzzz",
-     "[replay] accepts: realtime, loop, max_frames, on_error, preload, detect_delay_frames"},
+        "[replay] accepts: realtime, loop, max_frames, on_error, preload, detect_delay_frames"},
     {"a key in the wrong table", "[camera]\nrealtime = true\n", 2, 1, "camera.realtime",
-     "unknown key 'realtime' in [camera]; 'realtime' belongs in [replay]; [camera] accepts:"},
+        "unknown key 'realtime' in [camera]; 'realtime' belongs in [replay]; [camera] accepts:"},
     {"unknown key without a near name", PREAMBLE "frobnicate = 1\n", 7, 1, "replay.frobnicate",
-     "unknown key 'frobnicate' in [replay]; [replay] accepts:"},
-    {"transposed letters are a near miss", "[camera]\nwidht = 640\n", 2, 1, "camera.widht",
-     "did you mean 'width'?"},
+        "unknown key 'frobnicate' in [replay]; [replay] accepts:"},
+    {"transposed letters are a near miss", "[camera]\nwidht = 640\n", 2, 1, "camera.widht", "did you mean 'width'?"},
     {"unknown top-level key", "# comment\nmdoe = \"sar\"\n", 2, 1, "mdoe",
-     "unknown key 'mdoe' at the top level; did you mean 'mode' in [general]?; the top level holds "
-     "only tables; the tables are [general], [camera], [replay]"},
-    {"a table's key at the top level", "width = 640\n", 1, 1, "width",
-     "did you mean 'width' in [camera]?"},
+        "unknown key 'mdoe' at the top level; did you mean 'mode' in [general]?; the top level holds "
+        "only tables; the tables are [general], [camera], [replay]"},
+    {"a table's key at the top level", "width = 640\n", 1, 1, "width", "did you mean 'width' in [camera]?"},
     {"unknown key in [general]", "[general]\nmodes = \"sar\"\n", 2, 1, "general.modes",
-     "unknown key 'modes' in [general]; did you mean 'mode'?; [general] accepts: mode, log_level"},
+        "unknown key 'modes' in [general]; did you mean 'mode'?; [general] accepts: mode, log_level"},
     {"unknown table", PREAMBLE "loop = true\n[camer]\nwidth = 1\n", 8, 2, "camer",
-     "unknown table [camer]; did you mean [camera]?; the tables are [general], [camera], [replay]"},
+        "unknown table [camer]; did you mean [camera]?; the tables are [general], [camera], [replay]"},
     {"unknown table without a near name", "[network]\n", 1, 2, "network", "unknown table [network]"},
-    {"unknown array of tables", "[[plugins]]\nname = \"x\"\n", 1, 3, "plugins",
-     "unknown table [plugins]"},
-    {"unknown sub-table", PREAMBLE "[camera.extra]\nx = 1\n", 7, 9, "camera.extra",
-     "unknown table [camera.extra]"},
+    {"unknown array of tables", "[[plugins]]\nname = \"x\"\n", 1, 3, "plugins", "unknown table [plugins]"},
+    {"unknown sub-table", PREAMBLE "[camera.extra]\nx = 1\n", 7, 9, "camera.extra", "unknown table [camera.extra]"},
     {"a table given as a value", "camera = 5\n", 1, 1, "camera", "expected table, got integer"},
     {"integer got string", PREAMBLE "max_frames = \"ten\"\n", 7, 14, "replay.max_frames",
-     "expected integer, got string"},
-    {"integer got float", "[camera]\nwidth = 640.0\n", 2, 9, "camera.width",
-     "expected integer, got float"},
-    {"float got string", "[camera]\nrate_hz = \"fast\"\n", 2, 11, "camera.rate_hz",
-     "expected float, got string"},
-    {"boolean got integer", PREAMBLE "loop = 1\n", 7, 8, "replay.loop",
-     "expected boolean, got integer"},
+        "expected integer, got string"},
+    {"integer got float", "[camera]\nwidth = 640.0\n", 2, 9, "camera.width", "expected integer, got float"},
+    {"float got string", "[camera]\nrate_hz = \"fast\"\n", 2, 11, "camera.rate_hz", "expected float, got string"},
+    {"boolean got integer", PREAMBLE "loop = 1\n", 7, 8, "replay.loop", "expected boolean, got integer"},
     {"string got integer", "[general]\nmode = 3\n", 2, 8, "general.mode", "expected string, got integer"},
-    {"string got array", "[camera]\ninput = [\"a\"]\n", 2, 9, "camera.input",
-     "expected string, got array"},
-    {"string got date", "[general]\nlog_level = 2024-01-01\n", 2, 13, "general.log_level",
-     "expected string, got date"},
-    {"integer out of range", "[camera]\nwidth = 0\n", 2, 9, "camera.width",
-     "camera.width = 0 is outside 16..8192"},
+    {"string got array", "[camera]\ninput = [\"a\"]\n", 2, 9, "camera.input", "expected string, got array"},
+    {"string got date", "[general]\nlog_level = 2024-01-01\n", 2, 13, "general.log_level", "expected string, got date"},
+    {"integer out of range", "[camera]\nwidth = 0\n", 2, 9, "camera.width", "camera.width = 0 is outside 16..8192"},
     {"integer far out of range", "[camera]\nwidth = 9223372036854775807\n", 2, 9, "camera.width",
-     "camera.width = 9223372036854775807 is outside 16..8192"},
+        "camera.width = 9223372036854775807 is outside 16..8192"},
     {"float at an open end", "[camera]\nrate_hz = 0.0\n", 2, 11, "camera.rate_hz",
-     "camera.rate_hz = 0 is outside (0, 1000]"},
+        "camera.rate_hz = 0 is outside (0, 1000]"},
     {"float above the range", "[slam]\naccept_fraction = 1.5\n", 2, 19, "slam.accept_fraction",
-     "slam.accept_fraction = 1.5 is outside (0, 1]"},
-    {"float nan", "[camera]\nrate_hz = nan\n", 2, 11, "camera.rate_hz",
-     "camera.rate_hz = nan is outside (0, 1000]"},
+        "slam.accept_fraction = 1.5 is outside (0, 1]"},
+    {"float nan", "[camera]\nrate_hz = nan\n", 2, 11, "camera.rate_hz", "camera.rate_hz = nan is outside (0, 1000]"},
     {"float inf", "[agv]\ncamera_tilt_deg = -inf\n", 2, 19, "agv.camera_tilt_deg",
-     "agv.camera_tilt_deg = -inf is outside [-90, 90]"},
+        "agv.camera_tilt_deg = -inf is outside [-90, 90]"},
     {"port out of range", "[head]\nudp_port = 65536\n", 2, 12, "head.udp_port",
-     "head.udp_port = 65536 is outside 1..65535"},
+        "head.udp_port = 65536 is outside 1..65535"},
     {"not a multiple of 16", "[agv]\nmax_disparity = 100\n", 2, 17, "agv.max_disparity",
-     "agv.max_disparity = 100 is not a multiple of 16"},
-    {"census width even", "[agv]\ncensus_width = 8\n", 2, 16, "agv.census_width",
-     "agv.census_width = 8 is not odd"},
+        "agv.max_disparity = 100 is not a multiple of 16"},
+    {"census width even", "[agv]\ncensus_width = 8\n", 2, 16, "agv.census_width", "agv.census_width = 8 is not odd"},
     {"census height too large", "[agv]\ncensus_height = 9\n", 2, 17, "agv.census_height",
-     "agv.census_height = 9 is outside 3..7"},
+        "agv.census_height = 9 is outside 3..7"},
     {"bad choice", "[camera]\nformat = \"GRAY\"\n", 2, 10, "camera.format",
-     "camera.format = \"GRAY\" is not one of \"GREY\", \"Y16\", \"YUYV\", \"NV12\", \"MJPG\", "
-     "\"BGR3\"; did you mean \"GREY\"?"},
+        "camera.format = \"GRAY\" is not one of \"GREY\", \"Y16\", \"YUYV\", \"NV12\", \"MJPG\", "
+        "\"BGR3\"; did you mean \"GREY\"?"},
     {"bad mode", "[general]\nmode = \"follow\"\n", 2, 8, "general.mode",
-     "general.mode = \"follow\" is not one of \"monitor\", \"sar\", \"agv\", \"head\", \"slam\", \"mot\""},
+        "general.mode = \"follow\" is not one of \"monitor\", \"sar\", \"agv\", \"head\", \"slam\", \"mot\""},
     {"choices are case-sensitive", "[can]\nbackend = \"SocketCAN\"\n", 2, 11, "can.backend",
-     "is not one of \"sim\", \"socketcan\""},
+        "is not one of \"sim\", \"socketcan\""},
     {"p1 not below p2, p2 later", "[agv]\np1 = 50\np2 = 40\n", 3, 6, "agv.p2",
-     "agv.p1 = 50 must be less than agv.p2 = 40"},
+        "agv.p1 = 50 must be less than agv.p2 = 40"},
     {"p1 not below p2, p1 later", "[agv]\np2 = 40\np1 = 50\n", 3, 6, "agv.p1",
-     "agv.p1 = 50 must be less than agv.p2 = 40"},
+        "agv.p1 = 50 must be less than agv.p2 = 40"},
     {"p1 above the default p2", "[agv]\n\np1 = 200\n", 3, 6, "agv.p1", "must be less than agv.p2 = 120"},
     {"ttc stop not below slow", "[agv]\nttc_slow_s = 1\nttc_stop_s = 2\n", 3, 14, "agv.ttc_stop_s",
-     "agv.ttc_stop_s must be less than agv.ttc_slow_s"},
-    {"dark not below bright", "[monitor]\nbright_level = 10\ndark_level = 10\n", 3, 14,
-     "monitor.dark_level", "monitor.dark_level = 10 must be less than monitor.bright_level = 10"},
+        "agv.ttc_stop_s must be less than agv.ttc_slow_s"},
+    {"dark not below bright", "[monitor]\nbright_level = 10\ndark_level = 10\n", 3, 14, "monitor.dark_level",
+        "monitor.dark_level = 10 must be less than monitor.bright_level = 10"},
     {"min_tracked above features", "[sar]\nmin_tracked = 600\n", 2, 15, "sar.min_tracked",
-     "sar.min_tracked = 600 must not exceed sar.features = 500"},
+        "sar.min_tracked = 600 must not exceed sar.features = 500"},
     {"file detector needs detections", "[mot]\ndetector = \"file\"\n", 2, 12, "mot.detector",
-     "mot.detector = \"file\" needs mot.detections"},
+        "mot.detector = \"file\" needs mot.detections"},
     {"syntax error", PREAMBLE "loop = \n", 7, 8, "", "syntax error:"},
     {"syntax error: unterminated string", "[general]\nmode = \"monitor\n", 2, 16, "", "syntax error:"},
-    {"syntax error: duplicate key", "[camera]\nwidth = 640\nwidth = 320\n", 3, 9, "",
-     "syntax error:"},
+    {"syntax error: duplicate key", "[camera]\nwidth = 640\nwidth = 320\n", 3, 9, "", "syntax error:"},
     {"syntax error: duplicate table", "[camera]\n[camera]\n", 2, 1, "", "syntax error:"},
     {"syntax error: invalid UTF-8", "[general]\nmode = \"\xff\"\n", 2, 8, "", "syntax error:"},
 };
 
-TEST_CASE("each kind of error names the file, line, column and key") {
+TEST_CASE("each kind of error names the file, line, column and key")
+{
     for (const ErrorCase& c : kErrorCases) {
-        SUBCASE(c.name) {
+        SUBCASE(c.name)
+        {
             Config config;
             std::vector<ConfigError> errors;
             CHECK_FALSE(parse_config(c.text, "bad.toml", &config, &errors));
@@ -249,49 +294,50 @@ TEST_CASE("each kind of error names the file, line, column and key") {
             CHECK(e.column == c.column);
             CHECK(e.key == c.key);
             CHECK(e.message.find(c.message) != std::string::npos);
-            const std::string prefix = "bad.toml:" + std::to_string(c.line) + ":" +
-                                       std::to_string(c.column) + ": ";
+            const std::string prefix = "bad.toml:" + std::to_string(c.line) + ":" + std::to_string(c.column) + ": ";
             CHECK(e.to_string().rfind(prefix, 0) == 0);
         }
     }
 }
 
-TEST_CASE("to_string has the file:line:column: key: message form") {
-    CHECK(ConfigError{"a.toml", 7, 1, "camera.widht", "unknown key"}.to_string() ==
-          "a.toml:7:1: camera.widht: unknown key");
-    CHECK(ConfigError{"a.toml", 3, 5, "", "syntax error: x"}.to_string() == "a.toml:3:5: syntax error: x");
-    CHECK(ConfigError{"a.toml", 0, 0, "", "cannot open: x"}.to_string() == "a.toml: cannot open: x");
+TEST_CASE("to_string has the file:line:column: key: message form")
+{
+    CHECK(ConfigError {"a.toml", 7, 1, "camera.widht", "unknown key"}.to_string() ==
+        "a.toml:7:1: camera.widht: unknown key");
+    CHECK(ConfigError {"a.toml", 3, 5, "", "syntax error: x"}.to_string() == "a.toml:3:5: syntax error: x");
+    CHECK(ConfigError {"a.toml", 0, 0, "", "cannot open: x"}.to_string() == "a.toml: cannot open: x");
 }
 
-TEST_CASE("every error in a file is reported, in file order") {
-    const char* const kText =
-        "[general]\n"
-        "mode = \"fly\"\n"           // 2: bad choice
-        "[camera]\n"
-        "width = \"wide\"\n"         // 4: wrong type
-        "height = 1\n"               // 5: out of range
-        "colour = true\n"            // 6: unknown key
-        "[agv]\n"
-        "p1 = 500\n"
-        "p2 = 400\n"                 // 9: rule
-        "[tuning]\n"                 // 10: unknown table
-        "[mot]\n"
-        "particles = 0\n";           // 12: out of range
+TEST_CASE("every error in a file is reported, in file order")
+{
+    const char* const kText = "[general]\n"
+                              "mode = \"fly\"\n" // 2: bad choice
+                              "[camera]\n"
+                              "width = \"wide\"\n" // 4: wrong type
+                              "height = 1\n" // 5: out of range
+                              "colour = true\n" // 6: unknown key
+                              "[agv]\n"
+                              "p1 = 500\n"
+                              "p2 = 400\n" // 9: rule
+                              "[tuning]\n" // 10: unknown table
+                              "[mot]\n"
+                              "particles = 0\n"; // 12: out of range
     Config config;
     std::vector<ConfigError> errors;
     CHECK_FALSE(parse_config(kText, "many.toml", &config, &errors));
     INFO(joined(errors));
     REQUIRE(errors.size() == 7);
     const int kLines[] = {2, 4, 5, 6, 9, 10, 12};
-    const char* const kKeys[] = {"general.mode", "camera.width", "camera.height", "camera.colour",
-                                 "agv.p2", "tuning",       "mot.particles"};
+    const char* const kKeys[] = {
+        "general.mode", "camera.width", "camera.height", "camera.colour", "agv.p2", "tuning", "mot.particles"};
     for (std::size_t i = 0; i < errors.size(); ++i) {
         CHECK(errors[i].line == kLines[i]);
         CHECK(errors[i].key == kKeys[i]);
     }
 }
 
-TEST_CASE("a rule is not checked when one of its keys already failed") {
+TEST_CASE("a rule is not checked when one of its keys already failed")
+{
     Config config;
     std::vector<ConfigError> errors;
     CHECK_FALSE(parse_config("[agv]\np1 = 5000\np2 = 40\n", "x.toml", &config, &errors));
@@ -299,23 +345,25 @@ TEST_CASE("a rule is not checked when one of its keys already failed") {
     CHECK(errors[0].key == "agv.p1");
 }
 
-TEST_CASE("errors are appended and out is unchanged on error") {
+TEST_CASE("errors are appended and out is unchanged on error")
+{
     Config config;
     config.path = "previous.toml";
     config.general.mode = "agv";
     config.camera.width = 1280;
     const Config before = config;
-    std::vector<ConfigError> errors = {ConfigError{"earlier.toml", 1, 1, "", "kept"}};
+    std::vector<ConfigError> errors = {ConfigError {"earlier.toml", 1, 1, "", "kept"}};
     // Valid keys first: they must not leak into `out` when a later key fails.
-    CHECK_FALSE(parse_config("[general]\nmode = \"slam\"\n[camera]\nheight = 720\nwidth = 1\n", "x.toml",
-                             &config, &errors));
+    CHECK_FALSE(
+        parse_config("[general]\nmode = \"slam\"\n[camera]\nheight = 720\nwidth = 1\n", "x.toml", &config, &errors));
     CHECK(config == before);
     REQUIRE(errors.size() == 2);
     CHECK(errors[0].message == "kept");
     CHECK(errors[1].key == "camera.width");
 }
 
-TEST_CASE("null out or errors are allowed") {
+TEST_CASE("null out or errors are allowed")
+{
     std::vector<ConfigError> errors;
     CHECK(parse_config("[general]\nmode = \"sar\"\n", "x.toml", nullptr, &errors));
     CHECK_FALSE(parse_config("[general]\nmode = 1\n", "x.toml", nullptr, &errors));
@@ -325,7 +373,8 @@ TEST_CASE("null out or errors are allowed") {
     CHECK(load_config("/nonexistent/ocellus.toml", nullptr, nullptr) == false);
 }
 
-TEST_CASE("a file that cannot be read is an error naming it") {
+TEST_CASE("a file that cannot be read is an error naming it")
+{
     TempDir dir;
     struct Case {
         const char* name;
@@ -337,7 +386,8 @@ TEST_CASE("a file that cannot be read is an error naming it") {
         {"a directory", dir.path.string(), "cannot read: is a directory"},
     };
     for (const Case& c : kCases) {
-        SUBCASE(c.name) {
+        SUBCASE(c.name)
+        {
             Config config;
             const Config before = config;
             std::vector<ConfigError> errors;
@@ -351,7 +401,8 @@ TEST_CASE("a file that cannot be read is an error naming it") {
         }
     }
     if (::geteuid() != 0) {
-        SUBCASE("unreadable") {
+        SUBCASE("unreadable")
+        {
             const fs::path file = dir.write("secret.toml", "[general]\nmode = \"sar\"\n");
             fs::permissions(file, fs::perms::none);
             std::vector<ConfigError> errors;
@@ -362,16 +413,19 @@ TEST_CASE("a file that cannot be read is an error naming it") {
     }
 }
 
-TEST_CASE("load_config reports errors with the path it was given") {
+TEST_CASE("load_config reports errors with the path it was given")
+{
     TempDir dir;
     const fs::path file = dir.write("typo.toml", "[general]\nmode = \"sar\"\n[sar]\nfeatures = 500\n\n\nfeatres = 3\n");
     std::vector<ConfigError> errors;
     CHECK_FALSE(load_config(file.string(), nullptr, &errors));
     REQUIRE(errors.size() == 1);
-    CHECK(errors[0].to_string().rfind(file.string() + ":7:1: sar.featres: unknown key 'featres' in [sar]; did you mean 'features'?", 0) == 0);
+    CHECK(errors[0].to_string().rfind(
+              file.string() + ":7:1: sar.featres: unknown key 'featres' in [sar]; did you mean 'features'?", 0) == 0);
 }
 
-TEST_CASE("relative paths are resolved against the file's folder") {
+TEST_CASE("relative paths are resolved against the file's folder")
+{
     struct Case {
         const char* name;
         const char* file;
@@ -387,10 +441,11 @@ TEST_CASE("relative paths are resolved against the file's folder") {
         {"bare name keeps the path", "x.toml", "rec/a", "rec/a"},
     };
     for (const Case& c : kCases) {
-        SUBCASE(c.name) {
-            const std::string text = std::string("[camera]\ninput = \"") + c.value + "\"\n" +
-                                     "[record]\noutput = \"" + c.value + "\"\n" + "[sar]\nobject = \"" +
-                                     c.value + "\"\n" + "[mot]\ndetections = \"" + c.value + "\"\n";
+        SUBCASE(c.name)
+        {
+            const std::string text = std::string("[camera]\ninput = \"") + c.value + "\"\n" + "[record]\noutput = \"" +
+                c.value + "\"\n" + "[sar]\nobject = \"" + c.value + "\"\n" + "[mot]\ndetections = \"" + c.value +
+                "\"\n";
             Config config;
             std::vector<ConfigError> errors;
             REQUIRE_MESSAGE(parse_config(text, c.file, &config, &errors), joined(errors));
@@ -400,15 +455,17 @@ TEST_CASE("relative paths are resolved against the file's folder") {
             CHECK(config.mot.detections == c.expected);
         }
     }
-    SUBCASE("strings that are not paths are kept") {
+    SUBCASE("strings that are not paths are kept")
+    {
         Config config;
         std::vector<ConfigError> errors;
-        REQUIRE(parse_config("[camera]\ndevice = \"video3\"\n[gpio]\nchip = \"chip1\"\n",
-                             "/etc/ocellus/x.toml", &config, &errors));
+        REQUIRE(parse_config(
+            "[camera]\ndevice = \"video3\"\n[gpio]\nchip = \"chip1\"\n", "/etc/ocellus/x.toml", &config, &errors));
         CHECK(config.camera.device == "video3");
         CHECK(config.gpio.chip == "chip1");
     }
-    SUBCASE("load_config resolves against the absolute folder") {
+    SUBCASE("load_config resolves against the absolute folder")
+    {
         TempDir dir;
         const fs::path file = dir.write("x.toml", "[camera]\ninput = \"rec\"\n");
         Config config;
@@ -418,14 +475,14 @@ TEST_CASE("relative paths are resolved against the file's folder") {
     }
 }
 
-TEST_CASE("values of every type are stored") {
-    const char* const kText =
-        "[general]\nmode = \"agv\"\nlog_level = \"debug\"\n"
-        "[camera]\nrate_hz = 25\nwidth = 1280\n"       // a float key accepts an integer literal
-        "[replay]\nmax_frames = 1000000000\nloop = true\n"
-        "[agv]\ncamera_tilt_deg = -5\nttc_slow_s = 2.5\nttc_stop_s = 0.5\n"
-        "[gpio]\nestop_active_low = false\nestop_line = \"GPIO17\"\n"
-        "[head]\nudp_port = 65535\n";
+TEST_CASE("values of every type are stored")
+{
+    const char* const kText = "[general]\nmode = \"agv\"\nlog_level = \"debug\"\n"
+                              "[camera]\nrate_hz = 25\nwidth = 1280\n" // a float key accepts an integer literal
+                              "[replay]\nmax_frames = 1000000000\nloop = true\n"
+                              "[agv]\ncamera_tilt_deg = -5\nttc_slow_s = 2.5\nttc_stop_s = 0.5\n"
+                              "[gpio]\nestop_active_low = false\nestop_line = \"GPIO17\"\n"
+                              "[head]\nudp_port = 65535\n";
     Config config;
     std::vector<ConfigError> errors;
     REQUIRE_MESSAGE(parse_config(kText, "x.toml", &config, &errors), joined(errors));
@@ -443,7 +500,8 @@ TEST_CASE("values of every type are stored") {
     CHECK(config.head.udp_port == 65535);
 }
 
-TEST_CASE("a float key accepts an integer literal") {
+TEST_CASE("a float key accepts an integer literal")
+{
     struct Case {
         const char* text;
         double expected;
@@ -455,7 +513,8 @@ TEST_CASE("a float key accepts an integer literal") {
         {"[camera]\nrate_hz = 1e2\n", 100.0},
     };
     for (const Case& c : kCases) {
-        SUBCASE(c.text) {
+        SUBCASE(c.text)
+        {
             Config config;
             std::vector<ConfigError> errors;
             REQUIRE_MESSAGE(parse_config(c.text, "x.toml", &config, &errors), joined(errors));
@@ -464,12 +523,12 @@ TEST_CASE("a float key accepts an integer literal") {
     }
 }
 
-TEST_CASE("dotted keys and inline tables are the same keys") {
+TEST_CASE("dotted keys and inline tables are the same keys")
+{
     Config config;
     std::vector<ConfigError> errors;
-    REQUIRE_MESSAGE(parse_config("camera.width = 320\nagv = { p1 = 5, p2 = 50 }\n", "x.toml",
-                                 &config, &errors),
-                    joined(errors));
+    REQUIRE_MESSAGE(
+        parse_config("camera.width = 320\nagv = { p1 = 5, p2 = 50 }\n", "x.toml", &config, &errors), joined(errors));
     CHECK(config.camera.width == 320);
     CHECK(config.agv.p1 == 5);
     CHECK(config.agv.p2 == 50);
@@ -480,12 +539,12 @@ TEST_CASE("dotted keys and inline tables are the same keys") {
     CHECK(errors[0].line == 1);
 }
 
-TEST_CASE("config_reference_markdown lists every key") {
+TEST_CASE("config_reference_markdown lists every key")
+{
     const std::string markdown = config_reference_markdown();
     CHECK(markdown.rfind("| Key | Type | Default | Range or choices | Meaning |\n|---|", 0) == 0);
     std::size_t rows = 0;
-    for (std::size_t at = markdown.find("\n| `"); at != std::string::npos;
-         at = markdown.find("\n| `", at + 1)) {
+    for (std::size_t at = markdown.find("\n| `"); at != std::string::npos; at = markdown.find("\n| `", at + 1)) {
         ++rows;
     }
     CHECK(rows == kAllKeys.size());
@@ -500,8 +559,7 @@ TEST_CASE("config_reference_markdown lists every key") {
         {"camera.width", "| `camera.width` | integer | `640` | 16..8192 | Frame width in pixels. |"},
         {"camera.rate_hz", "| `camera.rate_hz` | float | `30.0` | (0, 1000] |"},
         {"camera.input", "| `camera.input` | string (path) | `\"\"` |  |"},
-        {"camera.backend",
-         "| `camera.backend` | string | `\"replay\"` | `\"replay\"`, `\"v4l2\"`, `\"libcamera\"` |"},
+        {"camera.backend", "| `camera.backend` | string | `\"replay\"` | `\"replay\"`, `\"v4l2\"`, `\"libcamera\"` |"},
         {"agv.max_disparity", "| `agv.max_disparity` | integer | `112` | 16..256, multiple of 16 |"},
         {"agv.census_width", "| `agv.census_width` | integer | `9` | 3..9, odd |"},
         {"replay.realtime", "| `replay.realtime` | boolean | `false` |  |"},
@@ -512,5 +570,5 @@ TEST_CASE("config_reference_markdown lists every key") {
     CHECK(markdown.find("- `agv.p1` < `agv.p2`") != std::string::npos);
 }
 
-}  // namespace
-}  // namespace ocellus
+} // namespace
+} // namespace ocellus

@@ -17,7 +17,8 @@ add_test(NAME systemd_verify COMMAND bash ${_pkg}/verify-unit.sh ${_unit} $<TARG
 add_test(NAME systemd_security COMMAND bash ${_pkg}/security-unit.sh ${_unit} ${OCELLUS_MAX_EXPOSURE})
 
 add_test(NAME package_build COMMAND bash ${_pkg}/package-build.sh ${CMAKE_CPACK_COMMAND} ${CMAKE_BINARY_DIR} ${_work}/deb)
-set_tests_properties(package_build PROPERTIES FIXTURES_SETUP ocellus_deb)
+# cpack builds in this build tree: never at the same time as another build of it (tests/layering).
+set_tests_properties(package_build PROPERTIES FIXTURES_SETUP ocellus_deb RESOURCE_LOCK build_tree)
 add_test(NAME package_contents COMMAND bash ${_pkg}/package-contents.sh ${_work}/deb ${PROJECT_VERSION} ${_arch}
                                        ${CMAKE_SOURCE_DIR}/tests/data/recordings/default)
 add_test(NAME package_install COMMAND bash ${_pkg}/package-install.sh
@@ -32,4 +33,4 @@ set_tests_properties(package_contents package_install package_maintscripts packa
 
 set_tests_properties(systemd_verify systemd_security package_build package_contents package_install package_maintscripts
                      package_depends
-                     PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 60)
+                     PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 600)

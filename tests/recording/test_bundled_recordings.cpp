@@ -12,6 +12,16 @@
 
 using namespace ocellus::test;
 
+
+// The recordings were generated on x86-64 and must match there exactly. OpenCV's NEON paths for
+// warping and resizing round some pixels differently (seen: by one grey level on arm64), so other
+// processors allow one level: real drift is far larger.
+#if defined(__x86_64__)
+constexpr double kPixelTolerance = 0.0;
+#else
+constexpr double kPixelTolerance = 1.0;
+#endif
+
 namespace {
 
 std::set<std::string> files_under(const std::string& root)
@@ -50,7 +60,7 @@ TEST_CASE("bundled recordings match the generator")
                     REQUIRE(!b.empty());
                     CHECK(a.size() == b.size());
                     CHECK(a.type() == b.type());
-                    CHECK(cv::norm(a, b, cv::NORM_INF) == 0);
+                    CHECK(cv::norm(a, b, cv::NORM_INF) <= kPixelTolerance);
                 } else {
                     CHECK(read_file(committed + "/" + f) == read_file(fresh + "/" + f));
                 }

@@ -16,12 +16,8 @@ TEST_CASE("LatencyRecorder gives nearest-rank percentiles over the retained wind
         double expected;
     };
     const Case cases[] = {
-        {{}, 8, 50, 0.0},
-        {{5}, 8, 99, 5.0},
-        {{1, 2, 3, 4}, 8, 50, 2.0},
-        {{1, 2, 3, 4}, 8, 100, 4.0},
-        {{4, 3, 2, 1}, 8, 25, 1.0},
-        {{10, 10, 1, 2, 3}, 3, 100, 3.0},  // only the last three are kept
+        {{}, 8, 50, 0.0}, {{5}, 8, 99, 5.0}, {{1, 2, 3, 4}, 8, 50, 2.0}, {{1, 2, 3, 4}, 8, 100, 4.0},
+        {{4, 3, 2, 1}, 8, 25, 1.0}, {{10, 10, 1, 2, 3}, 3, 100, 3.0}, // only the last three are kept
     };
     for (const Case& c : cases) {
         LatencyRecorder r(c.capacity);
@@ -107,7 +103,7 @@ TEST_CASE("TextureTiles counts tiles with corner-like texture")
     p.tile_px = 16;
     REQUIRE(tiles.configure(p, &why));
 
-    cv::Mat img(66, 130, CV_8UC1, cv::Scalar(128));  // 4 x 8 tiles of 16 px plus the 1 px margins
+    cv::Mat img(66, 130, CV_8UC1, cv::Scalar(128)); // 4 x 8 tiles of 16 px plus the 1 px margins
     // A checkerboard in the left half: strong gradients in both directions.
     for (int y = 0; y < img.rows; ++y) {
         for (int x = 0; x < 65; ++x) {

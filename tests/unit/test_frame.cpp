@@ -14,7 +14,7 @@ TEST_CASE("FramePool hands out zero-copy handles and recycles on the last releas
     cv::Mat pixels;
     Frame a = pool.acquire(&pixels, 1, 100);
     REQUIRE(a);
-    CHECK(a.view().data == pixels.data);  // the handle views the pool's memory, no copy
+    CHECK(a.view().data == pixels.data); // the handle views the pool's memory, no copy
     CHECK(a.sequence() == 1);
     CHECK(a.t_ns() == 100);
     CHECK(pool.free_count() == 1);

@@ -14,9 +14,9 @@
 #include <new>
 
 namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<uint64_t> g_allocations{0};
-}  // namespace
+std::atomic<bool> g_counting {false};
+std::atomic<uint64_t> g_allocations {0};
+} // namespace
 
 void* operator new(std::size_t size)
 {
@@ -28,7 +28,10 @@ void* operator new(std::size_t size)
     }
     throw std::bad_alloc();
 }
-void* operator new[](std::size_t size) { return operator new(size); }
+void* operator new[](std::size_t size)
+{
+    return operator new(size);
+}
 void* operator new(std::size_t size, const std::nothrow_t&) noexcept
 {
     if (g_counting.load(std::memory_order_relaxed)) {
@@ -36,13 +39,34 @@ void* operator new(std::size_t size, const std::nothrow_t&) noexcept
     }
     return std::malloc(size == 0 ? 1 : size);
 }
-void* operator new[](std::size_t size, const std::nothrow_t& tag) noexcept { return operator new(size, tag); }
-void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
-void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void* operator new[](std::size_t size, const std::nothrow_t& tag) noexcept
+{
+    return operator new(size, tag);
+}
+void operator delete(void* p, const std::nothrow_t&) noexcept
+{
+    std::free(p);
+}
+void operator delete[](void* p, const std::nothrow_t&) noexcept
+{
+    std::free(p);
+}
+void operator delete(void* p) noexcept
+{
+    std::free(p);
+}
+void operator delete[](void* p) noexcept
+{
+    std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept
+{
+    std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept
+{
+    std::free(p);
+}
 
 using namespace ocellus;
 
@@ -52,7 +76,7 @@ namespace {
 // last frames (whose end-of-input handling is not steady state).
 class CountingProcessor final : public ModeProcessor {
 public:
-    CountingProcessor(int64_t from, int64_t to) : from_(from), to_(to) {}
+    CountingProcessor(int64_t from, int64_t to) : from_(from), to_(to) { }
     bool configure(const Config& c, const CameraInfo& i, const ProcessorContext& x, std::string* why) override
     {
         return inner_.configure(c, i, x, why);
@@ -77,7 +101,7 @@ private:
     int64_t counted_frames_ = 0;
 };
 
-}  // namespace
+} // namespace
 
 namespace {
 uint64_t count_steady_state_allocations(bool preload)
@@ -98,7 +122,7 @@ uint64_t count_steady_state_allocations(bool preload)
     context.deterministic = true;
     context.expected_frames = frames;
     CountingProcessor processor(10, frames - 3);
-    REQUIRE(processor.configure(Config{}, camera->info(), context, &why));
+    REQUIRE(processor.configure(Config {}, camera->info(), context, &why));
     PipelineOptions po;
     po.deterministic = true;
     Notifier notifier;
@@ -111,7 +135,7 @@ uint64_t count_steady_state_allocations(bool preload)
     CHECK(processor.counted_frames() == frames - 13);
     return g_allocations.load();
 }
-}  // namespace
+} // namespace
 
 TEST_CASE("the replay pipeline makes no heap allocation per frame after warm-up")
 {

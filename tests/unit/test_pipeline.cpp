@@ -47,10 +47,10 @@ public:
     std::string status_text() const override { return {}; }
 
     MonitorProcessor inner;
-    std::atomic<int64_t> processed{0};
+    std::atomic<int64_t> processed {0};
 };
 
-std::atomic<std::atomic<int64_t>*> g_processed{nullptr};
+std::atomic<std::atomic<int64_t>*> g_processed {nullptr};
 
 Run replay_default(bool realtime = false, bool loop = false, int delay = 2)
 {
@@ -80,7 +80,7 @@ Run replay_default(bool realtime = false, bool loop = false, int delay = 2)
     return run;
 }
 
-}  // namespace
+} // namespace
 
 TEST_CASE("replay processes every recorded frame, twice with identical results")
 {

@@ -109,7 +109,7 @@ TEST_CASE("SlowStage in deterministic mode delivers each result exactly delay fr
 
 TEST_CASE("SlowStage in live mode skips work while busy and returns the newest result")
 {
-    std::atomic<int> calls{0};
+    std::atomic<int> calls {0};
     SlowStage<int, int> stage(StageMode::Live, 0, [&](const int& x) {
         ++calls;
         std::this_thread::sleep_for(20ms);
@@ -117,7 +117,7 @@ TEST_CASE("SlowStage in live mode skips work while busy and returns the newest r
     });
     stage.start();
     CHECK(stage.submit(0, 1));
-    CHECK_FALSE(stage.submit(1, 2));  // the worker is still busy with the first job
+    CHECK_FALSE(stage.submit(1, 2)); // the worker is still busy with the first job
     CHECK(stage.skipped() == 1);
     std::optional<int> r;
     for (int i = 0; i < 200 && !r; ++i) {
