@@ -28,21 +28,25 @@ int bytes_per_pixel(PixelFormat format)
     return 1;
 }
 
+int mat_type(PixelFormat format)
+{
+    switch (format) {
+    case PixelFormat::Grey8: return CV_8UC1;
+    case PixelFormat::Grey16: return CV_16UC1;
+    case PixelFormat::Bgr8: return CV_8UC3;
+    case PixelFormat::Yuyv: return CV_8UC2;
+    case PixelFormat::Nv12: return CV_8UC1;
+    }
+    return CV_8UC1;
+}
+
 cv::Mat ImageView::mat() const
 {
     if (empty()) {
         return {};
     }
-    int type = CV_8UC1;
-    switch (format) {
-    case PixelFormat::Grey8: type = CV_8UC1; break;
-    case PixelFormat::Grey16: type = CV_16UC1; break;
-    case PixelFormat::Bgr8: type = CV_8UC3; break;
-    case PixelFormat::Yuyv: type = CV_8UC2; break;
-    case PixelFormat::Nv12: type = CV_8UC1; break;
-    }
     // cv::Mat has no const-data constructor; the view's contract keeps it read-only.
-    return cv::Mat(height, width, type, const_cast<uint8_t*>(data), static_cast<size_t>(stride_bytes));
+    return cv::Mat(height, width, mat_type(format), const_cast<uint8_t*>(data), static_cast<size_t>(stride_bytes));
 }
 
 ImageView view_of(const cv::Mat& image, int64_t t_ns)

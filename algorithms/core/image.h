@@ -19,6 +19,8 @@ enum class PixelFormat : uint8_t {
 };
 
 std::string_view to_string(PixelFormat format);
+// The cv::Mat element type of the first plane (CV_8UC1, CV_16UC1, CV_8UC3, CV_8UC2).
+int mat_type(PixelFormat format);
 int bytes_per_pixel(PixelFormat format); // of the first plane; Yuyv counts 2, Nv12 counts 1
 
 struct ImageView {

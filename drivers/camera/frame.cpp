@@ -6,20 +6,6 @@
 
 namespace ocellus {
 
-namespace {
-int mat_type(PixelFormat format)
-{
-    switch (format) {
-    case PixelFormat::Grey8: return CV_8UC1;
-    case PixelFormat::Grey16: return CV_16UC1;
-    case PixelFormat::Bgr8: return CV_8UC3;
-    case PixelFormat::Yuyv: return CV_8UC2;
-    case PixelFormat::Nv12: return CV_8UC1;
-    }
-    return CV_8UC1;
-}
-} // namespace
-
 FramePool::FramePool(int buffers, int width, int height, PixelFormat format) :
     width_(width),
     height_(height),
@@ -61,9 +47,37 @@ Frame FramePool::acquire(cv::Mat* pixels, uint64_t sequence, int64_t t_ns)
             exhausted_.fetch_add(1, std::memory_order_relaxed);
             return Frame();
         }
-        index = free_.back();
-        free_.pop_back();
+        index = take_free_locked();
     }
+    return hand_out(index, pixels, sequence, t_ns);
+}
+
+Frame FramePool::acquire_wait(
+    cv::Mat* pixels, uint64_t sequence, int64_t t_ns, std::chrono::steady_clock::time_point deadline)
+{
+    uint32_t index = 0;
+    {
+        std::unique_lock lock(mutex_);
+        const auto has_free = [this] { return !free_.empty(); };
+        if (deadline == std::chrono::steady_clock::time_point::max()) {
+            recycled_.wait(lock, has_free);
+        } else if (!recycled_.wait_until(lock, deadline, has_free)) {
+            return Frame();
+        }
+        index = take_free_locked();
+    }
+    return hand_out(index, pixels, sequence, t_ns);
+}
+
+uint32_t FramePool::take_free_locked()
+{
+    const uint32_t index = free_.back();
+    free_.pop_back();
+    return index;
+}
+
+Frame FramePool::hand_out(uint32_t index, cv::Mat* pixels, uint64_t sequence, int64_t t_ns)
+{
     FrameBuffer& b = buffers_[index];
     b.sequence = sequence;
     b.view.t_ns = t_ns;
@@ -73,6 +87,11 @@ Frame FramePool::acquire(cv::Mat* pixels, uint64_t sequence, int64_t t_ns)
         *pixels = memory_[index];
     }
     return Frame(&b);
+}
+
+const uint8_t* FramePool::buffer_data(int index) const
+{
+    return index >= 0 && index < size() ? memory_[static_cast<std::size_t>(index)].data : nullptr;
 }
 
 int FramePool::free_count() const
@@ -85,8 +104,11 @@ void FramePool::recycle(FrameBuffer& buffer) noexcept
 {
     assert(buffer.source == this);
     outstanding_.fetch_sub(1, std::memory_order_relaxed);
-    std::lock_guard lock(mutex_);
-    free_.push_back(buffer.index); // never reallocates: capacity is the pool size
+    {
+        std::lock_guard lock(mutex_);
+        free_.push_back(buffer.index); // never reallocates: capacity is the pool size
+    }
+    recycled_.notify_one();
 }
 
 } // namespace ocellus

@@ -11,6 +11,8 @@
 
 #include <array>
 #include <atomic>
+#include <chrono>
+#include <condition_variable>
 #include <cstdint>
 #include <mutex>
 #include <vector>
@@ -113,6 +115,10 @@ public:
     // A free buffer as a writable cv::Mat header plus its handle, or an empty handle when every
     // buffer is in use (counted in exhausted()).
     Frame acquire(cv::Mat* pixels, uint64_t sequence, int64_t t_ns);
+    // The same, but waits for a buffer to be recycled until `deadline` (time_point::max(): forever);
+    // an empty handle on timeout, which is not counted as exhaustion. For sources that must not drop.
+    Frame acquire_wait(
+        cv::Mat* pixels, uint64_t sequence, int64_t t_ns, std::chrono::steady_clock::time_point deadline);
 
     int width() const { return width_; }
     int height() const { return height_; }
@@ -120,16 +126,22 @@ public:
     int size() const { return static_cast<int>(buffers_.size()); }
     int free_count() const;
     uint64_t exhausted() const { return exhausted_.load(std::memory_order_relaxed); }
+    // Pixel memory of buffer `index` (for zero-copy checks), nullptr when out of range.
+    const uint8_t* buffer_data(int index) const;
 
     void recycle(FrameBuffer& buffer) noexcept override;
 
 private:
+    uint32_t take_free_locked();
+    Frame hand_out(uint32_t index, cv::Mat* pixels, uint64_t sequence, int64_t t_ns);
+
     int width_;
     int height_;
     PixelFormat format_;
     std::vector<cv::Mat> memory_;
     std::vector<FrameBuffer> buffers_;
     mutable std::mutex mutex_;
+    std::condition_variable recycled_;
     std::vector<uint32_t> free_; // stack of free slot indices, capacity fixed at construction
     std::atomic<uint64_t> exhausted_ {0};
     std::atomic<int> outstanding_ {0};

@@ -36,15 +36,6 @@ constexpr int kMaxBuffers = 64;
 constexpr uint64_t kMaxPreloadBytes = uint64_t {2} << 30;
 constexpr std::size_t kMaxImageFileBytes = std::size_t {256} << 20;
 
-int mat_type(PixelFormat format)
-{
-    switch (format) {
-    case PixelFormat::Grey16: return CV_16UC1;
-    case PixelFormat::Bgr8: return CV_8UC3;
-    default: return CV_8UC1;
-    }
-}
-
 int imread_flags(PixelFormat format)
 {
     switch (format) {
@@ -136,90 +127,6 @@ int read_file(const std::string& path, std::vector<uchar>& buf)
     return 0;
 }
 
-// A fixed set of buffers of one geometry; acquire() blocks until a buffer is free.
-class BlockingPool final : public FrameSource {
-public:
-    BlockingPool(int buffers, int width, int height, PixelFormat format) :
-        memory_(static_cast<std::size_t>(buffers)), buffers_(static_cast<std::size_t>(buffers))
-    {
-        free_.reserve(buffers_.size());
-        for (std::size_t i = 0; i < buffers_.size(); ++i) {
-            memory_[i].create(height, width, mat_type(format));
-            FrameBuffer& b = buffers_[i];
-            b.view.data = memory_[i].data;
-            b.view.stride_bytes = static_cast<int>(memory_[i].step[0]);
-            b.view.width = width;
-            b.view.height = height;
-            b.view.format = format;
-            b.index = static_cast<uint32_t>(i);
-            b.source = this;
-            free_.push_back(static_cast<uint32_t>(buffers_.size() - 1 - i));
-        }
-    }
-    ~BlockingPool()
-    {
-        if (outstanding_.load() != 0) {
-            (void)std::fprintf(stderr, "ReplayCamera destroyed with %d frames still held\n", outstanding_.load());
-            std::abort();
-        }
-    }
-    BlockingPool(const BlockingPool&) = delete;
-    BlockingPool& operator=(const BlockingPool&) = delete;
-
-    // A free buffer, waiting until `deadline` (forever when `forever`). Empty handle on timeout.
-    Frame acquire(cv::Mat* pixels, uint64_t sequence, int64_t t_ns, Clock::time_point deadline, bool forever)
-    {
-        uint32_t index = 0;
-        {
-            std::unique_lock lock(mutex_);
-            const auto has_free = [this] { return !free_.empty(); };
-            if (forever) {
-                cv_.wait(lock, has_free);
-            } else if (!cv_.wait_until(lock, deadline, has_free)) {
-                return Frame();
-            }
-            index = free_.back();
-            free_.pop_back();
-        }
-        FrameBuffer& b = buffers_[index];
-        b.sequence = sequence;
-        b.view.t_ns = t_ns;
-        b.refs.store(1, std::memory_order_relaxed);
-        outstanding_.fetch_add(1, std::memory_order_relaxed);
-        *pixels = memory_[index];
-        return Frame(&b);
-    }
-
-    void recycle(FrameBuffer& buffer) noexcept override
-    {
-        outstanding_.fetch_sub(1, std::memory_order_relaxed);
-        {
-            std::lock_guard lock(mutex_);
-            free_.push_back(buffer.index); // capacity is the pool size: never reallocates
-        }
-        cv_.notify_one();
-    }
-
-    int size() const { return static_cast<int>(buffers_.size()); }
-    int free_count() const
-    {
-        std::lock_guard lock(mutex_);
-        return static_cast<int>(free_.size());
-    }
-    const uint8_t* buffer(int i) const
-    {
-        return i >= 0 && i < size() ? memory_[static_cast<std::size_t>(i)].data : nullptr;
-    }
-
-private:
-    std::vector<cv::Mat> memory_;
-    std::vector<FrameBuffer> buffers_;
-    mutable std::mutex mutex_;
-    std::condition_variable cv_;
-    std::vector<uint32_t> free_;
-    std::atomic<int> outstanding_ {0};
-};
-
 } // namespace
 
 // One step of the replay plan, in delivery order.
@@ -249,7 +156,7 @@ struct ReplayCamera::Impl {
     int64_t video_index = 0;
     bool video_ended = false;
 
-    std::unique_ptr<BlockingPool> pools[kMaxCameras];
+    std::unique_ptr<FramePool> pools[kMaxCameras];
     std::vector<uchar> file_buf;
 
     std::size_t position = 0; // next plan item
@@ -525,7 +432,7 @@ int ReplayCamera::pool_free(int camera) const
 }
 const uint8_t* ReplayCamera::pool_buffer(int camera, int index) const
 {
-    return camera >= 0 && camera < impl_->info.cameras ? impl_->pools[camera]->buffer(index) : nullptr;
+    return camera >= 0 && camera < impl_->info.cameras ? impl_->pools[camera]->buffer_data(index) : nullptr;
 }
 
 int64_t ReplayCamera::capture_count() const
@@ -653,7 +560,8 @@ int ReplayCamera::next(Capture& out, int timeout_ms)
         cv::Mat pixels[kMaxCameras];
         Frame frames[kMaxCameras];
         for (int c = 0; c < r.info.cameras; ++c) {
-            frames[c] = r.pools[c]->acquire(&pixels[c], r.sequence, t_ns, deadline, forever);
+            frames[c] =
+                r.pools[c]->acquire_wait(&pixels[c], r.sequence, t_ns, forever ? Clock::time_point::max() : deadline);
             if (!frames[c]) {
                 return timed_out(); // handles already taken go back to the pool here
             }
@@ -947,7 +855,7 @@ std::unique_ptr<Camera> open_replay_camera(const ReplayOptions& options, std::st
 
     try {
         for (int c = 0; c < r->info.cameras; ++c) {
-            r->pools[c] = std::make_unique<BlockingPool>(options.buffers, width[c], height[c], format[c]);
+            r->pools[c] = std::make_unique<FramePool>(options.buffers, width[c], height[c], format[c]);
         }
     } catch (const std::exception& e) {
         reason = options.input + ": cannot allocate the frame pool: " + e.what();

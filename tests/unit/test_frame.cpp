@@ -82,3 +82,24 @@ TEST_CASE("handles released on other threads return their buffers exactly once")
         REQUIRE(pool.free_count() == kBuffers);
     }
 }
+
+TEST_CASE("FramePool::acquire_wait times out when full and wakes when a buffer is recycled")
+{
+    using namespace std::chrono_literals;
+    FramePool pool(1, 8, 4, PixelFormat::Grey8);
+    Frame held = pool.acquire(nullptr, 0, 0);
+    REQUIRE(held);
+    CHECK_FALSE(pool.acquire_wait(nullptr, 1, 1, std::chrono::steady_clock::now() + 10ms));
+    CHECK(pool.exhausted() == 0);  // waiting is not exhaustion
+    CHECK(pool.buffer_data(0) == held.view().data);
+    CHECK(pool.buffer_data(1) == nullptr);
+
+    std::thread releaser([&] {
+        std::this_thread::sleep_for(20ms);
+        held.reset();
+    });
+    Frame next = pool.acquire_wait(nullptr, 2, 2, std::chrono::steady_clock::time_point::max());
+    releaser.join();
+    REQUIRE(next);
+    CHECK(next.sequence() == 2);
+}
