@@ -15,6 +15,7 @@ if(OCELLUS_BUILD_TESTS)
         cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS;ENV" ${ARGN})
         add_executable(${name} ${T_SOURCES} $<TARGET_OBJECTS:ocellus_doctest_main>)
         target_link_libraries(${name} PRIVATE doctest::doctest ocellus_options ${T_LIBS})
+        target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/tests)
         target_compile_definitions(${name} PRIVATE OCELLUS_TEST_DATA="${OCELLUS_TEST_DATA}"
                                                    OCELLUS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
         set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)

@@ -14,4 +14,4 @@ ocellus_add_test(test_replay_threaded SOURCES test_replay_threaded.cpp
 # tsan test preset passes in TSAN_OPTIONS.)
 ocellus_add_test(test_bundled_recordings SOURCES test_bundled_recordings.cpp
                  LIBS ocellus_testdata opencv_imgcodecs LABELS unit)
-ocellus_add_test(test_replay_noalloc SOURCES test_replay_noalloc.cpp LIBS ocellus_drivers_camera LABELS unit)
+ocellus_add_test(test_replay_noalloc SOURCES test_replay_noalloc.cpp ../alloc_counter.cpp LIBS ocellus_drivers_camera LABELS unit)

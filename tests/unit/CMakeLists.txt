@@ -4,4 +4,4 @@ ocellus_add_test(test_queue SOURCES test_queue.cpp LIBS ocellus_app_runtime LABE
 ocellus_add_test(test_pipeline SOURCES test_pipeline.cpp LIBS ocellus_app_runtime LABELS "replay;threaded")
 # Counts heap allocations with a replaced operator new, so it runs without the sanitizers' allocator
 # hooks getting in the way of the count only where they are absent; the count itself is exact either way.
-ocellus_add_test(test_no_alloc SOURCES test_no_alloc.cpp LIBS ocellus_app_runtime LABELS "replay;threaded")
+ocellus_add_test(test_no_alloc SOURCES test_no_alloc.cpp ../alloc_counter.cpp LIBS ocellus_app_runtime LABELS "replay;threaded")

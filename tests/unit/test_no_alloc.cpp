@@ -2,71 +2,13 @@
 // its threads (capture, frame loop, slow-stage worker): every operator new is counted while the
 // frame loop is past its warm-up.
 
+#include "alloc_counter.h"
 #include "camera/replay_camera.h"
 #include "modes/monitor.h"
 #include "runtime/pipeline.h"
 #include "runtime/signals.h"
 
 #include <doctest/doctest.h>
-
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
-namespace {
-std::atomic<bool> g_counting {false};
-std::atomic<uint64_t> g_allocations {0};
-} // namespace
-
-void* operator new(std::size_t size)
-{
-    if (g_counting.load(std::memory_order_relaxed)) {
-        g_allocations.fetch_add(1, std::memory_order_relaxed);
-    }
-    if (void* p = std::malloc(size == 0 ? 1 : size)) {
-        return p;
-    }
-    throw std::bad_alloc();
-}
-void* operator new[](std::size_t size)
-{
-    return operator new(size);
-}
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept
-{
-    if (g_counting.load(std::memory_order_relaxed)) {
-        g_allocations.fetch_add(1, std::memory_order_relaxed);
-    }
-    return std::malloc(size == 0 ? 1 : size);
-}
-void* operator new[](std::size_t size, const std::nothrow_t& tag) noexcept
-{
-    return operator new(size, tag);
-}
-void operator delete(void* p, const std::nothrow_t&) noexcept
-{
-    std::free(p);
-}
-void operator delete[](void* p, const std::nothrow_t&) noexcept
-{
-    std::free(p);
-}
-void operator delete(void* p) noexcept
-{
-    std::free(p);
-}
-void operator delete[](void* p) noexcept
-{
-    std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept
-{
-    std::free(p);
-}
-void operator delete[](void* p, std::size_t) noexcept
-{
-    std::free(p);
-}
 
 using namespace ocellus;
 
@@ -85,7 +27,7 @@ public:
     void stop() override { inner_.stop(); }
     void process(int64_t frame_index, const Capture& capture) override
     {
-        g_counting.store(frame_index >= from_ && frame_index < to_);
+        test::set_allocation_counting(frame_index >= from_ && frame_index < to_);
         inner_.process(frame_index, capture);
         counted_frames_ += frame_index >= from_ && frame_index < to_;
     }
@@ -107,7 +49,7 @@ namespace {
 uint64_t count_steady_state_allocations(bool preload)
 {
     clear_stop_request();
-    g_allocations.store(0);
+    test::reset_allocation_count();
     ReplayOptions options;
     options.input = std::string(OCELLUS_TEST_DATA) + "/recordings/default";
     // Preloaded frames are decoded up front, so the source behaves like a camera's mmap buffers.
@@ -128,12 +70,12 @@ uint64_t count_steady_state_allocations(bool preload)
     Notifier notifier;
     PipelineResult result;
     run_pipeline(*camera, processor, po, notifier, &result);
-    g_counting.store(false);
+    test::set_allocation_counting(false);
 
     REQUIRE(result.ok);
     CHECK(result.frames_processed == static_cast<uint64_t>(frames));
     CHECK(processor.counted_frames() == frames - 13);
-    return g_allocations.load();
+    return test::allocation_count();
 }
 } // namespace
 
