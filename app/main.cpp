@@ -46,11 +46,6 @@ options:
   -v  debug logging      -q  warnings and errors only
 )";
 
-struct Args {
-    std::vector<std::string> items;
-    std::size_t next = 0;
-};
-
 // Fetches the value of `--name VALUE`; reports a usage error when it is missing.
 bool take_value(const std::vector<std::string>& argv, std::size_t* i, std::string* out)
 {
@@ -72,6 +67,18 @@ bool parse_count(const std::string& option, const std::string& text, int64_t* ou
         return false;
     }
     *out = v;
+    return true;
+}
+
+// Fetches the value of `--name N` as a non-negative integer.
+bool take_count(const std::vector<std::string>& argv, std::size_t* i, std::optional<int64_t>* out)
+{
+    std::string text;
+    int64_t n = 0;
+    if (!take_value(argv, i, &text) || !parse_count(argv[*i - 1], text, &n)) {
+        return false;
+    }
+    *out = n;
     return true;
 }
 
@@ -272,19 +279,13 @@ int main_impl(int argc, char** argv)
         } else if (a == "--input" && command == "replay") {
             ok = take_value(args, &i, &input);
         } else if (a == "--max-frames" && command == "replay") {
-            std::string v;
-            int64_t n = 0;
-            ok = take_value(args, &i, &v) && parse_count(a, v, &n);
-            max_frames = n;
+            ok = take_count(args, &i, &max_frames);
         } else if (a == "--realtime" && command == "replay") {
             realtime = true;
         } else if (a == "--output" && command == "record") {
             ok = take_value(args, &i, &output);
         } else if (a == "--frames" && command == "record") {
-            std::string v;
-            int64_t n = 0;
-            ok = take_value(args, &i, &v) && parse_count(a, v, &n);
-            frames = n;
+            ok = take_count(args, &i, &frames);
         } else {
             std::fprintf(stderr, "ocellus %s: unknown argument %s\n%s", command.c_str(), a.c_str(), kUsage);
             return kExitUsage;
