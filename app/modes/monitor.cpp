@@ -1,7 +1,7 @@
 #include "modes/monitor.h"
 
 #include <cstdio>
-#include <cstring>
+#include <algorithm>
 
 namespace ocellus {
 

@@ -4,6 +4,7 @@
 #include "runtime/queue.h"
 #include "runtime/signals.h"
 
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <thread>
