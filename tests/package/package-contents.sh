@@ -20,11 +20,11 @@ want=(
     /usr/share/ocellus/recordings/default/
 )
 for f in "${want[@]}"; do
-    printf '%s\n' "$list" | grep -qx -- "$f" || fail "$f is not in the package"
+    grep -qx -- "$f" <<<"$list" || fail "$f is not in the package"
 done
 # Every file of the bundled recording.
 (cd "$recording" && find . -type f | sed 's|^\./||' | sort) | while read -r f; do
-    printf '%s\n' "$list" | grep -qxF -- "/usr/share/ocellus/recordings/default/$f" ||
+    grep -qxF -- "/usr/share/ocellus/recordings/default/$f" <<<"$list" ||
         fail "recording file $f is not in the package"
 done
 # Nothing from the build or the test tree.
@@ -37,7 +37,7 @@ field() { dpkg-deb -f "$deb" "$1"; }
 [ "$(field Version)" = "$version" ] || fail "Version: $(field Version)"
 [ "$(field Architecture)" = "$arch" ] || fail "Architecture: $(field Architecture)"
 echo "Depends: $(field Depends)"
-field Depends | grep -q 'systemd-sysusers | adduser' || fail "Depends lacks systemd-sysusers | adduser"
+grep -q 'systemd-sysusers | adduser' <<<"$(field Depends)" || fail "Depends lacks systemd-sysusers | adduser"
 
 ctl=$(mktemp -d)
 trap 'rm -rf "$ctl"' EXIT
@@ -57,4 +57,9 @@ dpkg-deb --fsys-tarfile "$deb" | tar -xOf - ./etc/ocellus/ocellus.toml > "$ctl/o
 grep -q '"/usr/share/ocellus/recordings/default"' "$ctl/ocellus.toml" ||
     fail "installed ocellus.toml does not name /usr/share/ocellus/recordings/default: $(grep -n input "$ctl/ocellus.toml" || true)"
 if grep -n 'tests/data' "$ctl/ocellus.toml"; then fail "installed ocellus.toml names the source tree"; fi
+# Every recording an installed config (default or example) names is in the package.
+dpkg-deb --fsys-tarfile "$deb" | tar -xOf - --wildcards './usr/share/ocellus/examples/*.toml' > "$ctl/examples.toml"
+for rec in $(cat "$ctl/ocellus.toml" "$ctl/examples.toml" | grep -o '"/usr/share/ocellus/recordings/[^"]*"' | tr -d '"' | sort -u); do
+    grep -qxF -- "$rec/cam0/data.csv" <<<"$list" || fail "an installed config names $rec, which is not in the package"
+done
 echo "package $(basename "$deb"): $(stat -c %s "$deb") bytes, $(printf '%s\n' "$list" | grep -vc '/$') files"

@@ -21,5 +21,7 @@ done
 [ -d "$root/usr/share/ocellus/recordings/default" ] || fail "the recording did not land"
 status=$(dpkg --root="$root" -s ocellus | sed -n 's/^Status: //p')
 [ "$status" = "install ok unpacked" ] || fail "dpkg status: $status"
-dpkg --root="$root" -L ocellus | grep -qx /usr/bin/ocellus || fail "dpkg -L does not list /usr/bin/ocellus"
+# Capture the list first: with pipefail, grep -q closing the pipe early would fail dpkg with SIGPIPE.
+listed=$(dpkg --root="$root" -L ocellus)
+grep -qx /usr/bin/ocellus <<<"$listed" || fail "dpkg -L does not list /usr/bin/ocellus"
 echo "unpacked into $root: $(find "$root" -path "$root/var/lib/dpkg" -prune -o -type f -print | wc -l) files"

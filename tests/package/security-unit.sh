@@ -5,7 +5,7 @@ set -euo pipefail
 unit=${1:?unit file}
 max=${2:?maximum exposure, e.g. 2.5}
 command -v systemd-analyze >/dev/null || { echo "SKIP: systemd-analyze not installed"; exit 77; }
-if ! systemd-analyze --help | grep -q -- '--offline'; then
+if ! grep -q -- '--offline' <<<"$(systemd-analyze --help)"; then
     echo "SKIP: this systemd-analyze has no --offline (systemd < 250)"; exit 77
 fi
 
