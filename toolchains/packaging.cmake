@@ -92,7 +92,8 @@ else()
     list(JOIN OCELLUS_DEBIAN_DEPENDS ", " CPACK_DEBIAN_PACKAGE_DEPENDS)
 endif()
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "systemd")
-set(CPACK_DEBIAN_PACKAGE_SUGGESTS "v4l-utils, can-utils")
+# opencv-doc holds vtest.avi, the input of the mot example.
+set(CPACK_DEBIAN_PACKAGE_SUGGESTS "v4l-utils, can-utils, opencv-doc")
 
 # ---- control files: conffiles and maintainer scripts ------------------------------------------------
 set(_ocellus_ctl ${CMAKE_BINARY_DIR}/packaging/debian)
