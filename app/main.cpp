@@ -129,7 +129,7 @@ bool write_json(const std::string& path, const nlohmann::json& json)
     return true;
 }
 
-int run_pipeline_command(Config config, const std::string& report_path)
+int run_pipeline_command(const Config& config, const std::string& report_path)
 {
     std::string why;
     std::unique_ptr<ModeProcessor> processor = make_processor(config.general.mode, &why);

@@ -361,15 +361,17 @@ const std::vector<Rule>& rules()
     static const std::vector<Rule> kRules = {
         {{"monitor.dark_level", "monitor.bright_level"}, "`monitor.dark_level` < `monitor.bright_level`",
             [](const Config& c) -> std::string {
-                if (c.monitor.dark_level < c.monitor.bright_level)
+                if (c.monitor.dark_level < c.monitor.bright_level) {
                     return {};
+                }
                 return "monitor.dark_level = " + std::to_string(c.monitor.dark_level) +
                     " must be less than monitor.bright_level = " + std::to_string(c.monitor.bright_level);
             }},
         {{"sar.min_tracked", "sar.features"}, "`sar.min_tracked` <= `sar.features`",
             [](const Config& c) -> std::string {
-                if (c.sar.min_tracked <= c.sar.features)
+                if (c.sar.min_tracked <= c.sar.features) {
                     return {};
+                }
                 return "sar.min_tracked = " + std::to_string(c.sar.min_tracked) +
                     " must not exceed sar.features = " + std::to_string(c.sar.features);
             }},
@@ -377,29 +379,33 @@ const std::vector<Rule>& rules()
             "`agv.census_width` * `agv.census_height` <= 64 (the census bits fit in 64 bits)",
             [](const Config& c) -> std::string {
                 constexpr int kMaxCensusBits = 64;
-                if (c.agv.census_width * c.agv.census_height <= kMaxCensusBits)
+                if (c.agv.census_width * c.agv.census_height <= kMaxCensusBits) {
                     return {};
+                }
                 return "census window " + std::to_string(c.agv.census_width) + "x" +
                     std::to_string(c.agv.census_height) + " has more than " + std::to_string(kMaxCensusBits) +
                     " pixels";
             }},
         {{"agv.p1", "agv.p2"}, "`agv.p1` < `agv.p2`",
             [](const Config& c) -> std::string {
-                if (c.agv.p1 < c.agv.p2)
+                if (c.agv.p1 < c.agv.p2) {
                     return {};
+                }
                 return "agv.p1 = " + std::to_string(c.agv.p1) +
                     " must be less than agv.p2 = " + std::to_string(c.agv.p2);
             }},
         {{"agv.ttc_stop_s", "agv.ttc_slow_s"}, "`agv.ttc_stop_s` < `agv.ttc_slow_s`",
             [](const Config& c) -> std::string {
-                if (c.agv.ttc_stop_s < c.agv.ttc_slow_s)
+                if (c.agv.ttc_stop_s < c.agv.ttc_slow_s) {
                     return {};
+                }
                 return "agv.ttc_stop_s must be less than agv.ttc_slow_s";
             }},
         {{"mot.detector", "mot.detections"}, "`mot.detections` is set when `mot.detector` = `\"file\"`",
             [](const Config& c) -> std::string {
-                if (c.mot.detector != "file" || !c.mot.detections.empty())
+                if (c.mot.detector != "file" || !c.mot.detections.empty()) {
                     return {};
+                }
                 return "mot.detector = \"file\" needs mot.detections (the det.txt to read)";
             }},
     };
@@ -479,8 +485,9 @@ std::vector<std::string_view> keys_of(std::string_view section)
 {
     std::vector<std::string_view> names;
     for (const KeySpec& spec : schema()) {
-        if (section_of(spec.path) == section)
+        if (section_of(spec.path) == section) {
             names.push_back(leaf_of(spec.path));
+        }
     }
     return names;
 }
@@ -489,8 +496,9 @@ std::vector<std::string_view> keys_of(std::string_view section)
 std::string_view table_holding(std::string_view leaf)
 {
     for (const KeySpec& spec : schema()) {
-        if (leaf_of(spec.path) == leaf)
+        if (leaf_of(spec.path) == leaf) {
             return section_of(spec.path);
+        }
     }
     return {};
 }
@@ -498,8 +506,9 @@ std::string_view table_holding(std::string_view leaf)
 const KeySpec* find_spec(std::string_view path)
 {
     for (const KeySpec& spec : schema()) {
-        if (spec.path == path)
+        if (spec.path == path) {
             return &spec;
+        }
     }
     return nullptr;
 }
@@ -509,11 +518,13 @@ const KeySpec* find_spec(std::string_view path)
 std::size_t edit_distance(std::string_view a, std::string_view b, std::size_t limit)
 {
     const std::size_t length_gap = a.size() > b.size() ? a.size() - b.size() : b.size() - a.size();
-    if (length_gap > limit)
+    if (length_gap > limit) {
         return limit + 1;
+    }
     std::vector<std::size_t> before(b.size() + 1), previous(b.size() + 1), current(b.size() + 1);
-    for (std::size_t j = 0; j <= b.size(); ++j)
+    for (std::size_t j = 0; j <= b.size(); ++j) {
         previous[j] = j;
+    }
     for (std::size_t i = 1; i <= a.size(); ++i) {
         current[0] = i;
         for (std::size_t j = 1; j <= b.size(); ++j) {
@@ -549,8 +560,9 @@ std::string join(const std::vector<std::string_view>& names, std::string_view se
 {
     std::string text;
     for (std::size_t i = 0; i < names.size(); ++i) {
-        if (i > 0)
+        if (i > 0) {
             text += separator;
+        }
         text += before;
         text += names[i];
         text += after;
@@ -577,8 +589,9 @@ std::string quote(std::string_view text)
             quoted += static_cast<char>(c);
         }
     }
-    if (text.size() > kMaxShown)
+    if (text.size() > kMaxShown) {
         quoted += "...";
+    }
     quoted += '"';
     return quoted;
 }
@@ -586,10 +599,12 @@ std::string quote(std::string_view text)
 // Shortest text that reads back as `value`: "0.5", "1000", "nan".
 std::string format_number(double value)
 {
-    if (std::isnan(value))
+    if (std::isnan(value)) {
         return "nan";
-    if (std::isinf(value))
+    }
+    if (std::isinf(value)) {
         return value > 0 ? "inf" : "-inf";
+    }
     // Whole numbers in plain digits ("1000000000", not "1e+09") while that is exact.
     constexpr double kMaxPlainInteger = 1e15;
     if (value == std::trunc(value) && std::fabs(value) < kMaxPlainInteger) {
@@ -604,8 +619,9 @@ std::string format_number(double value)
 std::string format_float(double value)
 {
     std::string text = format_number(value);
-    if (text.find_first_of(".eian") == std::string::npos)
+    if (text.find_first_of(".eian") == std::string::npos) {
         text += ".0";
+    }
     return text;
 }
 
@@ -718,13 +734,15 @@ private:
         if (is_table) {
             message = "unknown table [" + name + "]";
             const std::string_view near = suggest(name, tables);
-            if (!near.empty())
+            if (!near.empty()) {
                 message += "; did you mean [" + std::string(near) + "]?";
+            }
         } else {
             message = "unknown key '" + name + "' at the top level";
             std::vector<std::string_view> leaves;
-            for (const KeySpec& spec : schema())
+            for (const KeySpec& spec : schema()) {
                 leaves.push_back(leaf_of(spec.path));
+            }
             const std::string_view near = suggest(name, leaves);
             if (!near.empty()) {
                 for (const KeySpec& spec : schema()) {
@@ -766,8 +784,9 @@ private:
                 std::string message =
                     path + " = " + quote(text) + " is not one of " + join(spec.choices, ", ", "\"", "\"");
                 const std::string_view near = suggest(text, spec.choices);
-                if (!near.empty())
+                if (!near.empty()) {
                     message += "; did you mean \"" + std::string(near) + "\"?";
+                }
                 error(at, path, std::move(message));
                 break;
             }
@@ -781,8 +800,9 @@ private:
                 break;
             }
             const int64_t number = value->get();
-            if (!check_integer(spec, at, number))
+            if (!check_integer(spec, at, number)) {
                 break;
+            }
             if (std::holds_alternative<int*>(ref)) {
                 *std::get<int*>(ref) = static_cast<int>(number);
             } else {
@@ -857,11 +877,13 @@ private:
 
     std::string resolve(const std::string& value) const
     {
-        if (value.empty() || base_dir_.empty())
+        if (value.empty() || base_dir_.empty()) {
             return value;
+        }
         const std::filesystem::path path(value);
-        if (path.is_absolute())
+        if (path.is_absolute()) {
             return value;
+        }
         return (base_dir_ / path).lexically_normal().string();
     }
 
@@ -872,8 +894,9 @@ private:
             std::optional<Position> latest;
             std::string_view latest_key;
             for (std::string_view key : rule.keys) {
-                if (std::find(failed_.begin(), failed_.end(), key) != failed_.end())
+                if (std::find(failed_.begin(), failed_.end(), key) != failed_.end()) {
                     skipped = true;
+                }
                 const auto found = set_at_.find(key);
                 if (found != set_at_.end() && (!latest || *latest < found->second)) {
                     latest = found->second;
@@ -882,11 +905,13 @@ private:
             }
             // A rule whose keys are all defaults holds (the defaults are tested to satisfy it); one
             // whose key already failed on its own would only repeat that error.
-            if (skipped || !latest)
+            if (skipped || !latest) {
                 continue;
+            }
             std::string message = rule.check(*config_);
-            if (!message.empty())
+            if (!message.empty()) {
                 error(*latest, std::string(latest_key), std::move(message));
+            }
         }
     }
 
@@ -913,14 +938,16 @@ bool parse_with_base(std::string_view text, const std::string& name, const std::
             const Position at = position_of(e.source());
             found.push_back({name, at.line, at.column, "", "syntax error: " + std::string(e.description())});
         }
-        if (found.empty())
+        if (found.empty()) {
             Validator(name, base_dir, &parsed, &found).validate(root);
+        }
         std::stable_sort(found.begin(), found.end(), [](const ConfigError& a, const ConfigError& b) {
             return std::tie(a.line, a.column) < std::tie(b.line, b.column);
         });
         if (found.empty()) {
-            if (out != nullptr)
+            if (out != nullptr) {
                 *out = std::move(parsed);
+            }
             return true;
         }
     } catch (const std::exception& e) {
@@ -960,13 +987,15 @@ std::optional<std::string> read_file(const std::string& path, std::string* why)
     for (;;) {
         const ssize_t n = ::read(fd, buffer, sizeof buffer);
         if (n < 0) {
-            if (errno == EINTR)
+            if (errno == EINTR) {
                 continue;
+            }
             *why = "cannot read: " + std::generic_category().message(errno);
             return std::nullopt;
         }
-        if (n == 0)
+        if (n == 0) {
             break;
+        }
         text.append(buffer, static_cast<std::size_t>(n));
         if (text.size() > kMaxFileBytes) {
             *why = "cannot read: larger than " + std::to_string(kMaxFileBytes) + " bytes";
@@ -981,8 +1010,9 @@ std::string markdown_cell(std::string_view text)
 {
     std::string cell;
     for (const char c : text) {
-        if (c == '|')
+        if (c == '|') {
             cell += '\\';
+        }
         cell += c;
     }
     return cell;
@@ -994,11 +1024,13 @@ std::string ConfigError::to_string() const
 {
     std::string text = file.empty() ? "<config>" : file;
     text += ':';
-    if (line > 0)
+    if (line > 0) {
         text += std::to_string(line) + ':' + std::to_string(column) + ':';
+    }
     text += ' ';
-    if (!key.empty())
+    if (!key.empty()) {
         text += key + ": ";
+    }
     text += message;
     return text;
 }
@@ -1009,22 +1041,25 @@ bool load_config(const std::string& path, Config* out, std::vector<ConfigError>*
         std::string why;
         const std::optional<std::string> text = read_file(path, &why);
         if (!text) {
-            if (errors != nullptr)
+            if (errors != nullptr) {
                 errors->push_back({path, 0, 0, "", why});
+            }
             return false;
         }
         std::error_code ec;
         std::filesystem::path absolute = std::filesystem::absolute(path, ec);
-        if (ec)
+        if (ec) {
             absolute = path;
+        }
         return parse_with_base(*text, path, absolute.parent_path(), out, errors);
     } catch (const std::exception& e) {
         if (errors != nullptr) {
             errors->push_back({path, 0, 0, "", std::string("internal error: ") + e.what()});
         }
     } catch (...) {
-        if (errors != nullptr)
+        if (errors != nullptr) {
             errors->push_back({path, 0, 0, "", "internal error"});
+        }
     }
     return false;
 }
@@ -1035,8 +1070,9 @@ bool parse_config(std::string_view text, const std::string& name, Config* out, s
         return parse_with_base(text, name, std::filesystem::path(name).parent_path(), out, errors);
     } catch (...) {
         // parse_with_base catches everything itself; only building the base path can get here.
-        if (errors != nullptr)
+        if (errors != nullptr) {
             errors->push_back({name, 0, 0, "", "internal error"});
+        }
     }
     return false;
 }
@@ -1050,25 +1086,31 @@ std::string config_reference_markdown()
         const FieldRef ref = spec.field(defaults);
         const ValueType type = value_type(ref);
         std::string type_text(type_name(type));
-        if (spec.is_path)
+        if (spec.is_path) {
             type_text += " (path)";
+        }
         std::string limits;
-        if (spec.range)
+        if (spec.range) {
             limits = format_range(*spec.range, type);
-        if (spec.multiple_of > 0)
+        }
+        if (spec.multiple_of > 0) {
             limits += ", multiple of " + std::to_string(spec.multiple_of);
-        if (spec.odd)
+        }
+        if (spec.odd) {
             limits += ", odd";
-        if (!spec.choices.empty())
+        }
+        if (!spec.choices.empty()) {
             limits = join(spec.choices, ", ", "`\"", "\"`");
+        }
         text += "| `" + std::string(spec.path) + "` | " + type_text + " | `" + markdown_cell(format_default(ref)) +
             "` | " + markdown_cell(limits) + " | " + markdown_cell(spec.doc) + " |\n";
     }
     text += "\nThe key `camera.width` is `width` in the `[camera]` table. Relative paths are resolved against the "
             "folder of the configuration file. "
             "A float key also accepts an integer. Constraints between keys:\n\n";
-    for (const Rule& rule : rules())
+    for (const Rule& rule : rules()) {
         text += "- " + std::string(rule.doc) + "\n";
+    }
     return text;
 }
 

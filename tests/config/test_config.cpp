@@ -90,8 +90,9 @@ const std::vector<std::string> kAllKeys = {
 std::string joined(const std::vector<ConfigError>& errors)
 {
     std::string text;
-    for (const ConfigError& e : errors)
+    for (const ConfigError& e : errors) {
         text += e.to_string() + "\n";
+    }
     return text;
 }
 
@@ -156,8 +157,9 @@ TEST_CASE("every shipped config loads")
     const fs::path folder = fs::path(OCELLUS_SOURCE_DIR) / "config";
     std::vector<fs::path> files;
     for (const auto& entry : fs::directory_iterator(folder)) {
-        if (entry.path().extension() == ".toml")
+        if (entry.path().extension() == ".toml") {
             files.push_back(entry.path());
+        }
     }
     std::sort(files.begin(), files.end());
     REQUIRE(files.size() >= 6);
@@ -170,8 +172,9 @@ TEST_CASE("every shipped config loads")
             CHECK(config.path == file.string());
             const std::string stem = file.stem().string();
             CHECK(config.general.mode == (stem == "ocellus" ? "monitor" : stem));
-            if (!config.camera.input.empty())
+            if (!config.camera.input.empty()) {
                 CHECK(fs::path(config.camera.input).is_absolute());
+            }
         }
     }
 }
