@@ -1,14 +1,6 @@
-# algorithms/: pure computation. Standard library, OpenCV and Eigen only: no /dev, no kernel headers,
-# no threads of its own. Each sub-folder is a library; all of them share this folder as include root.
-add_library(ocellus_algorithms_core STATIC
-    core/image.cpp
-    core/latency.cpp
-    core/frame_stats.cpp)
-target_include_directories(ocellus_algorithms_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(ocellus_algorithms_core
-    PUBLIC opencv_core opencv_imgproc Eigen3::Eigen
-    PRIVATE ocellus_options)
-
-# The room as one target for app/ and the tests to link.
+# algorithms/: pure computation. Standard library, OpenCV, Eigen and the SIMD library only: no /dev, no
+# kernel headers, no threads of its own. Each sub-folder is a library (ocellus_algorithms_<folder>); all
+# of them share this folder as include root and add themselves to ocellus_algorithms, the whole room.
 add_library(ocellus_algorithms INTERFACE)
-target_link_libraries(ocellus_algorithms INTERFACE ocellus_algorithms_core)
+
+add_subdirectory(core)
