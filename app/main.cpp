@@ -13,6 +13,8 @@
 #include "runtime/sources.h"
 #include "version.h"
 
+#include <system_error>
+
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -111,7 +113,7 @@ bool write_json(const std::string& path, const nlohmann::json& json)
     {
         std::ofstream out(tmp);
         if (!out) {
-            OCELLUS_LOG_ERROR("cannot write %s: %s", tmp.c_str(), std::strerror(errno));
+            OCELLUS_LOG_ERROR("cannot write %s: %s", tmp.c_str(), std::generic_category().message(errno).c_str());
             return false;
         }
         out << json.dump(2) << '\n';

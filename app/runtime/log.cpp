@@ -28,7 +28,7 @@ std::size_t g_ring_count = 0;
 
 bool stderr_is_journal()
 {
-    const char* stream = std::getenv("JOURNAL_STREAM");
+    const char* stream = std::getenv("JOURNAL_STREAM"); // NOLINT(concurrency-mt-unsafe): read at start-up
     if (stream == nullptr) {
         return false;
     }

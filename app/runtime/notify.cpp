@@ -16,7 +16,8 @@ constexpr int kKicksPerInterval = 4;
 Notifier::Notifier()
 {
 #if OCELLUS_WITH_SYSTEMD
-    enabled_ = std::getenv("NOTIFY_SOCKET") != nullptr;
+    // Read once, before any thread of ours starts.
+    enabled_ = std::getenv("NOTIFY_SOCKET") != nullptr; // NOLINT(concurrency-mt-unsafe)
     uint64_t usec = 0;
     if (enabled_ && sd_watchdog_enabled(0, &usec) > 0) {
         watchdog_interval_ = std::chrono::microseconds(usec);

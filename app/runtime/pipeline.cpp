@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cinttypes>
 #include <cstdio>
 #include <thread>
 
@@ -102,9 +103,8 @@ void run_pipeline(Camera& camera, ModeProcessor& processor, const PipelineOption
             const double fps = static_cast<double>(result->frames_processed - frames_at_status) /
                 std::chrono::duration<double>(now - last_status).count();
             char text[160];
-            std::snprintf(text, sizeof text, "%.1f fps, %llu frames, %llu dropped, %s", fps,
-                static_cast<unsigned long long>(result->frames_processed),
-                static_cast<unsigned long long>(queue.dropped() + camera.counters().drops),
+            std::snprintf(text, sizeof text, "%.1f fps, %" PRIu64 " frames, %" PRIu64 " dropped, %s", fps,
+                result->frames_processed, static_cast<uint64_t>(queue.dropped() + camera.counters().drops),
                 processor.status_text().c_str());
             notifier.status(text, now, true);
             last_status = now;

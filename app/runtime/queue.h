@@ -20,6 +20,27 @@ namespace ocellus {
 
 enum class Backpressure : uint8_t { DropOldest, Block };
 
+namespace detail {
+
+// What both queues share: one lock, a condition for each direction and the closed flag.
+struct QueueGate {
+    mutable std::mutex mutex;
+    std::condition_variable readable;
+    std::condition_variable writable;
+    bool closed = false;
+
+    // Wakes every waiter; pushes fail from now on, pops drain what is left.
+    void close()
+    {
+        std::lock_guard lock(mutex);
+        closed = true;
+        readable.notify_all();
+        writable.notify_all();
+    }
+};
+
+} // namespace detail
+
 template <typename T>
 class LatestValue {
 public:
@@ -28,11 +49,11 @@ public:
     // Returns false only when the queue is closed (the value is then dropped).
     bool publish(T&& value)
     {
-        std::unique_lock lock(mutex_);
+        std::unique_lock lock(gate_.mutex);
         if (policy_ == Backpressure::Block) {
-            writable_.wait(lock, [&] { return !slot_ || closed_; });
+            gate_.writable.wait(lock, [&] { return !slot_ || gate_.closed; });
         }
-        if (closed_) {
+        if (gate_.closed) {
             return false;
         }
         if (slot_) {
@@ -40,15 +61,15 @@ public:
         }
         slot_ = std::move(value);
         ++published_;
-        readable_.notify_one();
+        gate_.readable.notify_one();
         return true;
     }
 
     // Waits up to `timeout` for a value. Empty when the timeout passes or the queue is closed and empty.
     std::optional<T> take(std::chrono::milliseconds timeout)
     {
-        std::unique_lock lock(mutex_);
-        if (!readable_.wait_for(lock, timeout, [&] { return slot_.has_value() || closed_; })) {
+        std::unique_lock lock(gate_.mutex);
+        if (!gate_.readable.wait_for(lock, timeout, [&] { return slot_.has_value() || gate_.closed; })) {
             return std::nullopt;
         }
         if (!slot_) {
@@ -56,47 +77,38 @@ public:
         }
         std::optional<T> out = std::move(slot_);
         slot_.reset();
-        writable_.notify_one();
+        gate_.writable.notify_one();
         return out;
     }
 
     // Wakes every waiter; publish() fails from now on, take() drains what is left.
-    void close()
-    {
-        std::lock_guard lock(mutex_);
-        closed_ = true;
-        readable_.notify_all();
-        writable_.notify_all();
-    }
+    void close() { gate_.close(); }
 
     bool closed() const
     {
-        std::lock_guard lock(mutex_);
-        return closed_ && !slot_;
+        std::lock_guard lock(gate_.mutex);
+        return gate_.closed && !slot_;
     }
     uint64_t dropped() const
     {
-        std::lock_guard lock(mutex_);
+        std::lock_guard lock(gate_.mutex);
         return dropped_;
     }
     uint64_t published() const
     {
-        std::lock_guard lock(mutex_);
+        std::lock_guard lock(gate_.mutex);
         return published_;
     }
     int depth() const
     {
-        std::lock_guard lock(mutex_);
+        std::lock_guard lock(gate_.mutex);
         return slot_ ? 1 : 0;
     }
 
 private:
     const Backpressure policy_;
-    mutable std::mutex mutex_;
-    std::condition_variable readable_;
-    std::condition_variable writable_;
+    detail::QueueGate gate_;
     std::optional<T> slot_;
-    bool closed_ = false;
     uint64_t dropped_ = 0;
     uint64_t published_ = 0;
 };
@@ -108,8 +120,8 @@ class Fifo {
 public:
     bool try_push(T value)
     {
-        std::lock_guard lock(mutex_);
-        if (count_ == N || closed_) {
+        std::lock_guard lock(gate_.mutex);
+        if (count_ == N || gate_.closed) {
             ++refused_;
             return false;
         }
@@ -119,8 +131,8 @@ public:
 
     bool push_wait(T value, std::chrono::steady_clock::time_point deadline)
     {
-        std::unique_lock lock(mutex_);
-        if (!writable_.wait_until(lock, deadline, [&] { return count_ < N || closed_; }) || closed_) {
+        std::unique_lock lock(gate_.mutex);
+        if (!gate_.writable.wait_until(lock, deadline, [&] { return count_ < N || gate_.closed; }) || gate_.closed) {
             ++refused_;
             return false;
         }
@@ -130,38 +142,32 @@ public:
 
     std::optional<T> pop_wait(std::chrono::milliseconds timeout)
     {
-        std::unique_lock lock(mutex_);
-        if (!readable_.wait_for(lock, timeout, [&] { return count_ > 0 || closed_; }) || count_ == 0) {
+        std::unique_lock lock(gate_.mutex);
+        if (!gate_.readable.wait_for(lock, timeout, [&] { return count_ > 0 || gate_.closed; }) || count_ == 0) {
             return std::nullopt;
         }
         std::optional<T> out = std::move(ring_[head_ & (N - 1)]);
         ++head_;
         --count_;
-        writable_.notify_one();
+        gate_.writable.notify_one();
         return out;
     }
 
-    void close()
-    {
-        std::lock_guard lock(mutex_);
-        closed_ = true;
-        readable_.notify_all();
-        writable_.notify_all();
-    }
+    void close() { gate_.close(); }
 
     std::size_t size() const
     {
-        std::lock_guard lock(mutex_);
+        std::lock_guard lock(gate_.mutex);
         return count_;
     }
     bool closed() const
     {
-        std::lock_guard lock(mutex_);
-        return closed_;
+        std::lock_guard lock(gate_.mutex);
+        return gate_.closed;
     }
     uint64_t refused() const
     {
-        std::lock_guard lock(mutex_);
+        std::lock_guard lock(gate_.mutex);
         return refused_;
     }
     static constexpr std::size_t capacity() { return N; }
@@ -171,16 +177,13 @@ private:
     {
         ring_[(head_ + count_) & (N - 1)] = std::move(value);
         ++count_;
-        readable_.notify_one();
+        gate_.readable.notify_one();
     }
 
-    mutable std::mutex mutex_;
-    std::condition_variable readable_;
-    std::condition_variable writable_;
+    detail::QueueGate gate_;
     std::array<T, N> ring_ {};
     std::size_t head_ = 0;
     std::size_t count_ = 0;
-    bool closed_ = false;
     uint64_t refused_ = 0;
 };
 

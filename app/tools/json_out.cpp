@@ -1,8 +1,9 @@
 #include "tools/json_out.h"
 
+#include <system_error>
+
 #include <cerrno>
 #include <cstdio>
-#include <cstring>
 #include <fstream>
 #include <iostream>
 
@@ -21,7 +22,7 @@ bool write_tool_json(const std::string& path, const nlohmann::json& doc)
     }
     std::ofstream out(path);
     if (!out) {
-        std::fprintf(stderr, "cannot write %s: %s\n", path.c_str(), std::strerror(errno));
+        std::fprintf(stderr, "cannot write %s: %s\n", path.c_str(), std::generic_category().message(errno).c_str());
         return false;
     }
     out << doc.dump(2) << '\n';
