@@ -27,8 +27,7 @@ std::unique_ptr<ReplayCamera> open(const ReplayOptions& options)
     REQUIRE(cam != nullptr);
     auto* replay = dynamic_cast<ReplayCamera*>(cam.get());
     REQUIRE(replay != nullptr);
-    cam.release();
-    return std::unique_ptr<ReplayCamera>(replay);
+    return std::unique_ptr<ReplayCamera>(static_cast<ReplayCamera*>(cam.release()));
 }
 
 ReplayOptions options_for(const std::string& input)
@@ -395,9 +394,9 @@ TEST_CASE("open failures name the path")
     write_file(tmp / "noimages/cam0/data.csv", "#timestamp [ns],filename\n1,1.png\n");
     write_file(tmp / "notavideo.avi", "not a video at all");
     struct Case {
-        const char* name;
+        const char* name = nullptr;
         ReplayOptions options;
-        const char* why;
+        const char* why = nullptr;
     };
     ReplayOptions zero_buffers = options_for(kRecordings + "/default");
     zero_buffers.buffers = 0;
