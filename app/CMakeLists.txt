@@ -31,9 +31,9 @@ target_link_libraries(ocellus PRIVATE ocellus_app_runtime ocellus_options)
 
 # Host tools: evaluation against ground truth and benchmarks against peers. Both write JSON
 # {"task", "input", "methods": {name: {metric: value}}}.
-add_executable(ocellus-eval tools/eval_main.cpp)
-target_link_libraries(ocellus-eval PRIVATE ocellus_app_runtime ocellus_options)
-add_executable(ocellus-bench tools/bench_main.cpp)
-target_link_libraries(ocellus-bench PRIVATE ocellus_app_runtime ocellus_options opencv_imgcodecs)
+add_executable(ocellus-eval tools/eval_main.cpp tools/stereo_tools.cpp)
+target_link_libraries(ocellus-eval PRIVATE ocellus_app_runtime ocellus_options opencv_imgcodecs opencv_calib3d opencv_stereo)
+add_executable(ocellus-bench tools/bench_main.cpp tools/stereo_tools.cpp)
+target_link_libraries(ocellus-bench PRIVATE ocellus_app_runtime ocellus_options opencv_imgcodecs opencv_calib3d opencv_stereo)
 target_compile_definitions(ocellus-bench PRIVATE
     OCELLUS_DEFAULT_RECORDING="${CMAKE_SOURCE_DIR}/tests/data/recordings/default")

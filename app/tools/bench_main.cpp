@@ -4,10 +4,16 @@
 //   ocellus-bench monitor [--input PATH] [--repeat N] --json FILE
 //       per-frame image measures: Ocellus's FrameStats + TextureTiles against the same measures made
 //       of stock OpenCV calls (cv::mean, cv::Laplacian + cv::meanStdDev, cv::cornerMinEigenVal).
+//
+//   ocellus-bench stereo [--repeat N] [--only METHOD] --json FILE
+//       stereo matching on Middlebury Aloe (opencv-doc) at 640x480 with 112 disparities and at 320x240
+//       with 64: Ocellus's matchers against OpenCV's StereoBM and StereoSGBM, keyed
+//       <method>@<width>x<height>, each with ms_median and its ratios to cv_sgbm and cv_bm of the same size.
 
 #include "camera/replay_camera.h"
 #include "core/frame_stats.h"
 #include "tools/json_out.h"
+#include "tools/stereo_tools.h"
 
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
@@ -98,22 +104,83 @@ int bench_monitor(const std::string& input, int repeat, const std::string& json_
     return write_tool_json(json_path, doc) ? 0 : 1;
 }
 
+int bench_stereo(int repeat, const std::string& only, const std::string& json_path)
+{
+    using namespace ocellus;
+    cv::setNumThreads(1);
+    struct Case {
+        cv::Size size;
+        int num_disparities;
+    };
+    const Case cases[] = {{cv::Size(640, 480), 112}, {cv::Size(320, 240), 64}};
+    const char* const methods[] = {"ocellus_wta", "ocellus_sgm4_nolr", "ocellus_sgm4", "ocellus_sgm8",
+        "ocellus_sgm4_half", "cv_bm", "cv_sgbm"};
+    nlohmann::json doc = tool_document("stereo", std::string(tools::kAloeLeft) + " " + tools::kAloeRight);
+    doc["simd_target"] = StereoMatcher::simd_target();
+    doc["threads"] = 1;
+    doc["repeat"] = repeat;
+    doc["note"] = "ocellus_sgm4 and ocellus_sgm8 include the left-right check; ocellus_sgm4_nolr does not";
+    for (const Case& c : cases) {
+        tools::StereoCase sc;
+        std::string why;
+        if (!tools::load_stereo_case(tools::kAloeLeft, tools::kAloeRight, tools::kAloeGt, tools::kAloeGtScale, "", c.size,
+                &sc, &why)) {
+            std::fprintf(stderr, "ocellus-bench stereo: %s\n", why.c_str());
+            return 1;
+        }
+        std::vector<std::pair<std::string, double>> times;
+        for (const char* name : methods) {
+            if (!only.empty() && only != name) {
+                continue;
+            }
+            std::unique_ptr<tools::StereoMethod> m = tools::make_stereo_method(name, sc.left.cols, sc.left.rows, c.num_disparities, &why);
+            if (!m) {
+                std::fprintf(stderr, "ocellus-bench stereo: %s: %s\n", name, why.c_str());
+                return 1;
+            }
+            times.emplace_back(name, tools::time_method_ms(*m, sc.left, sc.right, repeat));
+        }
+        double sgbm = 0;
+        double bm = 0;
+        for (const auto& [name, ms] : times) {
+            sgbm = name == "cv_sgbm" ? ms : sgbm;
+            bm = name == "cv_bm" ? ms : bm;
+        }
+        for (const auto& [name, ms] : times) {
+            nlohmann::json e = {{"ms_median", ms}, {"num_disparities", c.num_disparities}};
+            if (sgbm > 0) {
+                e["ratio_to_cv_sgbm"] = ms / sgbm;
+            }
+            if (bm > 0) {
+                e["ratio_to_cv_bm"] = ms / bm;
+            }
+            doc["methods"][name + "@" + sc.size_name] = e;
+            std::fprintf(stderr, "%-20s %-8s %8.2f ms\n", name.c_str(), sc.size_name.c_str(), ms);
+        }
+    }
+    return write_tool_json(json_path, doc) ? 0 : 1;
+}
+
 } // namespace
 
 int main(int argc, char** argv)
 {
     std::vector<std::string> args(argv + 1, argv + argc);
-    const char* usage = "usage: ocellus-bench monitor [--input PATH] [--repeat N] --json FILE\n";
-    if (args.empty() || args[0] != "monitor") {
+    const char* usage = "usage: ocellus-bench monitor [--input PATH] [--repeat N] --json FILE\n"
+                        "       ocellus-bench stereo [--repeat N] [--only METHOD] --json FILE\n";
+    if (args.empty() || (args[0] != "monitor" && args[0] != "stereo")) {
         std::fputs(usage, stderr);
         return kExitUsage;
     }
     std::string input = kDefaultInput;
     std::string json = "-";
-    int repeat = 3;
+    std::string only;
+    int repeat = args[0] == "stereo" ? 15 : 3;
     for (std::size_t i = 1; i < args.size(); ++i) {
-        if (args[i] == "--input" && i + 1 < args.size()) {
+        if (args[0] == "monitor" && args[i] == "--input" && i + 1 < args.size()) {
             input = args[++i];
+        } else if (args[0] == "stereo" && args[i] == "--only" && i + 1 < args.size()) {
+            only = args[++i];
         } else if (args[i] == "--json" && i + 1 < args.size()) {
             json = args[++i];
         } else if (args[i] == "--repeat" && i + 1 < args.size()) {
@@ -122,6 +189,9 @@ int main(int argc, char** argv)
             std::fprintf(stderr, "ocellus-bench: unknown argument %s\n%s", args[i].c_str(), usage);
             return kExitUsage;
         }
+    }
+    if (args[0] == "stereo") {
+        return bench_stereo(repeat, only, json);
     }
     return bench_monitor(input, repeat, json);
 }

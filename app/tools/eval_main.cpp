@@ -4,10 +4,19 @@
 //   ocellus-eval monitor --input PATH --json FILE
 //       the monitor mode's image measures against independent OpenCV reference computations
 //       (cv::mean, cv::Laplacian + cv::meanStdDev, cv::cornerMinEigenVal per tile) on every frame.
+//
+//   ocellus-eval stereo [--left L --right R --gt GT [--gt-scale S] [--max-disp N] [--mask M]]
+//                       [--size WxH ...] [--repeat N] [--only METHOD] --json FILE
+//       disparity errors and times of Ocellus's matchers and OpenCV's on a Middlebury-style pair, single
+//       thread. Without a pair: Middlebury Aloe from opencv-doc at 640x480 and 320x240. The first size's
+//       results are keyed by method name, further sizes' by <method>@<width>x<height>.
 
 #include "camera/replay_camera.h"
 #include "core/frame_stats.h"
 #include "tools/json_out.h"
+#include "tools/stereo_tools.h"
+
+#include <opencv2/core/utility.hpp>
 
 #include <opencv2/imgproc.hpp>
 
@@ -23,7 +32,12 @@ constexpr int kExitUsage = 2;
 const char* const kUsage = R"(usage: ocellus-eval <task> [options]
 tasks:
   monitor --input PATH --json FILE   image measures against OpenCV reference computations
+  stereo [--left L --right R --gt GT [--gt-scale S] [--max-disp N] [--mask M]] [--size WxH ...]
+         [--repeat N] --json FILE     stereo matchers against Middlebury-style ground truth
 )";
+
+const char* const kStereoMethods[] = {"ocellus_wta", "ocellus_sgm4", "ocellus_sgm8", "ocellus_sgm4_nolr",
+    "ocellus_sgm4_half", "cv_bm", "cv_sgbm", "cv_sgbm_3way", "cv_binary_sgbm"};
 
 int eval_monitor(const std::string& input, const std::string& json_path)
 {
@@ -100,6 +114,93 @@ int eval_monitor(const std::string& input, const std::string& json_path)
     return ocellus::write_tool_json(json_path, doc) ? 0 : 1;
 }
 
+struct StereoOptions {
+    std::string left;
+    std::string right;
+    std::string gt;
+    std::string mask;
+    double gt_scale = 1.0;
+    int max_disp = 0;
+    int repeat = 5;
+    std::string only; // one method (for tuning); empty: all
+    std::vector<cv::Size> sizes;
+};
+
+int eval_stereo(const StereoOptions& o, const std::string& json_path)
+{
+    using namespace ocellus;
+    cv::setNumThreads(1);
+    StereoOptions opt = o;
+    if (opt.left.empty()) {
+        opt.left = tools::kAloeLeft;
+        opt.right = tools::kAloeRight;
+        opt.gt = tools::kAloeGt;
+        opt.gt_scale = tools::kAloeGtScale;
+        if (opt.sizes.empty()) {
+            opt.sizes = {cv::Size(640, 480), cv::Size(320, 240)};
+        }
+    }
+    if (opt.right.empty() || opt.gt.empty()) {
+        std::fprintf(stderr, "ocellus-eval stereo: --left needs --right and --gt\n");
+        return kExitUsage;
+    }
+    if (opt.sizes.empty()) {
+        opt.sizes = {cv::Size()};
+    }
+    nlohmann::json doc = tool_document("stereo", opt.left + " " + opt.right + " " + opt.gt);
+    doc["simd_target"] = StereoMatcher::simd_target();
+    doc["threads"] = 1;
+    for (std::size_t si = 0; si < opt.sizes.size(); ++si) {
+        tools::StereoCase c;
+        std::string why;
+        if (!tools::load_stereo_case(opt.left, opt.right, opt.gt, opt.gt_scale, opt.mask, opt.sizes[si], &c, &why)) {
+            std::fprintf(stderr, "ocellus-eval stereo: %s\n", why.c_str());
+            return 1;
+        }
+        int nd = opt.max_disp;
+        if (nd <= 0) {
+            // 112 at 640 px width (Aloe's range), scaled with the width, a multiple of 16.
+            double gmax = 0;
+            cv::minMaxLoc(c.gt_px, nullptr, &gmax);
+            nd = std::max(16, static_cast<int>(std::ceil((gmax + 1) / 16.0)) * 16);
+        }
+        nlohmann::json sizes_entry = {{"size", c.size_name}, {"num_disparities", nd}};
+        for (const char* name : kStereoMethods) {
+            if (!opt.only.empty() && opt.only != name) {
+                continue;
+            }
+            std::unique_ptr<tools::StereoMethod> m = tools::make_stereo_method(name, c.left.cols, c.left.rows, nd, &why);
+            if (!m) {
+                std::fprintf(stderr, "ocellus-eval stereo: %s: %s\n", name, why.c_str());
+                return 1;
+            }
+            const double ms = tools::time_method_ms(*m, c.left, c.right, opt.repeat);
+            cv::Mat d;
+            m->disparity_px(d);
+            const tools::StereoScore s = tools::score_disparity(d, c);
+            const std::string key = si == 0 ? std::string(name) : std::string(name) + "@" + c.size_name;
+            doc["methods"][key] = {{"bad1_all", s.bad1_all}, {"bad2_all", s.bad2_all}, {"bad4_all", s.bad4_all},
+                {"bad2_valid", s.bad2_valid}, {"avg_err_px", s.avg_err_px}, {"density", s.density}, {"ms_median", ms},
+                {"size", c.size_name}, {"num_disparities", nd}};
+            std::fprintf(stderr, "%-24s %-8s bad2_all %6.2f %%  density %.3f  %8.2f ms\n", name, c.size_name.c_str(),
+                s.bad2_all, s.density, ms);
+        }
+        doc["sizes"].push_back(sizes_entry);
+    }
+    return write_tool_json(json_path, doc) ? 0 : 1;
+}
+
+bool parse_size(const std::string& s, cv::Size* out)
+{
+    int w = 0;
+    int h = 0;
+    if (std::sscanf(s.c_str(), "%dx%d", &w, &h) != 2 || w <= 0 || h <= 0) {
+        return false;
+    }
+    *out = cv::Size(w, h);
+    return true;
+}
+
 } // namespace
 
 int main(int argc, char** argv)
@@ -111,8 +212,38 @@ int main(int argc, char** argv)
     }
     std::string input;
     std::string json = "-";
+    StereoOptions so;
     for (std::size_t i = 1; i < args.size(); ++i) {
-        if (args[i] == "--input" && i + 1 < args.size()) {
+        const bool has_value = i + 1 < args.size();
+        if (args[0] == "stereo" && has_value && (args[i] == "--left" || args[i] == "--right" || args[i] == "--gt"
+                                                    || args[i] == "--mask")) {
+            std::string& field = args[i] == "--left" ? so.left : args[i] == "--right" ? so.right : args[i] == "--gt" ? so.gt : so.mask;
+            field = args[++i];
+        } else if (args[0] == "stereo" && has_value && args[i] == "--gt-scale") {
+            so.gt_scale = std::atof(args[++i].c_str());
+            if (!(so.gt_scale > 0)) {
+                std::fprintf(stderr, "ocellus-eval: --gt-scale must be > 0\n");
+                return kExitUsage;
+            }
+        } else if (args[0] == "stereo" && has_value && (args[i] == "--max-disp" || args[i] == "--repeat")) {
+            const int v = std::atoi(args[i + 1].c_str());
+            if (v <= 0 || (args[i] == "--max-disp" && v > 256)) {
+                std::fprintf(stderr, "ocellus-eval: %s wants a positive integer%s\n", args[i].c_str(),
+                    args[i] == "--max-disp" ? " up to 256" : "");
+                return kExitUsage;
+            }
+            (args[i] == "--max-disp" ? so.max_disp : so.repeat) = v;
+            ++i;
+        } else if (args[0] == "stereo" && has_value && args[i] == "--only") {
+            so.only = args[++i];
+        } else if (args[0] == "stereo" && has_value && args[i] == "--size") {
+            cv::Size sz;
+            if (!parse_size(args[++i], &sz)) {
+                std::fprintf(stderr, "ocellus-eval: --size wants WxH, not %s\n", args[i].c_str());
+                return kExitUsage;
+            }
+            so.sizes.push_back(sz);
+        } else if (args[i] == "--input" && i + 1 < args.size()) {
             input = args[++i];
         } else if (args[i] == "--json" && i + 1 < args.size()) {
             json = args[++i];
@@ -120,6 +251,9 @@ int main(int argc, char** argv)
             std::fprintf(stderr, "ocellus-eval: unknown argument %s\n%s", args[i].c_str(), kUsage);
             return kExitUsage;
         }
+    }
+    if (args[0] == "stereo") {
+        return eval_stereo(so, json);
     }
     if (args[0] == "monitor" && !input.empty()) {
         return eval_monitor(input, json);

@@ -1,0 +1,487 @@
+// SIMD kernels of the stereo matcher, one lane per disparity, written once with Google Highway and
+// compiled for every instruction set Highway knows on the build's architecture (foreach_target.h);
+// HWY_DYNAMIC_DISPATCH picks the best the CPU has at the first call (SSE4, AVX2, AVX-512 on x86-64, NEON
+// on arm).
+// Layout: census signatures as byte planes; the right image's planes with each row reversed, so that the
+// right pixels x - d for d = 0, 1, 2, ... are consecutive bytes and one load gives a vector of candidates.
+// Costs are Hamming distances (byte popcount of XOR, summed over planes), never stored: each pass
+// recomputes them, which is cheaper than a 30-MB cost volume in memory.
+// SGM (Hirschmueller 2008, eq. 13) runs in two passes over the rows. The forward pass (top to bottom)
+// runs the paths that come from the left and from above (left-to-right, top-down and, with 8 paths, the two
+// upper diagonals), one row of each path at a time, and stores their saturated 8-bit sum per pixel and
+// disparity. The backward pass (bottom to top) runs the opposite paths, adds the stored sum and hands each
+// finished row to the winner search. Path costs are 8-bit saturating with the minimum of the previous
+// step subtracted, so they stay below cost + P2. The winner search also fills the right image's best
+// disparity from the same sums (the right pixel x - d keeps the d of least cost), which the left-right
+// check compares against. Box aggregation keeps running column sums (16-bit) and processes rows
+// from the bottom up so that the row-dependent disparity range only ever shrinks.
+// Limits: disparities are searched in whole vectors, so the row-dependent range saves work in steps of
+// the vector width (64 disparities on AVX-512, 32 on AVX2, 16 on SSE4 and NEON).
+
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "stereo/stereo_simd.cpp"
+#include <hwy/foreach_target.h> // IWYU pragma: keep
+
+#include <hwy/highway.h>
+
+#include "stereo/stereo_simd.h"
+
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+
+HWY_BEFORE_NAMESPACE();
+namespace ocellus::stereo_simd {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+int64_t TargetId() { return HWY_TARGET; }
+
+void CensusPlanes(const uint8_t* padded, size_t padded_stride, int width, int height, int window_width,
+                  int window_height, uint8_t* planes, size_t stride, size_t plane_size)
+{
+    const hn::ScalableTag<uint8_t> d;
+    const int lanes = static_cast<int>(hn::Lanes(d));
+    const int rx = window_width / 2;
+    const int ry = window_height / 2;
+    // Offsets of the window's neighbours in bit order (row-major, centre skipped).
+    ptrdiff_t offsets[64];
+    int bits = 0;
+    for (int dy = 0; dy < window_height; ++dy) {
+        for (int dx = 0; dx < window_width; ++dx) {
+            if (dy != ry || dx != rx) {
+                offsets[bits++] = static_cast<ptrdiff_t>(dy) * static_cast<ptrdiff_t>(padded_stride) + dx;
+            }
+        }
+    }
+    const int nplanes = (bits + 7) / 8;
+    for (int y = 0; y < height; ++y) {
+        const uint8_t* top_left = padded + static_cast<size_t>(y) * padded_stride;
+        const uint8_t* centre = top_left + static_cast<size_t>(ry) * padded_stride + rx;
+        for (int x = 0; x < width; x += lanes) {
+            const auto c = hn::LoadU(d, centre + x);
+            for (int b = 0; b < nplanes; ++b) {
+                auto acc = hn::Zero(d);
+                const int last = std::min(bits, 8 * b + 8);
+                for (int k = 8 * b; k < last; ++k) {
+                    const auto n = hn::LoadU(d, top_left + offsets[k] + x);
+                    acc = hn::Or(acc, hn::IfThenElseZero(hn::Lt(n, c), hn::Set(d, static_cast<uint8_t>(1u << (k & 7)))));
+                }
+                hn::StoreU(acc, d, planes + static_cast<size_t>(b) * plane_size + static_cast<size_t>(y) * stride + x);
+            }
+        }
+    }
+}
+
+namespace {
+
+template <class D>
+HWY_INLINE uint8_t MinU8(D d, hn::Vec<D> v)
+{
+#if HWY_TARGET == HWY_SCALAR
+    (void)d;
+    return hn::GetLane(v);
+#else
+    (void)d;
+    const hn::RepartitionToWide<D> dw;
+    const auto w = hn::BitCast(dw, v);
+    const auto m = hn::Min(hn::And(w, hn::Set(dw, 0xFF)), hn::ShiftRight<8>(w));
+    return static_cast<uint8_t>(hn::GetLane(hn::MinOfLanes(dw, m)));
+#endif
+}
+
+template <class D>
+HWY_INLINE hn::TFromD<D> MinLanes(D d, hn::Vec<D> v)
+{
+    if constexpr (sizeof(hn::TFromD<D>) == 1) {
+        return MinU8(d, v);
+    } else {
+        return hn::GetLane(hn::MinOfLanes(d, v));
+    }
+}
+
+// Pointers to one image row of every census plane.
+struct PlaneRows {
+    const uint8_t* left[8];
+    const uint8_t* right[8];
+};
+
+HWY_INLINE void plane_rows(const MatchJob& j, int y, PlaneRows* rows)
+{
+    for (int b = 0; b < j.planes; ++b) {
+        rows->left[b] = j.left_planes + static_cast<size_t>(b) * j.left_plane_size + static_cast<size_t>(y) * j.left_stride;
+        rows->right[b] = j.right_rev + static_cast<size_t>(b) * j.right_plane_size + static_cast<size_t>(y) * j.right_stride;
+    }
+}
+
+// Hamming costs of left pixel x against right pixels x - d, d < nvec * lanes; disparities at or past
+// `limit` (the row's range) or past the image's left edge cost 255.
+template <class D>
+HWY_INLINE void PixelCosts(D d, const MatchJob& j, const PlaneRows& rows, int x, int limit, int nvec, uint8_t* HWY_RESTRICT out)
+{
+    const int lanes = static_cast<int>(hn::Lanes(d));
+    const size_t base = static_cast<size_t>(j.width - 1 - x);
+    const int lim = std::min(x + 1, limit);
+    for (int v = 0; v < nvec; ++v) {
+        auto acc = hn::Zero(d);
+        for (int b = 0; b < j.planes; ++b) {
+            const auto r = hn::LoadU(d, rows.right[b] + base + static_cast<size_t>(v * lanes));
+            acc = hn::Add(acc, hn::PopulationCount(hn::Xor(r, hn::Set(d, rows.left[b][x]))));
+        }
+        if (lim < (v + 1) * lanes) {
+            acc = hn::IfThenElse(hn::Lt(hn::Iota(d, v * lanes), hn::Set(d, static_cast<uint8_t>(lim))), acc, hn::Set(d, 255));
+        }
+        hn::Store(acc, d, out + v * lanes);
+    }
+}
+
+// One step of an SGM path (Hirschmueller 2008, eq. 13) for one pixel: `prev` is the path's cost at the
+// previous pixel on the path (nullptr where the path starts), with prev[-1] and prev[slot] readable and 255.
+// Writes the path's costs to `out` (255 past the searched range) and returns their minimum.
+template <class D>
+HWY_INLINE uint8_t PathStep(D d, const uint8_t* HWY_RESTRICT cost, const uint8_t* prev, uint8_t prev_min, uint8_t* out,
+                            int nvec, int slot, hn::Vec<D> vp1, int p2)
+{
+    const int lanes = static_cast<int>(hn::Lanes(d));
+    auto vmin = hn::Set(d, 255);
+    if (prev == nullptr) {
+        for (int v = 0; v < nvec; ++v) {
+            const auto c = hn::Load(d, cost + v * lanes);
+            hn::Store(c, d, out + v * lanes);
+            vmin = hn::Min(vmin, c);
+        }
+    } else {
+        const auto vpm = hn::Set(d, prev_min);
+        const auto vjump = hn::Set(d, static_cast<uint8_t>(std::min(255, prev_min + p2)));
+        for (int v = 0; v < nvec; ++v) {
+            const uint8_t* p = prev + v * lanes;
+            const auto same = hn::Load(d, p);
+            const auto step = hn::Min(hn::LoadU(d, p - 1), hn::LoadU(d, p + 1));
+            auto t = hn::Min(same, hn::SaturatedAdd(step, vp1));
+            t = hn::Sub(hn::Min(t, vjump), vpm);
+            const auto l = hn::SaturatedAdd(hn::Load(d, cost + v * lanes), t);
+            hn::Store(l, d, out + v * lanes);
+            vmin = hn::Min(vmin, l);
+        }
+    }
+    for (int v = nvec; v * lanes < slot; ++v) {
+        hn::Store(hn::Set(d, 255), d, out + v * lanes);
+    }
+    return MinU8(d, vmin);
+}
+
+// Winner search of one row of aggregated costs `sums` (width x slot, type T), with uniqueness, sub-pixel
+// refinement and the left-right check against the right disparities taken from the same sums.
+template <typename T>
+void WtaRow(const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp)
+{
+    const hn::ScalableTag<T> d;
+    const int lanes = static_cast<int>(hn::Lanes(d));
+    const int nvec = (ndisp + lanes - 1) / lanes;
+    constexpr T kMax = std::numeric_limits<T>::max();
+    const bool mask_last = nvec * lanes > ndisp;
+    const auto vlimit = hn::Set(d, static_cast<T>(mask_last ? ndisp : 0));
+    const auto vmax = hn::Set(d, kMax);
+    const int width = j.width;
+    const int slot = j.slot;
+    T* right_best = static_cast<T*>(j.right_best);
+    T* right_disp = static_cast<T*>(j.right_disp);
+    auto load_sums = [&](const T* cell, int v) {
+        auto sv = hn::Load(d, cell + v * lanes);
+        if (mask_last && v == nvec - 1) {
+            sv = hn::IfThenElse(hn::Lt(hn::Iota(d, v * lanes), vlimit), sv, vmax);
+        }
+        return sv;
+    };
+    if (j.lr_check) {
+        std::fill(right_best, right_best + width + slot, kMax);
+        std::fill(right_disp, right_disp + width + slot, kMax);
+        // Pixels `slot` apart update disjoint stretches of the right rows; visiting them in that order
+        // keeps each load clear of the previous unaligned store (no store-forwarding stalls). Ties keep
+        // the first visit, the same on every target.
+        for (int phase = 0; phase < std::min(slot, width); ++phase) {
+          for (int x = phase; x < width; x += slot) {
+            const T* s = sums + static_cast<size_t>(x) * slot;
+            T* rb = right_best + (width - 1 - x);
+            T* rd = right_disp + (width - 1 - x);
+            for (int v = 0; v < nvec; ++v) {
+                const auto sv = load_sums(s, v);
+                const auto mv = hn::LoadU(d, rb + v * lanes);
+                const auto better = hn::Lt(sv, mv);
+                hn::StoreU(hn::Min(sv, mv), d, rb + v * lanes);
+                hn::StoreU(hn::IfThenElse(better, hn::Iota(d, v * lanes), hn::LoadU(d, rd + v * lanes)), d, rd + v * lanes);
+            }
+          }
+        }
+    }
+    int16_t* disp = j.disparity + static_cast<size_t>(y) * j.disparity_stride;
+    uint8_t* valid = j.valid + static_cast<size_t>(y) * j.valid_stride;
+    const int u = j.uniqueness_percent;
+    for (int x = 0; x < width; ++x) {
+        const T* s = sums + static_cast<size_t>(x) * slot;
+        auto vmin = vmax;
+        for (int v = 0; v < nvec; ++v) {
+            vmin = hn::Min(vmin, load_sums(s, v));
+        }
+        const T best_cost = MinLanes(d, vmin);
+        int best = 0;
+        const auto vbest = hn::Set(d, best_cost);
+        for (int v = 0; v < nvec; ++v) {
+            const intptr_t i = hn::FindFirstTrue(d, hn::Eq(load_sums(s, v), vbest));
+            if (i >= 0) {
+                best = v * lanes + static_cast<int>(i);
+                break;
+            }
+        }
+        bool ok = best_cost < kMax && best < ndisp;
+        if (ok && u > 0) {
+            const auto lo = hn::Set(d, static_cast<T>(std::max(0, best - 1)));
+            const auto hi = hn::Set(d, static_cast<T>(best + 1));
+            auto vsecond = vmax;
+            for (int v = 0; v < nvec; ++v) {
+                const auto idx = hn::Iota(d, v * lanes);
+                const auto far = hn::Or(hn::Lt(idx, lo), hn::Lt(hi, idx));
+                vsecond = hn::Min(vsecond, hn::IfThenElse(far, load_sums(s, v), vmax));
+            }
+            const int second = MinLanes(d, vsecond);
+            ok = static_cast<int64_t>(second) * (100 - u) >= static_cast<int64_t>(best_cost) * 100;
+        }
+        if (ok && j.lr_check) {
+            const int xr = x - best;
+            const int rd = xr >= 0 ? static_cast<int>(right_disp[width - 1 - xr]) : static_cast<int>(kMax);
+            ok = rd != kMax && std::abs(rd - best) <= j.lr_max_diff;
+        }
+        int value = -16;
+        if (ok) {
+            value = best * 16;
+            if (j.subpixel != 0 && best > 0 && best < ndisp - 1) {
+                const int c0 = s[best];
+                const int cm = s[best - 1];
+                const int cp = s[best + 1];
+                if (j.subpixel == 1) {
+                    const int denom2 = std::max(cm + cp - 2 * c0, 1);
+                    value += ((cm - cp) * 16 + denom2) / (denom2 * 2);
+                } else {
+                    const int rise = std::max(cm - c0, cp - c0);
+                    if (rise > 0) {
+                        const int num = (cm - cp) * 8;
+                        value += (num >= 0 ? num + rise / 2 : num - rise / 2) / rise;
+                    }
+                }
+            }
+        }
+        disp[x] = static_cast<int16_t>(value);
+        valid[x] = ok ? 255 : 0;
+    }
+}
+
+struct PathLayout {
+    uint8_t* rows;
+    uint8_t* mins;
+    size_t pslot;
+    size_t row_bytes;
+    int width;
+    uint8_t* at(int path, int r, int x) const
+    {
+        return rows + (static_cast<size_t>(path) * 2 + r) * row_bytes + kPathPad + (static_cast<size_t>(x) + 1) * pslot;
+    }
+    uint8_t& min(int path, int r, int x) const { return mins[(static_cast<size_t>(path) * 2 + r) * (width + 2) + x + 1]; }
+};
+
+void SgmPass(const MatchJob& j, bool forward, uint8_t* sums_out_row)
+{
+    const hn::ScalableTag<uint8_t> d;
+    const int lanes = static_cast<int>(hn::Lanes(d));
+    const int width = j.width;
+    const int height = j.height;
+    const int slot = j.slot;
+    const bool eight = j.aggregation == 2;
+    PathLayout pl {j.path_rows, j.path_mins, static_cast<size_t>(slot + kPathPad),
+        static_cast<size_t>(width + 2) * static_cast<size_t>(slot + kPathPad), width};
+    std::memset(j.path_rows, 255, 3 * 2 * pl.row_bytes + kPathPad);
+    std::memset(j.path_mins, 0, 3 * 2 * static_cast<size_t>(width + 2));
+    std::memset(j.line, 255, 3 * pl.pslot);
+    uint8_t* line_slot[2] = {j.line + kPathPad, j.line + kPathPad + pl.pslot};
+    alignas(64) uint8_t cost[256 + 64];
+    const auto vp1 = hn::Set(d, j.p1);
+    const int p2 = j.p2;
+    PlaneRows rows;
+    for (int i = 0; i < height; ++i) {
+        const int y = forward ? i : height - 1 - i;
+        const int ndisp = j.row_disp[y];
+        const int nvec = (ndisp + lanes - 1) / lanes;
+        const int cur = i & 1;
+        const int prv = cur ^ 1;
+        const bool has_prev_row = i > 0;
+        plane_rows(j, y, &rows);
+        uint8_t* volume_row = j.volume + static_cast<size_t>(y) * width * slot;
+        uint8_t hmin = 0;
+        for (int k = 0; k < width; ++k) {
+            const int x = forward ? k : width - 1 - k;
+            const int xb = forward ? x - 1 : x + 1; // the pixel before x on the horizontal path
+            PixelCosts(d, j, rows, x, ndisp, nvec, cost);
+            uint8_t* hout = line_slot[k & 1];
+            hmin = PathStep(d, cost, k > 0 ? line_slot[(k - 1) & 1] : nullptr, hmin, hout, nvec, slot, vp1, p2);
+            uint8_t* vout = pl.at(0, cur, x);
+            pl.min(0, cur, x) = PathStep(d, cost, has_prev_row ? pl.at(0, prv, x) : nullptr, pl.min(0, prv, x), vout, nvec, slot, vp1, p2);
+            uint8_t* d1out = nullptr;
+            uint8_t* d2out = nullptr;
+            if (eight) {
+                const bool p1ok = has_prev_row && xb >= 0 && xb < width; // diagonal from the horizontal predecessor's column
+                d1out = pl.at(1, cur, x);
+                pl.min(1, cur, x) = PathStep(d, cost, p1ok ? pl.at(1, prv, xb) : nullptr, pl.min(1, prv, xb), d1out, nvec, slot, vp1, p2);
+                const int xa = forward ? x + 1 : x - 1; // the other diagonal
+                const bool p2ok = has_prev_row && xa >= 0 && xa < width;
+                d2out = pl.at(2, cur, x);
+                pl.min(2, cur, x) = PathStep(d, cost, p2ok ? pl.at(2, prv, xa) : nullptr, pl.min(2, prv, xa), d2out, nvec, slot, vp1, p2);
+            }
+            uint8_t* vol = volume_row + static_cast<size_t>(x) * slot;
+            uint8_t* srow = sums_out_row + static_cast<size_t>(x) * slot;
+            for (int v = 0; v < nvec; ++v) {
+                const int o = v * lanes;
+                auto s = hn::SaturatedAdd(hn::Load(d, hout + o), hn::Load(d, vout + o));
+                if (eight) {
+                    s = hn::SaturatedAdd(s, hn::SaturatedAdd(hn::Load(d, d1out + o), hn::Load(d, d2out + o)));
+                }
+                if (forward) {
+                    hn::Store(s, d, vol + o);
+                } else {
+                    hn::Store(hn::SaturatedAdd(s, hn::Load(d, vol + o)), d, srow + o);
+                }
+            }
+        }
+        if (!forward) {
+            WtaRow<uint8_t>(j, y, sums_out_row, ndisp);
+        }
+    }
+}
+
+void BoxPass(const MatchJob& j)
+{
+    const hn::ScalableTag<uint8_t> d;
+    const hn::ScalableTag<uint16_t> d16;
+    const hn::Rebind<uint8_t, decltype(d16)> d8h;
+    const int lanes = static_cast<int>(hn::Lanes(d));
+    const int lanes16 = static_cast<int>(hn::Lanes(d16));
+    const int width = j.width;
+    const int height = j.height;
+    const int slot = j.slot;
+    const int rx = j.box_width / 2;
+    const int ry = j.box_height / 2;
+    const size_t row_cells = static_cast<size_t>(width) * slot;
+    uint16_t* col = j.column_sums;
+    uint16_t* sums = static_cast<uint16_t*>(j.sums);
+    std::memset(col, 0, row_cells * sizeof(uint16_t));
+    alignas(64) uint16_t acc[256 + 64];
+    PlaneRows rows;
+    auto ring = [&](int yr) { return j.cost_ring + static_cast<size_t>(yr % j.box_height) * row_cells; };
+    auto nvec16 = [&](int range) { return (range + lanes16 - 1) / lanes16; };
+    auto enter = [&](int yr, int range) {
+        plane_rows(j, yr, &rows);
+        uint8_t* r = ring(yr);
+        const int nvec = (range + lanes - 1) / lanes;
+        const int nv16 = nvec16(range);
+        for (int x = 0; x < width; ++x) {
+            uint8_t* c = r + static_cast<size_t>(x) * slot;
+            PixelCosts(d, j, rows, x, j.row_disp[yr], nvec, c);
+            uint16_t* cs = col + static_cast<size_t>(x) * slot;
+            for (int v = 0; v < nv16; ++v) {
+                const int o = v * lanes16;
+                hn::Store(hn::Add(hn::Load(d16, cs + o), hn::PromoteTo(d16, hn::LoadU(d8h, c + o))), d16, cs + o);
+            }
+        }
+    };
+    auto leave = [&](int yr, int range) {
+        const uint8_t* r = ring(yr);
+        const int nv16 = nvec16(range);
+        for (int x = 0; x < width; ++x) {
+            const uint8_t* c = r + static_cast<size_t>(x) * slot;
+            uint16_t* cs = col + static_cast<size_t>(x) * slot;
+            for (int v = 0; v < nv16; ++v) {
+                const int o = v * lanes16;
+                hn::Store(hn::Sub(hn::Load(d16, cs + o), hn::PromoteTo(d16, hn::LoadU(d8h, c + o))), d16, cs + o);
+            }
+        }
+    };
+    for (int yr = height - 1; yr > height - 1 - ry && yr >= 0; --yr) {
+        enter(yr, j.row_disp[std::min(height - 1, yr + ry)]);
+    }
+    for (int y = height - 1; y >= 0; --y) {
+        const int range = j.row_disp[y];
+        const int nv16 = nvec16(range);
+        if (y + ry + 1 <= height - 1) {
+            leave(y + ry + 1, range);
+        }
+        if (y - ry >= 0) {
+            enter(y - ry, range);
+        }
+        for (int v = 0; v < nv16; ++v) {
+            hn::Store(hn::Zero(d16), d16, acc + v * lanes16);
+        }
+        for (int x = 0; x < std::min(rx, width); ++x) {
+            const uint16_t* cs = col + static_cast<size_t>(x) * slot;
+            for (int v = 0; v < nv16; ++v) {
+                const int o = v * lanes16;
+                hn::Store(hn::Add(hn::Load(d16, acc + o), hn::Load(d16, cs + o)), d16, acc + o);
+            }
+        }
+        for (int x = 0; x < width; ++x) {
+            const int xin = x + rx;
+            const int xout = x - rx - 1;
+            const uint16_t* cin = xin < width ? col + static_cast<size_t>(xin) * slot : nullptr;
+            const uint16_t* cout = xout >= 0 ? col + static_cast<size_t>(xout) * slot : nullptr;
+            uint16_t* out = sums + static_cast<size_t>(x) * slot;
+            for (int v = 0; v < nv16; ++v) {
+                const int o = v * lanes16;
+                auto a = hn::Load(d16, acc + o);
+                if (cin != nullptr) {
+                    a = hn::Add(a, hn::Load(d16, cin + o));
+                }
+                if (cout != nullptr) {
+                    a = hn::Sub(a, hn::Load(d16, cout + o));
+                }
+                hn::Store(a, d16, acc + o);
+                hn::Store(a, d16, out + o);
+            }
+        }
+        WtaRow<uint16_t>(j, y, sums, range);
+    }
+}
+
+} // namespace
+
+void Match(const MatchJob& j)
+{
+    if (j.aggregation == 0) {
+        BoxPass(j);
+        return;
+    }
+    uint8_t* sums = static_cast<uint8_t*>(j.sums);
+    SgmPass(j, /*forward=*/true, sums);
+    SgmPass(j, /*forward=*/false, sums);
+}
+
+} // namespace HWY_NAMESPACE
+} // namespace ocellus::stereo_simd
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace ocellus::stereo_simd {
+
+HWY_EXPORT(CensusPlanes);
+HWY_EXPORT(Match);
+HWY_EXPORT(TargetId);
+
+void census_planes(const uint8_t* padded, size_t padded_stride, int width, int height, int window_width,
+                   int window_height, uint8_t* planes, size_t stride, size_t plane_size)
+{
+    HWY_DYNAMIC_DISPATCH(CensusPlanes)(padded, padded_stride, width, height, window_width, window_height, planes, stride, plane_size);
+}
+
+void match(const MatchJob& job) { HWY_DYNAMIC_DISPATCH(Match)(job); }
+
+const char* target_name() { return hwy::TargetName(HWY_DYNAMIC_DISPATCH(TargetId)()); }
+
+} // namespace ocellus::stereo_simd
+#endif
