@@ -6,3 +6,4 @@ add_library(ocellus_drivers INTERFACE)
 
 add_subdirectory(recording)
 add_subdirectory(camera)
+add_subdirectory(can)

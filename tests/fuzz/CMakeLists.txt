@@ -17,3 +17,4 @@ endfunction()
 
 ocellus_add_fuzzer(fuzz_config SOURCES fuzz_config.cpp LIBS ocellus_app_config)
 ocellus_add_fuzzer(fuzz_asl_index SOURCES fuzz_asl_index.cpp LIBS ocellus_drivers_recording)
+ocellus_add_fuzzer(fuzz_candump SOURCES fuzz_candump.cpp LIBS ocellus_drivers_can)
