@@ -41,8 +41,9 @@ bool parse_time(std::string_view s, int64_t* t_ns)
         return false;
     }
     int64_t sec = 0;
-    if (dot > 12) {
-        return false; // keeps sec * 1e9 inside int64
+    constexpr int64_t kMaxSeconds = 9'000'000'000; // keeps sec * 1e9 + ns inside int64 (year 2255)
+    if (dot > 10) {
+        return false;
     }
     for (std::size_t i = 0; i < dot; ++i) {
         if (s[i] < '0' || s[i] > '9') {
@@ -60,6 +61,9 @@ bool parse_time(std::string_view s, int64_t* t_ns)
             return false;
         }
         ns = ns * 10 + (c - '0');
+    }
+    if (sec > kMaxSeconds) {
+        return false;
     }
     for (std::size_t i = frac.size(); i < 9; ++i) {
         ns *= 10;

@@ -42,6 +42,7 @@ TEST_CASE("parse_log_line")
         {"comment", "# recorded on the bench", LogLineKind::Blank, 0, 0, false, false, false, false, false, false, 0, ""},
         {"no parenthesis", "1700000000.1 can0 123#00", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "expected '('"},
         {"bad time", "(17x.1) can0 123#00", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "bad timestamp"},
+        {"time out of range", "(17000010000.000000) can0 123#00", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "bad timestamp"},
         {"no frame", "(1.0) can0", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "expected '<interface>"},
         {"no hash", "(1.0) can0 12300", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "no '#'"},
         {"4-digit id", "(1.0) can0 1234#00", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "not 3 or 8"},
