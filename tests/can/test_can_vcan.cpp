@@ -1,0 +1,273 @@
+// Guest test on the real kernel's vcan driver (label vm; run inside the QEMU guest, not by the
+// default ctest run). Needs vcan0 up (`ip link add dev vcan0 type vcan && ip link set vcan0 up`)
+// and can-utils' candump, cansend and canplayer on PATH; exits 77 (skipped) when vcan0 or the tools
+// are missing, 0 when every check passes, 1 otherwise. Checks, with can-utils as independent peers:
+//   1. frames Ocellus sends appear in candump's output with the right IDs and data
+//   2. frames cansend injects are received, with kernel (SO_TIMESTAMP) receive times
+//   3. kernel filters from candump-style filter text pass only matching frames
+//   4. a candump -l log replays through Ocellus (LogReplay -> vcan0 -> candump), and a log Ocellus
+//      writes replays with canplayer
+//   5. the simulated drive on another socket of vcan0 completes NMT, SDO, PDO, CiA 402 enable and
+//      a profile-position move with the client.
+#include "can/candump_log.h"
+#include "can/socketcan_bus.h"
+#include "canopen/cia402.h"
+#include "canopen/sim_drive.h"
+#include "canopen/supervisor.h"
+
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <functional>
+#include <net/if.h>
+#include <string>
+#include <sys/socket.h>
+#include <thread>
+#include <unistd.h>
+#include <vector>
+
+using namespace ocellus;
+
+namespace {
+
+int failures = 0;
+
+void check(bool ok, const std::string& what)
+{
+    std::printf("%s %s\n", ok ? "ok  " : "FAIL", what.c_str());
+    if (!ok) {
+        ++failures;
+    }
+}
+
+const char* kIf = "vcan0";
+
+bool have(const char* tool) { return std::system((std::string("command -v ") + tool + " >/dev/null 2>&1").c_str()) == 0; }
+
+void sleep_ms(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); }
+
+// Starts candump in the background writing a -L log to a file; returns the file name.
+std::string start_candump(const std::string& name, int frames)
+{
+    const std::string path = "/tmp/ocellus-vcan-" + name + ".log";
+    const std::string cmd = "timeout 5 candump -L -n " + std::to_string(frames) + " " + kIf + " > " + path + " 2>/dev/null &";
+    std::system(cmd.c_str());
+    sleep_ms(300); // let candump bind
+    return path;
+}
+
+std::string slurp(const std::string& path)
+{
+    std::string s;
+    if (FILE* f = std::fopen(path.c_str(), "r")) {
+        char buf[512];
+        std::size_t n;
+        while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) {
+            s.append(buf, n);
+        }
+        std::fclose(f);
+    }
+    return s;
+}
+
+can::CanLog wait_log(const std::string& path, std::size_t frames)
+{
+    can::CanLog log;
+    for (int i = 0; i < 50; ++i) {
+        log = can::parse_log(slurp(path));
+        if (log.records.size() >= frames) {
+            break;
+        }
+        sleep_ms(100);
+    }
+    return log;
+}
+
+bool receive_within(can::CanBus& bus, can::CanFrame& f, int ms)
+{
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
+    while (std::chrono::steady_clock::now() < until) {
+        if (bus.receive(f) == 0) {
+            return true;
+        }
+        bus.wait(10);
+    }
+    return false;
+}
+
+void test_send_seen_by_candump()
+{
+    can::SocketCanOptions o;
+    o.interface = kIf;
+    can::SocketCanBus bus(o);
+    check(bus.open() == 0, "open vcan0: " + bus.last_error());
+    const std::string path = start_candump("send", 3);
+    can::CanFrame a = can::make_frame(0x123, {0xDE, 0xAD, 0xBE, 0xEF});
+    can::CanFrame b = can::make_frame(0x1ABCDE, {1, 2, 3, 4, 5, 6, 7, 8});
+    b.extended = true;
+    can::CanFrame c = can::make_frame(0x7FF, {});
+    for (const can::CanFrame& f : {a, b, c}) {
+        check(bus.send(f) == 0, "send " + can::format_log_line(0, kIf, f).substr(21));
+    }
+    const can::CanLog log = wait_log(path, 3);
+    check(log.records.size() == 3 && log.problems.empty(), "candump printed 3 frames Ocellus parses");
+    if (log.records.size() == 3) {
+        check(log.records[0].frame == a && log.records[1].frame == b && log.records[2].frame == c,
+            "candump saw the same IDs and data");
+        check(log.records[0].interface == kIf, "candump names vcan0");
+    }
+    check(bus.counters().tx_frames == 3, "tx counter 3");
+}
+
+void test_cansend_received()
+{
+    can::SocketCanOptions o;
+    o.interface = kIf;
+    can::SocketCanBus bus(o);
+    check(bus.open() == 0, "open vcan0");
+    const int64_t before = can::realtime_ns();
+    std::system("cansend vcan0 321#CAFE && cansend vcan0 12345678#0102");
+    can::CanFrame f;
+    check(receive_within(bus, f, 1000) && f == can::make_frame(0x321, {0xCA, 0xFE}), "cansend 321#CAFE received");
+    check(f.t_ns >= before && f.t_ns < before + 2'000'000'000, "SO_TIMESTAMP receive time is plausible");
+    can::CanFrame e = can::make_frame(0x12345678, {1, 2});
+    e.extended = true;
+    check(receive_within(bus, f, 1000) && f == e, "cansend 12345678#0102 received (extended)");
+}
+
+void test_filters()
+{
+    can::SocketCanOptions o;
+    o.interface = kIf;
+    can::CanFilter filter;
+    std::string why;
+    check(can::parse_filter("180:780", &filter, &why), "parse filter");
+    o.filters = {filter};
+    can::SocketCanBus bus(o);
+    check(bus.open() == 0, "open vcan0 with a filter");
+    std::system("cansend vcan0 201#01 && cansend vcan0 185#02 && cansend vcan0 00000185#03 && cansend vcan0 1FF#04");
+    std::vector<can::CanFrame> got;
+    can::CanFrame f;
+    while (receive_within(bus, f, 300)) {
+        got.push_back(f);
+    }
+    check(got.size() == 2 && got[0].id == 0x185 && got[1].id == 0x1FF, "filter 180:780 passes 185 and 1FF only");
+}
+
+void test_replay()
+{
+    // candump -l log -> Ocellus LogReplay -> vcan0 -> candump
+    const can::CanLog in = can::parse_log("(1700000000.000000) can0 100#11\n"
+                                          "(1700000000.010000) can0 101#2222\n"
+                                          "(1700000000.020000) can0 20000004#0000000000000000\n"
+                                          "(1700000000.030000) can0 102#333333\n");
+    can::SocketCanOptions o;
+    o.interface = kIf;
+    can::SocketCanBus bus(o);
+    check(bus.open() == 0, "open vcan0 for replay");
+    const std::string path = start_candump("replay", 3);
+    can::LogReplay replay(in, bus);
+    check(replay.run() == 0 && replay.sent() == 3, "replay sent 3 frames (error frame skipped)");
+    const can::CanLog seen = wait_log(path, 3);
+    bool same = seen.records.size() == 3;
+    for (std::size_t i = 0; same && i < 3; ++i) {
+        same = seen.records[i].frame == in.records[i == 2 ? 3 : i].frame;
+    }
+    check(same, "candump saw the replayed frames");
+    if (seen.records.size() == 3) {
+        const double gap_ms = static_cast<double>(seen.records[2].t_ns - seen.records[0].t_ns) * 1e-6;
+        check(gap_ms > 20 && gap_ms < 200, "original timing kept (" + std::to_string(gap_ms) + " ms for 30 ms)");
+    }
+
+    // A log Ocellus writes -> canplayer -> Ocellus
+    const std::string log_path = "/tmp/ocellus-vcan-written.log";
+    can::LogWriter w;
+    check(w.open(log_path, "vcan0") == 0, "write a log");
+    can::CanFrame a = can::make_frame(0x555, {5, 5});
+    a.t_ns = 1700000000000000000;
+    can::CanFrame b = can::make_frame(0x1234567, {7});
+    b.extended = true;
+    b.t_ns = 1700000000005000000;
+    w.write(a);
+    w.write(b);
+    w.close();
+    can::SocketCanBus rx(o);
+    check(rx.open() == 0, "open vcan0 to receive canplayer");
+    check(std::system(("canplayer -I " + log_path).c_str()) == 0, "canplayer accepts the log Ocellus wrote");
+    can::CanFrame f;
+    check(receive_within(rx, f, 1000) && f == a, "canplayer frame 1 received");
+    check(receive_within(rx, f, 1000) && f == b, "canplayer frame 2 received");
+}
+
+void test_drive_over_vcan()
+{
+    using namespace canopen;
+    can::SocketCanOptions o;
+    o.interface = kIf;
+    can::SocketCanBus master_bus(o), drive_bus(o);
+    check(master_bus.open() == 0 && drive_bus.open() == 0, "open two sockets for master and drive");
+    SimulatedDrive sim(drive_bus);
+    Cia402Drive drive(master_bus, DriveOptions{});
+    CanopenMaster master(master_bus);
+    master.add(drive);
+    auto run_until = [&](const std::function<bool()>& done, int max_ms) {
+        for (int i = 0; i < max_ms; ++i) {
+            const int64_t now = can::monotonic_ns();
+            sim.step(now);
+            master.step(now);
+            if (done()) {
+                return true;
+            }
+            sleep_ms(1);
+        }
+        return false;
+    };
+    drive.configure(can::monotonic_ns());
+    check(run_until([&] { return drive.configured() || drive.config_failed(); }, 5000) && drive.configured(),
+        "NMT + SDO configuration over vcan0 " + drive.last_error());
+    check(run_until([&] { return drive.nmt_state() == NmtState::Operational; }, 1000), "heartbeat says operational");
+    check(drive.counters().sdo_transfers >= 20, "SDO transfers: " + std::to_string(drive.counters().sdo_transfers));
+    drive.enable();
+    check(run_until([&] { return drive.state() == DriveState::OperationEnabled; }, 2000), "CiA 402 enable via PDO");
+    check(drive.move_to(0.5) == 0, "move_to(0.5 rad)");
+    const auto t0 = std::chrono::steady_clock::now();
+    check(run_until([&] { return !drive.moving_to_target() && drive.target_reached(); }, 10000),
+        "profile-position move completed");
+    const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    check(std::abs(drive.position() - 0.5) < 0.01, "position " + std::to_string(drive.position()) + " rad after "
+        + std::to_string(took) + " s");
+    check(drive.counters().tpdo > 0 && sim.counters().rpdo > 0, "PDOs both ways");
+    std::printf("counters: %s\n", can::format_counters(master_bus.counters()).c_str());
+}
+
+} // namespace
+
+int main()
+{
+    if (if_nametoindex(kIf) == 0) {
+        std::printf("skipped: no %s (ip link add dev vcan0 type vcan && ip link set vcan0 up)\n", kIf);
+        return 77;
+    }
+    const int s = socket(PF_CAN, SOCK_RAW, 1);
+    if (s < 0) {
+        std::printf("skipped: no PF_CAN raw sockets (%s)\n", std::strerror(errno));
+        return 77;
+    }
+    close(s);
+    for (const char* tool : {"candump", "cansend", "canplayer", "timeout"}) {
+        if (!have(tool)) {
+            std::printf("skipped: %s not on PATH\n", tool);
+            return 77;
+        }
+    }
+    test_send_seen_by_candump();
+    test_cansend_received();
+    test_filters();
+    test_replay();
+    test_drive_over_vcan();
+    std::printf("%s: %d failure(s)\n", failures == 0 ? "PASS" : "FAIL", failures);
+    return failures == 0 ? 0 : 1;
+}

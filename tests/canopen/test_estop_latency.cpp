@@ -1,0 +1,132 @@
+// Time from an e-stop edge to the quick-stop frame on the bus, with the CANopen master, the
+// simulated drive and a monitor each on their own thread on the virtual bus, in real time.
+// Prints the median and maximum over the trials; asserts the median and 90th percentile < 5 ms
+// (the goal). "edge -> wire" is the hub's time stamp of the frame (CLOCK_REALTIME, like
+// SO_TIMESTAMP) minus the edge's; "edge -> receiver" adds the monitor thread's wake-up.
+#include "rig.h"
+
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <thread>
+#include <vector>
+
+using namespace rig;
+
+namespace {
+
+double percentile(std::vector<double> v, double p)
+{
+    std::sort(v.begin(), v.end());
+    const std::size_t i = static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5);
+    return v[i];
+}
+
+bool wait_for(const std::function<bool()>& done, int timeout_ms)
+{
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+    while (std::chrono::steady_clock::now() < until) {
+        if (done()) {
+            return true;
+        }
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+    return done();
+}
+
+} // namespace
+
+TEST_CASE("e-stop edge to quick-stop frame on the bus")
+{
+    constexpr int kTrials = 30;
+    constexpr double kGoalMs = 5.0;
+    can::VirtualCanHub hub("vcan0");
+    can::VirtualCanBus master_bus(hub), drive_bus(hub), monitor(hub, big_queue());
+    SimulatedDrive sim(drive_bus);
+    Cia402Drive drive(master_bus, DriveOptions{});
+    SimulatedEstop estop;
+    SafetySupervisor supervisor({&drive}, &estop, no_watchdog());
+    CanopenMaster master(master_bus);
+    master.add(drive);
+    master.set_supervisor(&supervisor, &estop);
+
+    std::atomic<bool> stop{false};
+    std::atomic<bool> want_enable{false};
+    std::atomic<int> drive_state{static_cast<int>(DriveState::Unknown)};
+    std::atomic<bool> configured{false};
+    std::atomic<bool> armed{false};
+    std::atomic<int64_t> rx_mono_ns{0};
+    std::atomic<int64_t> wire_real_ns{0};
+
+    std::thread drive_thread([&] {
+        while (!stop.load()) {
+            sim.step(can::monotonic_ns());
+            drive_bus.wait(1);
+        }
+    });
+    std::thread master_thread([&] {
+        drive.configure(can::monotonic_ns());
+        while (!stop.load()) {
+            if (want_enable.exchange(false)) {
+                supervisor.reset(can::monotonic_ns());
+                drive.enable();
+            }
+            master.spin_once(2);
+            configured.store(drive.configured());
+            drive_state.store(static_cast<int>(drive.state()));
+        }
+    });
+    std::thread monitor_thread([&] {
+        can::CanFrame f;
+        while (!stop.load()) {
+            if (monitor.wait(5) != 0) {
+                continue;
+            }
+            while (monitor.receive(f) == 0) {
+                const uint16_t word = static_cast<uint16_t>(f.data[0] | f.data[1] << 8);
+                if (f.id == 0x201 && (word & cw::kCommandMask) == cw::kQuickStop && armed.exchange(false)) {
+                    rx_mono_ns.store(can::monotonic_ns());
+                    wire_real_ns.store(f.t_ns);
+                }
+            }
+        }
+    });
+
+    REQUIRE(wait_for([&] { return configured.load(); }, 5000));
+    std::vector<double> to_wire_ms, to_receiver_ms;
+    for (int trial = 0; trial < kTrials; ++trial) {
+        want_enable.store(true);
+        REQUIRE(wait_for([&] { return drive_state.load() == static_cast<int>(DriveState::OperationEnabled); }, 2000));
+        std::this_thread::sleep_for(std::chrono::microseconds(500 + 317 * (trial % 7))); // off the SYNC phase
+        rx_mono_ns.store(0);
+        armed.store(true);
+        const int64_t edge_real = can::realtime_ns();
+        const int64_t edge_mono = can::monotonic_ns();
+        estop.press(edge_mono);
+        REQUIRE(wait_for([&] { return rx_mono_ns.load() != 0; }, 1000));
+        to_receiver_ms.push_back(static_cast<double>(rx_mono_ns.load() - edge_mono) * 1e-6);
+        to_wire_ms.push_back(static_cast<double>(wire_real_ns.load() - edge_real) * 1e-6);
+        REQUIRE(wait_for([&] { return drive_state.load() == static_cast<int>(DriveState::QuickStopActive); }, 1000));
+        estop.release(can::monotonic_ns());
+    }
+    stop.store(true);
+    drive_thread.join();
+    master_thread.join();
+    monitor_thread.join();
+
+    const double wire_median = percentile(to_wire_ms, 0.5);
+    const double wire_p90 = percentile(to_wire_ms, 0.9);
+    const double wire_max = percentile(to_wire_ms, 1.0);
+    const double rx_median = percentile(to_receiver_ms, 0.5);
+    const double rx_max = percentile(to_receiver_ms, 1.0);
+    std::printf("e-stop edge -> quick-stop frame on the wire: median %.3f ms, p90 %.3f ms, max %.3f ms (%d trials)\n",
+        wire_median, wire_p90, wire_max, kTrials);
+    std::printf("e-stop edge -> frame at another node:        median %.3f ms, max %.3f ms\n", rx_median, rx_max);
+    CHECK(wire_median < kGoalMs);
+    CHECK(wire_p90 < kGoalMs);
+    CHECK(rx_median < kGoalMs);
+    CHECK(supervisor.counters().estop_trips == kTrials);
+}
