@@ -6,3 +6,5 @@ add_library(ocellus_drivers INTERFACE)
 
 add_subdirectory(recording)
 add_subdirectory(camera)
+add_subdirectory(gpio)
+add_subdirectory(display)

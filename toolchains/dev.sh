@@ -26,7 +26,7 @@ packages=(
     cmake ninja-build ccache pkg-config g++ clang libclang-rt-14-dev git file python3
     # libraries (see README: Dependencies)
     libopencv-dev libeigen3-dev libgpiod-dev libcamera-dev libsystemd-dev doctest-dev libhwy-dev
-    libtomlplusplus-dev nlohmann-json3-dev libturbojpeg0-dev
+    libtomlplusplus-dev nlohmann-json3-dev libturbojpeg0-dev libdrm-dev
     # test data: Middlebury aloe, chessboards, graf, vtest.avi ...
     opencv-doc
     # service and packaging checks

@@ -1,0 +1,145 @@
+// Guest test for the arm64 VM: the libgpiod backend against a real kernel GPIO driver, the PL061 that
+// QEMU's `virt` machine puts at 0x9030000 (gpiochip0, 8 lines, label "9030000.pl061").
+//
+//   test_gpio_pl061 [chip]      chip defaults to gpiochip0
+//
+// Requests lines 0-2 as outputs and 3 as an input, drives the outputs through a pattern and reads each
+// back through the driver, checks that active-low inverts at the pin, that a line cannot be requested
+// twice, that unknown names and offsets give clear errors, and that closing drives the safe levels (read
+// back by requesting the lines again as-is through libgpiod directly). QEMU's virt machine wires PL061 line 3 to the power button,
+// so the input is only read, not toggled. Exits 0 on success, 1 on a failure, 77 when there is no GPIO
+// chip (the harness reports that as skipped).
+
+#include "gpio/gpiod_lines.h"
+
+#include <gpiod.hpp>
+
+#include <cerrno>
+#include <cstdio>
+#include <exception>
+#include <memory>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+using namespace ocellus;
+
+namespace {
+
+constexpr int kSkip = 77;
+int failures = 0;
+
+void check(bool ok, const std::string& what)
+{
+    std::printf("%s: %s\n", ok ? "ok" : "FAIL", what.c_str());
+    if (!ok) {
+        ++failures;
+    }
+}
+
+LineConfig line(std::string name, std::string spec, LineDirection direction, bool safe = false, bool active_low = false)
+{
+    LineConfig c;
+    c.name = std::move(name);
+    c.line = std::move(spec);
+    c.direction = direction;
+    c.safe_level = safe;
+    c.active_low = active_low;
+    return c;
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+    const std::string chip = argc > 1 ? argv[1] : "gpiochip0";
+    const std::string node = chip.rfind("/dev/", 0) == 0 ? chip : "/dev/" + chip;
+    if (access(node.c_str(), F_OK) != 0) {
+        std::printf("skipped: no %s\n", node.c_str());
+        return kSkip;
+    }
+
+    GpioOptions options;
+    options.chip = chip;
+    options.consumer = "ocellus-test";
+    options.lines = {
+        line("projector_enable", "0", LineDirection::Output, false),
+        line("strobe", "1", LineDirection::Output, false),
+        line("drive_enable", "2", LineDirection::Output, false, true),
+        line("button", "3", LineDirection::Input),
+    };
+    std::unique_ptr<GpioLines> gpio;
+    std::string why;
+    int err = open_gpiod_lines(options, gpio, &why);
+    check(err == 0, "request 3 outputs and 1 input on " + chip + (err == 0 ? "" : ": " + why));
+    if (err != 0) {
+        return 1;
+    }
+
+    const int patterns[][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 1, 1}, {0, 0, 0}, {1, 0, 1}};
+    for (const auto& pattern : patterns) {
+        std::string name = "pattern";
+        for (int i = 0; i < 3; ++i) {
+            err = gpio->set(i, pattern[i] != 0);
+            name += " " + std::to_string(pattern[i]);
+        }
+        bool all = true;
+        for (int i = 0; i < 3; ++i) {
+            bool active = false;
+            all = all && gpio->get(i, active) == 0 && active == (pattern[i] != 0);
+        }
+        check(all, name + " reads back");
+    }
+    bool button = false;
+    check(gpio->get(3, button) == 0, "read the input line");
+    GpioEvent event;
+    check(gpio->wait(event, 20) == -EAGAIN, "no input event within 20 ms");
+    check(gpio->fd() >= 0, "poll-able fd");
+
+    // A second request of a taken line is refused by the kernel.
+    {
+        GpioOptions again;
+        again.chip = chip;
+        again.lines = {line("again", "0", LineDirection::Output)};
+        std::unique_ptr<GpioLines> other;
+        err = open_gpiod_lines(again, other, &why);
+        check(err == -EBUSY, "a taken line is busy (" + why + ")");
+    }
+    {
+        GpioOptions bad;
+        bad.chip = chip;
+        bad.lines = {line("nope", "NO_SUCH_LINE", LineDirection::Input)};
+        std::unique_ptr<GpioLines> other;
+        err = open_gpiod_lines(bad, other, &why);
+        check(err == -ENOENT && why.find("NO_SUCH_LINE") != std::string::npos, "unknown line name: " + why);
+        bad.lines = {line("nope", "4096", LineDirection::Input)};
+        err = open_gpiod_lines(bad, other, &why);
+        check(err == -EINVAL && why.find("out of range") != std::string::npos, "offset out of range: " + why);
+        bad.chip = "gpiochip99";
+        err = open_gpiod_lines(bad, other, &why);
+        check(err == -ENODEV && why.find("gpiochip99") != std::string::npos, "unknown chip: " + why);
+    }
+
+    // Close drives the safe levels: 0 on projector_enable, inactive (pin high) on the active-low
+    // drive_enable. Released lines stay outputs at their last level; request them as-is, which keeps the
+    // direction, and read the pins straight through libgpiod.
+    check(gpio->set(0, true) == 0 && gpio->set(2, true) == 0, "enable before close");
+    gpio->close();
+    check(gpio->state() == GpioState::Closed, "closed");
+    try {
+        gpiod::chip raw(chip);
+        gpiod::line p0 = raw.get_line(0);
+        gpiod::line p2 = raw.get_line(2);
+        p0.request({"ocellus-test", gpiod::line_request::DIRECTION_AS_IS, 0});
+        p2.request({"ocellus-test", gpiod::line_request::DIRECTION_AS_IS, 0});
+        check(p0.get_value() == 0, "projector_enable pin low after close");
+        check(p2.get_value() == 1, "drive_enable pin high (inactive, active-low) after close");
+    } catch (const std::exception& e) {
+        check(false, std::string("read back the pins after close: ") + e.what());
+    }
+    const GpioCounters counters = gpio->counters();
+    std::printf("counters: writes %llu errors %llu edges %llu\n", static_cast<unsigned long long>(counters.writes),
+        static_cast<unsigned long long>(counters.errors), static_cast<unsigned long long>(counters.edges));
+    std::printf("%s: %d failure(s)\n", failures == 0 ? "PASS" : "FAIL", failures);
+    return failures == 0 ? 0 : 1;
+}
