@@ -45,12 +45,12 @@ int check_image(const DisplayImage& image, int width, int height, std::string* w
         return bad("display: empty image");
     }
     if (image.stride_bytes < image.width * bytes_per_pixel(image.format)) {
-        return bad("display: stride " + std::to_string(image.stride_bytes) + " bytes is less than a " + to_string(image.format)
-                + " row of " + std::to_string(image.width) + " pixels");
+        return bad("display: stride " + std::to_string(image.stride_bytes) + " bytes is less than a " +
+            to_string(image.format) + " row of " + std::to_string(image.width) + " pixels");
     }
     if (image.width > width || image.height > height) {
-        return bad("display: image " + std::to_string(image.width) + "x" + std::to_string(image.height)
-                + " larger than the mode " + std::to_string(width) + "x" + std::to_string(height));
+        return bad("display: image " + std::to_string(image.width) + "x" + std::to_string(image.height) +
+            " larger than the mode " + std::to_string(width) + "x" + std::to_string(height));
     }
     return 0;
 }
@@ -89,7 +89,8 @@ void compose_xrgb(const DisplayImage& image, uint8_t* xrgb, int stride_bytes, in
 void fill_test_pattern(uint8_t* xrgb, int stride_bytes, int width, int height)
 {
     // White, yellow, cyan, green, magenta, red, blue, black (SMPTE order), as 0xRRGGBB.
-    static constexpr uint32_t kBars[8] = {0xffffff, 0xffff00, 0x00ffff, 0x00ff00, 0xff00ff, 0xff0000, 0x0000ff, 0x000000};
+    static constexpr uint32_t kBars[8] = {
+        0xffffff, 0xffff00, 0x00ffff, 0x00ff00, 0xff00ff, 0xff0000, 0x0000ff, 0x000000};
     constexpr uint32_t kWhite = 0xffffff;
     for (int y = 0; y < height; ++y) {
         uint8_t* row = xrgb + static_cast<ptrdiff_t>(y) * stride_bytes;

@@ -1,18 +1,19 @@
 #include "display/drm_display.h"
 
 #include <sys/mman.h>
-
-#include <drm_fourcc.h>
-#include <xf86drm.h>
-#include <xf86drmMode.h>
+#include <system_error>
 
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <drm_fourcc.h>
 #include <fcntl.h>
 #include <poll.h>
+#include <string>
 #include <unistd.h>
 #include <vector>
+#include <xf86drm.h>
+#include <xf86drmMode.h>
 
 namespace ocellus {
 
@@ -29,6 +30,11 @@ struct DumbBuffer {
     uint64_t size = 0;
     uint8_t* map = nullptr;
 };
+
+std::string errno_text(int err)
+{
+    return std::generic_category().message(err); // thread-safe, unlike strerror()
+}
 
 std::string connector_name(const drmModeConnector& connector)
 {
@@ -132,8 +138,8 @@ int DrmDisplay::pick_output(const std::string& device)
             chosen = 0;
         }
         if (chosen < 0) {
-            message = "display: mode '" + options_.mode + "' not offered by " + name + " on " + device + " (offers "
-                + offered + ")";
+            message = "display: mode '" + options_.mode + "' not offered by " + name + " on " + device + " (offers " +
+                offered + ")";
             result = -EINVAL;
             drmModeFreeConnector(connector);
             break;
@@ -172,8 +178,8 @@ int DrmDisplay::pick_output(const std::string& device)
     }
     drmModeFreeResources(res);
     if (result == -ENODEV && !options_.connector.empty()) {
-        message = "display: connector '" + options_.connector + "' not connected on " + device
-            + (connected.empty() ? " (none is)" : " (connected: " + connected + ")");
+        message = "display: connector '" + options_.connector + "' not connected on " + device +
+            (connected.empty() ? " (none is)" : " (connected: " + connected + ")");
         result = -EINVAL;
     }
     return result == 0 ? 0 : fail(result, message);
@@ -183,26 +189,27 @@ int DrmDisplay::make_buffer(DumbBuffer& buffer)
 {
     const uint32_t width = mode_.hdisplay;
     const uint32_t height = mode_.vdisplay;
-    if (drmModeCreateDumbBuffer(fd_, width, height, kBitsPerPixel, 0, &buffer.handle, &buffer.pitch, &buffer.size) != 0) {
+    if (drmModeCreateDumbBuffer(fd_, width, height, kBitsPerPixel, 0, &buffer.handle, &buffer.pitch, &buffer.size) !=
+        0) {
         const int err = -errno;
-        return fail(err, std::string("display: cannot create a dumb buffer: ") + std::strerror(-err));
+        return fail(err, std::string("display: cannot create a dumb buffer: ") + errno_text(-err));
     }
     const uint32_t handles[4] = {buffer.handle, 0, 0, 0};
     const uint32_t pitches[4] = {buffer.pitch, 0, 0, 0};
     const uint32_t offsets[4] = {0, 0, 0, 0};
     if (drmModeAddFB2(fd_, width, height, DRM_FORMAT_XRGB8888, handles, pitches, offsets, &buffer.fb_id, 0) != 0) {
         const int err = -errno;
-        return fail(err, std::string("display: cannot add an XRGB8888 framebuffer: ") + std::strerror(-err));
+        return fail(err, std::string("display: cannot add an XRGB8888 framebuffer: ") + errno_text(-err));
     }
     uint64_t offset = 0;
     if (drmModeMapDumbBuffer(fd_, buffer.handle, &offset) != 0) {
         const int err = -errno;
-        return fail(err, std::string("display: cannot map a dumb buffer: ") + std::strerror(-err));
+        return fail(err, std::string("display: cannot map a dumb buffer: ") + errno_text(-err));
     }
     void* map = mmap(nullptr, buffer.size, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, static_cast<off_t>(offset));
     if (map == MAP_FAILED) {
         const int err = -errno;
-        return fail(err, std::string("display: mmap of a dumb buffer: ") + std::strerror(-err));
+        return fail(err, std::string("display: mmap of a dumb buffer: ") + errno_text(-err));
     }
     buffer.map = static_cast<uint8_t*>(map);
     std::memset(buffer.map, 0, buffer.size);
@@ -230,7 +237,7 @@ int DrmDisplay::set_crtc(int buffer)
     if (drmModeSetCrtc(fd_, crtc_id_, buffers_[buffer].fb_id, 0, 0, &connector_id_, 1, &mode_) != 0) {
         const int err = -errno;
         ++counters_.errors;
-        std::string message = std::string("display: mode set on ") + info_.name + " failed: " + std::strerror(-err);
+        std::string message = std::string("display: mode set on ") + info_.name + " failed: " + errno_text(-err);
         if (err == -EACCES || err == -EPERM) {
             message += " (another process is DRM master: stop the compositor or console manager)";
         }
@@ -299,7 +306,7 @@ int DrmDisplay::open(const DrmDisplayOptions& options)
         fd_ = ::open(device.c_str(), O_RDWR | O_CLOEXEC);
         if (fd_ < 0) {
             err = -errno;
-            reasons += (reasons.empty() ? "" : "; ") + ("display: cannot open " + device + ": " + std::strerror(errno));
+            reasons += (reasons.empty() ? "" : "; ") + ("display: cannot open " + device + ": " + errno_text(errno));
             continue;
         }
         connector_id_ = 0;
@@ -372,7 +379,7 @@ int DrmDisplay::show(const DisplayImage& image)
                 if (err == -ENODEV || err == -EIO) {
                     state_ = DisplayState::Faulted;
                 }
-                return fail(err, std::string("display: waiting for a page flip: ") + std::strerror(-err));
+                return fail(err, std::string("display: waiting for a page flip: ") + errno_text(-err));
             }
             return 0;
         }

@@ -29,8 +29,9 @@ int FileDisplay::open(const FileDisplayOptions& options)
         return fail(-EINVAL, "display: file sink path is empty");
     }
     if (options.width <= 0 || options.height <= 0 || options.width > kMaxSide || options.height > kMaxSide) {
-        return fail(-EINVAL, "display: file sink size " + std::to_string(options.width) + "x"
-                + std::to_string(options.height) + " outside 1.." + std::to_string(kMaxSide));
+        return fail(-EINVAL,
+            "display: file sink size " + std::to_string(options.width) + "x" + std::to_string(options.height) +
+                " outside 1.." + std::to_string(kMaxSide));
     }
     if (!cv::haveImageWriter(options.path)) {
         return fail(-EINVAL, "display: no image writer for '" + options.path + "' (use .png)");

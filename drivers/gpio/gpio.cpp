@@ -65,8 +65,9 @@ bool valid(const GpioOptions& options, std::string* why)
             return set_why(why, which + ": no kernel line name or offset");
         }
         if (line.debounce_ns < 0 || line.debounce_ns > kMaxDebounceNs) {
-            return set_why(why, which + ": debounce " + std::to_string(line.debounce_ns) + " ns outside 0.."
-                    + std::to_string(kMaxDebounceNs));
+            return set_why(why,
+                which + ": debounce " + std::to_string(line.debounce_ns) + " ns outside 0.." +
+                    std::to_string(kMaxDebounceNs));
         }
         if (line.direction == LineDirection::Output && line.debounce_ns != 0) {
             return set_why(why, which + ": an output has no debounce");
@@ -127,8 +128,9 @@ int DebouncedLines::check_configured(const char* what)
 int DebouncedLines::check_index(int index, const char* what)
 {
     if (index < 0 || index >= line_count()) {
-        return fail(-EINVAL, std::string("gpio: ") + what + ": no line index " + std::to_string(index) + " (have "
-                + std::to_string(line_count()) + ")");
+        return fail(-EINVAL,
+            std::string("gpio: ") + what + ": no line index " + std::to_string(index) + " (have " +
+                std::to_string(line_count()) + ")");
     }
     return 0;
 }

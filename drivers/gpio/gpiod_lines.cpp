@@ -2,18 +2,17 @@
 
 #include "gpio/lines_base.h"
 
+#include <gpiod.hpp>
 #include <linux/gpio.h>
 #include <sys/epoll.h>
 #include <sys/timerfd.h>
-
-#include <gpiod.hpp>
+#include <system_error>
 
 #include <cerrno>
 #include <cstring>
 #include <ctime>
 #include <fcntl.h>
 #include <stdexcept>
-#include <system_error>
 #include <unistd.h>
 
 namespace ocellus {
@@ -25,6 +24,11 @@ constexpr int64_t kNsPerMs = 1'000'000;
 constexpr int kEventsPerRead = 16;
 constexpr int kEpollBatch = 16;
 constexpr uint64_t kTimerTag = ~uint64_t {0};
+
+std::string errno_text(int err)
+{
+    return std::generic_category().message(err); // thread-safe, unlike strerror()
+}
 
 int64_t monotonic_ns()
 {
@@ -55,10 +59,7 @@ std::bitset<32> bias_flags(LineBias bias)
 class GpiodLines final : public DebouncedLines {
 public:
     GpiodLines() = default;
-    ~GpiodLines() override
-    {
-        close();
-    }
+    ~GpiodLines() override { close(); }
     GpiodLines(const GpiodLines&) = delete;
     GpiodLines& operator=(const GpiodLines&) = delete;
 
@@ -104,7 +105,7 @@ int GpiodLines::chip_for(const std::string& name, gpiod::chip& out)
         if (err == -ENOENT || err == -ENODEV) {
             return fail(-ENODEV, "gpio: no GPIO chip '" + name + "'");
         }
-        return fail(err, "gpio: cannot open GPIO chip '" + name + "': " + std::strerror(-err));
+        return fail(err, "gpio: cannot open GPIO chip '" + name + "': " + errno_text(-err));
     }
 }
 
@@ -118,7 +119,7 @@ int GpiodLines::open(const GpioOptions& options)
     if (epoll_fd_ < 0 || timer_fd_ < 0) {
         const int err = -errno;
         release_all();
-        return fail(err, std::string("gpio: epoll/timerfd: ") + std::strerror(-err));
+        return fail(err, std::string("gpio: epoll/timerfd: ") + errno_text(-err));
     }
     epoll_event timer_event {};
     timer_event.events = EPOLLIN;
@@ -143,16 +144,17 @@ int GpiodLines::open(const GpioOptions& options)
                 if (static_cast<unsigned>(offset) >= chip.num_lines()) {
                     const int lines = static_cast<int>(chip.num_lines());
                     release_all();
-                    return fail(-EINVAL, "gpio line '" + config.name + "': offset " + config.line + " out of range on "
-                            + chip_name + " (" + std::to_string(lines) + " lines)");
+                    return fail(-EINVAL,
+                        "gpio line '" + config.name + "': offset " + config.line + " out of range on " + chip_name +
+                            " (" + std::to_string(lines) + " lines)");
                 }
                 line = chip.get_line(static_cast<unsigned>(offset));
             } else {
                 line = chip.find_line(config.line);
                 if (!line) {
                     release_all();
-                    return fail(-ENOENT, "gpio line '" + config.name + "': no line named '" + config.line + "' on "
-                            + chip_name);
+                    return fail(-ENOENT,
+                        "gpio line '" + config.name + "': no line named '" + config.line + "' on " + chip_name);
                 }
             }
             gpiod::line_request request;
@@ -169,8 +171,9 @@ int GpiodLines::open(const GpioOptions& options)
         } catch (const std::exception& e) {
             const int err = errno_of(e, -EIO);
             release_all();
-            return fail(err, "gpio line '" + config.name + "' (" + chip_name + " " + config.line + "): request failed: "
-                    + std::strerror(-err));
+            return fail(err,
+                "gpio line '" + config.name + "' (" + chip_name + " " + config.line +
+                    "): request failed: " + errno_text(-err));
         }
         handles_[i] = line;
         if (config.direction == LineDirection::Input) {
@@ -182,7 +185,7 @@ int GpiodLines::open(const GpioOptions& options)
             } catch (const std::exception& e) {
                 const int err = errno_of(e, -EIO);
                 release_all();
-                return fail(err, "gpio line '" + config.name + "': " + std::strerror(-err));
+                return fail(err, "gpio line '" + config.name + "': " + errno_text(-err));
             }
             fcntl(efd, F_SETFL, fcntl(efd, F_GETFL) | O_NONBLOCK);
             epoll_event ev {};
@@ -191,7 +194,7 @@ int GpiodLines::open(const GpioOptions& options)
             if (epoll_ctl(epoll_fd_, EPOLL_CTL_ADD, efd, &ev) < 0) {
                 const int err = -errno;
                 release_all();
-                return fail(err, "gpio line '" + config.name + "': epoll: " + std::strerror(-err));
+                return fail(err, "gpio line '" + config.name + "': epoll: " + errno_text(-err));
             }
             event_fds_[i] = efd;
             start_input(static_cast<int>(i), level);
@@ -254,8 +257,8 @@ int GpiodLines::write_pin(int index, bool physical_level)
         if (err == -ENODEV || err == -EIO) {
             state_ = GpioState::Faulted;
         }
-        return fail(err, "gpio: write to line '" + lines_[static_cast<size_t>(index)].config.name
-                + "' failed: " + std::strerror(-err));
+        return fail(err,
+            "gpio: write to line '" + lines_[static_cast<size_t>(index)].config.name + "' failed: " + errno_text(-err));
     }
 }
 
@@ -266,8 +269,8 @@ int GpiodLines::read_pin(int index, bool& physical_level)
         return 0;
     } catch (const std::exception& e) {
         const int err = errno_of(e, -EIO);
-        return fail(err, "gpio: read of line '" + lines_[static_cast<size_t>(index)].config.name
-                + "' failed: " + std::strerror(-err));
+        return fail(err,
+            "gpio: read of line '" + lines_[static_cast<size_t>(index)].config.name + "' failed: " + errno_text(-err));
     }
 }
 
@@ -283,8 +286,9 @@ int GpiodLines::read_events(int index)
             const int err = -errno;
             ++counters_.errors;
             state_ = GpioState::Faulted;
-            return fail(err, "gpio: reading events of line '" + lines_[static_cast<size_t>(index)].config.name
-                    + "': " + std::strerror(-err));
+            return fail(err,
+                "gpio: reading events of line '" + lines_[static_cast<size_t>(index)].config.name +
+                    "': " + errno_text(-err));
         }
         const size_t count = static_cast<size_t>(n) / sizeof(gpioevent_data);
         for (size_t k = 0; k < count; ++k) {
@@ -333,7 +337,7 @@ int GpiodLines::wait(GpioEvent& out, int timeout_ms)
             return 0;
         }
         if (int err = arm_timer(); err < 0) {
-            return fail(err, std::string("gpio: timerfd: ") + std::strerror(-err));
+            return fail(err, std::string("gpio: timerfd: ") + errno_text(-err));
         }
         const int64_t now = monotonic_ns();
         int wait_ms = 0;
@@ -348,7 +352,7 @@ int GpiodLines::wait(GpioEvent& out, int timeout_ms)
             }
             const int err = -errno;
             ++counters_.errors;
-            return fail(err, std::string("gpio: epoll_wait: ") + std::strerror(-err));
+            return fail(err, std::string("gpio: epoll_wait: ") + errno_text(-err));
         }
         for (int k = 0; k < n; ++k) {
             if (ready[k].data.u64 == kTimerTag) {

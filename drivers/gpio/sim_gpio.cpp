@@ -1,12 +1,14 @@
 #include "gpio/sim_gpio.h"
 
 #include <sys/eventfd.h>
+#include <system_error>
 
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <ctime>
 #include <poll.h>
+#include <string>
 #include <unistd.h>
 
 namespace ocellus {
@@ -15,6 +17,11 @@ namespace {
 
 constexpr int kDefaultLinesPerChip = 32;
 constexpr int64_t kNsPerMs = 1'000'000;
+
+std::string errno_text(int err)
+{
+    return std::generic_category().message(err); // thread-safe, unlike strerror()
+}
 
 int64_t monotonic_ns()
 {
@@ -25,9 +32,7 @@ int64_t monotonic_ns()
 
 } // namespace
 
-SimGpioLines::SimGpioLines(const SimGpioOptions& sim, std::vector<SimChip> chips) :
-    sim_(sim),
-    chips_(std::move(chips))
+SimGpioLines::SimGpioLines(const SimGpioOptions& sim, std::vector<SimChip> chips) : sim_(sim), chips_(std::move(chips))
 {
     event_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
 }
@@ -67,25 +72,29 @@ int SimGpioLines::open(const GpioOptions& options)
             for (const SimChip& c : chips_) {
                 have += (have.empty() ? "" : ", ") + c.name;
             }
-            return fail(-ENODEV, "gpio line '" + config.name + "': no GPIO chip '" + chip_name + "' (have: " + have + ")");
+            return fail(
+                -ENODEV, "gpio line '" + config.name + "': no GPIO chip '" + chip_name + "' (have: " + have + ")");
         }
         int offset = parse_line_offset(config.line);
         const int count = static_cast<int>(chip->line_names.size());
         if (offset >= 0 && offset >= count) {
-            return fail(-EINVAL, "gpio line '" + config.name + "': offset " + config.line + " out of range on "
-                    + chip->name + " (" + std::to_string(count) + " lines)");
+            return fail(-EINVAL,
+                "gpio line '" + config.name + "': offset " + config.line + " out of range on " + chip->name + " (" +
+                    std::to_string(count) + " lines)");
         }
         if (offset < 0) {
             const auto it = std::find(chip->line_names.begin(), chip->line_names.end(), config.line);
             if (it == chip->line_names.end()) {
-                return fail(-ENOENT, "gpio line '" + config.name + "': no line named '" + config.line + "' on " + chip->name);
+                return fail(
+                    -ENOENT, "gpio line '" + config.name + "': no line named '" + config.line + "' on " + chip->name);
             }
             offset = static_cast<int>(it - chip->line_names.begin());
         }
         const std::pair<const SimChip*, int> pin {chip, offset};
         if (std::find(taken.begin(), taken.end(), pin) != taken.end()) {
-            return fail(-EBUSY, "gpio line '" + config.name + "': " + chip->name + " line " + std::to_string(offset)
-                    + " requested twice");
+            return fail(-EBUSY,
+                "gpio line '" + config.name + "': " + chip->name + " line " + std::to_string(offset) +
+                    " requested twice");
         }
         taken.push_back(pin);
     }
@@ -161,7 +170,7 @@ int SimGpioLines::read_pin(int index, bool& physical_level)
     return 0;
 }
 
-int SimGpioLines::script(std::vector<SimInput> edges)
+int SimGpioLines::script(const std::vector<SimInput>& edges)
 {
     if (int err = check_configured("script"); err < 0) {
         return err;
@@ -175,7 +184,8 @@ int SimGpioLines::script(std::vector<SimInput> edges)
         }
         resolved.push_back({edge.t_ns, index, edge.physical_level});
     }
-    std::stable_sort(resolved.begin(), resolved.end(), [](const Pending& a, const Pending& b) { return a.t_ns < b.t_ns; });
+    std::stable_sort(
+        resolved.begin(), resolved.end(), [](const Pending& a, const Pending& b) { return a.t_ns < b.t_ns; });
     script_edges_ = std::move(resolved);
     script_next_ = 0;
     return 0;
@@ -261,13 +271,13 @@ int SimGpioLines::wait(GpioEvent& out, int timeout_ms)
         const int ms = static_cast<int>((wait_ns + kNsPerMs - 1) / kNsPerMs);
         if (poll(&pfd, 1, ms) < 0 && errno != EINTR) {
             ++counters_.errors;
-            return fail(-errno, std::string("gpio: sim: poll: ") + std::strerror(errno));
+            return fail(-errno, std::string("gpio: sim: poll: ") + errno_text(errno));
         }
     }
 }
 
-int open_sim_gpio(const GpioOptions& options, const SimGpioOptions& sim, std::unique_ptr<SimGpioLines>& out,
-    std::string* why)
+int open_sim_gpio(
+    const GpioOptions& options, const SimGpioOptions& sim, std::unique_ptr<SimGpioLines>& out, std::string* why)
 {
     std::vector<SimChip> chips = sim.chips;
     if (chips.empty()) {

@@ -58,7 +58,7 @@ public:
 
     // Replaces the script of input edges; sorted by time here. -ENOENT naming the line when a name is
     // not a configured input.
-    int script(std::vector<SimInput> edges);
+    int script(const std::vector<SimInput>& edges);
     // An edge now (the current virtual time, or the clock with real_time). Thread-safe.
     int inject(std::string_view line, bool physical_level);
 
@@ -96,7 +96,7 @@ private:
 };
 
 // Makes and opens simulated lines. 0, or a negative errno with *why naming the line, chip or option.
-int open_sim_gpio(const GpioOptions& options, const SimGpioOptions& sim, std::unique_ptr<SimGpioLines>& out,
-    std::string* why);
+int open_sim_gpio(
+    const GpioOptions& options, const SimGpioOptions& sim, std::unique_ptr<SimGpioLines>& out, std::string* why);
 
 } // namespace ocellus

@@ -1,9 +1,8 @@
 #include "display/drm_display.h"
 #include "display/file_display.h"
 
-#include <opencv2/imgcodecs.hpp>
-
 #include <doctest/doctest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include <cerrno>
 #include <cstring>
@@ -87,8 +86,8 @@ TEST_CASE("file display: an XRGB8888 test pattern keeps its channels; {n} number
     const cv::Mat png = cv::imread((dir.path / "frame-1.png").string(), cv::IMREAD_COLOR);
     REQUIRE(png.cols == 64);
     // Bars are 8 pixels wide: white, yellow, cyan, green, magenta, red, blue, black; BGR in OpenCV.
-    const cv::Vec3b bars[8] = {{255, 255, 255}, {0, 255, 255}, {255, 255, 0}, {0, 255, 0}, {255, 0, 255},
-        {0, 0, 255}, {255, 0, 0}, {0, 0, 0}};
+    const cv::Vec3b bars[8] = {
+        {255, 255, 255}, {0, 255, 255}, {255, 255, 0}, {0, 255, 0}, {255, 0, 255}, {0, 0, 255}, {255, 0, 0}, {0, 0, 0}};
     for (int b = 0; b < 8; ++b) {
         CHECK_MESSAGE(at(png, b * 8 + 4, 8) == bars[b], "bar " << b);
     }

@@ -13,6 +13,8 @@
 
 #include "display/drm_display.h"
 
+#include <system_error>
+
 #include <cerrno>
 #include <csignal>
 #include <cstdio>
@@ -31,6 +33,11 @@ namespace {
 constexpr int kSkip = 77;
 constexpr int kDefaultHoldMs = 60'000;
 constexpr int kPollMs = 20;
+
+std::string errno_text(int err)
+{
+    return std::generic_category().message(err); // thread-safe, unlike strerror()
+}
 
 bool any_drm_device()
 {
@@ -111,7 +118,7 @@ int main(int argc, char** argv)
     std::string why;
     const int64_t t0 = now_ms();
     if (int err = open_drm_display(options, display, &why); err < 0) {
-        std::printf("FAIL: open: %s (%s)\n", why.c_str(), std::strerror(-err));
+        std::printf("FAIL: open: %s (%s)\n", why.c_str(), errno_text(-err).c_str());
         return 1;
     }
     const DisplayInfo info = display->info();
@@ -148,7 +155,7 @@ int main(int argc, char** argv)
         if (write_ppm(expect, pattern, info.width, info.height)) {
             std::printf("ok: expected screen written to %s\n", expect.c_str());
         } else {
-            std::printf("FAIL: cannot write %s: %s\n", expect.c_str(), std::strerror(errno));
+            std::printf("FAIL: cannot write %s: %s\n", expect.c_str(), errno_text(errno).c_str());
             ++failures;
         }
     }

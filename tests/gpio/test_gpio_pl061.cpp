@@ -6,8 +6,8 @@
 // Requests lines 0-2 as outputs and 3 as an input, drives the outputs through a pattern and reads each
 // back through the driver, checks that active-low inverts at the pin, that a line cannot be requested
 // twice, that unknown names and offsets give clear errors, and that closing drives the safe levels (read
-// back by requesting the lines again as-is through libgpiod directly). QEMU's virt machine wires PL061 line 3 to the power button,
-// so the input is only read, not toggled. Exits 0 on success, 1 on a failure, 77 when there is no GPIO
+// back by requesting the lines again as-is through libgpiod directly). QEMU's virt machine wires PL061 line 3 to the
+// power button, so the input is only read, not toggled. Exits 0 on success, 1 on a failure, 77 when there is no GPIO
 // chip (the harness reports that as skipped).
 
 #include "gpio/gpiod_lines.h"

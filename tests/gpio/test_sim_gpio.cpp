@@ -43,7 +43,8 @@ LineConfig output(std::string name, std::string line, bool safe_level, bool acti
 std::vector<SimChip> board()
 {
     return {
-        {"gpiochip0", "9061000.pl061", {"ESTOP", "HOME_X", "LIMIT_X", "BUTTON", "PROJ_EN", "STROBE", "LED", "DRIVE_EN"}},
+        {"gpiochip0", "9061000.pl061",
+            {"ESTOP", "HOME_X", "LIMIT_X", "BUTTON", "PROJ_EN", "STROBE", "LED", "DRIVE_EN"}},
         {"gpiochip1", "expander", std::vector<std::string>(16)},
     };
 }
@@ -213,8 +214,7 @@ TEST_CASE("sim gpio: scripted edges give debounced, timestamped events")
                 {41 * kMs, "button", true},
                 // e-stop released
                 {60 * kMs, "estop", true},
-            })
-        == 0);
+            }) == 0);
 
     struct Expected {
         int line;
@@ -268,7 +268,8 @@ TEST_CASE("sim gpio: edge filter, lost edges and queue overruns are counted")
 
     SUBCASE("only rising edges of the limit switch are delivered")
     {
-        REQUIRE(gpio->script({{1 * kMs, "limit_x", true}, {2 * kMs, "limit_x", false}, {3 * kMs, "limit_x", true}}) == 0);
+        REQUIRE(
+            gpio->script({{1 * kMs, "limit_x", true}, {2 * kMs, "limit_x", false}, {3 * kMs, "limit_x", true}}) == 0);
         GpioEvent a;
         GpioEvent b;
         GpioEvent c;
