@@ -3,13 +3,15 @@
 //
 //   test_drm_bochs [--device /dev/dri/card0] [--mode 1024x768] [--expect FILE.ppm]
 //                  [--hold-file PATH | --hold-ms N]
+//   test_drm_bochs --pattern-only WxH --expect FILE.ppm
 //
 // Opens the display (mode set), shows a GREY frame and then the XRGB8888 test pattern (display.h,
 // fill_test_pattern) with page flips, prints "OCELLUS-DRM-SHOWN <w>x<h>" once the pattern is on screen,
 // and keeps it there until PATH exists, N ms passed, or SIGUSR1/SIGTERM/SIGINT arrives (default: a
 // signal, at most 60 s). --expect writes the image a QEMU monitor `screendump` (binary PPM, P6) of the
-// guest display must equal, byte for byte after the header. Exits 0 on success, 1 on a failure, 77
-// when there is no DRM device (the harness reports that as skipped).
+// guest display must equal, byte for byte after the header; with --pattern-only it writes that image for
+// a WxH mode and exits without touching a device (so the host can make it). Exits 0 on success, 1 on a
+// failure, 77 when there is no DRM device (the harness reports that as skipped).
 
 #include "display/drm_display.h"
 
@@ -83,6 +85,7 @@ int main(int argc, char** argv)
     std::string expect;
     std::string hold_file;
     int hold_ms = -1;
+    std::string pattern_only;
     for (int i = 1; i < argc; ++i) {
         const std::string arg = argv[i];
         const bool has_value = i + 1 < argc;
@@ -94,12 +97,27 @@ int main(int argc, char** argv)
             expect = argv[++i];
         } else if (arg == "--hold-file" && has_value) {
             hold_file = argv[++i];
+        } else if (arg == "--pattern-only" && has_value) {
+            pattern_only = argv[++i];
         } else if (arg == "--hold-ms" && has_value) {
             hold_ms = std::atoi(argv[++i]);
         } else {
             std::fprintf(stderr, "test_drm_bochs: unknown or incomplete argument '%s'\n", arg.c_str());
             return 2;
         }
+    }
+    if (!pattern_only.empty()) {
+        int width = 0;
+        int height = 0;
+        if (std::sscanf(pattern_only.c_str(), "%dx%d", &width, &height) != 2 || width <= 0 || height <= 0 ||
+            expect.empty()) {
+            std::fprintf(stderr, "test_drm_bochs: --pattern-only wants WxH (got '%s') and --expect FILE\n",
+                pattern_only.c_str());
+            return 2;
+        }
+        std::vector<uint8_t> pattern(static_cast<size_t>(width) * static_cast<size_t>(height) * 4);
+        fill_test_pattern(pattern.data(), width * 4, width, height);
+        return write_ppm(expect, pattern, width, height) ? 0 : 1;
     }
     if (options.device.empty() ? !any_drm_device() : access(options.device.c_str(), F_OK) != 0) {
         std::printf("skipped: no DRM device\n");

@@ -1,14 +1,17 @@
 // Guest test for the arm64 VM: the libgpiod backend against a real kernel GPIO driver, the PL061 that
 // QEMU's `virt` machine puts at 0x9030000 (gpiochip0, 8 lines, label "9030000.pl061").
 //
-//   test_gpio_pl061 [chip]      chip defaults to gpiochip0
+//   test_gpio_pl061 [--button-ms N] [chip]      chip defaults to gpiochip0
 //
 // Requests lines 0-2 as outputs and 3 as an input, drives the outputs through a pattern and reads each
 // back through the driver, checks that active-low inverts at the pin, that a line cannot be requested
 // twice, that unknown names and offsets give clear errors, and that closing drives the safe levels (read
-// back by requesting the lines again as-is through libgpiod directly). QEMU's virt machine wires PL061 line 3 to the
-// power button, so the input is only read, not toggled. Exits 0 on success, 1 on a failure, 77 when there is no GPIO
-// chip (the harness reports that as skipped).
+// back by requesting the lines again as-is through libgpiod directly). QEMU's virt machine wires PL061
+// line 3 to its power button (a "gpio-key" that pulses the line high for about 100 ms on the monitor's
+// `system_powerdown`; nothing in the guest acts on it while gpio-keys is not loaded). With --button-ms N
+// the test prints "OCELLUS-GPIO-WAITING", and expects that pulse within N ms as a debounced rising and
+// falling event with kernel timestamps inside the wait. Exits 0 on success, 1 on a failure, 77 when
+// there is no GPIO chip (the harness reports that as skipped).
 
 #include "gpio/gpiod_lines.h"
 
@@ -16,6 +19,8 @@
 
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
+#include <ctime>
 #include <exception>
 #include <memory>
 #include <string>
@@ -27,6 +32,16 @@ using namespace ocellus;
 namespace {
 
 constexpr int kSkip = 77;
+constexpr int64_t kButtonDebounceNs = 5'000'000; // QEMU's gpio-key pulse is clean; 5 ms runs the filter
+constexpr int64_t kMinPulseNs = 20'000'000; // 100 ms nominal; the guest clock drifts under emulation
+constexpr int64_t kMaxPulseNs = 2'000'000'000;
+
+int64_t monotonic_ns()
+{
+    timespec ts {};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
 int failures = 0;
 
 void check(bool ok, const std::string& what)
@@ -52,7 +67,16 @@ LineConfig line(std::string name, std::string spec, LineDirection direction, boo
 
 int main(int argc, char** argv)
 {
-    const std::string chip = argc > 1 ? argv[1] : "gpiochip0";
+    std::string chip = "gpiochip0";
+    int button_ms = 0;
+    for (int i = 1; i < argc; ++i) {
+        const std::string arg = argv[i];
+        if (arg == "--button-ms" && i + 1 < argc) {
+            button_ms = std::atoi(argv[++i]);
+        } else {
+            chip = arg;
+        }
+    }
     const std::string node = chip.rfind("/dev/", 0) == 0 ? chip : "/dev/" + chip;
     if (access(node.c_str(), F_OK) != 0) {
         std::printf("skipped: no %s\n", node.c_str());
@@ -68,6 +92,7 @@ int main(int argc, char** argv)
         line("drive_enable", "2", LineDirection::Output, false, true),
         line("button", "3", LineDirection::Input),
     };
+    options.lines[3].debounce_ns = kButtonDebounceNs;
     std::unique_ptr<GpioLines> gpio;
     std::string why;
     int err = open_gpiod_lines(options, gpio, &why);
@@ -95,6 +120,28 @@ int main(int argc, char** argv)
     GpioEvent event;
     check(gpio->wait(event, 20) == -EAGAIN, "no input event within 20 ms");
     check(gpio->fd() >= 0, "poll-able fd");
+
+    if (button_ms > 0) {
+        std::printf("OCELLUS-GPIO-WAITING\n");
+        std::fflush(stdout);
+        const int64_t t_wait = monotonic_ns();
+        GpioEvent press;
+        GpioEvent release;
+        const bool pressed = gpio->wait(press, button_ms) == 0;
+        const bool released = pressed && gpio->wait(release, button_ms) == 0;
+        const int64_t t_done = monotonic_ns();
+        check(pressed && press.line == 3 && press.active, "button press event");
+        check(released && release.line == 3 && !release.active, "button release event");
+        if (pressed && released) {
+            check(press.t_ns >= t_wait && release.t_ns <= t_done && press.t_ns < release.t_ns,
+                "kernel timestamps inside the wait, in order");
+            const int64_t width_ns = release.t_ns - press.t_ns;
+            std::printf("button pulse %.1f ms, delivered %.1f ms after its edge\n", width_ns / 1e6,
+                (t_done - release.t_ns) / 1e6);
+            check(width_ns >= kMinPulseNs && width_ns <= kMaxPulseNs, "pulse width plausible");
+        }
+        check(gpio->wait(press, 0) == -EAGAIN, "no further events");
+    }
 
     // A second request of a taken line is refused by the kernel.
     {
