@@ -42,6 +42,13 @@ struct CameraCounters {
     uint64_t timeouts = 0; // next() calls that timed out
     uint64_t errors = 0; // I/O errors
     uint64_t reconnects = 0; // successful re-opens after ENODEV/EIO
+    uint64_t reconnect_attempts = 0; // re-opens tried (successful or not)
+    uint64_t disconnects = 0; // device lost (ENODEV, EIO, poll error): closed and re-opened with backoff
+    uint64_t buffer_errors = 0; // buffers the driver returned with V4L2_BUF_FLAG_ERROR (not delivered)
+    uint64_t clock_fallbacks = 0; // frames without a monotonic kernel timestamp (stamped on dequeue)
+    uint64_t decode_errors = 0; // MJPG frames that did not decode (not delivered)
+    uint64_t unpaired = 0; // stereo: frames that found no partner within the maximum skew
+    uint64_t dmabuf_exports = 0; // buffers exported as DMABUF (VIDIOC_EXPBUF)
 };
 
 class Camera {

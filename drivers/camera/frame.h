@@ -26,6 +26,7 @@ struct FrameBuffer {
     ImageView view; // valid while at least one handle is alive
     uint64_t sequence = 0; // driver sequence number of the frame in this buffer
     uint32_t index = 0; // the source's slot index
+    int dmabuf_fd = -1; // a DMABUF exported for this buffer (V4L2 VIDIOC_EXPBUF), -1 when none
     FrameSource* source = nullptr;
     std::atomic<int> refs {0};
 };
@@ -80,6 +81,9 @@ public:
     const ImageView& view() const { return buffer_->view; }
     int64_t t_ns() const { return buffer_->view.t_ns; }
     uint64_t sequence() const { return buffer_->sequence; }
+    // A DMABUF file descriptor of the buffer for zero-copy hand-off to DRM or an encoder, -1 when
+    // the source offers none. Owned by the source: valid while this handle lives, never close it.
+    int dmabuf_fd() const { return buffer_->dmabuf_fd; }
 
 private:
     FrameBuffer* buffer_ = nullptr;
