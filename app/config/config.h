@@ -26,10 +26,18 @@ struct CameraConfig {
     std::string device = "/dev/video0";
     int width = 640;
     int height = 480;
-    std::string format = "GREY"; // GREY | Y16 | YUYV | NV12 | MJPG | BGR3
+    std::string format = "GREY"; // GREY | Y16 | YUYV | NV12 | MJPG | BGR3 | auto (v4l2: best offered)
     double rate_hz = 30.0;
     int buffers = 4;
     int timeout_ms = 1000; // a capture slower than this counts as a stall
+    std::string controls; // v4l2: "name=value, ..." (v4l2-ctl names or numeric ids)
+    bool dmabuf = true; // v4l2: export buffers as DMABUF where the driver can
+    std::string mjpg_decode = "BGR"; // BGR | GREY: what MJPG frames are decoded to
+    int reconnect_initial_ms = 100; // first delay before re-opening a lost device
+    int reconnect_max_ms = 5000; // the delay doubles up to this
+    std::string stereo = "none"; // none | pair | side_by_side
+    std::string device_right; // stereo = "pair": the right camera's device
+    double max_skew_ms = 5.0; // stereo = "pair": frames further apart are not a pair
     bool operator==(const CameraConfig&) const = default;
 };
 

@@ -1,8 +1,64 @@
 #include "runtime/sources.h"
 
 #include "camera/replay_camera.h"
+#include "camera/v4l2_camera.h"
+#include "camera/v4l2_stereo.h"
 
 namespace ocellus {
+
+namespace {
+
+constexpr double kNsPerMs = 1e6;
+
+std::unique_ptr<Camera> open_v4l2(const Config& config, std::string* why)
+{
+    const CameraConfig& c = config.camera;
+    V4l2Options o;
+    o.device = c.device;
+    o.width = c.width;
+    o.height = c.height;
+    o.format = c.format;
+    o.rate_hz = c.rate_hz;
+    o.buffers = c.buffers;
+    o.export_dmabuf = c.dmabuf;
+    o.mjpg_output = c.mjpg_decode == "GREY" ? PixelFormat::Grey8 : PixelFormat::Bgr8;
+    o.backoff = {c.reconnect_initial_ms, c.reconnect_max_ms};
+    if (c.format == "BGR3") {
+        *why = config.path + ": camera.format: BGR3 is a replay format; the v4l2 backend captures GREY, Y16, "
+                             "YUYV, NV12, MJPG or auto";
+        return nullptr;
+    }
+    std::string reason;
+    if (!parse_controls(c.controls, &o.controls, &reason)) {
+        *why = config.path + ": camera.controls: " + reason;
+        return nullptr;
+    }
+    if (c.reconnect_max_ms < c.reconnect_initial_ms) {
+        *why = config.path + ": camera.reconnect_max_ms: smaller than camera.reconnect_initial_ms";
+        return nullptr;
+    }
+    if (c.stereo == "pair") {
+        if (c.device_right.empty()) {
+            *why = config.path + ": camera.device_right: camera.stereo = \"pair\" needs the right camera's device";
+            return nullptr;
+        }
+        V4l2Options right = o;
+        right.device = c.device_right;
+        auto camera = V4l2StereoCamera::open(o, right, static_cast<int64_t>(c.max_skew_ms * kNsPerMs), &reason);
+        if (!camera) {
+            *why = config.path + ": camera.device: " + reason;
+        }
+        return camera;
+    }
+    o.side_by_side = c.stereo == "side_by_side";
+    auto camera = V4l2Camera::open(o, &reason);
+    if (!camera) {
+        *why = config.path + ": camera.device: " + reason;
+    }
+    return camera;
+}
+
+} // namespace
 
 std::unique_ptr<Camera> open_camera(const Config& config, std::string* why)
 {
@@ -29,6 +85,9 @@ std::unique_ptr<Camera> open_camera(const Config& config, std::string* why)
             *why = config.path + ": camera.input: " + reason;
         }
         return camera;
+    }
+    if (c.backend == "v4l2") {
+        return open_v4l2(config, why);
     }
     *why = config.path + ": camera.backend: the \"" + c.backend + "\" capture backend is not part of this build yet";
     return nullptr;

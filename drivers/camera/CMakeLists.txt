@@ -7,6 +7,7 @@ add_library(ocellus_drivers_camera STATIC
     mjpeg_decoder.cpp
     replay_camera.cpp
     v4l2_camera.cpp
+    v4l2_stereo.cpp
     v4l2_enumerate.cpp)
 target_include_directories(ocellus_drivers_camera PUBLIC ${PROJECT_SOURCE_DIR}/drivers)
 target_link_libraries(ocellus_drivers_camera

@@ -10,11 +10,13 @@
 #include "camera/capture_logic.h"
 #include "camera/v4l2_camera.h"
 #include "camera/v4l2_enumerate.h"
+#include "camera/v4l2_stereo.h"
 
 #include <doctest/doctest.h>
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -248,4 +250,66 @@ TEST_CASE("vivid: a stall is detected and the stream resumes; disconnect and dri
         frames_after, reconnect_s);
     CHECK(n.reconnects == 1);
     CHECK(camera->state() == DeviceState::Streaming);
+}
+
+TEST_CASE("vivid: two devices paired by timestamp within the maximum skew")
+{
+    // Two free-running 30 fps devices: their frames are at most half a period apart when paired.
+    const int64_t max_skew_ns = static_cast<int64_t>(0.5e9 / kRateHz);
+    std::string why;
+    auto stereo = V4l2StereoCamera::open(
+        vivid_options("/dev/video0", "YUYV"), vivid_options("/dev/video1", "YUYV"), max_skew_ns, &why);
+    REQUIRE_MESSAGE(stereo, why);
+    CHECK(stereo->info().cameras == 2);
+    REQUIRE(stereo->start() == 0);
+    int64_t worst_skew_ns = 0;
+    int64_t last_t = 0;
+    for (int i = 0; i < kFrames; ++i) {
+        Capture c;
+        int rc = -EAGAIN;
+        for (int tries = 0; tries < 20 && rc == -EAGAIN; ++tries) {
+            rc = stereo->next(c, 500);
+        }
+        REQUIRE_MESSAGE(rc == 0, stereo->last_error());
+        REQUIRE(c.cameras == 2);
+        const int64_t skew = c.frames[1].t_ns() - c.frames[0].t_ns();
+        CHECK(std::abs(skew) <= max_skew_ns);
+        worst_skew_ns = std::max(worst_skew_ns, std::abs(skew));
+        CHECK(c.t_ns > last_t);
+        last_t = c.t_ns;
+    }
+    stereo->stop();
+    const CameraCounters n = stereo->counters();
+    std::printf("vivid stereo pair: %llu pairs, %llu unpaired, %llu drops, worst skew %.1f ms (max %.1f ms)\n",
+        static_cast<unsigned long long>(n.captures), static_cast<unsigned long long>(n.unpaired),
+        static_cast<unsigned long long>(n.drops), worst_skew_ns * 1e-6, max_skew_ns * 1e-6);
+    CHECK(n.captures == kFrames);
+    CHECK(n.unpaired <= 4);
+}
+
+TEST_CASE("vivid: one side-by-side frame split into two views of the same buffer")
+{
+    V4l2Options o = vivid_options("/dev/video0", "GREY");
+    o.side_by_side = true;
+    std::string why;
+    auto camera = V4l2Camera::open(o, &why);
+    REQUIRE_MESSAGE(camera, why);
+    CHECK(camera->info().cameras == 2);
+    CHECK(camera->info().width == kWidth / 2);
+    REQUIRE(camera->start() == 0);
+    for (int i = 0; i < 10; ++i) {
+        Capture c;
+        int rc = -EAGAIN;
+        for (int tries = 0; tries < 20 && rc == -EAGAIN; ++tries) {
+            rc = camera->next(c, 500);
+        }
+        REQUIRE_MESSAGE(rc == 0, camera->last_error());
+        REQUIRE(c.cameras == 2);
+        CHECK(c.frames[1].view().data == c.frames[0].view().data + kWidth / 2);
+        CHECK(c.frames[0].t_ns() == c.frames[1].t_ns());
+        CHECK(c.frames[0].view().stride_bytes >= kWidth);
+        c.frames[0].reset(); // the right half keeps the buffer until it is released too
+    }
+    camera->stop();
+    CHECK(camera->counters().captures == 10);
 }
