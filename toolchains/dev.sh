@@ -33,6 +33,8 @@ packages=(
     systemd dpkg-dev
     # cross builds
     mmdebstrap qemu-user-static g++-aarch64-linux-gnu g++-arm-linux-gnueabihf
+    # real-kernel tests (tests/vm): Debian's kernel in QEMU with a busybox initramfs
+    qemu-system-x86 qemu-system-arm busybox-static kmod cpio
 )
 
 setup() {
@@ -76,9 +78,13 @@ test_all() {
     setup
     local t0=$SECONDS
     step "debug: unit, replay, system tests under ASan+UBSan" cmake --workflow --preset debug
+    step "vm: V4L2 and other drivers on Debian's kernel in QEMU (debug build)" \
+        ctest --test-dir build/debug -L vm --output-on-failure
     step "tsan: threaded tests under ThreadSanitizer" cmake --workflow --preset tsan
     step "fuzz: libFuzzer smoke runs" fuzz
     step "aarch64: cross build, unit tests under qemu-user" cmake --workflow --preset aarch64
+    step "vm-arm64: the same real-kernel tests, cross-built, on Debian's arm64 kernel in QEMU" \
+        ctest --test-dir build/aarch64 -L vm --output-on-failure
     echo "all tests passed in $((SECONDS - t0)) s"
 }
 

@@ -97,7 +97,7 @@ const std::vector<KeySpec>& schema()
             .doc = "Replay input: ASL recording folder, video file or image-pair folder."},
         {.path = "camera.device",
             .field = &field<&Config::camera, &CameraConfig::device>,
-            .doc = "Capture device node of the v4l2 backend."},
+            .doc = "Capture device of the v4l2 backend: a path, or a name in /dev/v4l/by-id or /dev/v4l/by-path."},
         {.path = "camera.width",
             .field = &field<&Config::camera, &CameraConfig::width>,
             .range = Range {16, 8192},

@@ -84,35 +84,64 @@ def extract_vmlinux(bzimage, out):
     return False
 
 
+def apt_options(arch, root):
+    """apt options for fetching packages of `arch`. The host's own architecture uses the host's
+    apt state; a foreign one gets a private state under the cache (its own `apt-get update`), so
+    the host's dpkg configuration is left alone."""
+    if arch == "amd64":
+        return []
+    sources = os.path.join(ARCHES[arch]["sysroot"], "etc/apt/sources.list")
+    if not os.path.exists(sources):
+        sources = "/etc/apt/sources.list.d/debian.sources"
+    state = os.path.join(root, "apt")
+    for d in ["state/lists/partial", "cache/archives/partial"]:
+        os.makedirs(os.path.join(state, d), exist_ok=True)
+    opts = ["-o", f"Dir::State={state}/state", "-o", f"Dir::Cache={state}/cache", "-o", f"APT::Architecture={arch}",
+            "-o", f"APT::Architectures={arch}", "-o", "Dir::State::status=/dev/null",
+            "-o", f"Dir::Etc::SourceList={sources}", "-o", "Dir::Etc::SourceParts=/nonexistent"]
+    if not os.listdir(os.path.join(state, "state/lists")) or os.listdir(os.path.join(state, "state/lists")) == ["partial"]:
+        try:
+            run(["apt-get", *opts, "update"])
+        except subprocess.CalledProcessError as e:
+            skip(f"apt-get update for {arch} failed: {e.stderr.strip()}")
+    return opts
+
+
+def download_and_unpack(arch, root, package, dest):
+    """apt-get download `package` and dpkg-deb -x it into dest."""
+    opts = apt_options(arch, root)
+    work = tempfile.mkdtemp(dir=root)
+    try:
+        run(["apt-get", *opts, "download", package], cwd=work)
+    except subprocess.CalledProcessError as e:
+        shutil.rmtree(work)
+        skip(f"apt-get download {package} failed: {e.stderr.strip()}")
+    deb = [f for f in os.listdir(work) if f.endswith(".deb")][0]
+    shutil.rmtree(dest, ignore_errors=True)
+    run(["dpkg-deb", "-x", os.path.join(work, deb), dest])
+    shutil.rmtree(work)
+
+
 def prepare_kernel(arch, cache):
-    """Returns (kernel image, modules root, version); fills the cache when absent."""
+    """Returns (kernel image, modules root, version, static busybox); fills the cache when absent."""
     root = os.path.join(cache, arch)
     os.makedirs(root, exist_ok=True)
     with open(os.path.join(root, ".lock"), "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         stamp = os.path.join(root, "version")
         if not os.path.exists(stamp):
-            meta = "linux-image-amd64" if arch == "amd64" else "linux-image-arm64:arm64"
+            meta = f"linux-image-{arch}"
             try:
-                deps = run(["apt-cache", "depends", meta]).stdout
+                deps = run(["apt-cache", *apt_options(arch, root), "depends", meta]).stdout
             except (subprocess.CalledProcessError, FileNotFoundError) as e:
-                skip(f"cannot resolve {meta} with apt-cache ({e}); for arm64 run "
-                     "`dpkg --add-architecture arm64 && apt-get update` once")
+                skip(f"cannot resolve {meta} with apt-cache ({e})")
             m = re.search(r"Depends: (linux-image-[0-9][^\s:]*)", deps)
             if not m:
                 skip(f"{meta} names no kernel image package")
-            pkg = m.group(1) + (":arm64" if arch == "arm64" else "")
-            work = tempfile.mkdtemp(dir=root)
-            try:
-                run(["apt-get", "download", pkg], cwd=work)
-            except subprocess.CalledProcessError as e:
-                shutil.rmtree(work)
-                skip(f"apt-get download {pkg} failed: {e.stderr.strip()}")
-            deb = [f for f in os.listdir(work) if f.endswith(".deb")][0]
             unpacked = os.path.join(root, "unpacked")
-            shutil.rmtree(unpacked, ignore_errors=True)
-            run(["dpkg-deb", "-x", os.path.join(work, deb), unpacked])
-            shutil.rmtree(work)
+            download_and_unpack(arch, root, m.group(1), unpacked)
+            if arch != "amd64":
+                download_and_unpack(arch, root, "busybox-static", os.path.join(root, "busybox"))
             version = os.listdir(os.path.join(unpacked, "lib", "modules"))[0]
             run(["depmod", "-b", unpacked, version])
             image = os.path.join(unpacked, "boot", f"vmlinuz-{version}")
@@ -128,7 +157,8 @@ def prepare_kernel(arch, cache):
             with open(stamp, "w") as f:
                 f.write(version + "\n")
         version = open(stamp).read().strip()
-    return os.path.join(root, "kernel"), os.path.join(root, "unpacked"), version
+    busybox = "/bin/busybox" if arch == "amd64" else os.path.join(root, "busybox/bin/busybox")
+    return os.path.join(root, "kernel"), os.path.join(root, "unpacked"), version, busybox
 
 
 # ---------------------------------------------------------------- initramfs
@@ -261,22 +291,15 @@ unload_module() {
 """
 
 
-def build_initramfs(args, stage, modroot, version):
+def build_initramfs(args, stage, modroot, version, busybox):
     for d in ["bin", "sbin", "usr/bin", "usr/sbin", "proc", "sys", "dev", "tmp", "lib/modules", "test/bin",
               "test/data"]:
         os.makedirs(os.path.join(stage, d), exist_ok=True)
-    busybox = args.busybox
-    if args.arch != "amd64":
-        cand = os.path.join(ARCHES[args.arch]["sysroot"], "bin/busybox")
-        busybox = cand if os.path.exists(cand) else ""
-        if not busybox:
-            skip(f"no static busybox for {args.arch} (install busybox-static in {ARCHES[args.arch]['sysroot']})")
     if not os.path.exists(busybox):
         skip(f"{busybox} is missing (apt-get install busybox-static)")
     shutil.copy2(busybox, os.path.join(stage, "bin/busybox"))
-    applets = run([busybox, "--list"]).stdout.split() if args.arch == "amd64" else \
-        ["sh", "mount", "insmod", "rmmod", "poweroff", "cat", "echo", "grep", "ls", "sleep", "tr", "basename",
-         "ip", "mkdir", "sync", "dmesg", "test", "[", "printf", "head", "tail", "wc", "cp", "rm", "sed", "date"]
+    # The applet list of the host's busybox-static (same Debian version as the target's).
+    applets = run([args.busybox, "--list"]).stdout.split()
     for a in applets:
         link = os.path.join(stage, "bin", a)
         if not os.path.exists(link):
@@ -337,7 +360,7 @@ def main():
     p.add_argument("--memory-mb", type=int, default=512)
     p.add_argument("--timeout-s", type=float, default=60)
     p.add_argument("--cache", default=os.path.join(os.environ.get("OCELLUS_CACHE", "/var/cache/ocellus"), "vm"))
-    p.add_argument("--busybox", default="/bin/busybox")
+    p.add_argument("--busybox", default="/bin/busybox", help="host busybox, for its applet list")
     args = p.parse_args()
 
     spec = ARCHES[args.arch]
@@ -349,11 +372,11 @@ def main():
             skip(f"{tool} is not installed")
 
     t0 = time.monotonic()
-    kernel, modroot, version = prepare_kernel(args.arch, args.cache)
+    kernel, modroot, version, busybox = prepare_kernel(args.arch, args.cache)
     shutil.rmtree(args.workdir, ignore_errors=True)
     stage = os.path.join(args.workdir, "root")
     os.makedirs(stage)
-    cpio = build_initramfs(args, stage, modroot, version)
+    cpio = build_initramfs(args, stage, modroot, version, busybox)
     t_prepared = time.monotonic()
 
     cmd = [qemu, *spec["machine"], "-m", str(args.memory_mb), "-smp", "1", "-nic", "none", "-display", "none",
@@ -378,7 +401,6 @@ def main():
     print(console[begin + len(BEGIN_MARK) + 1:] if begin >= 0 else console, end="")
     m = re.search(rf"^{RESULT_MARK} (\d+)$", console, re.M)
     vm_s = t_end - t_boot
-    t_script = None
     print(f"vm {args.name}: VM run time {vm_s:.1f} s (boot, test, power-off; host clock)")
     if timed_out:
         print(f"vm {args.name}: FAILED: no power-off within {args.timeout_s:.0f} s (console in {log_path})")
@@ -387,7 +409,6 @@ def main():
         print(f"vm {args.name}: FAILED: the guest printed no result (qemu exit {proc.returncode}; "
               f"console in {log_path})")
         return 1
-    del t_script
     rc = int(m.group(1))
     print(f"vm {args.name}: guest script exit {rc}")
     return rc

@@ -284,7 +284,8 @@ TEST_CASE("vivid: two devices paired by timestamp within the maximum skew")
         static_cast<unsigned long long>(n.captures), static_cast<unsigned long long>(n.unpaired),
         static_cast<unsigned long long>(n.drops), worst_skew_ns * 1e-6, max_skew_ns * 1e-6);
     CHECK(n.captures == kFrames);
-    CHECK(n.unpaired <= 4);
+    // A frame one side lost leaves its partner unpaired; apart from that pairing loses nothing.
+    CHECK(n.unpaired <= n.drops + 4);
 }
 
 TEST_CASE("vivid: one side-by-side frame split into two views of the same buffer")
