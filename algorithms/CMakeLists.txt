@@ -4,3 +4,4 @@
 add_library(ocellus_algorithms INTERFACE)
 
 add_subdirectory(core)
+add_subdirectory(agv)

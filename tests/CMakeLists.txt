@@ -27,6 +27,7 @@ if(OCELLUS_BUILD_TESTS)
     endfunction()
 
     add_subdirectory(unit)
+    add_subdirectory(agv)
     add_subdirectory(recording)
     add_subdirectory(config)
     add_subdirectory(layering)
