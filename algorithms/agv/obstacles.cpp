@@ -75,6 +75,7 @@ bool FloorEstimator::configure(const StereoCamera& cam, const FloorParams& param
     hist_.create(cam.height_px, params.max_disparity_px + 1, CV_32SC1);
     cells_.clear();
     cells_.reserve(static_cast<std::size_t>(cam.height_px) * static_cast<std::size_t>(params.max_disparity_px + 1));
+    cumulative_.assign(cells_.capacity(), 0);
     return true;
 }
 
@@ -110,8 +111,19 @@ FloorFit FloorEstimator::fit(const cv::Mat& disparity_q4, const cv::Mat& valid)
     if (cells_.size() < 2) {
         return prior;
     }
+    // Cells are drawn in proportion to their pixel counts: the floor's cells are full, noise is sparse.
+    long total = 0;
+    for (std::size_t i = 0; i < cells_.size(); ++i) {
+        total += cells_[i].count;
+        cumulative_[i] = total;
+    }
     std::mt19937 rng(p_.seed);
-    std::uniform_int_distribution<std::size_t> pick(0, cells_.size() - 1);
+    std::uniform_int_distribution<long> pick_pixel(0, total - 1);
+    auto pick = [&](std::mt19937& g) {
+        const long x = pick_pixel(g);
+        const auto end = cumulative_.begin() + static_cast<std::ptrdiff_t>(cells_.size());
+        return static_cast<std::size_t>(std::upper_bound(cumulative_.begin(), end, x) - cumulative_.begin());
+    };
     const double slope_lo = prior.slope_px_per_row * (1.0 - p_.slope_tolerance);
     const double slope_hi = prior.slope_px_per_row * (1.0 + p_.slope_tolerance);
     long best_score = -1;

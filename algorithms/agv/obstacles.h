@@ -65,6 +65,7 @@ private:
         int count;
     };
     std::vector<Cell> cells_;
+    std::vector<long> cumulative_;
 };
 
 struct ObstacleParams {
