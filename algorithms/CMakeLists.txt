@@ -5,3 +5,4 @@ add_library(ocellus_algorithms INTERFACE)
 
 add_subdirectory(core)
 add_subdirectory(stereo)
+add_subdirectory(agv)
