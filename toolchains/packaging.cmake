@@ -80,6 +80,7 @@ if(OCELLUS_WITH_SYSTEMD)
 endif()
 list(APPEND OCELLUS_DEBIAN_DEPENDS libtomlplusplus3)
 list(APPEND OCELLUS_DEBIAN_DEPENDS libdrm2)
+list(APPEND OCELLUS_DEBIAN_DEPENDS libhwy1)
 # Packages the maintainer scripts and the unit need, whatever the binary links.
 set(OCELLUS_DEBIAN_SCRIPT_DEPENDS "systemd-sysusers | adduser")
 
