@@ -21,8 +21,8 @@ uint32_t CanFrame::raw_id() const
 
 bool CanFrame::operator==(const CanFrame& o) const
 {
-    return id == o.id && extended == o.extended && rtr == o.rtr && error == o.error && fd == o.fd
-        && brs == o.brs && esi == o.esi && len == o.len && std::memcmp(data.data(), o.data.data(), len) == 0;
+    return id == o.id && extended == o.extended && rtr == o.rtr && error == o.error && fd == o.fd && brs == o.brs &&
+        esi == o.esi && len == o.len && std::memcmp(data.data(), o.data.data(), len) == 0;
 }
 
 CanFrame make_frame(uint32_t id, std::initializer_list<uint8_t> bytes)
@@ -145,13 +145,19 @@ const char* to_string(BusState state)
 
 static int64_t clock_ns(clockid_t clock)
 {
-    timespec ts{};
+    timespec ts {};
     clock_gettime(clock, &ts);
     return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
 }
 
-int64_t monotonic_ns() { return clock_ns(CLOCK_MONOTONIC); }
-int64_t realtime_ns() { return clock_ns(CLOCK_REALTIME); }
+int64_t monotonic_ns()
+{
+    return clock_ns(CLOCK_MONOTONIC);
+}
+int64_t realtime_ns()
+{
+    return clock_ns(CLOCK_REALTIME);
+}
 
 std::string format_counters(const CanCounters& c)
 {

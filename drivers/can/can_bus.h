@@ -37,7 +37,7 @@ struct CanFrame {
     bool brs = false; // FD: bit-rate switch
     bool esi = false; // FD: error state indicator
     uint8_t len = 0; // payload bytes: 0..8 classic, one of 0..8,12,16,20,24,32,48,64 for FD
-    std::array<uint8_t, kFdMaxLen> data{};
+    std::array<uint8_t, kFdMaxLen> data {};
     int64_t t_ns = 0; // receive time, CLOCK_REALTIME
 
     // The kernel's can_id: identifier plus EFF/RTR/ERR flags.

@@ -23,7 +23,10 @@ int hex_value(char c)
     return -1;
 }
 
-bool is_space(char c) { return c == ' ' || c == '\t'; }
+bool is_space(char c)
+{
+    return c == ' ' || c == '\t';
+}
 
 LogLineKind bad(std::string* why, const std::string& reason)
 {
@@ -266,7 +269,7 @@ void append_log_line(std::string& out, int64_t t_ns, std::string_view interface,
 {
     const int64_t t_us = (t_ns < 0 ? 0 : t_ns) / 1000;
     char time_text[40];
-    std::snprintf(time_text, sizeof time_text, "(%010lld.%06lld) ", static_cast<long long>(t_us / 1000000),
+    (void)std::snprintf(time_text, sizeof time_text, "(%010lld.%06lld) ", static_cast<long long>(t_us / 1000000),
         static_cast<long long>(t_us % 1000000));
     out += time_text;
     out += interface;
@@ -305,7 +308,10 @@ std::string format_log_line(int64_t t_ns, std::string_view interface, const CanF
     return s;
 }
 
-LogWriter::~LogWriter() { close(); }
+LogWriter::~LogWriter()
+{
+    close();
+}
 
 int LogWriter::open(const std::string& path, std::string interface)
 {
@@ -343,8 +349,8 @@ int LogWriter::close()
     return rc == 0 ? 0 : -EIO;
 }
 
-LogReplay::LogReplay(const CanLog& log, CanBus& bus, ReplayOptions options)
-    : log_(log), bus_(bus), options_(std::move(options))
+LogReplay::LogReplay(const CanLog& log, CanBus& bus, ReplayOptions options) :
+    log_(log), bus_(bus), options_(std::move(options))
 {
     while (next_ < log_.records.size() && !wanted(log_.records[next_])) {
         ++next_;
@@ -412,7 +418,7 @@ int LogReplay::run()
         const int64_t due = rc == -ENOBUFS ? monotonic_ns() + 1000000 : next_due_ns();
         const int64_t wait = due - monotonic_ns();
         if (wait > 0 && !done()) {
-            timespec ts{static_cast<time_t>(wait / 1000000000), static_cast<long>(wait % 1000000000)};
+            timespec ts {static_cast<time_t>(wait / 1000000000), static_cast<long>(wait % 1000000000)};
             nanosleep(&ts, nullptr);
         }
     }

@@ -93,10 +93,19 @@ ErrorEvent decode_error_frame(const CanFrame& frame, ErrorState& state)
     return ev;
 }
 
-CanFrame make_bus_off_frame() { return error_frame(CAN_ERR_BUSOFF); }
-CanFrame make_restarted_frame() { return error_frame(CAN_ERR_RESTARTED); }
+CanFrame make_bus_off_frame()
+{
+    return error_frame(CAN_ERR_BUSOFF);
+}
+CanFrame make_restarted_frame()
+{
+    return error_frame(CAN_ERR_RESTARTED);
+}
 
-CanFrame make_ack_error_frame() { return error_frame(CAN_ERR_ACK); }
+CanFrame make_ack_error_frame()
+{
+    return error_frame(CAN_ERR_ACK);
+}
 
 CanFrame make_controller_frame(BusState state)
 {
@@ -110,6 +119,9 @@ CanFrame make_controller_frame(BusState state)
     return f;
 }
 
-uint32_t all_error_classes() { return CAN_ERR_MASK; }
+uint32_t all_error_classes()
+{
+    return CAN_ERR_MASK;
+}
 
 } // namespace ocellus::can

@@ -1,25 +1,32 @@
 #include "can/socketcan_bus.h"
 
-#include <cerrno>
-#include <cstring>
 #include <linux/can.h>
 #include <linux/can/raw.h>
-#include <net/if.h>
-#include <poll.h>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <sys/time.h>
+#include <system_error>
+
+#include <cerrno>
+#include <cstring>
+#include <net/if.h>
+#include <poll.h>
 #include <unistd.h>
 
 namespace ocellus::can {
 
-SocketCanBus::SocketCanBus(SocketCanOptions options) : options_(std::move(options)), tx_(options_.tx_queue_frames) {}
+SocketCanBus::SocketCanBus(SocketCanOptions options) : options_(std::move(options)), tx_(options_.tx_queue_frames)
+{
+}
 
-SocketCanBus::~SocketCanBus() { close(); }
+SocketCanBus::~SocketCanBus()
+{
+    close();
+}
 
 int SocketCanBus::fail(int rc, const std::string& what)
 {
-    last_error_ = options_.interface + ": " + what + ": " + std::strerror(-rc);
+    last_error_ = options_.interface + ": " + what + ": " + std::error_code(-rc, std::generic_category()).message();
     return rc;
 }
 
@@ -41,7 +48,7 @@ int SocketCanBus::open()
         ::close(s);
         return fail(rc, what);
     };
-    ifreq ifr{};
+    ifreq ifr {};
     std::strncpy(ifr.ifr_name, options_.interface.c_str(), IFNAMSIZ - 1);
     if (ioctl(s, SIOCGIFINDEX, &ifr) < 0) {
         return give_up("no such CAN interface");
@@ -51,8 +58,8 @@ int SocketCanBus::open()
     const int on = 1;
     const int loopback = options_.loopback ? 1 : 0;
     const int own = options_.receive_own ? 1 : 0;
-    if (setsockopt(s, SOL_CAN_RAW, CAN_RAW_LOOPBACK, &loopback, sizeof loopback) < 0
-        || setsockopt(s, SOL_CAN_RAW, CAN_RAW_RECV_OWN_MSGS, &own, sizeof own) < 0) {
+    if (setsockopt(s, SOL_CAN_RAW, CAN_RAW_LOOPBACK, &loopback, sizeof loopback) < 0 ||
+        setsockopt(s, SOL_CAN_RAW, CAN_RAW_RECV_OWN_MSGS, &own, sizeof own) < 0) {
         return give_up("CAN_RAW_LOOPBACK/RECV_OWN_MSGS");
     }
     if (options_.fd) {
@@ -74,7 +81,8 @@ int SocketCanBus::open()
             kf[i].can_id = options_.filters[i].id | (options_.filters[i].invert ? CAN_INV_FILTER : 0);
             kf[i].can_mask = options_.filters[i].mask;
         }
-        if (setsockopt(s, SOL_CAN_RAW, CAN_RAW_FILTER, kf.data(), static_cast<socklen_t>(kf.size() * sizeof(can_filter))) < 0) {
+        if (setsockopt(s, SOL_CAN_RAW, CAN_RAW_FILTER, kf.data(),
+                static_cast<socklen_t>(kf.size() * sizeof(can_filter))) < 0) {
             return give_up("CAN_RAW_FILTER");
         }
     }
@@ -88,11 +96,11 @@ int SocketCanBus::open()
     if (setsockopt(s, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on) < 0) {
         return give_up("SO_RXQ_OVFL");
     }
-    if (options_.receive_buffer_bytes > 0
-        && setsockopt(s, SOL_SOCKET, SO_RCVBUF, &options_.receive_buffer_bytes, sizeof(int)) < 0) {
+    if (options_.receive_buffer_bytes > 0 &&
+        setsockopt(s, SOL_SOCKET, SO_RCVBUF, &options_.receive_buffer_bytes, sizeof(int)) < 0) {
         return give_up("SO_RCVBUF");
     }
-    sockaddr_can addr{};
+    sockaddr_can addr {};
     addr.can_family = AF_CAN;
     addr.can_ifindex = ifindex;
     if (bind(s, reinterpret_cast<sockaddr*>(&addr), sizeof addr) < 0) {
@@ -112,7 +120,7 @@ void SocketCanBus::close()
 
 int SocketCanBus::write_frame(const CanFrame& f)
 {
-    canfd_frame k{};
+    canfd_frame k {};
     k.can_id = f.raw_id();
     k.len = f.len;
     std::memcpy(k.data, f.data.data(), f.len);
@@ -196,10 +204,10 @@ int SocketCanBus::receive(CanFrame& out)
     {
         const std::lock_guard<std::mutex> lock(rx_mutex_);
         for (;;) {
-            canfd_frame k{};
-            iovec iov{&k, sizeof k};
+            canfd_frame k {};
+            iovec iov {&k, sizeof k};
             alignas(cmsghdr) char control[CMSG_SPACE(sizeof(timeval)) + CMSG_SPACE(sizeof(uint32_t))];
-            msghdr msg{};
+            msghdr msg {};
             msg.msg_iov = &iov;
             msg.msg_iovlen = 1;
             msg.msg_control = control;
@@ -216,10 +224,10 @@ int SocketCanBus::receive(CanFrame& out)
                 ++rx_errors_;
                 continue;
             }
-            out = CanFrame{};
+            out = CanFrame {};
             for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
                 if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMP) {
-                    timeval tv{};
+                    timeval tv {};
                     std::memcpy(&tv, CMSG_DATA(c), sizeof tv);
                     out.t_ns = static_cast<int64_t>(tv.tv_sec) * 1000000000LL + static_cast<int64_t>(tv.tv_usec) * 1000;
                 } else if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL) {
@@ -233,7 +241,9 @@ int SocketCanBus::receive(CanFrame& out)
             out.error = (k.can_id & CAN_ERR_FLAG) != 0;
             out.extended = !out.error && (k.can_id & CAN_EFF_FLAG) != 0;
             out.rtr = !out.error && (k.can_id & CAN_RTR_FLAG) != 0;
-            out.id = out.error ? (k.can_id & CAN_ERR_MASK) : out.extended ? (k.can_id & CAN_EFF_MASK) : (k.can_id & CAN_SFF_MASK);
+            out.id = out.error ? (k.can_id & CAN_ERR_MASK)
+                : out.extended ? (k.can_id & CAN_EFF_MASK)
+                               : (k.can_id & CAN_SFF_MASK);
             out.len = std::min<uint8_t>(k.len, out.fd ? CANFD_MAX_DLEN : CAN_MAX_DLEN);
             if (out.fd) {
                 out.brs = (k.flags & CANFD_BRS) != 0;
@@ -263,7 +273,7 @@ int SocketCanBus::wait(int timeout_ms)
     if (sock_ < 0) {
         return -EBADF;
     }
-    pollfd p{sock_, POLLIN, 0};
+    pollfd p {sock_, POLLIN, 0};
     const int n = poll(&p, 1, timeout_ms);
     if (n < 0) {
         return -errno;

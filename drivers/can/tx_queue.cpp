@@ -4,7 +4,9 @@
 
 namespace ocellus::can {
 
-TxQueue::TxQueue(std::size_t capacity) : entries_(capacity == 0 ? 1 : capacity) {}
+TxQueue::TxQueue(std::size_t capacity) : entries_(capacity == 0 ? 1 : capacity)
+{
+}
 
 int TxQueue::push(const CanFrame& frame, const TxOptions& options)
 {
@@ -53,8 +55,8 @@ std::size_t TxQueue::find_front() const
         if (!e.used) {
             continue;
         }
-        if (best == SIZE_MAX || e.priority < entries_[best].priority
-            || (e.priority == entries_[best].priority && e.sequence < entries_[best].sequence)) {
+        if (best == SIZE_MAX || e.priority < entries_[best].priority ||
+            (e.priority == entries_[best].priority && e.sequence < entries_[best].sequence)) {
             best = i;
         }
     }

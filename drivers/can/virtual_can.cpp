@@ -1,14 +1,17 @@
 #include "can/virtual_can.h"
 
+#include <sys/eventfd.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <poll.h>
-#include <sys/eventfd.h>
 #include <unistd.h>
 
 namespace ocellus::can {
 
-VirtualCanHub::VirtualCanHub(std::string name) : name_(std::move(name)) {}
+VirtualCanHub::VirtualCanHub(std::string name) : name_(std::move(name))
+{
+}
 
 VirtualCanHub::~VirtualCanHub() = default;
 
@@ -65,9 +68,15 @@ void VirtualCanHub::inject_error(const CanFrame& error_frame)
     }
 }
 
-void VirtualCanHub::go_bus_off() { inject_error(make_bus_off_frame()); }
+void VirtualCanHub::go_bus_off()
+{
+    inject_error(make_bus_off_frame());
+}
 
-void VirtualCanHub::restart() { inject_error(make_restarted_frame()); }
+void VirtualCanHub::restart()
+{
+    inject_error(make_restarted_frame());
+}
 
 void VirtualCanHub::hold_transmissions(bool hold)
 {
@@ -87,9 +96,11 @@ uint64_t VirtualCanHub::frames_on_wire() const
     return wire_frames_;
 }
 
-VirtualCanBus::VirtualCanBus(VirtualCanHub& hub, VirtualCanOptions options)
-    : hub_(hub), options_(std::move(options)), tx_(options_.tx_queue_frames),
-      rx_ring_(std::max<std::size_t>(1, options_.rx_queue_frames))
+VirtualCanBus::VirtualCanBus(VirtualCanHub& hub, VirtualCanOptions options) :
+    hub_(hub),
+    options_(std::move(options)),
+    tx_(options_.tx_queue_frames),
+    rx_ring_(std::max<std::size_t>(1, options_.rx_queue_frames))
 {
     event_fd_ = eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
     if (event_fd_ < 0) {
@@ -218,7 +229,7 @@ int VirtualCanBus::receive(CanFrame& out)
 
 int VirtualCanBus::wait(int timeout_ms)
 {
-    pollfd p{event_fd_, POLLIN, 0};
+    pollfd p {event_fd_, POLLIN, 0};
     const int n = poll(&p, 1, timeout_ms);
     if (n < 0) {
         return -errno;

@@ -19,11 +19,14 @@ void put_u32(uint8_t* p, uint32_t v)
         p[i] = static_cast<uint8_t>(v >> (8 * i));
     }
 }
-uint16_t get_u16(const uint8_t* p) { return static_cast<uint16_t>(p[0] | p[1] << 8); }
+uint16_t get_u16(const uint8_t* p)
+{
+    return static_cast<uint16_t>(p[0] | p[1] << 8);
+}
 uint32_t get_u32(const uint8_t* p)
 {
-    return static_cast<uint32_t>(p[0]) | static_cast<uint32_t>(p[1]) << 8 | static_cast<uint32_t>(p[2]) << 16
-        | static_cast<uint32_t>(p[3]) << 24;
+    return static_cast<uint32_t>(p[0]) | static_cast<uint32_t>(p[1]) << 8 | static_cast<uint32_t>(p[2]) << 16 |
+        static_cast<uint32_t>(p[3]) << 24;
 }
 
 CanFrame sdo_frame(uint32_t cob_id, uint8_t command, uint16_t index, uint8_t sub)
@@ -193,7 +196,7 @@ bool SyncProducer::due(int64_t now_ns, CanFrame* out)
         return false;
     }
     next_ns = next_ns < 0 || now_ns - next_ns > period_ns ? now_ns + period_ns : next_ns + period_ns;
-    *out = CanFrame{};
+    *out = CanFrame {};
     out->id = kSyncCobId;
     if (counter_overflow >= 2) {
         counter = counter >= counter_overflow ? 1 : static_cast<uint8_t>(counter + 1);
@@ -233,8 +236,8 @@ CanFrame make_sdo_abort(uint32_t cob_id, uint16_t index, uint8_t sub, uint32_t c
     return f;
 }
 
-SdoClient::SdoClient(uint8_t node, std::size_t max_bytes, int64_t timeout_ns)
-    : node_(node), timeout_ns_(timeout_ns), buffer_(std::max<std::size_t>(max_bytes, kExpeditedBytes))
+SdoClient::SdoClient(uint8_t node, std::size_t max_bytes, int64_t timeout_ns) :
+    node_(node), timeout_ns_(timeout_ns), buffer_(std::max<std::size_t>(max_bytes, kExpeditedBytes))
 {
 }
 
@@ -256,7 +259,8 @@ int SdoClient::start_upload(uint16_t index, uint8_t sub, int64_t now_ns, CanFram
     return 0;
 }
 
-int SdoClient::start_download(uint16_t index, uint8_t sub, const uint8_t* data, std::size_t size, int64_t now_ns, CanFrame* out)
+int SdoClient::start_download(
+    uint16_t index, uint8_t sub, const uint8_t* data, std::size_t size, int64_t now_ns, CanFrame* out)
 {
     if (status_ == Status::Busy) {
         return -EBUSY;
@@ -280,7 +284,8 @@ int SdoClient::start_download(uint16_t index, uint8_t sub, const uint8_t* data, 
     deadline_ns_ = now_ns + timeout_ns_;
     if (size <= kExpeditedBytes) {
         const uint8_t n = static_cast<uint8_t>(kExpeditedBytes - size);
-        *out = sdo_frame(kSdoClientToServer + node_, static_cast<uint8_t>(kCcsInitiateDownload << 5 | n << 2 | 0x3), index, sub);
+        *out = sdo_frame(
+            kSdoClientToServer + node_, static_cast<uint8_t>(kCcsInitiateDownload << 5 | n << 2 | 0x3), index, sub);
         std::memcpy(&out->data[4], data, size);
         offset_ = size;
     } else {
@@ -290,7 +295,8 @@ int SdoClient::start_download(uint16_t index, uint8_t sub, const uint8_t* data, 
     return 0;
 }
 
-int SdoClient::start_download_u32(uint16_t index, uint8_t sub, uint32_t value, std::size_t size, int64_t now_ns, CanFrame* out)
+int SdoClient::start_download_u32(
+    uint16_t index, uint8_t sub, uint32_t value, std::size_t size, int64_t now_ns, CanFrame* out)
 {
     uint8_t bytes[4];
     put_u32(bytes, value);
@@ -308,7 +314,7 @@ bool SdoClient::fail(uint32_t code, CanFrame* out)
 
 void SdoClient::segment_request(CanFrame* out)
 {
-    *out = CanFrame{};
+    *out = CanFrame {};
     out->id = kSdoClientToServer + node_;
     out->len = 8;
     if (upload_) {
@@ -317,8 +323,8 @@ void SdoClient::segment_request(CanFrame* out)
     }
     const std::size_t n = std::min(kSegmentBytes, size_ - offset_);
     const bool last = offset_ + n == size_;
-    out->data[0] = static_cast<uint8_t>(kCcsDownloadSegment << 5 | (toggle_ ? 0x10 : 0)
-        | static_cast<uint8_t>(kSegmentBytes - n) << 1 | (last ? 1 : 0));
+    out->data[0] = static_cast<uint8_t>(kCcsDownloadSegment << 5 | (toggle_ ? 0x10 : 0) |
+        static_cast<uint8_t>(kSegmentBytes - n) << 1 | (last ? 1 : 0));
     std::memcpy(&out->data[1], buffer_.data() + offset_, n);
     offset_ += n;
     last_segment_sent_ = last;
@@ -441,7 +447,9 @@ void SdoClient::finish()
     }
 }
 
-SdoServer::SdoServer(uint8_t node, std::size_t max_bytes) : node_(node), buffer_(std::max<std::size_t>(max_bytes, 8)) {}
+SdoServer::SdoServer(uint8_t node, std::size_t max_bytes) : node_(node), buffer_(std::max<std::size_t>(max_bytes, 8))
+{
+}
 
 bool SdoServer::abort(uint32_t code, CanFrame* out)
 {
@@ -462,9 +470,7 @@ bool SdoServer::on_frame(const CanFrame& f, ObjectAccess& objects, CanFrame* out
     const uint8_t ccs = cmd >> 5;
     const uint32_t cob = kSdoServerToClient + node_;
     switch (ccs) {
-    case kCsAbort:
-        downloading_ = uploading_ = false;
-        return false;
+    case kCsAbort: downloading_ = uploading_ = false; return false;
     case kCcsInitiateDownload: {
         index_ = get_u16(&f.data[1]);
         sub_ = f.data[3];
@@ -500,7 +506,7 @@ bool SdoServer::on_frame(const CanFrame& f, ObjectAccess& objects, CanFrame* out
         }
         std::memcpy(buffer_.data() + offset_, &f.data[1], n);
         offset_ += n;
-        *out = CanFrame{};
+        *out = CanFrame {};
         out->id = cob;
         out->len = 8;
         out->data[0] = static_cast<uint8_t>(kScsDownloadSegment << 5 | (toggle_ ? 0x10 : 0));
@@ -527,7 +533,8 @@ bool SdoServer::on_frame(const CanFrame& f, ObjectAccess& objects, CanFrame* out
             return abort(code, out);
         }
         if (n <= kExpeditedBytes) {
-            *out = sdo_frame(cob, static_cast<uint8_t>(kScsInitiateUpload << 5 | (kExpeditedBytes - n) << 2 | 0x3), index_, sub_);
+            *out = sdo_frame(
+                cob, static_cast<uint8_t>(kScsInitiateUpload << 5 | (kExpeditedBytes - n) << 2 | 0x3), index_, sub_);
             std::memcpy(&out->data[4], buffer_.data(), n);
         } else {
             *out = sdo_frame(cob, kScsInitiateUpload << 5 | 0x1, index_, sub_);
@@ -548,11 +555,11 @@ bool SdoServer::on_frame(const CanFrame& f, ObjectAccess& objects, CanFrame* out
         }
         const std::size_t n = std::min(kSegmentBytes, size_ - offset_);
         const bool last = offset_ + n == size_;
-        *out = CanFrame{};
+        *out = CanFrame {};
         out->id = cob;
         out->len = 8;
-        out->data[0] = static_cast<uint8_t>(kScsUploadSegment << 5 | (toggle_ ? 0x10 : 0)
-            | static_cast<uint8_t>(kSegmentBytes - n) << 1 | (last ? 1 : 0));
+        out->data[0] = static_cast<uint8_t>(kScsUploadSegment << 5 | (toggle_ ? 0x10 : 0) |
+            static_cast<uint8_t>(kSegmentBytes - n) << 1 | (last ? 1 : 0));
         std::memcpy(&out->data[1], buffer_.data() + offset_, n);
         offset_ += n;
         toggle_ = !toggle_;
@@ -617,7 +624,7 @@ int pack_pdo(const PdoMapping& m, const uint32_t* values, CanFrame* out)
     if (!m.valid(nullptr)) {
         return -EINVAL;
     }
-    *out = CanFrame{};
+    *out = CanFrame {};
     out->id = m.cob_id;
     std::size_t pos = 0;
     for (std::size_t i = 0; i < m.count; ++i) {

@@ -43,7 +43,13 @@ enum class NmtCommand : uint8_t {
     ResetNode = 0x81,
     ResetCommunication = 0x82,
 };
-enum class NmtState : uint8_t { BootUp = 0x00, Stopped = 0x04, Operational = 0x05, PreOperational = 0x7F, Unknown = 0xFF };
+enum class NmtState : uint8_t {
+    BootUp = 0x00,
+    Stopped = 0x04,
+    Operational = 0x05,
+    PreOperational = 0x7F,
+    Unknown = 0xFF
+};
 const char* to_string(NmtState state);
 
 CanFrame make_nmt(NmtCommand command, uint8_t node); // node 0: every node
@@ -73,7 +79,7 @@ struct Emcy {
     uint8_t node = 0;
     uint16_t error_code = 0; // 0x0000: error reset / no error
     uint8_t error_register = 0; // object 0x1001
-    std::array<uint8_t, 5> vendor{};
+    std::array<uint8_t, 5> vendor {};
 };
 bool decode_emcy(const CanFrame& frame, Emcy* out); // false for SYNC (0x080) and non-EMCY frames
 CanFrame make_emcy(const Emcy& emcy);
@@ -127,8 +133,10 @@ public:
     // Each fills *out with the first request frame. -EBUSY during a transfer, -EMSGSIZE for data
     // longer than max_bytes, -EINVAL for an empty download.
     int start_upload(uint16_t index, uint8_t sub, int64_t now_ns, CanFrame* out);
-    int start_download(uint16_t index, uint8_t sub, const uint8_t* data, std::size_t size, int64_t now_ns, CanFrame* out);
-    int start_download_u32(uint16_t index, uint8_t sub, uint32_t value, std::size_t size, int64_t now_ns, CanFrame* out);
+    int start_download(
+        uint16_t index, uint8_t sub, const uint8_t* data, std::size_t size, int64_t now_ns, CanFrame* out);
+    int start_download_u32(
+        uint16_t index, uint8_t sub, uint32_t value, std::size_t size, int64_t now_ns, CanFrame* out);
 
     // A received frame (any; others are ignored). True with *out filled when a frame must be sent
     // (the next segment request, or an abort for a protocol error).
@@ -211,7 +219,7 @@ struct PdoEntry {
 struct PdoMapping {
     static constexpr std::size_t kMaxEntries = 8;
     uint32_t cob_id = 0; // 11-bit identifier
-    std::array<PdoEntry, kMaxEntries> entries{};
+    std::array<PdoEntry, kMaxEntries> entries {};
     uint8_t count = 0;
 
     std::size_t bytes() const;

@@ -1,8 +1,8 @@
 #include "canopen/cia402.h"
 
 #include <cerrno>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 namespace ocellus::canopen {
@@ -13,7 +13,10 @@ constexpr int64_t kRpdoRefreshNs = 50'000'000; // resend the command set-point a
 constexpr uint8_t kTransmitOnSync = 1;
 constexpr uint8_t kEventDriven = 255;
 
-uint32_t to_u32_counts(const UnitScale& s, double units) { return static_cast<uint32_t>(std::abs(s.to_counts(units))); }
+uint32_t to_u32_counts(const UnitScale& s, double units)
+{
+    return static_cast<uint32_t>(std::abs(s.to_counts(units)));
+}
 
 } // namespace
 
@@ -98,14 +101,10 @@ uint16_t next_controlword(DriveState state, bool enable, uint16_t previous, bool
     case DriveState::FaultReactionActive:
     case DriveState::Unknown: return previous;
     case DriveState::QuickStopActive: return cw::kDisableVoltage;
-    case DriveState::SwitchOnDisabled:
-        *done = !enable;
-        return enable ? cw::kShutdown : cw::kDisableVoltage;
+    case DriveState::SwitchOnDisabled: *done = !enable; return enable ? cw::kShutdown : cw::kDisableVoltage;
     case DriveState::ReadyToSwitchOn: return enable ? cw::kSwitchOn : cw::kDisableVoltage;
     case DriveState::SwitchedOn: return enable ? cw::kEnableOperation : cw::kDisableVoltage;
-    case DriveState::OperationEnabled:
-        *done = enable;
-        return enable ? cw::kEnableOperation : cw::kDisableVoltage;
+    case DriveState::OperationEnabled: *done = enable; return enable ? cw::kEnableOperation : cw::kDisableVoltage;
     }
     return previous;
 }
@@ -116,7 +115,8 @@ DriveState apply_controlword(DriveState state, uint16_t c, uint16_t previous)
     if (state == DriveState::Fault) {
         return fault_reset_edge ? DriveState::SwitchOnDisabled : state;
     }
-    if (state == DriveState::NotReadyToSwitchOn || state == DriveState::FaultReactionActive || state == DriveState::Unknown) {
+    if (state == DriveState::NotReadyToSwitchOn || state == DriveState::FaultReactionActive ||
+        state == DriveState::Unknown) {
         return state;
     }
     if (c & 0x80) {
@@ -188,7 +188,10 @@ int32_t UnitScale::to_counts(double units) const
     return static_cast<int32_t>(c);
 }
 
-double UnitScale::to_units(int32_t counts) const { return static_cast<double>(counts) / counts_per_unit; }
+double UnitScale::to_units(int32_t counts) const
+{
+    return static_cast<double>(counts) / counts_per_unit;
+}
 
 PdoMapping default_rpdo1(uint8_t node)
 {
@@ -247,7 +250,8 @@ bool DriveOptions::valid(std::string* why) const
     if (heartbeat_period_ms == 0 || static_cast<int64_t>(heartbeat_period_ms) * 1000000 >= heartbeat_timeout_ns) {
         return fail("heartbeat period must be positive and below the heartbeat timeout");
     }
-    for (const double v : {profile_velocity, profile_acceleration, quick_stop_deceleration, homing_speed, position_window}) {
+    for (const double v :
+        {profile_velocity, profile_acceleration, quick_stop_deceleration, homing_speed, position_window}) {
         if (!(std::isfinite(v) && v > 0)) {
             return fail("profile velocity, accelerations, homing speed and position window must be positive");
         }
@@ -261,8 +265,8 @@ bool DriveOptions::valid(std::string* why) const
     return true;
 }
 
-Cia402Drive::Cia402Drive(can::CanBus& bus, DriveOptions options)
-    : bus_(bus), options_(std::move(options)), sdo_(options_.node, 256, options_.sdo_timeout_ns)
+Cia402Drive::Cia402Drive(can::CanBus& bus, DriveOptions options) :
+    bus_(bus), options_(options), sdo_(options_.node, 256, options_.sdo_timeout_ns)
 {
     if (options_.rpdo1.cob_id == 0) {
         options_.rpdo1 = default_rpdo1(options_.node);
@@ -299,12 +303,12 @@ int Cia402Drive::configure(int64_t now_ns)
     config_.push_back({od::kHomingSpeeds, 2, to_u32_counts(s, options_.homing_speed / 4), 4});
     config_.push_back({od::kHomingAcceleration, 0, to_u32_counts(s, options_.profile_acceleration), 4});
     const struct {
-        bool tpdo;
-        int n;
         const PdoMapping* m;
+        int n;
+        bool tpdo;
         uint8_t type;
-    } pdos[] = {{false, 0, &options_.rpdo1, kEventDriven}, {false, 1, &options_.rpdo2, kEventDriven},
-        {true, 0, &options_.tpdo1, kTransmitOnSync}, {true, 1, &options_.tpdo2, kTransmitOnSync}};
+    } pdos[] = {{&options_.rpdo1, 0, false, kEventDriven}, {&options_.rpdo2, 1, false, kEventDriven},
+        {&options_.tpdo1, 0, true, kTransmitOnSync}, {&options_.tpdo2, 1, true, kTransmitOnSync}};
     for (const auto& p : pdos) {
         for (const SdoWrite& w : pdo_config_writes(p.tpdo, p.n, *p.m, p.type)) {
             config_.push_back(w);
@@ -327,9 +331,9 @@ void Cia402Drive::run_config(int64_t now_ns)
     case SdoClient::Status::TimedOut: {
         const SdoWrite& w = config_[config_next_];
         char where[32];
-        std::snprintf(where, sizeof where, "0x%04X:%u", w.index, w.sub);
-        last_error_ = "drive " + std::to_string(options_.node) + ": configuring " + where + ": "
-            + describe_sdo_abort(sdo_.abort_code());
+        (void)std::snprintf(where, sizeof where, "0x%04X:%u", w.index, w.sub);
+        last_error_ = "drive " + std::to_string(options_.node) + ": configuring " + where + ": " +
+            describe_sdo_abort(sdo_.abort_code());
         phase_ = Phase::Failed;
         sdo_.finish();
         return;
@@ -355,6 +359,7 @@ void Cia402Drive::run_config(int64_t now_ns)
 
 void Cia402Drive::on_frame(const can::CanFrame& f, int64_t now_ns)
 {
+    now_ns_ = now_ns;
     can::CanFrame out;
     if (sdo_.on_frame(f, now_ns, &out)) {
         bus_.send(out);
@@ -398,12 +403,13 @@ void Cia402Drive::on_frame(const can::CanFrame& f, int64_t now_ns)
             default: break;
             }
         }
-        if (pp_pending_ && (statusword_ & sw::kSetPointAck) && mode_display_ == static_cast<int8_t>(OperationMode::ProfilePosition)) {
+        if (pp_pending_ && (statusword_ & sw::kSetPointAck) &&
+            mode_display_ == static_cast<int8_t>(OperationMode::ProfilePosition)) {
             pp_pending_ = false; // acknowledged: clear bit 4 on the next tick
             rpdo_dirty_ = true;
         }
-        if (homing_pending_ && mode_display_ == static_cast<int8_t>(OperationMode::Homing)
-            && (statusword_ & (sw::kHomingAttained | sw::kHomingError))) {
+        if (homing_pending_ && mode_display_ == static_cast<int8_t>(OperationMode::Homing) &&
+            (statusword_ & (sw::kHomingAttained | sw::kHomingError))) {
             homing_pending_ = false;
             rpdo_dirty_ = true;
         }
@@ -435,6 +441,7 @@ void Cia402Drive::send_rpdos(int64_t now_ns, const can::TxOptions& tx)
 
 void Cia402Drive::tick(int64_t now_ns)
 {
+    now_ns_ = now_ns;
     can::CanFrame out;
     if (sdo_.on_tick(now_ns, &out)) {
         bus_.send(out);
@@ -449,7 +456,17 @@ void Cia402Drive::tick(int64_t now_ns)
     if (phase_ != Phase::Running) {
         return;
     }
-    uint16_t next = controlword_;
+    if (homing_method_pending_ && sdo_.status() != SdoClient::Status::Busy) {
+        homing_method_pending_ = false;
+        if (sdo_.status() != SdoClient::Status::Done) {
+            homing_pending_ = false;
+            homing_failed_ = true;
+            last_error_ = "drive " + std::to_string(options_.node) +
+                ": writing the homing method: " + describe_sdo_abort(sdo_.abort_code());
+        }
+        sdo_.finish();
+    }
+    uint16_t next;
     if (want_fault_reset_ && state_ == DriveState::Fault) {
         next = (controlword_ & cw::kFaultReset) ? cw::kDisableVoltage : cw::kFaultReset; // rising edge
     } else if (quick_stopped_) {
@@ -459,11 +476,13 @@ void Cia402Drive::tick(int64_t now_ns)
             want_fault_reset_ = false;
         }
         bool done = false;
-        next = state_ == DriveState::Fault ? cw::kDisableVoltage : next_controlword(state_, want_enabled_, controlword_ & cw::kCommandMask, &done);
+        next = state_ == DriveState::Fault
+            ? cw::kDisableVoltage
+            : next_controlword(state_, want_enabled_, controlword_ & cw::kCommandMask, &done);
         if (state_ == DriveState::OperationEnabled && want_enabled_) {
             if (mode_ == OperationMode::ProfilePosition && pp_pending_) {
                 next |= cw::kNewSetPoint | cw::kChangeImmediately;
-            } else if (mode_ == OperationMode::Homing && homing_pending_) {
+            } else if (mode_ == OperationMode::Homing && homing_pending_ && !homing_method_pending_) {
                 next |= cw::kStartHoming;
             }
         }
@@ -487,16 +506,15 @@ void Cia402Drive::disable()
 {
     want_enabled_ = false;
     quick_stopped_ = false;
-    pp_pending_ = homing_pending_ = false;
+    pp_pending_ = homing_pending_ = homing_method_pending_ = false;
 }
 
-int Cia402Drive::move_to(double position, double velocity)
+int Cia402Drive::move_to(double position)
 {
-    if (!std::isfinite(position) || !std::isfinite(velocity)) {
-        last_error_ = "drive " + std::to_string(options_.node) + ": move_to needs finite position and velocity";
+    if (!std::isfinite(position)) {
+        last_error_ = "drive " + std::to_string(options_.node) + ": move_to needs a finite position";
         return -EINVAL;
     }
-    (void)velocity; // the profile velocity is configured at configure(); a per-move one is future work
     mode_ = OperationMode::ProfilePosition;
     target_position_ = options_.scale.to_counts(position);
     pp_pending_ = true;
@@ -520,14 +538,16 @@ int Cia402Drive::set_velocity(double velocity)
 
 int Cia402Drive::home(int8_t method)
 {
-    // The method goes by SDO before the start bit; the client writes it synchronously in the config
-    // list only once, so a change of method needs configure() again. Methods 1..35 are CiA 402's.
     if (method < 1 || method > 35) {
         last_error_ = "drive " + std::to_string(options_.node) + ": homing method must be 1..35";
         return -EINVAL;
     }
     can::CanFrame out;
-    const int rc = sdo_.start_download_u32(od::kHomingMethod, 0, static_cast<uint8_t>(method), 1, 0, &out);
+    if (phase_ != Phase::Running) {
+        last_error_ = "drive " + std::to_string(options_.node) + ": not configured, homing not started";
+        return -EBUSY;
+    }
+    const int rc = sdo_.start_download_u32(od::kHomingMethod, 0, static_cast<uint8_t>(method), 1, now_ns_, &out);
     if (rc != 0) {
         last_error_ = "drive " + std::to_string(options_.node) + ": SDO busy, homing not started";
         return rc;
@@ -535,6 +555,8 @@ int Cia402Drive::home(int8_t method)
     bus_.send(out);
     mode_ = OperationMode::Homing;
     homing_pending_ = true;
+    homing_method_pending_ = true;
+    homing_failed_ = false;
     pp_pending_ = false;
     rpdo_dirty_ = true;
     return 0;
@@ -549,7 +571,7 @@ void Cia402Drive::fault_reset()
 int Cia402Drive::quick_stop()
 {
     quick_stopped_ = true;
-    pp_pending_ = homing_pending_ = false;
+    pp_pending_ = homing_pending_ = homing_method_pending_ = false;
     controlword_ = cw::kQuickStop;
     ++counters_.quick_stops;
     can::TxOptions urgent;
@@ -573,13 +595,19 @@ int Cia402Drive::quick_stop()
     return bus_.send(f, urgent);
 }
 
-double Cia402Drive::position() const { return options_.scale.to_units(position_counts_); }
-double Cia402Drive::velocity() const { return options_.scale.to_units(velocity_counts_); }
+double Cia402Drive::position() const
+{
+    return options_.scale.to_units(position_counts_);
+}
+double Cia402Drive::velocity() const
+{
+    return options_.scale.to_units(velocity_counts_);
+}
 
 bool Cia402Drive::homing_attained() const
 {
-    return mode_display_ == static_cast<int8_t>(OperationMode::Homing) && (statusword_ & sw::kHomingAttained)
-        && (statusword_ & sw::kTargetReached) && !homing_pending_;
+    return mode_display_ == static_cast<int8_t>(OperationMode::Homing) && (statusword_ & sw::kHomingAttained) &&
+        (statusword_ & sw::kTargetReached) && !homing_pending_;
 }
 
 const DriveCounters& Cia402Drive::counters() const

@@ -171,9 +171,13 @@ public:
     // Commands.
     void enable(); // towards Operation Enabled
     void disable(); // towards Switch On Disabled
-    int move_to(double position, double velocity = 0); // profile position, absolute; velocity 0: profile_velocity
+    int move_to(double position); // profile position, absolute, at the configured profile velocity
     int set_velocity(double velocity); // profile velocity mode
-    int home(int8_t method); // homing mode; the drive's home is then position 0
+    // Homing mode: writes the method (0x6098) by SDO, then sets the start bit once the write is
+    // confirmed; the drive's home switch is then position 0x607C (0 by default). -EBUSY while an SDO
+    // transfer runs, -EINVAL for a method outside 1..35.
+    int home(int8_t method);
+    bool homing_failed() const { return homing_failed_; }
     void fault_reset();
     // Quick stop now: sends RPDO1 with the quick-stop controlword at top priority, without waiting
     // for tick(). 0 or the bus's -errno.
@@ -220,6 +224,9 @@ private:
     int32_t target_velocity_ = 0;
     bool pp_pending_ = false; // a new set-point waits for its acknowledge
     bool homing_pending_ = false;
+    bool homing_method_pending_ = false; // waiting for the 0x6098 write
+    bool homing_failed_ = false;
+    int64_t now_ns_ = 0; // time of the last tick or frame
     bool rpdo_dirty_ = true;
     int64_t last_rpdo_ns_ = -1;
 

@@ -17,12 +17,15 @@ constexpr uint16_t kEmcyOverCurrent = 0x2310;
 constexpr uint16_t kEmcyFollowingError = 0x8611;
 constexpr double kSnapCounts = 0.5;
 
-double clamp_abs(double v, double limit) { return std::max(-limit, std::min(limit, v)); }
+double clamp_abs(double v, double limit)
+{
+    return std::max(-limit, std::min(limit, v));
+}
 
 } // namespace
 
-SimulatedDrive::SimulatedDrive(can::CanBus& bus, SimDriveOptions options)
-    : bus_(bus), options_(std::move(options)), sdo_(options_.node, 256), scratch_(0)
+SimulatedDrive::SimulatedDrive(can::CanBus& bus, SimDriveOptions options) :
+    bus_(bus), options_(std::move(options)), sdo_(options_.node, 256), scratch_(0)
 {
     const uint8_t n = options_.node;
     objects_ = {
@@ -102,7 +105,9 @@ uint32_t SimulatedDrive::read(uint16_t index, uint8_t sub, uint8_t* data, std::s
         if (n > capacity) {
             return sdo_abort::kOutOfMemory;
         }
-        std::memcpy(data, index == od::kDeviceName ? reinterpret_cast<const uint8_t*>(options_.device_name.data()) : scratch_.data(), n);
+        std::memcpy(data,
+            index == od::kDeviceName ? reinterpret_cast<const uint8_t*>(options_.device_name.data()) : scratch_.data(),
+            n);
         *size = n;
         return n == 0 ? sdo_abort::kGeneral : 0;
     }
@@ -170,8 +175,8 @@ uint32_t SimulatedDrive::write(uint16_t index, uint8_t sub, const uint8_t* data,
                 return sdo_abort::kMappingTooLong;
             }
             unsigned bits = 0;
-            for (uint8_t i = 1; i <= v; ++i) {
-                const PdoEntry e = PdoEntry::from_word(get(index, i));
+            for (uint32_t i = 1; i <= v; ++i) {
+                const PdoEntry e = PdoEntry::from_word(get(index, static_cast<uint8_t>(i)));
                 const Object* target = find(e.index, e.sub);
                 if (!target || target->size * 8 != e.bits) {
                     return sdo_abort::kNotMappable;
@@ -187,6 +192,12 @@ uint32_t SimulatedDrive::write(uint16_t index, uint8_t sub, const uint8_t* data,
         const int8_t m = static_cast<int8_t>(v);
         if (m != 0 && m != 1 && m != 3 && m != 6) {
             return sdo_abort::kValueRange;
+        }
+    }
+    if (index == od::kHomingMethod) {
+        const int8_t m = static_cast<int8_t>(v);
+        if (m < 17 || m > 30) {
+            return sdo_abort::kValueRange; // only the methods without an index pulse are simulated
         }
     }
     o->value = v;
@@ -217,7 +228,8 @@ PdoMapping SimulatedDrive::mapping(bool tpdo, int pdo)
 uint16_t SimulatedDrive::statusword() const
 {
     uint16_t s = state_bits(state_) | sw::kRemote;
-    if (state_ != DriveState::SwitchOnDisabled && state_ != DriveState::NotReadyToSwitchOn && state_ != DriveState::Fault) {
+    if (state_ != DriveState::SwitchOnDisabled && state_ != DriveState::NotReadyToSwitchOn &&
+        state_ != DriveState::Fault) {
         s |= sw::kVoltageEnabled;
     }
     if (target_reached_) {
@@ -285,10 +297,19 @@ void SimulatedDrive::inject_fault(SimFault f)
     }
 }
 
-void SimulatedDrive::jam(bool jammed) { jammed_ = jammed; }
-void SimulatedDrive::silence(bool silent) { silent_ = silent; }
+void SimulatedDrive::jam(bool jammed)
+{
+    jammed_ = jammed;
+}
+void SimulatedDrive::silence(bool silent)
+{
+    silent_ = silent;
+}
 
-int32_t SimulatedDrive::position_counts() const { return static_cast<int32_t>(std::lround(actual_ + offset_)); }
+int32_t SimulatedDrive::position_counts() const
+{
+    return static_cast<int32_t>(std::lround(actual_ + offset_));
+}
 
 void SimulatedDrive::on_controlword(uint16_t c)
 {
@@ -367,7 +388,8 @@ void SimulatedDrive::motion(double dt)
                 target_reached_ = true;
             }
         } else if (m == OperationMode::ProfileVelocity) {
-            v_want = clamp_abs(static_cast<double>(static_cast<int32_t>(get(od::kTargetVelocity))), options_.max_velocity_counts_s);
+            v_want = clamp_abs(
+                static_cast<double>(static_cast<int32_t>(get(od::kTargetVelocity))), options_.max_velocity_counts_s);
         } else if (m == OperationMode::Homing && homing_) {
             const double speed = std::min<double>(get(od::kHomingSpeeds, 1), options_.max_velocity_counts_s);
             v_want = std::copysign(speed, options_.home_switch_counts - demand_);
@@ -382,7 +404,8 @@ void SimulatedDrive::motion(double dt)
     }
     const double before = demand_;
     demand_ += velocity_ * dt;
-    if (static_cast<OperationMode>(mode_display_) == OperationMode::Homing && homing_ && state_ == DriveState::OperationEnabled) {
+    if (static_cast<OperationMode>(mode_display_) == OperationMode::Homing && homing_ &&
+        state_ == DriveState::OperationEnabled) {
         const double sw_pos = options_.home_switch_counts;
         if ((before - sw_pos) * (demand_ - sw_pos) <= 0) { // crossed the switch
             demand_ = sw_pos;

@@ -6,7 +6,8 @@
 // state machine with profile position, profile velocity and homing. Motion obeys velocity and
 // acceleration limits (a trapezoidal profile in counts). Faults on demand: an over-current, a
 // following error, or a jammed axis whose demand runs away from the actual position until the
-// following-error window (0x6065) trips. Not thread-safe: one thread calls step().
+// following-error window (0x6065) trips. Homing methods 17..30 (switch, no index pulse) all search
+// the one simulated switch. Not thread-safe: one thread calls step().
 
 #include "can/can_bus.h"
 #include "canopen/cia301.h"

@@ -1,14 +1,18 @@
 #include "canopen/supervisor.h"
 
+#include <sys/eventfd.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <poll.h>
-#include <sys/eventfd.h>
 #include <unistd.h>
 
 namespace ocellus::canopen {
 
-SimulatedEstop::SimulatedEstop() { fd_ = eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK); }
+SimulatedEstop::SimulatedEstop()
+{
+    fd_ = eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
+}
 
 SimulatedEstop::~SimulatedEstop()
 {
@@ -26,8 +30,14 @@ void SimulatedEstop::push(bool pressed, int64_t t_ns)
     [[maybe_unused]] const ssize_t n = write(fd_, &one, sizeof one);
 }
 
-void SimulatedEstop::press(int64_t t_ns) { push(true, t_ns); }
-void SimulatedEstop::release(int64_t t_ns) { push(false, t_ns); }
+void SimulatedEstop::press(int64_t t_ns)
+{
+    push(true, t_ns);
+}
+void SimulatedEstop::release(int64_t t_ns)
+{
+    push(false, t_ns);
+}
 
 int SimulatedEstop::read(EstopEvent& out)
 {
@@ -61,8 +71,8 @@ const char* to_string(StopReason r)
     return "?";
 }
 
-SafetySupervisor::SafetySupervisor(std::vector<Cia402Drive*> drives, EstopInput* estop, SupervisorOptions options)
-    : drives_(std::move(drives)), estop_(estop), options_(options)
+SafetySupervisor::SafetySupervisor(std::vector<Cia402Drive*> drives, EstopInput* estop, SupervisorOptions options) :
+    drives_(std::move(drives)), estop_(estop), options_(options)
 {
 }
 
@@ -144,7 +154,10 @@ CanopenMaster::CanopenMaster(can::CanBus& bus, MasterOptions options) : bus_(bus
     sync_.counter_overflow = options.sync_counter_overflow;
 }
 
-void CanopenMaster::add(Cia402Drive& drive) { drives_.push_back(&drive); }
+void CanopenMaster::add(Cia402Drive& drive)
+{
+    drives_.push_back(&drive);
+}
 
 void CanopenMaster::set_supervisor(SafetySupervisor* supervisor, EstopInput* estop)
 {
@@ -158,7 +171,8 @@ int CanopenMaster::spin_once(int timeout_ms)
     int wait_ms = timeout_ms;
     if (sync_.period_ns > 0 && sync_.next_ns >= 0) {
         const int64_t to_sync_ms = (sync_.next_ns - can::monotonic_ns() + 999999) / 1000000;
-        wait_ms = static_cast<int>(std::max<int64_t>(0, std::min<int64_t>(wait_ms < 0 ? INT32_MAX : wait_ms, to_sync_ms)));
+        wait_ms =
+            static_cast<int>(std::max<int64_t>(0, std::min<int64_t>(wait_ms < 0 ? INT32_MAX : wait_ms, to_sync_ms)));
     }
     const int n = poll(fds, estop_ ? 2 : 1, wait_ms);
     if (n < 0 && errno != EINTR) {

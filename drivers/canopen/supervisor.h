@@ -99,7 +99,7 @@ private:
     std::vector<Cia402Drive*> drives_;
     EstopInput* estop_;
     const SupervisorOptions options_;
-    std::atomic<int64_t> last_command_ns_{-1};
+    std::atomic<int64_t> last_command_ns_ {-1};
     StopReason reason_ = StopReason::None;
     int64_t last_edge_ns_ = 0;
     SupervisorCounters counters_;

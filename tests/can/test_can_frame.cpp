@@ -14,10 +14,10 @@ using namespace ocellus::can;
 TEST_CASE("check_frame")
 {
     struct Case {
-        const char* name;
+        const char* name = "";
         CanFrame frame;
-        int rc;
-        const char* why;
+        int rc = 0;
+        const char* why = "";
     };
     CanFrame big_std = make_frame(0x800, {});
     CanFrame ext_ok = make_frame(0x1FFFFFFF, {1});
@@ -60,7 +60,8 @@ TEST_CASE("check_frame")
 
 TEST_CASE("fd_round_len")
 {
-    const std::pair<std::size_t, uint8_t> cases[] = {{0, 0}, {8, 8}, {9, 12}, {12, 12}, {13, 16}, {33, 48}, {49, 64}, {100, 64}};
+    const std::pair<std::size_t, uint8_t> cases[] = {
+        {0, 0}, {8, 8}, {9, 12}, {12, 12}, {13, 16}, {33, 48}, {49, 64}, {100, 64}};
     for (const auto& [in, out] : cases) {
         CHECK(fd_round_len(in) == out);
     }
@@ -68,7 +69,7 @@ TEST_CASE("fd_round_len")
 
 TEST_CASE("parse_filter and matching")
 {
-    struct Case {
+    struct Case { // NOLINT(clang-analyzer-optin.performance.Padding): table order reads better
         const char* text;
         bool ok;
         uint32_t id;
@@ -143,9 +144,9 @@ TEST_CASE("error frames drive the bus state and counters")
 {
     struct Step {
         CanFrame frame;
-        BusState state;
-        bool bus_off;
-        bool restarted;
+        BusState state = BusState::Active;
+        bool bus_off = false;
+        bool restarted = false;
     };
     const Step steps[] = {
         {make_ack_error_frame(), BusState::Active, false, false},

@@ -15,6 +15,9 @@
 #include "canopen/sim_drive.h"
 #include "canopen/supervisor.h"
 
+#include <sys/socket.h>
+#include <system_error>
+
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -24,7 +27,6 @@
 #include <functional>
 #include <net/if.h>
 #include <string>
-#include <sys/socket.h>
 #include <thread>
 #include <unistd.h>
 #include <vector>
@@ -32,6 +34,12 @@
 using namespace ocellus;
 
 namespace {
+
+int shell(const std::string& command)
+{
+    // NOLINTNEXTLINE(concurrency-mt-unsafe): the test runs no other threads
+    return std::system(command.c_str());
+}
 
 int failures = 0;
 
@@ -45,16 +53,23 @@ void check(bool ok, const std::string& what)
 
 const char* kIf = "vcan0";
 
-bool have(const char* tool) { return std::system((std::string("command -v ") + tool + " >/dev/null 2>&1").c_str()) == 0; }
+bool have(const char* tool)
+{
+    return shell((std::string("command -v ") + tool + " >/dev/null 2>&1")) == 0;
+}
 
-void sleep_ms(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); }
+void sleep_ms(int ms)
+{
+    std::this_thread::sleep_for(std::chrono::milliseconds(ms));
+}
 
 // Starts candump in the background writing a -L log to a file; returns the file name.
 std::string start_candump(const std::string& name, int frames)
 {
-    const std::string path = "/tmp/ocellus-vcan-" + name + ".log";
-    const std::string cmd = "timeout 5 candump -L -n " + std::to_string(frames) + " " + kIf + " > " + path + " 2>/dev/null &";
-    std::system(cmd.c_str());
+    std::string path = "/tmp/ocellus-vcan-" + name + ".log";
+    const std::string cmd =
+        "timeout 5 candump -L -n " + std::to_string(frames) + " " + kIf + " > " + path + " 2>/dev/null &";
+    check(shell(cmd) == 0, "start candump");
     sleep_ms(300); // let candump bind
     return path;
 }
@@ -68,7 +83,7 @@ std::string slurp(const std::string& path)
         while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) {
             s.append(buf, n);
         }
-        std::fclose(f);
+        (void)std::fclose(f);
     }
     return s;
 }
@@ -129,7 +144,7 @@ void test_cansend_received()
     can::SocketCanBus bus(o);
     check(bus.open() == 0, "open vcan0");
     const int64_t before = can::realtime_ns();
-    std::system("cansend vcan0 321#CAFE && cansend vcan0 12345678#0102");
+    check(shell("cansend vcan0 321#CAFE && cansend vcan0 12345678#0102") == 0, "cansend");
     can::CanFrame f;
     check(receive_within(bus, f, 1000) && f == can::make_frame(0x321, {0xCA, 0xFE}), "cansend 321#CAFE received");
     check(f.t_ns >= before && f.t_ns < before + 2'000'000'000, "SO_TIMESTAMP receive time is plausible");
@@ -148,7 +163,9 @@ void test_filters()
     o.filters = {filter};
     can::SocketCanBus bus(o);
     check(bus.open() == 0, "open vcan0 with a filter");
-    std::system("cansend vcan0 201#01 && cansend vcan0 185#02 && cansend vcan0 00000185#03 && cansend vcan0 1FF#04");
+    check(
+        shell("cansend vcan0 201#01 && cansend vcan0 185#02 && cansend vcan0 00000185#03 && cansend vcan0 1FF#04") == 0,
+        "cansend");
     std::vector<can::CanFrame> got;
     can::CanFrame f;
     while (receive_within(bus, f, 300)) {
@@ -196,7 +213,7 @@ void test_replay()
     w.close();
     can::SocketCanBus rx(o);
     check(rx.open() == 0, "open vcan0 to receive canplayer");
-    check(std::system(("canplayer -I " + log_path).c_str()) == 0, "canplayer accepts the log Ocellus wrote");
+    check(shell(("canplayer -I " + log_path)) == 0, "canplayer accepts the log Ocellus wrote");
     can::CanFrame f;
     check(receive_within(rx, f, 1000) && f == a, "canplayer frame 1 received");
     check(receive_within(rx, f, 1000) && f == b, "canplayer frame 2 received");
@@ -210,7 +227,7 @@ void test_drive_over_vcan()
     can::SocketCanBus master_bus(o), drive_bus(o);
     check(master_bus.open() == 0 && drive_bus.open() == 0, "open two sockets for master and drive");
     SimulatedDrive sim(drive_bus);
-    Cia402Drive drive(master_bus, DriveOptions{});
+    Cia402Drive drive(master_bus, DriveOptions {});
     CanopenMaster master(master_bus);
     master.add(drive);
     auto run_until = [&](const std::function<bool()>& done, int max_ms) {
@@ -237,8 +254,8 @@ void test_drive_over_vcan()
     check(run_until([&] { return !drive.moving_to_target() && drive.target_reached(); }, 10000),
         "profile-position move completed");
     const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    check(std::abs(drive.position() - 0.5) < 0.01, "position " + std::to_string(drive.position()) + " rad after "
-        + std::to_string(took) + " s");
+    check(std::abs(drive.position() - 0.5) < 0.01,
+        "position " + std::to_string(drive.position()) + " rad after " + std::to_string(took) + " s");
     check(drive.counters().tpdo > 0 && sim.counters().rpdo > 0, "PDOs both ways");
     std::printf("counters: %s\n", can::format_counters(master_bus.counters()).c_str());
 }
@@ -253,7 +270,8 @@ int main()
     }
     const int s = socket(PF_CAN, SOCK_RAW, 1);
     if (s < 0) {
-        std::printf("skipped: no PF_CAN raw sockets (%s)\n", std::strerror(errno));
+        std::printf(
+            "skipped: no PF_CAN raw sockets (%s)\n", std::error_code(errno, std::generic_category()).message().c_str());
         return 77;
     }
     close(s);

@@ -14,9 +14,19 @@
 
 using namespace ocellus::can;
 
+namespace {
+
+int shell(const std::string& command)
+{
+    // NOLINTNEXTLINE(concurrency-mt-unsafe): the test runs no other threads
+    return std::system(command.c_str());
+}
+
+} // namespace
+
 TEST_CASE("parse_log_line")
 {
-    struct Case {
+    struct Case { // NOLINT(clang-analyzer-optin.performance.Padding): table order reads better
         const char* name;
         const char* line;
         LogLineKind kind;
@@ -27,32 +37,56 @@ TEST_CASE("parse_log_line")
         const char* why;
     };
     const Case cases[] = {
-        {"classic", "(1700000000.123456) can0 123#DEADBEEF", LogLineKind::Record, 1700000000123456000, 0x123, false, false, false, false, false, false, 4, ""},
-        {"empty data", "(1700000000.000001) can0 7FF#", LogLineKind::Record, 1700000000000001000, 0x7FF, false, false, false, false, false, false, 0, ""},
-        {"extended", "(1.5) vcan0 1FFFFFFF#0011223344556677", LogLineKind::Record, 1500000000, 0x1FFFFFFF, true, false, false, false, false, false, 8, ""},
-        {"dots", "(2.000000) can1 123#DE.AD.BE.EF", LogLineKind::Record, 2000000000, 0x123, false, false, false, false, false, false, 4, ""},
-        {"remote", "(3.000000) can0 123#R", LogLineKind::Record, 3000000000, 0x123, false, true, false, false, false, false, 0, ""},
-        {"remote with length", "(3.000000) can0 123#R4", LogLineKind::Record, 3000000000, 0x123, false, true, false, false, false, false, 4, ""},
-        {"FD with BRS", "(4.000000) can0 123##1001122334455667788990011", LogLineKind::Record, 4000000000, 0x123, false, false, false, true, true, false, 12, ""},
-        {"FD with ESI", "(4.000000) can0 12345678##2AA", LogLineKind::Record, 4000000000, 0x12345678, true, false, false, true, false, true, 1, ""},
-        {"error frame", "(5.000000) can0 20000040#0000000000000000", LogLineKind::Record, 5000000000, 0x40, false, false, true, false, false, false, 8, ""},
-        {"CRLF and rx/tx mark", "(5.000000) can0 123#01 R\r", LogLineKind::Record, 5000000000, 0x123, false, false, false, false, false, false, 1, ""},
-        {"len8 dlc", "(5.000000) can0 123#0102030405060708_C", LogLineKind::Record, 5000000000, 0x123, false, false, false, false, false, false, 8, ""},
+        {"classic", "(1700000000.123456) can0 123#DEADBEEF", LogLineKind::Record, 1700000000123456000, 0x123, false,
+            false, false, false, false, false, 4, ""},
+        {"empty data", "(1700000000.000001) can0 7FF#", LogLineKind::Record, 1700000000000001000, 0x7FF, false, false,
+            false, false, false, false, 0, ""},
+        {"extended", "(1.5) vcan0 1FFFFFFF#0011223344556677", LogLineKind::Record, 1500000000, 0x1FFFFFFF, true, false,
+            false, false, false, false, 8, ""},
+        {"dots", "(2.000000) can1 123#DE.AD.BE.EF", LogLineKind::Record, 2000000000, 0x123, false, false, false, false,
+            false, false, 4, ""},
+        {"remote", "(3.000000) can0 123#R", LogLineKind::Record, 3000000000, 0x123, false, true, false, false, false,
+            false, 0, ""},
+        {"remote with length", "(3.000000) can0 123#R4", LogLineKind::Record, 3000000000, 0x123, false, true, false,
+            false, false, false, 4, ""},
+        {"FD with BRS", "(4.000000) can0 123##1001122334455667788990011", LogLineKind::Record, 4000000000, 0x123, false,
+            false, false, true, true, false, 12, ""},
+        {"FD with ESI", "(4.000000) can0 12345678##2AA", LogLineKind::Record, 4000000000, 0x12345678, true, false,
+            false, true, false, true, 1, ""},
+        {"error frame", "(5.000000) can0 20000040#0000000000000000", LogLineKind::Record, 5000000000, 0x40, false,
+            false, true, false, false, false, 8, ""},
+        {"CRLF and rx/tx mark", "(5.000000) can0 123#01 R\r", LogLineKind::Record, 5000000000, 0x123, false, false,
+            false, false, false, false, 1, ""},
+        {"len8 dlc", "(5.000000) can0 123#0102030405060708_C", LogLineKind::Record, 5000000000, 0x123, false, false,
+            false, false, false, false, 8, ""},
         {"blank", "   ", LogLineKind::Blank, 0, 0, false, false, false, false, false, false, 0, ""},
-        {"comment", "# recorded on the bench", LogLineKind::Blank, 0, 0, false, false, false, false, false, false, 0, ""},
-        {"no parenthesis", "1700000000.1 can0 123#00", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "expected '('"},
-        {"bad time", "(17x.1) can0 123#00", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "bad timestamp"},
-        {"time out of range", "(17000010000.000000) can0 123#00", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "bad timestamp"},
-        {"no frame", "(1.0) can0", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "expected '<interface>"},
+        {"comment", "# recorded on the bench", LogLineKind::Blank, 0, 0, false, false, false, false, false, false, 0,
+            ""},
+        {"no parenthesis", "1700000000.1 can0 123#00", LogLineKind::Bad, 0, 0, false, false, false, false, false, false,
+            0, "expected '('"},
+        {"bad time", "(17x.1) can0 123#00", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0,
+            "bad timestamp"},
+        {"time out of range", "(17000010000.000000) can0 123#00", LogLineKind::Bad, 0, 0, false, false, false, false,
+            false, false, 0, "bad timestamp"},
+        {"no frame", "(1.0) can0", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0,
+            "expected '<interface>"},
         {"no hash", "(1.0) can0 12300", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "no '#'"},
-        {"4-digit id", "(1.0) can0 1234#00", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "not 3 or 8"},
-        {"std id too big", "(1.0) can0 800#00", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "above 0x7FF"},
-        {"odd digits", "(1.0) can0 123#ABC", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "odd number"},
-        {"not hex", "(1.0) can0 123#ZZ", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "non-hexadecimal data"},
-        {"9 classic bytes", "(1.0) can0 123#001122334455667788", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "more than 8"},
-        {"FD bad length", "(1.0) can0 123##0001122334455667788", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "not a valid FD length"},
-        {"FD without flags", "(1.0) can0 123##", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "flags digit"},
-        {"remote junk", "(1.0) can0 123#RX", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0, "expects R"},
+        {"4-digit id", "(1.0) can0 1234#00", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0,
+            "not 3 or 8"},
+        {"std id too big", "(1.0) can0 800#00", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0,
+            "above 0x7FF"},
+        {"odd digits", "(1.0) can0 123#ABC", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0,
+            "odd number"},
+        {"not hex", "(1.0) can0 123#ZZ", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0,
+            "non-hexadecimal data"},
+        {"9 classic bytes", "(1.0) can0 123#001122334455667788", LogLineKind::Bad, 0, 0, false, false, false, false,
+            false, false, 0, "more than 8"},
+        {"FD bad length", "(1.0) can0 123##0001122334455667788", LogLineKind::Bad, 0, 0, false, false, false, false,
+            false, false, 0, "not a valid FD length"},
+        {"FD without flags", "(1.0) can0 123##", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0,
+            "flags digit"},
+        {"remote junk", "(1.0) can0 123#RX", LogLineKind::Bad, 0, 0, false, false, false, false, false, false, 0,
+            "expects R"},
     };
     for (const Case& c : cases) {
         SUBCASE(c.name)
@@ -114,7 +148,8 @@ TEST_CASE("format then parse gives the same frame")
 
 TEST_CASE("parse_log keeps good lines and names bad ones")
 {
-    const CanLog log = parse_log("(1.000000) can0 100#01\n\ngarbage\n(1.001000) can0 101#02\r\n(1.002000) can0 12#03\n");
+    const CanLog log =
+        parse_log("(1.000000) can0 100#01\n\ngarbage\n(1.001000) can0 101#02\r\n(1.002000) can0 12#03\n");
     REQUIRE(log.records.size() == 2);
     CHECK(log.records[1].line == 4);
     REQUIRE(log.problems.size() == 2);
@@ -171,7 +206,7 @@ TEST_CASE("replay sends a log onto a bus, fast and with original timing")
 
 TEST_CASE("a log Ocellus writes is accepted by can-utils (log2asc)")
 {
-    if (std::system("command -v log2asc >/dev/null 2>&1") != 0) {
+    if (shell("command -v log2asc >/dev/null 2>&1") != 0) {
         MESSAGE("log2asc (can-utils) not installed: skipped");
         return;
     }
@@ -209,7 +244,7 @@ TEST_CASE("a log Ocellus writes is accepted by can-utils (log2asc)")
     REQUIRE(w.close() == 0);
 
     const std::string cmd = "log2asc -I '" + log_path + "' -O '" + asc_path + "' can0";
-    REQUIRE(std::system(cmd.c_str()) == 0);
+    REQUIRE(shell(cmd) == 0);
     std::ifstream in(asc_path);
     std::stringstream ss;
     ss << in.rdbuf();
@@ -234,7 +269,7 @@ TEST_CASE("a log Ocellus writes is accepted by can-utils (log2asc)")
     CHECK(log.records[3].frame == d);
     CHECK(log.records[1].t_ns == b.t_ns);
 
-    std::remove(log_path.c_str());
-    std::remove(asc_path.c_str());
+    (void)std::remove(log_path.c_str());
+    (void)std::remove(asc_path.c_str());
     rmdir(dir.c_str());
 }

@@ -181,8 +181,8 @@ TEST_CASE("endpoints on threads")
     big.tx_queue_frames = 16;
     constexpr int kFramesPerSender = 500;
     VirtualCanBus rx(hub, big);
-    std::atomic<int> received{0};
-    std::atomic<int> send_failures{0};
+    std::atomic<int> received {0};
+    std::atomic<int> send_failures {0};
     std::thread reader([&] {
         CanFrame f;
         while (received.load() < 2 * kFramesPerSender) {

@@ -8,6 +8,7 @@
 #include "canopen/supervisor.h"
 
 #include <functional>
+#include <utility>
 #include <vector>
 
 namespace rig {
@@ -30,10 +31,10 @@ inline SupervisorOptions no_watchdog()
 }
 
 struct Rig {
-    can::VirtualCanHub hub{"vcan0"};
-    can::VirtualCanBus master_bus{hub};
-    can::VirtualCanBus drive_bus{hub};
-    can::VirtualCanBus monitor{hub, big_queue()};
+    can::VirtualCanHub hub {"vcan0"};
+    can::VirtualCanBus master_bus {hub};
+    can::VirtualCanBus drive_bus {hub};
+    can::VirtualCanBus monitor {hub, big_queue()};
     SimulatedDrive sim;
     Cia402Drive drive;
     SimulatedEstop estop;
@@ -42,8 +43,11 @@ struct Rig {
     int64_t t_ns = 1'000'000'000;
     static constexpr int64_t kStepNs = 1'000'000;
 
-    explicit Rig(DriveOptions options = {}, SimDriveOptions sim_options = {}, SupervisorOptions sup = no_watchdog())
-        : sim(drive_bus, sim_options), drive(master_bus, options), supervisor({&drive}, &estop, sup), master(master_bus)
+    explicit Rig(DriveOptions options = {}, SimDriveOptions sim_options = {}, SupervisorOptions sup = no_watchdog()) :
+        sim(drive_bus, std::move(sim_options)),
+        drive(master_bus, options),
+        supervisor({&drive}, &estop, sup),
+        master(master_bus)
     {
         master.add(drive);
         master.set_supervisor(&supervisor, &estop);

@@ -14,7 +14,8 @@ using namespace rig;
 namespace {
 
 // Runs one SDO transfer from a separate client endpoint while the rig steps.
-SdoClient::Status transfer(Rig& r, can::VirtualCanBus& tool, SdoClient& client, const can::CanFrame& first, int max_ms = 500)
+SdoClient::Status transfer(
+    Rig& r, can::VirtualCanBus& tool, SdoClient& client, const can::CanFrame& first, int max_ms = 500)
 {
     tool.send(first);
     for (int i = 0; i < max_ms && client.status() == SdoClient::Status::Busy; ++i) {
@@ -32,7 +33,10 @@ SdoClient::Status transfer(Rig& r, can::VirtualCanBus& tool, SdoClient& client, 
     return client.status();
 }
 
-uint16_t controlword_of(const can::CanFrame& rpdo1) { return static_cast<uint16_t>(rpdo1.data[0] | rpdo1.data[1] << 8); }
+uint16_t controlword_of(const can::CanFrame& rpdo1)
+{
+    return static_cast<uint16_t>(rpdo1.data[0] | rpdo1.data[1] << 8);
+}
 
 } // namespace
 
@@ -88,11 +92,13 @@ TEST_CASE("SDO through the bus: expedited, segmented, aborts, timeout")
 
     REQUIRE(client.start_upload(od::kDeviceName, 0, r.t_ns, &req) == 0);
     REQUIRE(transfer(r, tool, client, req) == SdoClient::Status::Done);
-    CHECK(std::string(reinterpret_cast<const char*>(client.data()), client.size()) == "Ocellus simulated CiA 402 drive");
+    CHECK(
+        std::string(reinterpret_cast<const char*>(client.data()), client.size()) == "Ocellus simulated CiA 402 drive");
     client.finish();
 
     const std::string blob = "calibration table v3, 40 bytes long....";
-    REQUIRE(client.start_download(0x2000, 0, reinterpret_cast<const uint8_t*>(blob.data()), blob.size(), r.t_ns, &req) == 0);
+    REQUIRE(client.start_download(
+                0x2000, 0, reinterpret_cast<const uint8_t*>(blob.data()), blob.size(), r.t_ns, &req) == 0);
     REQUIRE(transfer(r, tool, client, req) == SdoClient::Status::Done);
     client.finish();
     REQUIRE(client.start_upload(0x2000, 0, r.t_ns, &req) == 0);
@@ -161,7 +167,7 @@ TEST_CASE("CiA 402 enable sequence through every state")
     Rig r;
     REQUIRE(r.configure());
     r.run(20);
-    std::vector<DriveState> seen{r.drive.state()};
+    std::vector<DriveState> seen {r.drive.state()};
     r.drive.enable();
     REQUIRE(r.run_until(
         [&] {
@@ -250,6 +256,11 @@ TEST_CASE("homing finds the switch and makes it position 0")
     CHECK(r.sim.position_counts() == 0);
     CHECK(r.drive.position() == doctest::Approx(0.0));
     CHECK(r.drive.home(0) == -EINVAL);
+    // A method the drive does not offer: the SDO write is refused and homing never starts.
+    REQUIRE(r.drive.home(1) == 0);
+    REQUIRE(r.run_until([&] { return r.drive.homing_failed(); }, 200));
+    CHECK(r.drive.last_error().find("invalid value") != std::string::npos);
+    CHECK(r.sim.position_counts() == 0);
     // Position moves now count from home.
     REQUIRE(r.drive.move_to(0.25) == 0);
     REQUIRE(r.run_until([&] { return !r.drive.moving_to_target() && r.drive.target_reached(); }, 5000));

@@ -17,7 +17,7 @@ namespace {
 // A tiny object dictionary: u32 objects plus one domain.
 class Objects final : public ObjectAccess {
 public:
-    std::map<uint32_t, uint32_t> values{{0x10000000, 0x00020192}};
+    std::map<uint32_t, uint32_t> values {{0x10000000, 0x00020192}};
     std::vector<uint8_t> domain;
     uint32_t read(uint16_t index, uint8_t sub, uint8_t* data, std::size_t capacity, std::size_t* size) override
     {
@@ -89,9 +89,9 @@ TEST_CASE("NMT and heartbeat frames")
 
     struct Case {
         can::CanFrame frame;
-        bool ok;
-        uint8_t node;
-        NmtState state;
+        bool ok = false;
+        uint8_t node = 0;
+        NmtState state = NmtState::Unknown;
     };
     const Case cases[] = {
         {make_heartbeat(3, NmtState::Operational), true, 3, NmtState::Operational},
@@ -139,10 +139,10 @@ TEST_CASE("EMCY decoding")
 {
     struct Case {
         can::CanFrame frame;
-        bool ok;
-        uint16_t code;
-        uint8_t reg;
-        const char* text;
+        bool ok = false;
+        uint16_t code = 0;
+        uint8_t reg = 0;
+        const char* text = "";
     };
     const Case cases[] = {
         {can::make_frame(0x085, {0x10, 0x23, 0x03, 1, 2, 3, 4, 5}), true, 0x2310, 0x03, "over-current"},
@@ -210,7 +210,7 @@ TEST_CASE("SDO client and server")
     }
     SUBCASE("expedited download of 1, 2 and 4 bytes")
     {
-        for (const std::size_t n : {std::size_t{1}, std::size_t{2}, std::size_t{4}}) {
+        for (const std::size_t n : {std::size_t {1}, std::size_t {2}, std::size_t {4}}) {
             client.finish();
             REQUIRE(client.start_download_u32(0x6060, static_cast<uint8_t>(n), 0x12345678, n, 0, &req) == 0);
             CHECK(req.data[0] == (0x23 | (4 - n) << 2));

@@ -12,14 +12,22 @@ using namespace ocellus::canopen;
 TEST_CASE("decode_statusword")
 {
     const std::pair<uint16_t, DriveState> cases[] = {
-        {0x0000, DriveState::NotReadyToSwitchOn}, {0x0040, DriveState::SwitchOnDisabled},
-        {0x0250, DriveState::SwitchOnDisabled}, {0x0021, DriveState::ReadyToSwitchOn},
-        {0x0231, DriveState::ReadyToSwitchOn}, {0x0023, DriveState::SwitchedOn},
-        {0x0027, DriveState::OperationEnabled}, {0x1637, DriveState::OperationEnabled},
-        {0x0007, DriveState::QuickStopActive}, {0x000F, DriveState::FaultReactionActive},
-        {0x0008, DriveState::Fault}, {0x2218, DriveState::Fault},
+        {0x0000, DriveState::NotReadyToSwitchOn},
+        {0x0040, DriveState::SwitchOnDisabled},
+        {0x0250, DriveState::SwitchOnDisabled},
+        {0x0021, DriveState::ReadyToSwitchOn},
+        {0x0231, DriveState::ReadyToSwitchOn},
+        {0x0023, DriveState::SwitchedOn},
+        {0x0027, DriveState::OperationEnabled},
+        {0x1637, DriveState::OperationEnabled},
+        {0x0007, DriveState::QuickStopActive},
+        {0x000F, DriveState::FaultReactionActive},
+        {0x0008, DriveState::Fault},
+        {0x2218, DriveState::Fault},
     };
-    for (const auto& [word, state] : cases) {
+    for (const auto& c : cases) {
+        const uint16_t word = c.first;
+        const DriveState state = c.second;
         CAPTURE(word);
         CHECK(decode_statusword(word) == state);
         if ((word & 0xFF80) == 0 && (word & 0x10) == 0) {
@@ -40,9 +48,11 @@ TEST_CASE("client and device walk the state machine together")
         {"enable from switch on disabled", DriveState::SwitchOnDisabled, true,
             {DriveState::ReadyToSwitchOn, DriveState::SwitchedOn, DriveState::OperationEnabled}},
         {"enable from quick stop", DriveState::QuickStopActive, true,
-            {DriveState::SwitchOnDisabled, DriveState::ReadyToSwitchOn, DriveState::SwitchedOn, DriveState::OperationEnabled}},
+            {DriveState::SwitchOnDisabled, DriveState::ReadyToSwitchOn, DriveState::SwitchedOn,
+                DriveState::OperationEnabled}},
         {"enable from fault", DriveState::Fault, true,
-            {DriveState::SwitchOnDisabled, DriveState::ReadyToSwitchOn, DriveState::SwitchedOn, DriveState::OperationEnabled}},
+            {DriveState::SwitchOnDisabled, DriveState::ReadyToSwitchOn, DriveState::SwitchedOn,
+                DriveState::OperationEnabled}},
         {"disable from operation enabled", DriveState::OperationEnabled, false, {DriveState::SwitchOnDisabled}},
     };
     for (const Case& c : cases) {
@@ -71,7 +81,7 @@ TEST_CASE("client and device walk the state machine together")
 
 TEST_CASE("device transitions")
 {
-    struct Case {
+    struct Case { // NOLINT(clang-analyzer-optin.performance.Padding): table order reads better
         DriveState from;
         uint16_t controlword;
         uint16_t previous;
@@ -82,7 +92,8 @@ TEST_CASE("device transitions")
         {DriveState::OperationEnabled, cw::kDisableOperation, cw::kEnableOperation, DriveState::SwitchedOn}, // 5
         {DriveState::OperationEnabled, cw::kShutdown, cw::kEnableOperation, DriveState::ReadyToSwitchOn}, // 8
         {DriveState::OperationEnabled, cw::kDisableVoltage, cw::kEnableOperation, DriveState::SwitchOnDisabled}, // 9
-        {DriveState::OperationEnabled, cw::kEnableOperation | cw::kNewSetPoint, cw::kEnableOperation, DriveState::OperationEnabled},
+        {DriveState::OperationEnabled, cw::kEnableOperation | cw::kNewSetPoint, cw::kEnableOperation,
+            DriveState::OperationEnabled},
         {DriveState::QuickStopActive, cw::kQuickStop, cw::kQuickStop, DriveState::QuickStopActive},
         {DriveState::QuickStopActive, cw::kEnableOperation, cw::kQuickStop, DriveState::OperationEnabled}, // 16
         {DriveState::QuickStopActive, cw::kDisableVoltage, cw::kQuickStop, DriveState::SwitchOnDisabled}, // 12
@@ -125,7 +136,7 @@ TEST_CASE("unit conversion")
     o.node = 0;
     CHECK_FALSE(o.valid(&why));
     CHECK(why.find("node") != std::string::npos);
-    o = DriveOptions{};
+    o = DriveOptions {};
     o.heartbeat_period_ms = 200; // above the 100 ms consumer timeout
     CHECK_FALSE(o.valid(&why));
     CHECK(why.find("heartbeat") != std::string::npos);

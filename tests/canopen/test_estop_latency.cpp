@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <thread>
 #include <vector>
@@ -21,7 +22,7 @@ namespace {
 double percentile(std::vector<double> v, double p)
 {
     std::sort(v.begin(), v.end());
-    const std::size_t i = static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5);
+    const auto i = static_cast<std::size_t>(std::lround(p * static_cast<double>(v.size() - 1)));
     return v[i];
 }
 
@@ -46,20 +47,20 @@ TEST_CASE("e-stop edge to quick-stop frame on the bus")
     can::VirtualCanHub hub("vcan0");
     can::VirtualCanBus master_bus(hub), drive_bus(hub), monitor(hub, big_queue());
     SimulatedDrive sim(drive_bus);
-    Cia402Drive drive(master_bus, DriveOptions{});
+    Cia402Drive drive(master_bus, DriveOptions {});
     SimulatedEstop estop;
     SafetySupervisor supervisor({&drive}, &estop, no_watchdog());
     CanopenMaster master(master_bus);
     master.add(drive);
     master.set_supervisor(&supervisor, &estop);
 
-    std::atomic<bool> stop{false};
-    std::atomic<bool> want_enable{false};
-    std::atomic<int> drive_state{static_cast<int>(DriveState::Unknown)};
-    std::atomic<bool> configured{false};
-    std::atomic<bool> armed{false};
-    std::atomic<int64_t> rx_mono_ns{0};
-    std::atomic<int64_t> wire_real_ns{0};
+    std::atomic<bool> stop {false};
+    std::atomic<bool> want_enable {false};
+    std::atomic<int> drive_state {static_cast<int>(DriveState::Unknown)};
+    std::atomic<bool> configured {false};
+    std::atomic<bool> armed {false};
+    std::atomic<int64_t> rx_mono_ns {0};
+    std::atomic<int64_t> wire_real_ns {0};
 
     std::thread drive_thread([&] {
         while (!stop.load()) {
