@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <utility>
 
 namespace ocellus::canopen {
 
@@ -250,10 +251,9 @@ bool DriveOptions::valid(std::string* why) const
     if (heartbeat_period_ms == 0 || static_cast<int64_t>(heartbeat_period_ms) * 1000000 >= heartbeat_timeout_ns) {
         return fail("heartbeat period must be positive and below the heartbeat timeout");
     }
-    for (const double v :
-        {profile_velocity, profile_acceleration, quick_stop_deceleration, homing_speed, position_window}) {
+    for (const double v : {profile_velocity, profile_acceleration, quick_stop_deceleration, homing_speed}) {
         if (!(std::isfinite(v) && v > 0)) {
-            return fail("profile velocity, accelerations, homing speed and position window must be positive");
+            return fail("profile velocity, accelerations and homing speed must be positive");
         }
     }
     for (const PdoMapping* m : {&rpdo1, &rpdo2, &tpdo1, &tpdo2}) {
@@ -593,6 +593,21 @@ int Cia402Drive::quick_stop()
     }
     rpdo_dirty_ = false;
     return bus_.send(f, urgent);
+}
+
+std::string format_counters(const DriveCounters& c)
+{
+    const std::pair<const char*, uint64_t> fields[] = {{"sdo_transfers", c.sdo_transfers}, {"sdo_aborts", c.sdo_aborts},
+        {"sdo_timeouts", c.sdo_timeouts}, {"emcy", c.emcy}, {"heartbeat_losses", c.heartbeat_losses},
+        {"faults", c.faults}, {"tpdo", c.tpdo}, {"tpdo_bad", c.tpdo_bad}, {"quick_stops", c.quick_stops}};
+    std::string s;
+    for (const auto& [name, value] : fields) {
+        s += s.empty() ? "" : " ";
+        s += name;
+        s += '=';
+        s += std::to_string(value);
+    }
+    return s;
 }
 
 double Cia402Drive::position() const

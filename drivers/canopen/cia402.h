@@ -135,7 +135,6 @@ struct DriveOptions {
     double profile_acceleration = 4.0; // units/s^2
     double quick_stop_deceleration = 20.0; // units/s^2
     double homing_speed = 0.5; // units/s
-    double position_window = 0.002; // units: |target - actual| below this counts as reached
     PdoMapping rpdo1, rpdo2, tpdo1, tpdo2; // cob_id 0: the defaults above
     bool valid(std::string* why) const;
 };
@@ -151,6 +150,9 @@ struct DriveCounters {
     uint64_t tpdo_bad = 0; // TPDOs shorter than their mapping
     uint64_t quick_stops = 0; // quick stops commanded
 };
+
+// "sdo_transfers=24 sdo_aborts=0 ..." for reports and the systemd status line.
+std::string format_counters(const DriveCounters& c);
 
 // A non-blocking client of one CiA 402 drive. Feed it every received frame (on_frame) and call
 // tick() regularly (every ms or so); commands take effect on the next tick. Not thread-safe: one

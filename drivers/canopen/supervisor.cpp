@@ -71,6 +71,15 @@ const char* to_string(StopReason r)
     return "?";
 }
 
+std::string format_counters(const SupervisorCounters& c)
+{
+    return "estop_edges=" + std::to_string(c.estop_edges) + " estop_trips=" + std::to_string(c.estop_trips) +
+        " command_timeouts=" + std::to_string(c.command_timeouts) +
+        " heartbeat_trips=" + std::to_string(c.heartbeat_trips) +
+        " quick_stop_frames=" + std::to_string(c.quick_stop_frames) +
+        " send_failures=" + std::to_string(c.send_failures);
+}
+
 SafetySupervisor::SafetySupervisor(std::vector<Cia402Drive*> drives, EstopInput* estop, SupervisorOptions options) :
     drives_(std::move(drives)), estop_(estop), options_(options)
 {

@@ -21,6 +21,7 @@
 #include <cstdint>
 #include <deque>
 #include <mutex>
+#include <string>
 #include <vector>
 
 namespace ocellus::canopen {
@@ -75,6 +76,9 @@ struct SupervisorCounters {
     uint64_t quick_stop_frames = 0;
     uint64_t send_failures = 0;
 };
+
+// "estop_edges=2 estop_trips=1 ..." for reports and the systemd status line.
+std::string format_counters(const SupervisorCounters& c);
 
 class SafetySupervisor {
 public:

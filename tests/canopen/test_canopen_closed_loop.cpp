@@ -348,6 +348,7 @@ TEST_CASE("a lost heartbeat puts the drive into quick stop")
     CHECK(lost_after_ms >= 80); // last heartbeat up to 20 ms before silence, timeout 100 ms
     CHECK(lost_after_ms <= 102);
     CHECK(r.drive.counters().heartbeat_losses == 1);
+    CHECK(format_counters(r.drive.counters()).find("heartbeat_losses=1") != std::string::npos);
     r.run(5);
     const auto wire = r.wire();
     const auto qs = std::find_if(wire.begin(), wire.end(), [](const can::CanFrame& f) {
@@ -391,6 +392,7 @@ TEST_CASE("e-stop and command watchdog trip a quick stop")
         REQUIRE(r.enable());
         CHECK(r.supervisor.counters().estop_trips == 1);
         CHECK(r.supervisor.counters().estop_edges == 2);
+        CHECK(format_counters(r.supervisor.counters()).find("estop_trips=1") != std::string::npos);
     }
     SUBCASE("command timeout")
     {
