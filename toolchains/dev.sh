@@ -31,6 +31,8 @@ packages=(
     opencv-doc
     # service and packaging checks
     systemd dpkg-dev
+    # CAN tests: can-utils' log2asc, candump, cansend and canplayer as independent peers
+    can-utils
     # cross builds
     mmdebstrap qemu-user-static g++-aarch64-linux-gnu g++-arm-linux-gnueabihf
 )

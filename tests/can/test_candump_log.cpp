@@ -14,16 +14,6 @@
 
 using namespace ocellus::can;
 
-namespace {
-
-int shell(const std::string& command)
-{
-    // NOLINTNEXTLINE(concurrency-mt-unsafe): the test runs no other threads
-    return std::system(command.c_str());
-}
-
-} // namespace
-
 TEST_CASE("parse_log_line")
 {
     struct Case { // NOLINT(clang-analyzer-optin.performance.Padding): table order reads better
@@ -202,74 +192,4 @@ TEST_CASE("replay sends a log onto a bus, fast and with original timing")
         CHECK(took < 500000000);
         CHECK(replay.sent() == 3);
     }
-}
-
-TEST_CASE("a log Ocellus writes is accepted by can-utils (log2asc)")
-{
-    if (shell("command -v log2asc >/dev/null 2>&1") != 0) {
-        MESSAGE("log2asc (can-utils) not installed: skipped");
-        return;
-    }
-    char dir_template[] = "/tmp/ocellus-candump-XXXXXX";
-    REQUIRE(mkdtemp(dir_template) != nullptr);
-    const std::string dir = dir_template;
-    const std::string log_path = dir + "/ocellus.log";
-    const std::string asc_path = dir + "/ocellus.asc";
-
-    LogWriter w;
-    REQUIRE(w.open(log_path, "can0") == 0);
-    CanFrame a = make_frame(0x123, {0xDE, 0xAD, 0xBE, 0xEF});
-    a.t_ns = 1700000000000000000;
-    CanFrame b = make_frame(0x1ABCDE, {0x11, 0x22});
-    b.extended = true;
-    b.t_ns = 1700000000100000000;
-    CanFrame c = make_frame(0x456, {});
-    c.rtr = true;
-    c.t_ns = 1700000000200000000;
-    CanFrame d = make_frame(0x7A, {});
-    d.fd = true;
-    d.brs = true;
-    d.len = 12;
-    d.data[0] = 0xCA;
-    d.data[11] = 0xFE;
-    d.t_ns = 1700000000300000000;
-    CanFrame e;
-    e.error = true;
-    e.id = 0x40; // bus-off
-    e.len = 8;
-    e.t_ns = 1700000000400000000;
-    for (const CanFrame& f : {a, b, c, d, e}) {
-        REQUIRE(w.write(f) == 0);
-    }
-    REQUIRE(w.close() == 0);
-
-    const std::string cmd = "log2asc -I '" + log_path + "' -O '" + asc_path + "' can0";
-    REQUIRE(shell(cmd) == 0);
-    std::ifstream in(asc_path);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    const std::string asc = ss.str();
-    CAPTURE(asc);
-    CHECK(asc.find("123             Rx   d 4 DE AD BE EF") != std::string::npos);
-    CHECK(asc.find("1ABCDEx") != std::string::npos);
-    CHECK(asc.find("11 22") != std::string::npos);
-    CHECK(asc.find("456             Rx   r") != std::string::npos);
-    CHECK(asc.find("CANFD") != std::string::npos);
-    CHECK(asc.find("CA 00 00 00 00 00 00 00 00 00 00 FE") != std::string::npos);
-    CHECK(asc.find("ErrorFrame") != std::string::npos);
-    CHECK(asc.find("0.400000") != std::string::npos); // timestamps relative to the first frame
-
-    // And the file parses back into the same frames.
-    std::ifstream again(log_path);
-    std::stringstream text;
-    text << again.rdbuf();
-    const CanLog log = parse_log(text.str());
-    CHECK(log.problems.empty());
-    REQUIRE(log.records.size() == 5);
-    CHECK(log.records[3].frame == d);
-    CHECK(log.records[1].t_ns == b.t_ns);
-
-    (void)std::remove(log_path.c_str());
-    (void)std::remove(asc_path.c_str());
-    rmdir(dir.c_str());
 }
