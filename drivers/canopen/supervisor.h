@@ -21,6 +21,7 @@
 #include <cstdint>
 #include <deque>
 #include <mutex>
+#include <string>
 #include <vector>
 
 namespace ocellus::canopen {
@@ -76,6 +77,9 @@ struct SupervisorCounters {
     uint64_t send_failures = 0;
 };
 
+// "estop_edges=2 estop_trips=1 ..." for reports and the systemd status line.
+std::string format_counters(const SupervisorCounters& c);
+
 class SafetySupervisor {
 public:
     SafetySupervisor(std::vector<Cia402Drive*> drives, EstopInput* estop, SupervisorOptions options = {});
@@ -99,7 +103,7 @@ private:
     std::vector<Cia402Drive*> drives_;
     EstopInput* estop_;
     const SupervisorOptions options_;
-    std::atomic<int64_t> last_command_ns_{-1};
+    std::atomic<int64_t> last_command_ns_ {-1};
     StopReason reason_ = StopReason::None;
     int64_t last_edge_ns_ = 0;
     SupervisorCounters counters_;
