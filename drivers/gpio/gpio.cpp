@@ -1,6 +1,10 @@
 #include "gpio/gpio.h"
 
 #include "gpio/lines_base.h"
+#include "gpio/sim_gpio.h"
+#ifdef OCELLUS_HAVE_GPIOD
+#include "gpio/gpiod_lines.h"
+#endif
 
 #include <cerrno>
 #include <charconv>
@@ -74,6 +78,29 @@ bool valid(const GpioOptions& options, std::string* why)
         }
     }
     return true;
+}
+
+int open_gpio_lines(
+    std::string_view backend, const GpioOptions& options, std::unique_ptr<GpioLines>& out, std::string* why)
+{
+    if (backend == "sim") {
+        std::unique_ptr<SimGpioLines> sim;
+        const int err = open_sim_gpio(options, {}, sim, why);
+        if (err == 0) {
+            out = std::move(sim);
+        }
+        return err;
+    }
+    if (backend == "libgpiod") {
+#ifdef OCELLUS_HAVE_GPIOD
+        return open_gpiod_lines(options, out, why);
+#else
+        set_why(why, "gpio: backend 'libgpiod' is not in this build (built with OCELLUS_WITH_GPIOD=OFF)");
+        return -ENOTSUP;
+#endif
+    }
+    set_why(why, "gpio: unknown backend '" + std::string(backend) + "' (want sim or libgpiod)");
+    return -EINVAL;
 }
 
 // ---- DebouncedLines -----------------------------------------------------------------------------

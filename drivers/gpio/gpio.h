@@ -13,6 +13,7 @@
 // first edge that made the change (see debounce.h); wait() blocks with a timeout, fd() is poll-able.
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -96,6 +97,12 @@ public:
     virtual GpioCounters counters() const = 0;
     virtual const std::string& last_error() const = 0;
 };
+
+// Opens lines with the named backend: "sim" (simulated lines on a board named after the configuration,
+// see sim_gpio.h) or "libgpiod". 0, or a negative errno with *why: -EINVAL for an unknown backend,
+// -ENOTSUP for libgpiod in a build without it (OCELLUS_WITH_GPIOD=OFF), else the backend's errors.
+int open_gpio_lines(
+    std::string_view backend, const GpioOptions& options, std::unique_ptr<GpioLines>& out, std::string* why);
 
 // Parses "123" into an offset; -1 when `spec` is not a plain decimal number.
 int parse_line_offset(std::string_view spec);

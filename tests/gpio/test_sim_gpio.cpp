@@ -347,6 +347,26 @@ TEST_CASE("sim gpio in real time: an edge injected from another thread wakes the
     CHECK(gpio->wait(ev, 0) == -EAGAIN);
 }
 
+TEST_CASE("open_gpio_lines picks the backend by name")
+{
+    GpioOptions options;
+    options.lines = {input("estop", "ESTOP", true)};
+    std::unique_ptr<GpioLines> gpio;
+    std::string why;
+    REQUIRE_MESSAGE(open_gpio_lines("sim", options, gpio, &why) == 0, why);
+    CHECK(gpio->find("estop") == 0);
+    gpio.reset();
+    CHECK(open_gpio_lines("sysfs", options, gpio, &why) == -EINVAL);
+    CHECK(why.find("sysfs") != std::string::npos);
+    options.chip = "ocellus-no-such-chip";
+#ifdef OCELLUS_HAVE_GPIOD
+    CHECK(open_gpio_lines("libgpiod", options, gpio, &why) == -ENODEV);
+#else
+    CHECK(open_gpio_lines("libgpiod", options, gpio, &why) == -ENOTSUP);
+#endif
+    CHECK(gpio == nullptr);
+}
+
 #ifdef OCELLUS_HAVE_GPIOD
 TEST_CASE("libgpiod backend: a chip that does not exist is a clear error")
 {
