@@ -8,3 +8,5 @@ if(OCELLUS_WITH_GPIOD)
     target_link_libraries(test_gpio_pl061 PRIVATE ocellus_drivers_gpio PkgConfig::GPIODCXX)
     set_target_properties(test_gpio_pl061 PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 endif()
+ocellus_add_test(test_gpio_noalloc SOURCES test_gpio_noalloc.cpp ../alloc_counter.cpp
+    LIBS ocellus_drivers_gpio ocellus_drivers_display LABELS unit)
