@@ -276,35 +276,61 @@ int SimGpioLines::wait(GpioEvent& out, int timeout_ms)
     }
 }
 
+namespace {
+
+// One chip per chip name in the configuration, 32 lines each; lines configured by name get unclaimed
+// offsets in order.
+std::vector<SimChip> default_board(const GpioOptions& options)
+{
+    std::vector<SimChip> chips;
+    auto chip_of = [&](const LineConfig& line) -> const std::string& {
+        return line.chip.empty() ? options.chip : line.chip;
+    };
+    auto find_or_add = [&](const std::string& name) -> SimChip& {
+        for (SimChip& chip : chips) {
+            if (chip.name == name) {
+                return chip;
+            }
+        }
+        return chips.emplace_back(SimChip {name, "", std::vector<std::string>(kDefaultLinesPerChip)});
+    };
+    find_or_add(options.chip);
+    for (const LineConfig& line : options.lines) {
+        SimChip& chip = find_or_add(chip_of(line));
+        if (parse_line_offset(line.line) >= 0) {
+            continue;
+        }
+        auto claimed = [&](size_t offset) {
+            if (!chip.line_names[offset].empty()) {
+                return true;
+            }
+            for (const LineConfig& other : options.lines) {
+                if (chip_of(other) == chip.name && parse_line_offset(other.line) == static_cast<int>(offset)) {
+                    return true;
+                }
+            }
+            return false;
+        };
+        size_t offset = 0;
+        while (offset < chip.line_names.size() && claimed(offset)) {
+            ++offset;
+        }
+        if (offset == chip.line_names.size()) {
+            chip.line_names.emplace_back();
+        }
+        chip.line_names[offset] = line.line;
+    }
+    return chips;
+}
+
+} // namespace
+
 int open_sim_gpio(
     const GpioOptions& options, const SimGpioOptions& sim, std::unique_ptr<SimGpioLines>& out, std::string* why)
 {
     std::vector<SimChip> chips = sim.chips;
     if (chips.empty()) {
-        SimChip chip {options.chip, "", std::vector<std::string>(kDefaultLinesPerChip)};
-        size_t next_name = 0;
-        for (const LineConfig& line : options.lines) {
-            const bool same_chip = line.chip.empty() || line.chip == options.chip;
-            if (same_chip && parse_line_offset(line.line) < 0) {
-                // Named lines go to offsets not claimed by a line configured by offset.
-                auto claimed = [&](size_t offset) {
-                    for (const LineConfig& other : options.lines) {
-                        if (parse_line_offset(other.line) == static_cast<int>(offset)) {
-                            return true;
-                        }
-                    }
-                    return false;
-                };
-                while (next_name < chip.line_names.size() && claimed(next_name)) {
-                    ++next_name;
-                }
-                if (next_name == chip.line_names.size()) {
-                    chip.line_names.emplace_back();
-                }
-                chip.line_names[next_name++] = line.line;
-            }
-        }
-        chips.push_back(std::move(chip));
+        chips = default_board(options);
     }
     auto lines = std::make_unique<SimGpioLines>(sim, std::move(chips));
     if (int err = lines->open(options); err < 0) {

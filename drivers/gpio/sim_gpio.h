@@ -32,8 +32,8 @@ struct SimInput {
 };
 
 struct SimGpioOptions {
-    // Chips of the simulated board. Empty: one chip called GpioOptions::chip with 32 lines, named after
-    // the lines configured by name (in order) and unnamed otherwise.
+    // Chips of the simulated board. Empty: one chip per chip named in the GpioOptions, 32 lines each,
+    // named after the lines configured by name (in order) and unnamed otherwise.
     std::vector<SimChip> chips;
     bool real_time = false;
     // Called with every physical output level the lines drive, including the safe levels on close and

@@ -313,7 +313,10 @@ TEST_CASE("sim gpio: edge filter, lost edges and queue overruns are counted")
 TEST_CASE("sim gpio: the default board names its lines after the configuration")
 {
     GpioOptions options;
-    options.lines = {input("estop", "ESTOP", true), output("strobe", "5", false), input("home", "HOME")};
+    options.lines = {input("estop", "ESTOP", true), output("strobe", "5", false), input("home", "HOME"),
+        output("led", "LED", false), input("button", "0")};
+    options.lines[3].chip = "gpiochip1"; // a line on another chip
+    options.lines[4].chip = "gpiochip1";
     std::unique_ptr<SimGpioLines> gpio;
     std::string why;
     REQUIRE_MESSAGE(open_sim_gpio(options, {}, gpio, &why) == 0, why);
@@ -322,6 +325,7 @@ TEST_CASE("sim gpio: the default board names its lines after the configuration")
     GpioEvent ev;
     REQUIRE(gpio->wait(ev, 10) == 0);
     CHECK(ev.line == gpio->find("home"));
+    CHECK(gpio->set(gpio->find("led"), true) == 0);
 }
 
 TEST_CASE("sim gpio in real time: an edge injected from another thread wakes the poll-able fd")
