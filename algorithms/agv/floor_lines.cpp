@@ -52,6 +52,9 @@ bool FloorLineParams::valid(std::string* why) const
         || !(suppress_deg >= 0.0)) {
         return fail("lines: theta_step_deg must be within (0, 10], the windows not negative");
     }
+    if (floor_tolerance_px < 0.0 || floor_tolerance_rel < 0.0) {
+        return fail("lines: floor tolerances must not be negative");
+    }
     return true;
 }
 
@@ -93,6 +96,8 @@ bool FloorLineDetector::configure(const StereoCamera& cam, const FloorLineParams
     top_.create(rows, cols, CV_8UC1);
     gx_.create(rows, cols, CV_16SC1);
     gy_.create(rows, cols, CV_16SC1);
+    gx_.setTo(0);
+    gy_.setTo(0);
     n_theta_ = static_cast<int>(std::lround(180.0 / p_.theta_step_deg));
     rho_offset_ = std::ceil(std::hypot(rows, cols)) + 1.0;
     n_rho_ = static_cast<int>(2.0 * rho_offset_) + 1;
@@ -109,24 +114,69 @@ bool FloorLineDetector::configure(const StereoCamera& cam, const FloorLineParams
     return true;
 }
 
-FloorLineResult FloorLineDetector::process(const cv::Mat& left)
+FloorLineResult FloorLineDetector::process(const cv::Mat& left, const cv::Mat& disparity_q4, const cv::Mat& valid,
+    const FloorFit* floor)
 {
     lines_.clear();
     FloorLineResult res;
     if (left.type() != CV_8UC1 || left.cols != cam_.width_px || left.rows != cam_.height_px) {
         return res;
     }
-    cv::remap(left, top_, map_x_, map_y_, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
-    cv::Sobel(top_, gx_, CV_16S, 1, 0, 3);
-    cv::Sobel(top_, gy_, CV_16S, 0, 1, 3);
+    // Bilinear resampling through the precomputed map (cv::remap would allocate its buffers per call).
+    for (int r = 0; r < top_.rows; ++r) {
+        const float* mx = map_x_.ptr<float>(r);
+        const float* my = map_y_.ptr<float>(r);
+        uint8_t* t = top_.ptr<uint8_t>(r);
+        for (int c = 0; c < top_.cols; ++c) {
+            const float u = mx[c];
+            const float v = my[c];
+            if (u < 0.0F || v < 0.0F || u >= static_cast<float>(left.cols - 1) || v >= static_cast<float>(left.rows - 1)) {
+                t[c] = 0;
+                continue;
+            }
+            const int ui = static_cast<int>(u);
+            const int vi = static_cast<int>(v);
+            const float a = u - static_cast<float>(ui);
+            const float b = v - static_cast<float>(vi);
+            const uint8_t* p0 = left.ptr<uint8_t>(vi) + ui;
+            const uint8_t* p1 = p0 + left.step[0];
+            const float top = (1.0F - a) * p0[0] + a * p0[1];
+            const float bottom = (1.0F - a) * p1[0] + a * p1[1];
+            t[c] = static_cast<uint8_t>((1.0F - b) * top + b * bottom + 0.5F);
+        }
+    }
+    // 3x3 Sobel; the border rows and columns are outside `inside_` anyway.
+    for (int r = 1; r + 1 < top_.rows; ++r) {
+        const uint8_t* a = top_.ptr<uint8_t>(r - 1);
+        const uint8_t* m = top_.ptr<uint8_t>(r);
+        const uint8_t* b = top_.ptr<uint8_t>(r + 1);
+        int16_t* gx = gx_.ptr<int16_t>(r);
+        int16_t* gy = gy_.ptr<int16_t>(r);
+        for (int c = 1; c + 1 < top_.cols; ++c) {
+            gx[c] = static_cast<int16_t>((a[c + 1] + 2 * m[c + 1] + b[c + 1]) - (a[c - 1] + 2 * m[c - 1] + b[c - 1]));
+            gy[c] = static_cast<int16_t>((b[c - 1] + 2 * b[c] + b[c + 1]) - (a[c - 1] + 2 * a[c] + a[c + 1]));
+        }
+    }
     std::fill(acc_.begin(), acc_.end(), 0);
     const int window = static_cast<int>(std::ceil(p_.gradient_window_deg / p_.theta_step_deg));
+    const bool check_floor = floor != nullptr && disparity_q4.type() == CV_16SC1 && disparity_q4.size() == left.size()
+        && valid.type() == CV_8UC1 && valid.size() == left.size();
+    auto on_floor = [&](int r, int c) {
+        const int u = static_cast<int>(map_x_.at<float>(r, c) + 0.5F);
+        const int v = static_cast<int>(map_y_.at<float>(r, c) + 0.5F);
+        if (!valid.at<uint8_t>(v, u)) {
+            return true; // unknown: let it vote
+        }
+        const double d = disparity_q4.at<int16_t>(v, u) / 16.0;
+        const double df = floor->disparity_px(v);
+        return std::abs(d - df) <= p_.floor_tolerance_px + p_.floor_tolerance_rel * df;
+    };
     for (int r = 0; r < top_.rows; ++r) {
         const int16_t* gx = gx_.ptr<int16_t>(r);
         const int16_t* gy = gy_.ptr<int16_t>(r);
         const uint8_t* in = inside_.ptr<uint8_t>(r);
         for (int c = 0; c < top_.cols; ++c) {
-            if (!in[c] || std::abs(gx[c]) + std::abs(gy[c]) < p_.edge_threshold) {
+            if (!in[c] || std::abs(gx[c]) + std::abs(gy[c]) < p_.edge_threshold || (check_floor && !on_floor(r, c))) {
                 continue;
             }
             double th = std::atan2(static_cast<double>(gy[c]), static_cast<double>(gx[c]));

@@ -12,6 +12,7 @@
 // viewing rays and may vote for false directions (the heading gate rejects those).
 
 #include "agv/geometry.h"
+#include "agv/obstacles.h"
 
 #include <opencv2/core/mat.hpp>
 
@@ -32,6 +33,8 @@ struct FloorLineParams {
     int min_votes = 80; // a line needs this many edge pixels
     int max_lines = 4;
     double suppress_deg = 10.0; // around a found line, no other line is reported
+    double floor_tolerance_px = 1.0; // with a disparity: the floor band, absolute
+    double floor_tolerance_rel = 0.08; //   and relative to the row's floor disparity
 
     bool valid(std::string* why) const;
 };
@@ -54,8 +57,11 @@ struct FloorLineResult {
 class FloorLineDetector {
 public:
     bool configure(const StereoCamera& cam, const FloorLineParams& params, std::string* why);
-    // left: CV_8UC1 of the camera's size.
-    FloorLineResult process(const cv::Mat& left);
+    // left: CV_8UC1 of the camera's size. With a disparity (CV_16S 1/16 px, CV_8U valid) and the floor
+    // fit of this frame, edges whose image pixel is not floor (obstacles smeared by the mapping) do not
+    // vote.
+    FloorLineResult process(const cv::Mat& left, const cv::Mat& disparity_q4 = cv::Mat(),
+        const cv::Mat& valid = cv::Mat(), const FloorFit* floor = nullptr);
 
     const cv::Mat& top_view() const { return top_; }
     // Vehicle-frame floor point of a top-view pixel centre.

@@ -163,6 +163,9 @@ bool PoseFilterParams::valid(std::string* why) const
     if (position_var_m2_per_m < 0.0 || yaw_var_rad2_per_rad < 0.0 || yaw_var_rad2_per_m < 0.0) {
         return fail(why, "pose filter variance growths must not be negative");
     }
+    if (initial_position_sigma_m < 0.0 || initial_yaw_sigma_rad < 0.0) {
+        return fail(why, "pose filter initial sigmas must not be negative");
+    }
     if (!(gate_sigmas > 0.0) || !(heading_sigma_rad > 0.0) || !(heading_gate_rad > 0.0) || !(max_step_s > 0.0)) {
         return fail(why, "pose filter gate_sigmas, heading_sigma_rad, heading_gate_rad and max_step_s must be positive");
     }
@@ -187,8 +190,8 @@ void PoseFilter::reset(const Pose2D& pose, int64_t t_ns)
     have_t_ = true;
     v_mps_ = 0.0;
     omega_radps_ = 0.0;
-    var_pos_ = 0.0;
-    var_yaw_ = 0.0;
+    var_pos_ = p_.initial_position_sigma_m * p_.initial_position_sigma_m;
+    var_yaw_ = p_.initial_yaw_sigma_rad * p_.initial_yaw_sigma_rad;
     accepted_ = 0;
     rejected_ = 0;
 }

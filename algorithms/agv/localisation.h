@@ -66,6 +66,8 @@ struct PoseFilterParams {
     double heading_sigma_rad = 0.01; // of a line heading measurement
     double heading_gate_rad = 0.09; // a larger line heading correction is rejected (5 degrees)
     double max_step_s = 0.5; // longer gaps between odometry samples are not integrated
+    double initial_position_sigma_m = 0.05; // uncertainty of the pose given to reset()
+    double initial_yaw_sigma_rad = 0.02;
 
     bool valid(std::string* why) const;
 };

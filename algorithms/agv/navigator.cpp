@@ -103,7 +103,7 @@ bool AgvNavigator::process(int64_t t_ns, const cv::Mat& left, const cv::Mat& dis
         }
     }
     if (!frame_a || !p_.interleave) {
-        o.lines = lines_.process(left);
+        o.lines = lines_.process(left, disparity_q4, valid, &o.floor);
         if (p_.correct_pose && o.lines.found) {
             o.yaw_corrected = pose_.correct_yaw(yaw_from_lines(o.lines.yaw_mod_quarter_rad, pose_.pose().yaw_rad))
                 || o.yaw_corrected;

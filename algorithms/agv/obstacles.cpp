@@ -85,7 +85,9 @@ FloorFit FloorEstimator::fit(const cv::Mat& disparity_q4, const cv::Mat& valid)
     if (!check_inputs(cam_, disparity_q4, valid)) {
         return prior;
     }
-    hist_.setTo(0);
+    for (int v = 0; v < hist_.rows; ++v) {
+        std::fill_n(hist_.ptr<int>(v), hist_.cols, 0); // Mat::setTo allocates a buffer per call
+    }
     for (int v = 0; v < disparity_q4.rows; ++v) {
         const int16_t* d = disparity_q4.ptr<int16_t>(v);
         const uint8_t* ok = valid.ptr<uint8_t>(v);

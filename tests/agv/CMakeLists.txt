@@ -5,5 +5,6 @@ target_link_libraries(ocellus_agv_scene PUBLIC ocellus_algorithms_agv PRIVATE oc
 
 ocellus_add_test(test_agv
     SOURCES test_agv_floor.cpp test_agv_lines.cpp test_agv_landmarks.cpp test_agv_localisation.cpp
+            ../alloc_counter.cpp
     LIBS ocellus_agv_scene ocellus_algorithms opencv_imgcodecs
     LABELS unit)
