@@ -33,6 +33,8 @@ target_link_libraries(ocellus PRIVATE ocellus_app_runtime ocellus_options)
 # {"task", "input", "methods": {name: {metric: value}}}.
 add_executable(ocellus-eval tools/eval_main.cpp)
 target_link_libraries(ocellus-eval PRIVATE ocellus_app_runtime ocellus_options)
+target_sources(ocellus-eval PRIVATE tools/eval_agv.cpp ${PROJECT_SOURCE_DIR}/tests/agv/scene_renderer.cpp)
+target_link_libraries(ocellus-eval PRIVATE opencv_calib3d)
 add_executable(ocellus-bench tools/bench_main.cpp)
 target_link_libraries(ocellus-bench PRIVATE ocellus_app_runtime ocellus_options opencv_imgcodecs)
 target_compile_definitions(ocellus-bench PRIVATE

@@ -70,6 +70,14 @@ bool LandmarkDetector::overlap(const Hit& a, const Hit& b)
 float LandmarkDetector::pattern_score(const uint8_t* I, int u0, const std::array<int, 2 * kLandmarkBars>& off,
     bool* pass) const
 {
+    *pass = false;
+    // Early out, most origins: the second bar must be brighter than the first and the third by half the
+    // minimum contrast.
+    const int b1 = I[u0 + off[2]];
+    const int half_min = static_cast<int>(0.5 * p_.min_contrast);
+    if (b1 - I[u0 + off[1]] < half_min || b1 - I[u0 + off[4]] < half_min) {
+        return 0.0F;
+    }
     int g[kSamples];
     for (int k = 0; k < kSamples; ++k) {
         g[k] = I[u0 + off[static_cast<std::size_t>(k)]];
@@ -80,7 +88,6 @@ float LandmarkDetector::pattern_score(const uint8_t* I, int u0, const std::array
         signed_sum += ((k / 2) % 2 == 0) ? d : -d;
     }
     const float contrast = static_cast<float>(signed_sum) / (kSamples - 2);
-    *pass = false;
     if (contrast >= static_cast<float>(p_.min_contrast)) {
         int dissimilar = 0;
         for (int k = 0; k + 4 < kSamples; ++k) {

@@ -23,6 +23,7 @@ constexpr int kExitUsage = 2;
 const char* const kUsage = R"(usage: ocellus-eval <task> [options]
 tasks:
   monitor --input PATH --json FILE   image measures against OpenCV reference computations
+  agv-scene --json FILE              AGV obstacles, landmarks and path correction on synthetic scenes
 )";
 
 int eval_monitor(const std::string& input, const std::string& json_path)
@@ -102,6 +103,10 @@ int eval_monitor(const std::string& input, const std::string& json_path)
 
 } // namespace
 
+namespace ocellus {
+int eval_agv_scene(const std::string& json_path); // eval_agv.cpp
+}
+
 int main(int argc, char** argv)
 {
     std::vector<std::string> args(argv + 1, argv + argc);
@@ -120,6 +125,9 @@ int main(int argc, char** argv)
             std::fprintf(stderr, "ocellus-eval: unknown argument %s\n%s", args[i].c_str(), kUsage);
             return kExitUsage;
         }
+    }
+    if (args[0] == "agv-scene") {
+        return ocellus::eval_agv_scene(json);
     }
     if (args[0] == "monitor" && !input.empty()) {
         return eval_monitor(input, json);
