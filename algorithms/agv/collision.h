@@ -24,8 +24,8 @@ const char* to_string(SpeedCommand c);
 
 struct CollisionParams {
     double corridor_width_m = 0.8;
-    double ttc_slow_s = 4.0;
-    double ttc_stop_s = 1.5;
+    double ttc_slow_s = 3.0; // app/config agv.ttc_slow_s
+    double ttc_stop_s = 1.0; // app/config agv.ttc_stop_s
     double stop_distance_m = 0.4; // stop regardless of speed when this close
     double closing_smoothing = 0.5; // weight of the newest closing-speed measurement (0..1]
     double track_gate_m = 0.3; // a jump of the nearest distance larger than this restarts the track
