@@ -6,6 +6,7 @@
 #include "scene_renderer.h"
 
 #include <doctest/doctest.h>
+#include <opencv2/core.hpp>
 
 #include <cmath>
 #include <limits>
@@ -111,6 +112,11 @@ TEST_CASE("the floor alone, painted lines and boxes below the minimum height giv
     sim::render(scene, cam, Pose2D{}, false, &r);
     CHECK(det.process(r.disparity_q4, r.valid).empty());
     CHECK(det.floor().fitted);
+    // The renderer is deterministic: the same scene and pose give the same pixels.
+    sim::RenderedPair again;
+    sim::render(scene, cam, Pose2D{}, false, &again);
+    CHECK(cv::norm(r.left, again.left, cv::NORM_INF) == 0.0);
+    CHECK(cv::norm(r.disparity_q4, again.disparity_q4, cv::NORM_INF) == 0.0);
 }
 
 TEST_CASE("time to collision from the closing distance and from odometry, and the speed command")
