@@ -34,6 +34,7 @@ tasks:
   monitor --input PATH --json FILE   image measures against OpenCV reference computations
   stereo [--left L --right R --gt GT [--gt-scale S] [--max-disp N] [--mask M]] [--size WxH ...]
          [--repeat N] --json FILE     stereo matchers against Middlebury-style ground truth
+  agv-scene --json FILE              AGV obstacles, landmarks and path correction on synthetic scenes
 )";
 
 const char* const kStereoMethods[] = {"ocellus_wta", "ocellus_sgm4", "ocellus_sgm8", "ocellus_sgm4_nolr",
@@ -203,6 +204,10 @@ bool parse_size(const std::string& s, cv::Size* out)
 
 } // namespace
 
+namespace ocellus {
+int eval_agv_scene(const std::string& json_path); // eval_agv.cpp
+}
+
 int main(int argc, char** argv)
 {
     std::vector<std::string> args(argv + 1, argv + argc);
@@ -254,6 +259,9 @@ int main(int argc, char** argv)
     }
     if (args[0] == "stereo") {
         return eval_stereo(so, json);
+    }
+    if (args[0] == "agv-scene") {
+        return ocellus::eval_agv_scene(json);
     }
     if (args[0] == "monitor" && !input.empty()) {
         return eval_monitor(input, json);
