@@ -27,6 +27,7 @@
 #include "stereo/stereo_simd.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <limits>
@@ -173,14 +174,16 @@ HWY_INLINE uint8_t PathStep(D d, const uint8_t* HWY_RESTRICT cost, const uint8_t
 
 // Winner search of one row of aggregated costs `sums` (width x slot, type T), with uniqueness, sub-pixel
 // refinement and the left-right check against the right disparities taken from the same sums.
+// `row_min` (nullable) holds each pixel's least sum, already found while summing. Sums past the row's
+// range are masked unless `saturated_past_range` (SGM: their costs are 255, so their sums saturate).
 template <typename T>
-void WtaRow(const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp)
+void WtaRow(const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp, const T* row_min, bool saturated_past_range)
 {
     const hn::ScalableTag<T> d;
     const int lanes = static_cast<int>(hn::Lanes(d));
     const int nvec = (ndisp + lanes - 1) / lanes;
     constexpr T kMax = std::numeric_limits<T>::max();
-    const bool mask_last = nvec * lanes > ndisp;
+    const bool mask_last = nvec * lanes > ndisp && !saturated_past_range;
     const auto vlimit = hn::Set(d, static_cast<T>(mask_last ? ndisp : 0));
     const auto vmax = hn::Set(d, kMax);
     const int width = j.width;
@@ -197,11 +200,13 @@ void WtaRow(const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp)
     if (j.lr_check) {
         std::fill(right_best, right_best + width + slot, kMax);
         std::fill(right_disp, right_disp + width + slot, kMax);
-        // Pixels `slot` apart update disjoint stretches of the right rows; visiting them in that order
-        // keeps each load clear of the previous unaligned store (no store-forwarding stalls). Ties keep
-        // the first visit, the same on every target.
-        for (int phase = 0; phase < std::min(slot, width); ++phase) {
-          for (int x = phase; x < width; x += slot) {
+        // Pixels `slot + 1` apart update disjoint stretches of the right rows; visiting them in that
+        // order keeps each load clear of the previous unaligned store (no store-forwarding stalls), and
+        // the odd stride keeps the sums' addresses off one cache set. Ties keep the first visit, the same
+        // on every target.
+        const int stride = slot + 1;
+        for (int phase = 0; phase < std::min(stride, width); ++phase) {
+          for (int x = phase; x < width; x += stride) {
             const T* s = sums + static_cast<size_t>(x) * slot;
             T* rb = right_best + (width - 1 - x);
             T* rd = right_disp + (width - 1 - x);
@@ -220,11 +225,16 @@ void WtaRow(const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp)
     const int u = j.uniqueness_percent;
     for (int x = 0; x < width; ++x) {
         const T* s = sums + static_cast<size_t>(x) * slot;
-        auto vmin = vmax;
-        for (int v = 0; v < nvec; ++v) {
-            vmin = hn::Min(vmin, load_sums(s, v));
+        T best_cost;
+        if (row_min != nullptr) {
+            best_cost = row_min[x];
+        } else {
+            auto vmin = vmax;
+            for (int v = 0; v < nvec; ++v) {
+                vmin = hn::Min(vmin, load_sums(s, v));
+            }
+            best_cost = MinLanes(d, vmin);
         }
-        const T best_cost = MinLanes(d, vmin);
         int best = 0;
         const auto vbest = hn::Set(d, best_cost);
         for (int v = 0; v < nvec; ++v) {
@@ -259,14 +269,14 @@ void WtaRow(const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp)
                 const int c0 = s[best];
                 const int cm = s[best - 1];
                 const int cp = s[best + 1];
+                // In float: an integer division per pixel costs more than the whole winner search.
                 if (j.subpixel == 1) {
-                    const int denom2 = std::max(cm + cp - 2 * c0, 1);
-                    value += ((cm - cp) * 16 + denom2) / (denom2 * 2);
+                    const int denom = std::max(cm + cp - 2 * c0, 1);
+                    value += static_cast<int>(std::lrint(static_cast<float>((cm - cp) * 8) / static_cast<float>(denom)));
                 } else {
                     const int rise = std::max(cm - c0, cp - c0);
                     if (rise > 0) {
-                        const int num = (cm - cp) * 8;
-                        value += (num >= 0 ? num + rise / 2 : num - rise / 2) / rise;
+                        value += static_cast<int>(std::lrint(static_cast<float>((cm - cp) * 8) / static_cast<float>(rise)));
                     }
                 }
             }
@@ -338,6 +348,7 @@ void SgmPass(const MatchJob& j, bool forward, uint8_t* sums_out_row)
             }
             uint8_t* vol = volume_row + static_cast<size_t>(x) * slot;
             uint8_t* srow = sums_out_row + static_cast<size_t>(x) * slot;
+            auto vbest = hn::Set(d, 255);
             for (int v = 0; v < nvec; ++v) {
                 const int o = v * lanes;
                 auto s = hn::SaturatedAdd(hn::Load(d, hout + o), hn::Load(d, vout + o));
@@ -345,14 +356,19 @@ void SgmPass(const MatchJob& j, bool forward, uint8_t* sums_out_row)
                     s = hn::SaturatedAdd(s, hn::SaturatedAdd(hn::Load(d, d1out + o), hn::Load(d, d2out + o)));
                 }
                 if (forward) {
-                    hn::Store(s, d, vol + o);
+                    hn::Stream(s, d, vol + o); // the volume is far larger than the caches: skip the read for ownership
                 } else {
-                    hn::Store(hn::SaturatedAdd(s, hn::Load(d, vol + o)), d, srow + o);
+                    s = hn::SaturatedAdd(s, hn::Load(d, vol + o));
+                    hn::Store(s, d, srow + o);
+                    vbest = hn::Min(vbest, s);
                 }
+            }
+            if (!forward) {
+                j.row_min[x] = MinU8(d, vbest);
             }
         }
         if (!forward) {
-            WtaRow<uint8_t>(j, y, sums_out_row, ndisp);
+            WtaRow<uint8_t>(j, y, sums_out_row, ndisp, j.row_min, /*saturated_past_range=*/true);
         }
     }
 }
@@ -372,6 +388,8 @@ void BoxPass(const MatchJob& j)
     const size_t row_cells = static_cast<size_t>(width) * slot;
     uint16_t* col = j.column_sums;
     uint16_t* sums = static_cast<uint16_t*>(j.sums);
+    uint16_t* row_min = reinterpret_cast<uint16_t*>(j.row_min);
+    const auto vmax16 = hn::Set(d16, 0xFFFF);
     std::memset(col, 0, row_cells * sizeof(uint16_t));
     alignas(64) uint16_t acc[256 + 64];
     PlaneRows rows;
@@ -410,6 +428,8 @@ void BoxPass(const MatchJob& j)
     for (int y = height - 1; y >= 0; --y) {
         const int range = j.row_disp[y];
         const int nv16 = nvec16(range);
+        const bool mask_last = nv16 * lanes16 > range;
+        const auto vrange = hn::Set(d16, static_cast<uint16_t>(range));
         if (y + ry + 1 <= height - 1) {
             leave(y + ry + 1, range);
         }
@@ -432,6 +452,7 @@ void BoxPass(const MatchJob& j)
             const uint16_t* cin = xin < width ? col + static_cast<size_t>(xin) * slot : nullptr;
             const uint16_t* cout = xout >= 0 ? col + static_cast<size_t>(xout) * slot : nullptr;
             uint16_t* out = sums + static_cast<size_t>(x) * slot;
+            auto vbest = vmax16;
             for (int v = 0; v < nv16; ++v) {
                 const int o = v * lanes16;
                 auto a = hn::Load(d16, acc + o);
@@ -443,9 +464,14 @@ void BoxPass(const MatchJob& j)
                 }
                 hn::Store(a, d16, acc + o);
                 hn::Store(a, d16, out + o);
+                if (v == nv16 - 1 && mask_last) {
+                    a = hn::IfThenElse(hn::Lt(hn::Iota(d16, o), vrange), a, vmax16);
+                }
+                vbest = hn::Min(vbest, a);
             }
+            row_min[x] = hn::GetLane(hn::MinOfLanes(d16, vbest));
         }
-        WtaRow<uint16_t>(j, y, sums, range);
+        WtaRow<uint16_t>(j, y, sums, range, row_min, /*saturated_past_range=*/false);
     }
 }
 

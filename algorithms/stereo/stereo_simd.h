@@ -43,6 +43,7 @@ struct MatchJob {
     void* sums = nullptr; // the aggregated costs of one row: width * slot of uint8 (SGM) or uint16 (box)
     void* right_best = nullptr; // width + slot + kSlotAlign of the sums' type
     void* right_disp = nullptr; // width + slot + kSlotAlign of the sums' type
+    uint8_t* row_min = nullptr; // width of the sums' type: each pixel's least sum
 
     int subpixel = 1; // 0 none, 1 parabola, 2 equiangular
     int uniqueness_percent = 0;
