@@ -77,12 +77,39 @@ void CensusPlanes(const uint8_t* padded, size_t padded_stride, int width, int he
 
 namespace {
 
+// Halves a vector down to its lower 128 bits, keeping the lane-wise minimum.
+template <class D>
+HWY_INLINE auto MinTo128(D d, hn::Vec<D> v)
+{
+#if HWY_TARGET <= HWY_AVX3 && HWY_ARCH_X86
+    const hn::Half<D> d256;
+    const hn::Half<decltype(d256)> d128;
+    const auto a = hn::Min(hn::LowerHalf(d256, v), hn::UpperHalf(d256, v));
+    return hn::Min(hn::LowerHalf(d128, a), hn::UpperHalf(d128, a));
+#elif HWY_TARGET == HWY_AVX2
+    const hn::Half<D> d128;
+    return hn::Min(hn::LowerHalf(d128, v), hn::UpperHalf(d128, v));
+#else
+    (void)d;
+    return v;
+#endif
+}
+
+// The least lane of a uint8 vector. The minimum is on every path's critical step, so x86 (SSE4.1
+// PHMINPOSUW) and arm64 (UMINV) use their one-instruction horizontal minimum.
 template <class D>
 HWY_INLINE uint8_t MinU8(D d, hn::Vec<D> v)
 {
 #if HWY_TARGET == HWY_SCALAR
     (void)d;
     return hn::GetLane(v);
+#elif HWY_ARCH_X86 && HWY_TARGET <= HWY_SSE4
+    const __m128i x = MinTo128(d, v).raw;
+    const __m128i x16 = _mm_min_epu16(_mm_and_si128(x, _mm_set1_epi16(0xFF)), _mm_srli_epi16(x, 8));
+    return static_cast<uint8_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(x16)));
+#elif HWY_TARGET == HWY_NEON && HWY_ARCH_ARM_A64
+    (void)d;
+    return vminvq_u8(v.raw);
 #else
     (void)d;
     const hn::RepartitionToWide<D> dw;
@@ -92,13 +119,27 @@ HWY_INLINE uint8_t MinU8(D d, hn::Vec<D> v)
 #endif
 }
 
+// The least lane of a uint16 vector.
+template <class D>
+HWY_INLINE uint16_t MinU16(D d, hn::Vec<D> v)
+{
+#if HWY_ARCH_X86 && HWY_TARGET <= HWY_SSE4
+    return static_cast<uint16_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(MinTo128(d, v).raw)));
+#elif HWY_TARGET == HWY_NEON && HWY_ARCH_ARM_A64
+    (void)d;
+    return vminvq_u16(v.raw);
+#else
+    return hn::GetLane(hn::MinOfLanes(d, v));
+#endif
+}
+
 template <class D>
 HWY_INLINE hn::TFromD<D> MinLanes(D d, hn::Vec<D> v)
 {
     if constexpr (sizeof(hn::TFromD<D>) == 1) {
         return MinU8(d, v);
     } else {
-        return hn::GetLane(hn::MinOfLanes(d, v));
+        return MinU16(d, v);
     }
 }
 
@@ -469,7 +510,7 @@ void BoxPass(const MatchJob& j)
                 }
                 vbest = hn::Min(vbest, a);
             }
-            row_min[x] = hn::GetLane(hn::MinOfLanes(d16, vbest));
+            row_min[x] = MinU16(d16, vbest);
         }
         WtaRow<uint16_t>(j, y, sums, range, row_min, /*saturated_past_range=*/false);
     }

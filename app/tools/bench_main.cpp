@@ -8,7 +8,8 @@
 //   ocellus-bench stereo [--repeat N] [--only METHOD] --json FILE
 //       stereo matching on Middlebury Aloe (opencv-doc) at 640x480 with 112 disparities and at 320x240
 //       with 64: Ocellus's matchers against OpenCV's StereoBM and StereoSGBM, keyed
-//       <method>@<width>x<height>, each with ms_median and its ratios to cv_sgbm and cv_bm of the same size.
+//       <method>@<width>x<height>, each with ms_median, ms_min and their ratios to cv_sgbm and cv_bm of the
+//       same size.
 
 #include "camera/replay_camera.h"
 #include "core/frame_stats.h"
@@ -128,7 +129,7 @@ int bench_stereo(int repeat, const std::string& only, const std::string& json_pa
             std::fprintf(stderr, "ocellus-bench stereo: %s\n", why.c_str());
             return 1;
         }
-        std::vector<std::pair<std::string, double>> times;
+        std::vector<std::pair<std::string, tools::MethodTimes>> times;
         for (const char* name : methods) {
             if (!only.empty() && only != name) {
                 continue;
@@ -140,22 +141,25 @@ int bench_stereo(int repeat, const std::string& only, const std::string& json_pa
             }
             times.emplace_back(name, tools::time_method_ms(*m, sc.left, sc.right, repeat));
         }
-        double sgbm = 0;
-        double bm = 0;
-        for (const auto& [name, ms] : times) {
-            sgbm = name == "cv_sgbm" ? ms : sgbm;
-            bm = name == "cv_bm" ? ms : bm;
+        tools::MethodTimes sgbm;
+        tools::MethodTimes bm;
+        for (const auto& [name, t] : times) {
+            sgbm = name == "cv_sgbm" ? t : sgbm;
+            bm = name == "cv_bm" ? t : bm;
         }
-        for (const auto& [name, ms] : times) {
-            nlohmann::json e = {{"ms_median", ms}, {"num_disparities", c.num_disparities}};
-            if (sgbm > 0) {
-                e["ratio_to_cv_sgbm"] = ms / sgbm;
+        for (const auto& [name, t] : times) {
+            nlohmann::json e = {{"ms_median", t.median_ms}, {"ms_min", t.min_ms}, {"num_disparities", c.num_disparities}};
+            if (sgbm.median_ms > 0) {
+                e["ratio_to_cv_sgbm"] = t.median_ms / sgbm.median_ms;
+                e["ratio_to_cv_sgbm_min"] = t.min_ms / sgbm.min_ms;
             }
-            if (bm > 0) {
-                e["ratio_to_cv_bm"] = ms / bm;
+            if (bm.median_ms > 0) {
+                e["ratio_to_cv_bm"] = t.median_ms / bm.median_ms;
+                e["ratio_to_cv_bm_min"] = t.min_ms / bm.min_ms;
             }
             doc["methods"][name + "@" + sc.size_name] = e;
-            std::fprintf(stderr, "%-20s %-8s %8.2f ms\n", name.c_str(), sc.size_name.c_str(), ms);
+            std::fprintf(stderr, "%-20s %-8s median %8.2f ms  min %8.2f ms\n", name.c_str(), sc.size_name.c_str(),
+                t.median_ms, t.min_ms);
         }
     }
     return write_tool_json(json_path, doc) ? 0 : 1;

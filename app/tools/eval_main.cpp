@@ -174,13 +174,14 @@ int eval_stereo(const StereoOptions& o, const std::string& json_path)
                 std::fprintf(stderr, "ocellus-eval stereo: %s: %s\n", name, why.c_str());
                 return 1;
             }
-            const double ms = tools::time_method_ms(*m, c.left, c.right, opt.repeat);
+            const tools::MethodTimes times = tools::time_method_ms(*m, c.left, c.right, opt.repeat);
+            const double ms = times.median_ms;
             cv::Mat d;
             m->disparity_px(d);
             const tools::StereoScore s = tools::score_disparity(d, c);
             const std::string key = si == 0 ? std::string(name) : std::string(name) + "@" + c.size_name;
             doc["methods"][key] = {{"bad1_all", s.bad1_all}, {"bad2_all", s.bad2_all}, {"bad4_all", s.bad4_all},
-                {"bad2_valid", s.bad2_valid}, {"avg_err_px", s.avg_err_px}, {"density", s.density}, {"ms_median", ms},
+                {"bad2_valid", s.bad2_valid}, {"avg_err_px", s.avg_err_px}, {"density", s.density}, {"ms_median", ms}, {"ms_min", times.min_ms},
                 {"size", c.size_name}, {"num_disparities", nd}};
             std::fprintf(stderr, "%-24s %-8s bad2_all %6.2f %%  density %.3f  %8.2f ms\n", name, c.size_name.c_str(),
                 s.bad2_all, s.density, ms);

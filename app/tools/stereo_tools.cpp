@@ -276,7 +276,7 @@ StereoScore score_disparity(const cv::Mat& disparity_px, const StereoCase& c)
     return s;
 }
 
-double time_method_ms(StereoMethod& m, const cv::Mat& left, const cv::Mat& right, int repeat)
+MethodTimes time_method_ms(StereoMethod& m, const cv::Mat& left, const cv::Mat& right, int repeat)
 {
     m.run(left, right);
     std::vector<double> t;
@@ -285,8 +285,8 @@ double time_method_ms(StereoMethod& m, const cv::Mat& left, const cv::Mat& right
         m.run(left, right);
         t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     }
-    std::nth_element(t.begin(), t.begin() + static_cast<std::ptrdiff_t>(t.size() / 2), t.end());
-    return t[t.size() / 2];
+    std::sort(t.begin(), t.end());
+    return {t[t.size() / 2], t.front()};
 }
 
 } // namespace ocellus::tools

@@ -62,7 +62,12 @@ struct StereoScore {
 // outputs wrong by more than 2 px, the mean absolute error of valid outputs and the share of valid outputs.
 StereoScore score_disparity(const cv::Mat& disparity_px, const StereoCase& c);
 
-// Median time of `repeat` runs after one warm-up run, in milliseconds.
-double time_method_ms(StereoMethod& m, const cv::Mat& left, const cv::Mat& right, int repeat);
+struct MethodTimes {
+    double median_ms = 0;
+    double min_ms = 0; // the least disturbed run: on a shared machine the fairer comparison
+};
+
+// Times of `repeat` runs after one warm-up run.
+MethodTimes time_method_ms(StereoMethod& m, const cv::Mat& left, const cv::Mat& right, int repeat);
 
 } // namespace ocellus::tools
