@@ -463,6 +463,28 @@ void BoxPass(const MatchJob& j)
             }
         }
     };
+    // The row leaving the window and the row entering it share a ring slot: one pass over the column sums.
+    alignas(64) uint8_t fresh[256 + 64];
+    auto replace = [&](int yr, int range) {
+        plane_rows(j, yr, &rows);
+        uint8_t* r = ring(yr);
+        const int nvec = (range + lanes - 1) / lanes;
+        const int nv16 = nvec16(range);
+        for (int x = 0; x < width; ++x) {
+            uint8_t* c = r + static_cast<size_t>(x) * slot;
+            PixelCosts(d, j, rows, x, j.row_disp[yr], nvec, fresh);
+            uint16_t* cs = col + static_cast<size_t>(x) * slot;
+            for (int v = 0; v < nv16; ++v) {
+                const int o = v * lanes16;
+                const auto add = hn::PromoteTo(d16, hn::LoadU(d8h, fresh + o));
+                const auto sub = hn::PromoteTo(d16, hn::LoadU(d8h, c + o));
+                hn::Store(hn::Sub(hn::Add(hn::Load(d16, cs + o), add), sub), d16, cs + o);
+            }
+            for (int v = 0; v < nvec; ++v) {
+                hn::Store(hn::Load(d, fresh + v * lanes), d, c + v * lanes);
+            }
+        }
+    };
     for (int yr = height - 1; yr > height - 1 - ry && yr >= 0; --yr) {
         enter(yr, j.row_disp[std::min(height - 1, yr + ry)]);
     }
@@ -471,10 +493,13 @@ void BoxPass(const MatchJob& j)
         const int nv16 = nvec16(range);
         const bool mask_last = nv16 * lanes16 > range;
         const auto vrange = hn::Set(d16, static_cast<uint16_t>(range));
-        if (y + ry + 1 <= height - 1) {
+        const bool leaving = y + ry + 1 <= height - 1;
+        const bool entering = y - ry >= 0;
+        if (leaving && entering) {
+            replace(y - ry, range);
+        } else if (leaving) {
             leave(y + ry + 1, range);
-        }
-        if (y - ry >= 0) {
+        } else if (entering) {
             enter(y - ry, range);
         }
         for (int v = 0; v < nv16; ++v) {

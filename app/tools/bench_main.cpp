@@ -115,12 +115,13 @@ int bench_stereo(int repeat, const std::string& only, const std::string& json_pa
     };
     const Case cases[] = {{cv::Size(640, 480), 112}, {cv::Size(320, 240), 64}};
     const char* const methods[] = {"ocellus_wta", "ocellus_sgm4_nolr", "ocellus_sgm4", "ocellus_sgm8",
-        "ocellus_sgm4_half", "cv_bm", "cv_sgbm"};
+        "ocellus_sgm4_half", "ocellus_sgm4_rowrange", "cv_bm", "cv_sgbm"};
     nlohmann::json doc = tool_document("stereo", std::string(tools::kAloeLeft) + " " + tools::kAloeRight);
     doc["simd_target"] = StereoMatcher::simd_target();
     doc["threads"] = 1;
     doc["repeat"] = repeat;
-    doc["note"] = "ocellus_sgm4 and ocellus_sgm8 include the left-right check; ocellus_sgm4_nolr does not";
+    doc["note"] = "ocellus_sgm4, _sgm8, _half and _rowrange include the left-right check, ocellus_sgm4_nolr does "
+                  "not; _rowrange searches the row-dependent range of the default AGV geometry (timing only)";
     for (const Case& c : cases) {
         tools::StereoCase sc;
         std::string why;

@@ -177,13 +177,16 @@ StereoParams ocellus_method_params(const std::string& name, int num_disparities)
     p.num_disparities = num_disparities;
     if (name == "ocellus_wta") {
         p.aggregation = StereoAggregation::Box;
-        p.uniqueness_percent = 10;
     } else if (name == "ocellus_sgm8") {
         p.aggregation = StereoAggregation::Sgm8;
     } else if (name == "ocellus_sgm4_nolr") {
         p.lr_check = false;
     } else if (name == "ocellus_sgm4_half") {
         p.half_resolution = true;
+    } else if (name == "ocellus_sgm4_rowrange") {
+        // The default AGV geometry (camera 0.5 m up, 0.2 rad down, f 500 px at 640 columns, B 0.12 m):
+        // for timing only, Aloe is no floor scene.
+        p.row_range.enabled = true;
     }
     return p;
 }
@@ -193,12 +196,14 @@ std::unique_ptr<StereoMethod> make_stereo_method(const std::string& name, int wi
 {
     if (name.rfind("ocellus_", 0) == 0) {
         if (name != "ocellus_wta" && name != "ocellus_sgm4" && name != "ocellus_sgm4_nolr" && name != "ocellus_sgm8"
-            && name != "ocellus_sgm4_half") {
+            && name != "ocellus_sgm4_half" && name != "ocellus_sgm4_rowrange") {
             fail(why, "unknown method " + name);
             return nullptr;
         }
         auto m = std::make_unique<OcellusMethod>();
-        if (!m->init(ocellus_method_params(name, num_disparities), width, height, why)) {
+        StereoParams p = ocellus_method_params(name, num_disparities);
+        p.row_range.focal_px *= width / 640.0;
+        if (!m->init(p, width, height, why)) {
             return nullptr;
         }
         return m;

@@ -41,7 +41,8 @@ public:
     virtual void disparity_px(cv::Mat& out) const = 0;
 };
 
-// Names: ocellus_wta, ocellus_sgm4, ocellus_sgm4_nolr, ocellus_sgm8, ocellus_sgm4_half, cv_bm, cv_sgbm,
+// Names: ocellus_wta, ocellus_sgm4, ocellus_sgm4_nolr, ocellus_sgm8, ocellus_sgm4_half, ocellus_sgm4_rowrange
+// (the row-dependent range of the default AGV geometry), cv_bm, cv_sgbm,
 // cv_sgbm_3way, cv_binary_sgbm. nullptr (with the reason) for an unknown name or bad size.
 std::unique_ptr<StereoMethod> make_stereo_method(const std::string& name, int width, int height, int num_disparities,
                                                  std::string* why);
