@@ -340,14 +340,17 @@ struct PathLayout {
     uint8_t& min(int path, int r, int x) const { return mins[(static_cast<size_t>(path) * 2 + r) * (width + 2) + x + 1]; }
 };
 
-void SgmPass(const MatchJob& j, bool forward, uint8_t* sums_out_row)
+// Direction and path count are template arguments and the vectors per pixel (NV, 0: any) a template
+// argument of the row loop, so that the common cases compile to straight-line code with the path costs
+// in registers.
+template <bool forward, bool eight>
+void SgmPass(const MatchJob& j, uint8_t* sums_out_row)
 {
     const hn::ScalableTag<uint8_t> d;
     const int lanes = static_cast<int>(hn::Lanes(d));
     const int width = j.width;
     const int height = j.height;
     const int slot = j.slot;
-    const bool eight = j.aggregation == 2;
     PathLayout pl {j.path_rows, j.path_mins, static_cast<size_t>(slot + kPathPad),
         static_cast<size_t>(width + 2) * static_cast<size_t>(slot + kPathPad), width};
     std::memset(j.path_rows, 255, 3 * 2 * pl.row_bytes + kPathPad);
@@ -361,12 +364,14 @@ void SgmPass(const MatchJob& j, bool forward, uint8_t* sums_out_row)
     for (int i = 0; i < height; ++i) {
         const int y = forward ? i : height - 1 - i;
         const int ndisp = j.row_disp[y];
-        const int nvec = (ndisp + lanes - 1) / lanes;
+        const int row_nvec = (ndisp + lanes - 1) / lanes;
         const int cur = i & 1;
         const int prv = cur ^ 1;
         const bool has_prev_row = i > 0;
         plane_rows(j, y, &rows);
         uint8_t* volume_row = j.volume + static_cast<size_t>(y) * width * slot;
+        auto row_loop = [&]<int NV>(int nvec_any) {
+        const int nvec = NV > 0 ? NV : nvec_any;
         uint8_t hmin = 0;
         for (int k = 0; k < width; ++k) {
             const int x = forward ? k : width - 1 - k;
@@ -378,7 +383,7 @@ void SgmPass(const MatchJob& j, bool forward, uint8_t* sums_out_row)
             pl.min(0, cur, x) = PathStep(d, cost, has_prev_row ? pl.at(0, prv, x) : nullptr, pl.min(0, prv, x), vout, nvec, slot, vp1, p2);
             uint8_t* d1out = nullptr;
             uint8_t* d2out = nullptr;
-            if (eight) {
+            if constexpr (eight) {
                 const bool p1ok = has_prev_row && xb >= 0 && xb < width; // diagonal from the horizontal predecessor's column
                 d1out = pl.at(1, cur, x);
                 pl.min(1, cur, x) = PathStep(d, cost, p1ok ? pl.at(1, prv, xb) : nullptr, pl.min(1, prv, xb), d1out, nvec, slot, vp1, p2);
@@ -393,10 +398,10 @@ void SgmPass(const MatchJob& j, bool forward, uint8_t* sums_out_row)
             for (int v = 0; v < nvec; ++v) {
                 const int o = v * lanes;
                 auto s = hn::SaturatedAdd(hn::Load(d, hout + o), hn::Load(d, vout + o));
-                if (eight) {
+                if constexpr (eight) {
                     s = hn::SaturatedAdd(s, hn::SaturatedAdd(hn::Load(d, d1out + o), hn::Load(d, d2out + o)));
                 }
-                if (forward) {
+                if constexpr (forward) {
                     hn::Stream(s, d, vol + o); // the volume is far larger than the caches: skip the read for ownership
                 } else {
                     s = hn::SaturatedAdd(s, hn::Load(d, vol + o));
@@ -407,6 +412,21 @@ void SgmPass(const MatchJob& j, bool forward, uint8_t* sums_out_row)
             if (!forward) {
                 j.row_min[x] = MinU8(d, vbest);
             }
+        }
+        };
+        switch (row_nvec) {
+        case 1:
+            row_loop.template operator()<1>(row_nvec);
+            break;
+        case 2:
+            row_loop.template operator()<2>(row_nvec);
+            break;
+        case 4:
+            row_loop.template operator()<4>(row_nvec);
+            break;
+        default:
+            row_loop.template operator()<0>(row_nvec);
+            break;
         }
         if (!forward) {
             WtaRow<uint8_t>(j, y, sums_out_row, ndisp, j.row_min, /*saturated_past_range=*/true);
@@ -550,8 +570,13 @@ void Match(const MatchJob& j)
         return;
     }
     uint8_t* sums = static_cast<uint8_t*>(j.sums);
-    SgmPass(j, /*forward=*/true, sums);
-    SgmPass(j, /*forward=*/false, sums);
+    if (j.aggregation == 2) {
+        SgmPass<true, true>(j, sums);
+        SgmPass<false, true>(j, sums);
+    } else {
+        SgmPass<true, false>(j, sums);
+        SgmPass<false, false>(j, sums);
+    }
 }
 
 } // namespace HWY_NAMESPACE
