@@ -615,7 +615,11 @@ TEST_CASE("compute() allocates nothing after configure()")
 TEST_CASE("the kernels report the instruction set they run with")
 {
     const std::string target = StereoMatcher::simd_target();
-    std::printf("stereo SIMD target: %s\n", target.c_str());
+    std::printf("stereo SIMD target: %s; tested:", target.c_str());
+    for (int64_t t : hwy::SupportedAndGeneratedTargets()) {
+        std::printf(" %s", hwy::TargetName(t));
+    }
+    std::printf("\n");
     CHECK_FALSE(target.empty());
 #if defined(__aarch64__)
     CHECK(target == "NEON");
