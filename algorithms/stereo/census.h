@@ -32,6 +32,9 @@ struct CensusParams {
 // The signature of pixel (x, y) of a Grey8 image (scalar reference).
 uint64_t census_signature(const ImageView& grey, const CensusParams& params, int x, int y);
 
-inline int hamming_cost(uint64_t a, uint64_t b) { return __builtin_popcountll(a ^ b); }
+inline int hamming_cost(uint64_t a, uint64_t b)
+{
+    return __builtin_popcountll(a ^ b);
+}
 
 } // namespace ocellus

@@ -32,7 +32,8 @@ using AlignedBytes = std::unique_ptr<uint8_t[], FreeDeleter>;
 
 AlignedBytes aligned_bytes(size_t n, uint8_t fill)
 {
-    const size_t rounded = (std::max<size_t>(n, 1) + stereo_simd::kSlotAlign - 1) / stereo_simd::kSlotAlign * stereo_simd::kSlotAlign;
+    const size_t rounded =
+        (std::max<size_t>(n, 1) + stereo_simd::kSlotAlign - 1) / stereo_simd::kSlotAlign * stereo_simd::kSlotAlign;
     AlignedBytes p(static_cast<uint8_t*>(std::aligned_alloc(stereo_simd::kSlotAlign, rounded)));
     if (p) {
         std::memset(p.get(), fill, rounded);
@@ -40,7 +41,10 @@ AlignedBytes aligned_bytes(size_t n, uint8_t fill)
     return p;
 }
 
-size_t round_up(size_t n, size_t m) { return (n + m - 1) / m * m; }
+size_t round_up(size_t n, size_t m)
+{
+    return (n + m - 1) / m * m;
+}
 
 constexpr int kMaxDisparities = 256;
 constexpr int kMaxBoxSide = 15; // 15 x 15 x 255 fits the 16-bit box sums
@@ -119,8 +123,8 @@ bool StereoParams::valid(std::string* why) const
     if (!census.valid(why)) {
         return false;
     }
-    if (box_width < 1 || box_width > kMaxBoxSide || box_width % 2 == 0 || box_height < 1 || box_height > kMaxBoxSide
-        || box_height % 2 == 0) {
+    if (box_width < 1 || box_width > kMaxBoxSide || box_width % 2 == 0 || box_height < 1 || box_height > kMaxBoxSide ||
+        box_height % 2 == 0) {
         return fail(why, "box_width and box_height must be odd and 1..15");
     }
     if (p1 < 0 || p2 < p1 || p2 > 255) {
@@ -144,7 +148,10 @@ bool StereoParams::valid(std::string* why) const
 StereoMatcher::StereoMatcher() = default;
 StereoMatcher::~StereoMatcher() = default;
 
-const char* StereoMatcher::simd_target() { return stereo_simd::target_name(); }
+const char* StereoMatcher::simd_target()
+{
+    return stereo_simd::target_name();
+}
 
 bool StereoMatcher::configure(const StereoParams& params, int width, int height, std::string* why)
 {
@@ -220,9 +227,10 @@ bool StereoMatcher::configure(const StereoParams& params, int width, int height,
     b->right_best = aligned_bytes((W + slot + 64) * sizeof(uint16_t), 255);
     b->right_disp = aligned_bytes((W + slot + 64) * sizeof(uint16_t), 255);
     b->row_min = aligned_bytes(W * sizeof(uint16_t), 255);
-    const bool ok = b->left_planes && b->right_planes && b->right_rev && b->sums && b->right_best && b->right_disp && b->row_min
-        && (params.aggregation == StereoAggregation::Box ? b->cost_ring && b->column_sums
-                                                         : b->volume && b->path_rows && b->path_mins && b->line);
+    const bool ok = b->left_planes && b->right_planes && b->right_rev && b->sums && b->right_best && b->right_disp &&
+        b->row_min &&
+        (params.aggregation == StereoAggregation::Box ? b->cost_ring && b->column_sums
+                                                      : b->volume && b->path_rows && b->path_mins && b->line);
     if (!ok) {
         buffers_.reset();
         return fail(why, "out of memory for the stereo buffers");
@@ -269,12 +277,14 @@ bool StereoMatcher::compute(const ImageView& left, const ImageView& right, std::
     }
     for (const ImageView* v : {&left, &right}) {
         if (v->empty() || v->width != width_ || v->height != height_) {
-            return fail(why, std::string(v == &left ? "left" : "right") + " image is not " + std::to_string(width_) + "x"
-                    + std::to_string(height_));
+            return fail(why,
+                std::string(v == &left ? "left" : "right") + " image is not " + std::to_string(width_) + "x" +
+                    std::to_string(height_));
         }
         if (v->format != PixelFormat::Grey8 && v->format != PixelFormat::Bgr8) {
-            return fail(why, std::string(v == &left ? "left" : "right") + " image must be Grey8 or Bgr8, not "
-                    + std::string(to_string(v->format)));
+            return fail(why,
+                std::string(v == &left ? "left" : "right") + " image must be Grey8 or Bgr8, not " +
+                    std::string(to_string(v->format)));
         }
     }
     const uint8_t* lp = left.data;
@@ -324,14 +334,16 @@ bool StereoMatcher::match(const uint8_t* left, int left_stride, const uint8_t* r
     const int planes = params_.census.planes();
     pad_replicate(left, static_cast<size_t>(left_stride), w, h, rx, ry, padded_);
     stereo_simd::census_planes(padded_.data, padded_.step, w, h, params_.census.window_width,
-                               params_.census.window_height, b.left_planes.get(), b.plane_stride, b.plane_size);
+        params_.census.window_height, b.left_planes.get(), b.plane_stride, b.plane_size);
     pad_replicate(right, static_cast<size_t>(right_stride), w, h, rx, ry, padded_);
     stereo_simd::census_planes(padded_.data, padded_.step, w, h, params_.census.window_width,
-                               params_.census.window_height, b.right_planes.get(), b.plane_stride, b.plane_size);
+        params_.census.window_height, b.right_planes.get(), b.plane_stride, b.plane_size);
     for (int p = 0; p < planes; ++p) {
         for (int y = 0; y < h; ++y) {
-            const uint8_t* s = b.right_planes.get() + static_cast<size_t>(p) * b.plane_size + static_cast<size_t>(y) * b.plane_stride;
-            uint8_t* r = b.right_rev.get() + static_cast<size_t>(p) * b.rev_size + static_cast<size_t>(y) * b.rev_stride;
+            const uint8_t* s =
+                b.right_planes.get() + static_cast<size_t>(p) * b.plane_size + static_cast<size_t>(y) * b.plane_stride;
+            uint8_t* r =
+                b.right_rev.get() + static_cast<size_t>(p) * b.rev_size + static_cast<size_t>(y) * b.rev_stride;
             std::reverse_copy(s, s + w, r);
         }
     }
@@ -349,7 +361,9 @@ bool StereoMatcher::match(const uint8_t* left, int left_stride, const uint8_t* r
     job.right_rev = b.right_rev.get();
     job.right_stride = b.rev_stride;
     job.right_plane_size = b.rev_size;
-    job.aggregation = params_.aggregation == StereoAggregation::Box ? 0 : params_.aggregation == StereoAggregation::Sgm4 ? 1 : 2;
+    job.aggregation = params_.aggregation == StereoAggregation::Box ? 0
+        : params_.aggregation == StereoAggregation::Sgm4            ? 1
+                                                                    : 2;
     job.p1 = static_cast<uint8_t>(params_.p1);
     job.p2 = static_cast<uint8_t>(params_.p2);
     job.volume = b.volume.get();

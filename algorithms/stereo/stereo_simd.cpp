@@ -20,16 +20,14 @@
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "stereo/stereo_simd.cpp"
-#include <hwy/foreach_target.h> // IWYU pragma: keep
-
-#include <hwy/highway.h>
-
 #include "stereo/stereo_simd.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <hwy/foreach_target.h> // IWYU pragma: keep
+#include <hwy/highway.h>
 #include <limits>
 
 HWY_BEFORE_NAMESPACE();
@@ -37,10 +35,13 @@ namespace ocellus::stereo_simd {
 namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
-int64_t TargetId() { return HWY_TARGET; }
+int64_t TargetId()
+{
+    return HWY_TARGET;
+}
 
 void CensusPlanes(const uint8_t* padded, size_t padded_stride, int width, int height, int window_width,
-                  int window_height, uint8_t* planes, size_t stride, size_t plane_size)
+    int window_height, uint8_t* planes, size_t stride, size_t plane_size)
 {
     const hn::ScalableTag<uint8_t> d;
     const int lanes = static_cast<int>(hn::Lanes(d));
@@ -67,7 +68,8 @@ void CensusPlanes(const uint8_t* padded, size_t padded_stride, int width, int he
                 const int last = std::min(bits, 8 * b + 8);
                 for (int k = 8 * b; k < last; ++k) {
                     const auto n = hn::LoadU(d, top_left + offsets[k] + x);
-                    acc = hn::Or(acc, hn::IfThenElseZero(hn::Lt(n, c), hn::Set(d, static_cast<uint8_t>(1u << (k & 7)))));
+                    acc =
+                        hn::Or(acc, hn::IfThenElseZero(hn::Lt(n, c), hn::Set(d, static_cast<uint8_t>(1u << (k & 7)))));
                 }
                 hn::StoreU(acc, d, planes + static_cast<size_t>(b) * plane_size + static_cast<size_t>(y) * stride + x);
             }
@@ -152,15 +154,18 @@ struct PlaneRows {
 HWY_INLINE void plane_rows(const MatchJob& j, int y, PlaneRows* rows)
 {
     for (int b = 0; b < j.planes; ++b) {
-        rows->left[b] = j.left_planes + static_cast<size_t>(b) * j.left_plane_size + static_cast<size_t>(y) * j.left_stride;
-        rows->right[b] = j.right_rev + static_cast<size_t>(b) * j.right_plane_size + static_cast<size_t>(y) * j.right_stride;
+        rows->left[b] =
+            j.left_planes + static_cast<size_t>(b) * j.left_plane_size + static_cast<size_t>(y) * j.left_stride;
+        rows->right[b] =
+            j.right_rev + static_cast<size_t>(b) * j.right_plane_size + static_cast<size_t>(y) * j.right_stride;
     }
 }
 
 // Hamming costs of left pixel x against right pixels x - d, d < nvec * lanes; disparities at or past
 // `limit` (the row's range) or past the image's left edge cost 255.
 template <class D>
-HWY_INLINE void PixelCosts(D d, const MatchJob& j, const PlaneRows& rows, int x, int limit, int nvec, uint8_t* HWY_RESTRICT out)
+HWY_INLINE void PixelCosts(
+    D d, const MatchJob& j, const PlaneRows& rows, int x, int limit, int nvec, uint8_t* HWY_RESTRICT out)
 {
     const int lanes = static_cast<int>(hn::Lanes(d));
     const size_t base = static_cast<size_t>(j.width - 1 - x);
@@ -172,7 +177,8 @@ HWY_INLINE void PixelCosts(D d, const MatchJob& j, const PlaneRows& rows, int x,
             acc = hn::Add(acc, hn::PopulationCount(hn::Xor(r, hn::Set(d, rows.left[b][x]))));
         }
         if (lim < (v + 1) * lanes) {
-            acc = hn::IfThenElse(hn::Lt(hn::Iota(d, v * lanes), hn::Set(d, static_cast<uint8_t>(lim))), acc, hn::Set(d, 255));
+            acc = hn::IfThenElse(
+                hn::Lt(hn::Iota(d, v * lanes), hn::Set(d, static_cast<uint8_t>(lim))), acc, hn::Set(d, 255));
         }
         hn::Store(acc, d, out + v * lanes);
     }
@@ -183,7 +189,7 @@ HWY_INLINE void PixelCosts(D d, const MatchJob& j, const PlaneRows& rows, int x,
 // Writes the path's costs to `out` (255 past the searched range) and returns their minimum.
 template <class D>
 HWY_INLINE uint8_t PathStep(D d, const uint8_t* HWY_RESTRICT cost, const uint8_t* prev, uint8_t prev_min, uint8_t* out,
-                            int nvec, int slot, hn::Vec<D> vp1, int p2)
+    int nvec, int slot, hn::Vec<D> vp1, int p2)
 {
     const int lanes = static_cast<int>(hn::Lanes(d));
     auto vmin = hn::Set(d, 255);
@@ -218,7 +224,8 @@ HWY_INLINE uint8_t PathStep(D d, const uint8_t* HWY_RESTRICT cost, const uint8_t
 // `row_min` (nullable) holds each pixel's least sum, already found while summing. Sums past the row's
 // range are masked unless `saturated_past_range` (SGM: their costs are 255, so their sums saturate).
 template <typename T>
-void WtaRow(const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp, const T* row_min, bool saturated_past_range)
+void WtaRow(
+    const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp, const T* row_min, bool saturated_past_range)
 {
     const hn::ScalableTag<T> d;
     const int lanes = static_cast<int>(hn::Lanes(d));
@@ -247,18 +254,19 @@ void WtaRow(const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp, con
         // on every target.
         const int stride = slot + 1;
         for (int phase = 0; phase < std::min(stride, width); ++phase) {
-          for (int x = phase; x < width; x += stride) {
-            const T* s = sums + static_cast<size_t>(x) * slot;
-            T* rb = right_best + (width - 1 - x);
-            T* rd = right_disp + (width - 1 - x);
-            for (int v = 0; v < nvec; ++v) {
-                const auto sv = load_sums(s, v);
-                const auto mv = hn::LoadU(d, rb + v * lanes);
-                const auto better = hn::Lt(sv, mv);
-                hn::StoreU(hn::Min(sv, mv), d, rb + v * lanes);
-                hn::StoreU(hn::IfThenElse(better, hn::Iota(d, v * lanes), hn::LoadU(d, rd + v * lanes)), d, rd + v * lanes);
+            for (int x = phase; x < width; x += stride) {
+                const T* s = sums + static_cast<size_t>(x) * slot;
+                T* rb = right_best + (width - 1 - x);
+                T* rd = right_disp + (width - 1 - x);
+                for (int v = 0; v < nvec; ++v) {
+                    const auto sv = load_sums(s, v);
+                    const auto mv = hn::LoadU(d, rb + v * lanes);
+                    const auto better = hn::Lt(sv, mv);
+                    hn::StoreU(hn::Min(sv, mv), d, rb + v * lanes);
+                    hn::StoreU(hn::IfThenElse(better, hn::Iota(d, v * lanes), hn::LoadU(d, rd + v * lanes)), d,
+                        rd + v * lanes);
+                }
             }
-          }
         }
     }
     int16_t* disp = j.disparity + static_cast<size_t>(y) * j.disparity_stride;
@@ -313,11 +321,13 @@ void WtaRow(const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp, con
                 // In float: an integer division per pixel costs more than the whole winner search.
                 if (j.subpixel == 1) {
                     const int denom = std::max(cm + cp - 2 * c0, 1);
-                    value += static_cast<int>(std::lrint(static_cast<float>((cm - cp) * 8) / static_cast<float>(denom)));
+                    value +=
+                        static_cast<int>(std::lrint(static_cast<float>((cm - cp) * 8) / static_cast<float>(denom)));
                 } else {
                     const int rise = std::max(cm - c0, cp - c0);
                     if (rise > 0) {
-                        value += static_cast<int>(std::lrint(static_cast<float>((cm - cp) * 8) / static_cast<float>(rise)));
+                        value +=
+                            static_cast<int>(std::lrint(static_cast<float>((cm - cp) * 8) / static_cast<float>(rise)));
                     }
                 }
             }
@@ -337,7 +347,10 @@ struct PathLayout {
     {
         return rows + (static_cast<size_t>(path) * 2 + r) * row_bytes + kPathPad + (static_cast<size_t>(x) + 1) * pslot;
     }
-    uint8_t& min(int path, int r, int x) const { return mins[(static_cast<size_t>(path) * 2 + r) * (width + 2) + x + 1]; }
+    uint8_t& min(int path, int r, int x) const
+    {
+        return mins[(static_cast<size_t>(path) * 2 + r) * (width + 2) + x + 1];
+    }
 };
 
 // Direction and path count are template arguments and the vectors per pixel (NV, 0: any) a template
@@ -371,62 +384,59 @@ void SgmPass(const MatchJob& j, uint8_t* sums_out_row)
         plane_rows(j, y, &rows);
         uint8_t* volume_row = j.volume + static_cast<size_t>(y) * width * slot;
         auto row_loop = [&]<int NV>(int nvec_any) {
-        const int nvec = NV > 0 ? NV : nvec_any;
-        uint8_t hmin = 0;
-        for (int k = 0; k < width; ++k) {
-            const int x = forward ? k : width - 1 - k;
-            const int xb = forward ? x - 1 : x + 1; // the pixel before x on the horizontal path
-            PixelCosts(d, j, rows, x, ndisp, nvec, cost);
-            uint8_t* hout = line_slot[k & 1];
-            hmin = PathStep(d, cost, k > 0 ? line_slot[(k - 1) & 1] : nullptr, hmin, hout, nvec, slot, vp1, p2);
-            uint8_t* vout = pl.at(0, cur, x);
-            pl.min(0, cur, x) = PathStep(d, cost, has_prev_row ? pl.at(0, prv, x) : nullptr, pl.min(0, prv, x), vout, nvec, slot, vp1, p2);
-            uint8_t* d1out = nullptr;
-            uint8_t* d2out = nullptr;
-            if constexpr (eight) {
-                const bool p1ok = has_prev_row && xb >= 0 && xb < width; // diagonal from the horizontal predecessor's column
-                d1out = pl.at(1, cur, x);
-                pl.min(1, cur, x) = PathStep(d, cost, p1ok ? pl.at(1, prv, xb) : nullptr, pl.min(1, prv, xb), d1out, nvec, slot, vp1, p2);
-                const int xa = forward ? x + 1 : x - 1; // the other diagonal
-                const bool p2ok = has_prev_row && xa >= 0 && xa < width;
-                d2out = pl.at(2, cur, x);
-                pl.min(2, cur, x) = PathStep(d, cost, p2ok ? pl.at(2, prv, xa) : nullptr, pl.min(2, prv, xa), d2out, nvec, slot, vp1, p2);
-            }
-            uint8_t* vol = volume_row + static_cast<size_t>(x) * slot;
-            uint8_t* srow = sums_out_row + static_cast<size_t>(x) * slot;
-            auto vbest = hn::Set(d, 255);
-            for (int v = 0; v < nvec; ++v) {
-                const int o = v * lanes;
-                auto s = hn::SaturatedAdd(hn::Load(d, hout + o), hn::Load(d, vout + o));
+            const int nvec = NV > 0 ? NV : nvec_any;
+            uint8_t hmin = 0;
+            for (int k = 0; k < width; ++k) {
+                const int x = forward ? k : width - 1 - k;
+                const int xb = forward ? x - 1 : x + 1; // the pixel before x on the horizontal path
+                PixelCosts(d, j, rows, x, ndisp, nvec, cost);
+                uint8_t* hout = line_slot[k & 1];
+                hmin = PathStep(d, cost, k > 0 ? line_slot[(k - 1) & 1] : nullptr, hmin, hout, nvec, slot, vp1, p2);
+                uint8_t* vout = pl.at(0, cur, x);
+                pl.min(0, cur, x) = PathStep(
+                    d, cost, has_prev_row ? pl.at(0, prv, x) : nullptr, pl.min(0, prv, x), vout, nvec, slot, vp1, p2);
+                uint8_t* d1out = nullptr;
+                uint8_t* d2out = nullptr;
                 if constexpr (eight) {
-                    s = hn::SaturatedAdd(s, hn::SaturatedAdd(hn::Load(d, d1out + o), hn::Load(d, d2out + o)));
+                    const bool p1ok =
+                        has_prev_row && xb >= 0 && xb < width; // diagonal from the horizontal predecessor's column
+                    d1out = pl.at(1, cur, x);
+                    pl.min(1, cur, x) = PathStep(
+                        d, cost, p1ok ? pl.at(1, prv, xb) : nullptr, pl.min(1, prv, xb), d1out, nvec, slot, vp1, p2);
+                    const int xa = forward ? x + 1 : x - 1; // the other diagonal
+                    const bool p2ok = has_prev_row && xa >= 0 && xa < width;
+                    d2out = pl.at(2, cur, x);
+                    pl.min(2, cur, x) = PathStep(
+                        d, cost, p2ok ? pl.at(2, prv, xa) : nullptr, pl.min(2, prv, xa), d2out, nvec, slot, vp1, p2);
                 }
-                if constexpr (forward) {
-                    hn::Stream(s, d, vol + o); // the volume is far larger than the caches: skip the read for ownership
-                } else {
-                    s = hn::SaturatedAdd(s, hn::Load(d, vol + o));
-                    hn::Store(s, d, srow + o);
-                    vbest = hn::Min(vbest, s);
+                uint8_t* vol = volume_row + static_cast<size_t>(x) * slot;
+                uint8_t* srow = sums_out_row + static_cast<size_t>(x) * slot;
+                auto vbest = hn::Set(d, 255);
+                for (int v = 0; v < nvec; ++v) {
+                    const int o = v * lanes;
+                    auto s = hn::SaturatedAdd(hn::Load(d, hout + o), hn::Load(d, vout + o));
+                    if constexpr (eight) {
+                        s = hn::SaturatedAdd(s, hn::SaturatedAdd(hn::Load(d, d1out + o), hn::Load(d, d2out + o)));
+                    }
+                    if constexpr (forward) {
+                        hn::Stream(
+                            s, d, vol + o); // the volume is far larger than the caches: skip the read for ownership
+                    } else {
+                        s = hn::SaturatedAdd(s, hn::Load(d, vol + o));
+                        hn::Store(s, d, srow + o);
+                        vbest = hn::Min(vbest, s);
+                    }
+                }
+                if (!forward) {
+                    j.row_min[x] = MinU8(d, vbest);
                 }
             }
-            if (!forward) {
-                j.row_min[x] = MinU8(d, vbest);
-            }
-        }
         };
         switch (row_nvec) {
-        case 1:
-            row_loop.template operator()<1>(row_nvec);
-            break;
-        case 2:
-            row_loop.template operator()<2>(row_nvec);
-            break;
-        case 4:
-            row_loop.template operator()<4>(row_nvec);
-            break;
-        default:
-            row_loop.template operator()<0>(row_nvec);
-            break;
+        case 1: row_loop.template operator()<1>(row_nvec); break;
+        case 2: row_loop.template operator()<2>(row_nvec); break;
+        case 4: row_loop.template operator()<4>(row_nvec); break;
+        default: row_loop.template operator()<0>(row_nvec); break;
         }
         if (!forward) {
             WtaRow<uint8_t>(j, y, sums_out_row, ndisp, j.row_min, /*saturated_past_range=*/true);
@@ -591,14 +601,21 @@ HWY_EXPORT(Match);
 HWY_EXPORT(TargetId);
 
 void census_planes(const uint8_t* padded, size_t padded_stride, int width, int height, int window_width,
-                   int window_height, uint8_t* planes, size_t stride, size_t plane_size)
+    int window_height, uint8_t* planes, size_t stride, size_t plane_size)
 {
-    HWY_DYNAMIC_DISPATCH(CensusPlanes)(padded, padded_stride, width, height, window_width, window_height, planes, stride, plane_size);
+    HWY_DYNAMIC_DISPATCH(CensusPlanes)
+    (padded, padded_stride, width, height, window_width, window_height, planes, stride, plane_size);
 }
 
-void match(const MatchJob& job) { HWY_DYNAMIC_DISPATCH(Match)(job); }
+void match(const MatchJob& job)
+{
+    HWY_DYNAMIC_DISPATCH(Match)(job);
+}
 
-const char* target_name() { return hwy::TargetName(HWY_DYNAMIC_DISPATCH(TargetId)()); }
+const char* target_name()
+{
+    return hwy::TargetName(HWY_DYNAMIC_DISPATCH(TargetId)());
+}
 
 } // namespace ocellus::stereo_simd
 #endif

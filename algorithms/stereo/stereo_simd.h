@@ -14,7 +14,7 @@ constexpr int kPathPad = 64; // bytes in front of each path-cost slot (holds the
 // Census byte planes of a padded Grey8 image: `padded` has `radius_x` columns and `radius_y` rows of
 // replicated border on each side. Plane b of pixel (x, y) is at planes[b * plane_size + y * stride + x].
 void census_planes(const uint8_t* padded, size_t padded_stride, int width, int height, int window_width,
-                   int window_height, uint8_t* planes, size_t stride, size_t plane_size);
+    int window_height, uint8_t* planes, size_t stride, size_t plane_size);
 
 struct MatchJob {
     int width = 0;

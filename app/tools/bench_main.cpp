@@ -125,8 +125,8 @@ int bench_stereo(int repeat, const std::string& only, const std::string& json_pa
     for (const Case& c : cases) {
         tools::StereoCase sc;
         std::string why;
-        if (!tools::load_stereo_case(tools::kAloeLeft, tools::kAloeRight, tools::kAloeGt, tools::kAloeGtScale, "", c.size,
-                &sc, &why)) {
+        if (!tools::load_stereo_case(
+                tools::kAloeLeft, tools::kAloeRight, tools::kAloeGt, tools::kAloeGtScale, "", c.size, &sc, &why)) {
             std::fprintf(stderr, "ocellus-bench stereo: %s\n", why.c_str());
             return 1;
         }
@@ -135,7 +135,8 @@ int bench_stereo(int repeat, const std::string& only, const std::string& json_pa
             if (!only.empty() && only != name) {
                 continue;
             }
-            std::unique_ptr<tools::StereoMethod> m = tools::make_stereo_method(name, sc.left.cols, sc.left.rows, c.num_disparities, &why);
+            std::unique_ptr<tools::StereoMethod> m =
+                tools::make_stereo_method(name, sc.left.cols, sc.left.rows, c.num_disparities, &why);
             if (!m) {
                 std::fprintf(stderr, "ocellus-bench stereo: %s: %s\n", name, why.c_str());
                 return 1;
@@ -149,7 +150,8 @@ int bench_stereo(int repeat, const std::string& only, const std::string& json_pa
             bm = name == "cv_bm" ? t : bm;
         }
         for (const auto& [name, t] : times) {
-            nlohmann::json e = {{"ms_median", t.median_ms}, {"ms_min", t.min_ms}, {"num_disparities", c.num_disparities}};
+            nlohmann::json e = {
+                {"ms_median", t.median_ms}, {"ms_min", t.min_ms}, {"num_disparities", c.num_disparities}};
             if (sgbm.median_ms > 0) {
                 e["ratio_to_cv_sgbm"] = t.median_ms / sgbm.median_ms;
                 e["ratio_to_cv_sgbm_min"] = t.min_ms / sgbm.min_ms;

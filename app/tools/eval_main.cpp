@@ -17,7 +17,6 @@
 #include "tools/stereo_tools.h"
 
 #include <opencv2/core/utility.hpp>
-
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
@@ -169,7 +168,8 @@ int eval_stereo(const StereoOptions& o, const std::string& json_path)
             if (!opt.only.empty() && opt.only != name) {
                 continue;
             }
-            std::unique_ptr<tools::StereoMethod> m = tools::make_stereo_method(name, c.left.cols, c.left.rows, nd, &why);
+            std::unique_ptr<tools::StereoMethod> m =
+                tools::make_stereo_method(name, c.left.cols, c.left.rows, nd, &why);
             if (!m) {
                 std::fprintf(stderr, "ocellus-eval stereo: %s: %s\n", name, why.c_str());
                 return 1;
@@ -181,8 +181,8 @@ int eval_stereo(const StereoOptions& o, const std::string& json_path)
             const tools::StereoScore s = tools::score_disparity(d, c);
             const std::string key = si == 0 ? std::string(name) : std::string(name) + "@" + c.size_name;
             doc["methods"][key] = {{"bad1_all", s.bad1_all}, {"bad2_all", s.bad2_all}, {"bad4_all", s.bad4_all},
-                {"bad2_valid", s.bad2_valid}, {"avg_err_px", s.avg_err_px}, {"density", s.density}, {"ms_median", ms}, {"ms_min", times.min_ms},
-                {"size", c.size_name}, {"num_disparities", nd}};
+                {"bad2_valid", s.bad2_valid}, {"avg_err_px", s.avg_err_px}, {"density", s.density}, {"ms_median", ms},
+                {"ms_min", times.min_ms}, {"size", c.size_name}, {"num_disparities", nd}};
             std::fprintf(stderr, "%-24s %-8s bad2_all %6.2f %%  density %.3f  %8.2f ms\n", name, c.size_name.c_str(),
                 s.bad2_all, s.density, ms);
         }
@@ -216,9 +216,12 @@ int main(int argc, char** argv)
     StereoOptions so;
     for (std::size_t i = 1; i < args.size(); ++i) {
         const bool has_value = i + 1 < args.size();
-        if (args[0] == "stereo" && has_value && (args[i] == "--left" || args[i] == "--right" || args[i] == "--gt"
-                                                    || args[i] == "--mask")) {
-            std::string& field = args[i] == "--left" ? so.left : args[i] == "--right" ? so.right : args[i] == "--gt" ? so.gt : so.mask;
+        if (args[0] == "stereo" && has_value &&
+            (args[i] == "--left" || args[i] == "--right" || args[i] == "--gt" || args[i] == "--mask")) {
+            std::string& field = args[i] == "--left" ? so.left
+                : args[i] == "--right"               ? so.right
+                : args[i] == "--gt"                  ? so.gt
+                                                     : so.mask;
             field = args[++i];
         } else if (args[0] == "stereo" && has_value && args[i] == "--gt-scale") {
             so.gt_scale = std::atof(args[++i].c_str());

@@ -116,7 +116,7 @@ private:
 } // namespace
 
 bool load_stereo_case(const std::string& left, const std::string& right, const std::string& gt, double gt_scale,
-                      const std::string& mask, cv::Size size, StereoCase* out, std::string* why)
+    const std::string& mask, cv::Size size, StereoCase* out, std::string* why)
 {
     cv::Mat l = cv::imread(left, cv::IMREAD_GRAYSCALE);
     cv::Mat r = cv::imread(right, cv::IMREAD_GRAYSCALE);
@@ -191,12 +191,12 @@ StereoParams ocellus_method_params(const std::string& name, int num_disparities)
     return p;
 }
 
-std::unique_ptr<StereoMethod> make_stereo_method(const std::string& name, int width, int height, int num_disparities,
-                                                 std::string* why)
+std::unique_ptr<StereoMethod> make_stereo_method(
+    const std::string& name, int width, int height, int num_disparities, std::string* why)
 {
     if (name.rfind("ocellus_", 0) == 0) {
-        if (name != "ocellus_wta" && name != "ocellus_sgm4" && name != "ocellus_sgm4_nolr" && name != "ocellus_sgm8"
-            && name != "ocellus_sgm4_half" && name != "ocellus_sgm4_rowrange") {
+        if (name != "ocellus_wta" && name != "ocellus_sgm4" && name != "ocellus_sgm4_nolr" && name != "ocellus_sgm8" &&
+            name != "ocellus_sgm4_half" && name != "ocellus_sgm4_rowrange") {
             fail(why, "unknown method " + name);
             return nullptr;
         }

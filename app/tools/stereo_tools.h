@@ -31,7 +31,7 @@ struct StereoCase {
 // image whose values are disparity * gt_scale; 0 and inf are unknown) and an optional mask, and
 // resizes all of them to `size` (native when empty); the ground truth's values scale with the width.
 bool load_stereo_case(const std::string& left, const std::string& right, const std::string& gt, double gt_scale,
-                      const std::string& mask, cv::Size size, StereoCase* out, std::string* why);
+    const std::string& mask, cv::Size size, StereoCase* out, std::string* why);
 
 // One stereo method: run() matches, disparity_px() returns the last result in pixels (CV_32FC1, < 0 invalid).
 class StereoMethod {
@@ -44,8 +44,8 @@ public:
 // Names: ocellus_wta, ocellus_sgm4, ocellus_sgm4_nolr, ocellus_sgm8, ocellus_sgm4_half, ocellus_sgm4_rowrange
 // (the row-dependent range of the default AGV geometry), cv_bm, cv_sgbm,
 // cv_sgbm_3way, cv_binary_sgbm. nullptr (with the reason) for an unknown name or bad size.
-std::unique_ptr<StereoMethod> make_stereo_method(const std::string& name, int width, int height, int num_disparities,
-                                                 std::string* why);
+std::unique_ptr<StereoMethod> make_stereo_method(
+    const std::string& name, int width, int height, int num_disparities, std::string* why);
 // The matcher parameters behind the ocellus_* names.
 StereoParams ocellus_method_params(const std::string& name, int num_disparities);
 

@@ -9,7 +9,6 @@
 #include "stereo/stereo_simd.h"
 
 #include <doctest/doctest.h>
-#include <hwy/targets.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -17,6 +16,7 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <hwy/targets.h>
 #include <random>
 #include <vector>
 
@@ -86,7 +86,10 @@ StereoParams plain_params(StereoAggregation a, int nd)
     return p;
 }
 
-uint8_t sat(int v) { return static_cast<uint8_t>(std::min(255, v)); }
+uint8_t sat(int v)
+{
+    return static_cast<uint8_t>(std::min(255, v));
+}
 
 // Scalar reference of the matcher's integer disparities (no sub-pixel, uniqueness or LR check): census
 // Hamming costs (255 where x - d leaves the image), aggregated by box sums (zero outside the image) or
@@ -148,9 +151,12 @@ cv::Mat reference_disparity(const cv::Mat& left, const cv::Mat& right, const Ste
                         int v = cost[idx(x, y, d)];
                         if (!start) {
                             const int pm = mins[py * w + px];
-                            auto prev = [&](int dd) { return dd < 0 || dd >= nd ? 255 : static_cast<int>(l[idx(px, py, dd)]); };
-                            const int t = std::min({prev(d), static_cast<int>(sat(std::min(prev(d - 1), prev(d + 1)) + p.p1)),
-                                static_cast<int>(sat(pm + p.p2))});
+                            auto prev = [&](int dd) {
+                                return dd < 0 || dd >= nd ? 255 : static_cast<int>(l[idx(px, py, dd)]);
+                            };
+                            const int t =
+                                std::min({prev(d), static_cast<int>(sat(std::min(prev(d - 1), prev(d + 1)) + p.p1)),
+                                    static_cast<int>(sat(pm + p.p2))});
                             v = sat(v + t - pm);
                         }
                         l[idx(x, y, d)] = static_cast<uint8_t>(v);
@@ -282,7 +288,7 @@ TEST_CASE("SIMD census planes equal the scalar census on every instruction set")
             const size_t plane_size = stride * img.rows;
             std::vector<uint8_t> planes(plane_size * p.planes() + 64);
             stereo_simd::census_planes(padded.data, padded.step, img.cols, img.rows, p.window_width, p.window_height,
-                                       planes.data(), stride, plane_size);
+                planes.data(), stride, plane_size);
             int mismatches = 0;
             for (int y = 0; y < img.rows; ++y) {
                 for (int x = 0; x < img.cols; ++x) {
@@ -314,8 +320,9 @@ TEST_CASE("the SIMD matcher equals the scalar reference on every instruction set
         int cw;
         int ch;
     };
-    const Case cases[] = {{StereoAggregation::Box, 16, 5, 5}, {StereoAggregation::Sgm4, 16, 5, 5}, {StereoAggregation::Sgm4, 20, 9, 7},
-        {StereoAggregation::Sgm8, 16, 5, 5}, {StereoAggregation::Sgm8, 70 - 1, 3, 3}, {StereoAggregation::Box, 40, 7, 5}};
+    const Case cases[] = {{StereoAggregation::Box, 16, 5, 5}, {StereoAggregation::Sgm4, 16, 5, 5},
+        {StereoAggregation::Sgm4, 20, 9, 7}, {StereoAggregation::Sgm8, 16, 5, 5},
+        {StereoAggregation::Sgm8, 70 - 1, 3, 3}, {StereoAggregation::Box, 40, 7, 5}};
     for (const Case& c : cases) {
         StereoParams p = plain_params(c.a, c.nd);
         p.census.window_width = c.cw;
@@ -438,14 +445,16 @@ TEST_CASE("the left-right check invalidates the background occluded by a foregro
         std::string why;
         REQUIRE(m.configure(p, w, h, &why));
         REQUIRE(m.compute(view_of(left, 0), view_of(right, 0), &why));
-        const double invalid_share = 1.0 - cv::countNonZero(m.validity()(occluded)) / static_cast<double>(occluded.area());
+        const double invalid_share =
+            1.0 - cv::countNonZero(m.validity()(occluded)) / static_cast<double>(occluded.area());
         CAPTURE(lr);
         if (lr) {
             CHECK(invalid_share > 0.8);
         } else {
             CHECK(invalid_share == 0.0);
         }
-        CHECK(share_correct(m, cv::Rect(square.x + 4, square.y + 4, square.width - 8, square.height - 8), df, 0.5) > 0.9);
+        CHECK(
+            share_correct(m, cv::Rect(square.x + 4, square.y + 4, square.width - 8, square.height - 8), df, 0.5) > 0.9);
         CHECK(share_correct(m, cv::Rect(10, 2, 70, 16), db, 0.5) > 0.9);
     }
 }
