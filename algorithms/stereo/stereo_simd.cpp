@@ -20,15 +20,14 @@
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "stereo/stereo_simd.cpp"
-#include <hwy/foreach_target.h> // IWYU pragma: keep
-
-#include <hwy/highway.h>
-
 #include "stereo/stereo_simd.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <hwy/foreach_target.h> // IWYU pragma: keep
+#include <hwy/highway.h>
 #include <limits>
 
 HWY_BEFORE_NAMESPACE();
@@ -36,10 +35,13 @@ namespace ocellus::stereo_simd {
 namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
-int64_t TargetId() { return HWY_TARGET; }
+int64_t TargetId()
+{
+    return HWY_TARGET;
+}
 
 void CensusPlanes(const uint8_t* padded, size_t padded_stride, int width, int height, int window_width,
-                  int window_height, uint8_t* planes, size_t stride, size_t plane_size)
+    int window_height, uint8_t* planes, size_t stride, size_t plane_size)
 {
     const hn::ScalableTag<uint8_t> d;
     const int lanes = static_cast<int>(hn::Lanes(d));
@@ -66,7 +68,8 @@ void CensusPlanes(const uint8_t* padded, size_t padded_stride, int width, int he
                 const int last = std::min(bits, 8 * b + 8);
                 for (int k = 8 * b; k < last; ++k) {
                     const auto n = hn::LoadU(d, top_left + offsets[k] + x);
-                    acc = hn::Or(acc, hn::IfThenElseZero(hn::Lt(n, c), hn::Set(d, static_cast<uint8_t>(1u << (k & 7)))));
+                    acc =
+                        hn::Or(acc, hn::IfThenElseZero(hn::Lt(n, c), hn::Set(d, static_cast<uint8_t>(1u << (k & 7)))));
                 }
                 hn::StoreU(acc, d, planes + static_cast<size_t>(b) * plane_size + static_cast<size_t>(y) * stride + x);
             }
@@ -76,12 +79,39 @@ void CensusPlanes(const uint8_t* padded, size_t padded_stride, int width, int he
 
 namespace {
 
+// Halves a vector down to its lower 128 bits, keeping the lane-wise minimum.
+template <class D>
+HWY_INLINE auto MinTo128(D d, hn::Vec<D> v)
+{
+#if HWY_TARGET <= HWY_AVX3 && HWY_ARCH_X86
+    const hn::Half<D> d256;
+    const hn::Half<decltype(d256)> d128;
+    const auto a = hn::Min(hn::LowerHalf(d256, v), hn::UpperHalf(d256, v));
+    return hn::Min(hn::LowerHalf(d128, a), hn::UpperHalf(d128, a));
+#elif HWY_TARGET == HWY_AVX2
+    const hn::Half<D> d128;
+    return hn::Min(hn::LowerHalf(d128, v), hn::UpperHalf(d128, v));
+#else
+    (void)d;
+    return v;
+#endif
+}
+
+// The least lane of a uint8 vector. The minimum is on every path's critical step, so x86 (SSE4.1
+// PHMINPOSUW) and arm64 (UMINV) use their one-instruction horizontal minimum.
 template <class D>
 HWY_INLINE uint8_t MinU8(D d, hn::Vec<D> v)
 {
 #if HWY_TARGET == HWY_SCALAR
     (void)d;
     return hn::GetLane(v);
+#elif HWY_ARCH_X86 && HWY_TARGET <= HWY_SSE4
+    const __m128i x = MinTo128(d, v).raw;
+    const __m128i x16 = _mm_min_epu16(_mm_and_si128(x, _mm_set1_epi16(0xFF)), _mm_srli_epi16(x, 8));
+    return static_cast<uint8_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(x16)));
+#elif HWY_TARGET == HWY_NEON && HWY_ARCH_ARM_A64
+    (void)d;
+    return vminvq_u8(v.raw);
 #else
     (void)d;
     const hn::RepartitionToWide<D> dw;
@@ -91,13 +121,27 @@ HWY_INLINE uint8_t MinU8(D d, hn::Vec<D> v)
 #endif
 }
 
+// The least lane of a uint16 vector.
+template <class D>
+HWY_INLINE uint16_t MinU16(D d, hn::Vec<D> v)
+{
+#if HWY_ARCH_X86 && HWY_TARGET <= HWY_SSE4
+    return static_cast<uint16_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(MinTo128(d, v).raw)));
+#elif HWY_TARGET == HWY_NEON && HWY_ARCH_ARM_A64
+    (void)d;
+    return vminvq_u16(v.raw);
+#else
+    return hn::GetLane(hn::MinOfLanes(d, v));
+#endif
+}
+
 template <class D>
 HWY_INLINE hn::TFromD<D> MinLanes(D d, hn::Vec<D> v)
 {
     if constexpr (sizeof(hn::TFromD<D>) == 1) {
         return MinU8(d, v);
     } else {
-        return hn::GetLane(hn::MinOfLanes(d, v));
+        return MinU16(d, v);
     }
 }
 
@@ -110,15 +154,18 @@ struct PlaneRows {
 HWY_INLINE void plane_rows(const MatchJob& j, int y, PlaneRows* rows)
 {
     for (int b = 0; b < j.planes; ++b) {
-        rows->left[b] = j.left_planes + static_cast<size_t>(b) * j.left_plane_size + static_cast<size_t>(y) * j.left_stride;
-        rows->right[b] = j.right_rev + static_cast<size_t>(b) * j.right_plane_size + static_cast<size_t>(y) * j.right_stride;
+        rows->left[b] =
+            j.left_planes + static_cast<size_t>(b) * j.left_plane_size + static_cast<size_t>(y) * j.left_stride;
+        rows->right[b] =
+            j.right_rev + static_cast<size_t>(b) * j.right_plane_size + static_cast<size_t>(y) * j.right_stride;
     }
 }
 
 // Hamming costs of left pixel x against right pixels x - d, d < nvec * lanes; disparities at or past
 // `limit` (the row's range) or past the image's left edge cost 255.
 template <class D>
-HWY_INLINE void PixelCosts(D d, const MatchJob& j, const PlaneRows& rows, int x, int limit, int nvec, uint8_t* HWY_RESTRICT out)
+HWY_INLINE void PixelCosts(
+    D d, const MatchJob& j, const PlaneRows& rows, int x, int limit, int nvec, uint8_t* HWY_RESTRICT out)
 {
     const int lanes = static_cast<int>(hn::Lanes(d));
     const size_t base = static_cast<size_t>(j.width - 1 - x);
@@ -130,7 +177,8 @@ HWY_INLINE void PixelCosts(D d, const MatchJob& j, const PlaneRows& rows, int x,
             acc = hn::Add(acc, hn::PopulationCount(hn::Xor(r, hn::Set(d, rows.left[b][x]))));
         }
         if (lim < (v + 1) * lanes) {
-            acc = hn::IfThenElse(hn::Lt(hn::Iota(d, v * lanes), hn::Set(d, static_cast<uint8_t>(lim))), acc, hn::Set(d, 255));
+            acc = hn::IfThenElse(
+                hn::Lt(hn::Iota(d, v * lanes), hn::Set(d, static_cast<uint8_t>(lim))), acc, hn::Set(d, 255));
         }
         hn::Store(acc, d, out + v * lanes);
     }
@@ -141,7 +189,7 @@ HWY_INLINE void PixelCosts(D d, const MatchJob& j, const PlaneRows& rows, int x,
 // Writes the path's costs to `out` (255 past the searched range) and returns their minimum.
 template <class D>
 HWY_INLINE uint8_t PathStep(D d, const uint8_t* HWY_RESTRICT cost, const uint8_t* prev, uint8_t prev_min, uint8_t* out,
-                            int nvec, int slot, hn::Vec<D> vp1, int p2)
+    int nvec, int slot, hn::Vec<D> vp1, int p2)
 {
     const int lanes = static_cast<int>(hn::Lanes(d));
     auto vmin = hn::Set(d, 255);
@@ -173,14 +221,17 @@ HWY_INLINE uint8_t PathStep(D d, const uint8_t* HWY_RESTRICT cost, const uint8_t
 
 // Winner search of one row of aggregated costs `sums` (width x slot, type T), with uniqueness, sub-pixel
 // refinement and the left-right check against the right disparities taken from the same sums.
+// `row_min` (nullable) holds each pixel's least sum, already found while summing. Sums past the row's
+// range are masked unless `saturated_past_range` (SGM: their costs are 255, so their sums saturate).
 template <typename T>
-void WtaRow(const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp)
+void WtaRow(
+    const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp, const T* row_min, bool saturated_past_range)
 {
     const hn::ScalableTag<T> d;
     const int lanes = static_cast<int>(hn::Lanes(d));
     const int nvec = (ndisp + lanes - 1) / lanes;
     constexpr T kMax = std::numeric_limits<T>::max();
-    const bool mask_last = nvec * lanes > ndisp;
+    const bool mask_last = nvec * lanes > ndisp && !saturated_past_range;
     const auto vlimit = hn::Set(d, static_cast<T>(mask_last ? ndisp : 0));
     const auto vmax = hn::Set(d, kMax);
     const int width = j.width;
@@ -197,22 +248,25 @@ void WtaRow(const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp)
     if (j.lr_check) {
         std::fill(right_best, right_best + width + slot, kMax);
         std::fill(right_disp, right_disp + width + slot, kMax);
-        // Pixels `slot` apart update disjoint stretches of the right rows; visiting them in that order
-        // keeps each load clear of the previous unaligned store (no store-forwarding stalls). Ties keep
-        // the first visit, the same on every target.
-        for (int phase = 0; phase < std::min(slot, width); ++phase) {
-          for (int x = phase; x < width; x += slot) {
-            const T* s = sums + static_cast<size_t>(x) * slot;
-            T* rb = right_best + (width - 1 - x);
-            T* rd = right_disp + (width - 1 - x);
-            for (int v = 0; v < nvec; ++v) {
-                const auto sv = load_sums(s, v);
-                const auto mv = hn::LoadU(d, rb + v * lanes);
-                const auto better = hn::Lt(sv, mv);
-                hn::StoreU(hn::Min(sv, mv), d, rb + v * lanes);
-                hn::StoreU(hn::IfThenElse(better, hn::Iota(d, v * lanes), hn::LoadU(d, rd + v * lanes)), d, rd + v * lanes);
+        // Pixels `slot + 1` apart update disjoint stretches of the right rows; visiting them in that
+        // order keeps each load clear of the previous unaligned store (no store-forwarding stalls), and
+        // the odd stride keeps the sums' addresses off one cache set. Ties keep the first visit, the same
+        // on every target.
+        const int stride = slot + 1;
+        for (int phase = 0; phase < std::min(stride, width); ++phase) {
+            for (int x = phase; x < width; x += stride) {
+                const T* s = sums + static_cast<size_t>(x) * slot;
+                T* rb = right_best + (width - 1 - x);
+                T* rd = right_disp + (width - 1 - x);
+                for (int v = 0; v < nvec; ++v) {
+                    const auto sv = load_sums(s, v);
+                    const auto mv = hn::LoadU(d, rb + v * lanes);
+                    const auto better = hn::Lt(sv, mv);
+                    hn::StoreU(hn::Min(sv, mv), d, rb + v * lanes);
+                    hn::StoreU(hn::IfThenElse(better, hn::Iota(d, v * lanes), hn::LoadU(d, rd + v * lanes)), d,
+                        rd + v * lanes);
+                }
             }
-          }
         }
     }
     int16_t* disp = j.disparity + static_cast<size_t>(y) * j.disparity_stride;
@@ -220,11 +274,16 @@ void WtaRow(const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp)
     const int u = j.uniqueness_percent;
     for (int x = 0; x < width; ++x) {
         const T* s = sums + static_cast<size_t>(x) * slot;
-        auto vmin = vmax;
-        for (int v = 0; v < nvec; ++v) {
-            vmin = hn::Min(vmin, load_sums(s, v));
+        T best_cost;
+        if (row_min != nullptr) {
+            best_cost = row_min[x];
+        } else {
+            auto vmin = vmax;
+            for (int v = 0; v < nvec; ++v) {
+                vmin = hn::Min(vmin, load_sums(s, v));
+            }
+            best_cost = MinLanes(d, vmin);
         }
-        const T best_cost = MinLanes(d, vmin);
         int best = 0;
         const auto vbest = hn::Set(d, best_cost);
         for (int v = 0; v < nvec; ++v) {
@@ -259,14 +318,16 @@ void WtaRow(const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp)
                 const int c0 = s[best];
                 const int cm = s[best - 1];
                 const int cp = s[best + 1];
+                // In float: an integer division per pixel costs more than the whole winner search.
                 if (j.subpixel == 1) {
-                    const int denom2 = std::max(cm + cp - 2 * c0, 1);
-                    value += ((cm - cp) * 16 + denom2) / (denom2 * 2);
+                    const int denom = std::max(cm + cp - 2 * c0, 1);
+                    value +=
+                        static_cast<int>(std::lrint(static_cast<float>((cm - cp) * 8) / static_cast<float>(denom)));
                 } else {
                     const int rise = std::max(cm - c0, cp - c0);
                     if (rise > 0) {
-                        const int num = (cm - cp) * 8;
-                        value += (num >= 0 ? num + rise / 2 : num - rise / 2) / rise;
+                        value +=
+                            static_cast<int>(std::lrint(static_cast<float>((cm - cp) * 8) / static_cast<float>(rise)));
                     }
                 }
             }
@@ -286,17 +347,23 @@ struct PathLayout {
     {
         return rows + (static_cast<size_t>(path) * 2 + r) * row_bytes + kPathPad + (static_cast<size_t>(x) + 1) * pslot;
     }
-    uint8_t& min(int path, int r, int x) const { return mins[(static_cast<size_t>(path) * 2 + r) * (width + 2) + x + 1]; }
+    uint8_t& min(int path, int r, int x) const
+    {
+        return mins[(static_cast<size_t>(path) * 2 + r) * (width + 2) + x + 1];
+    }
 };
 
-void SgmPass(const MatchJob& j, bool forward, uint8_t* sums_out_row)
+// Direction and path count are template arguments and the vectors per pixel (NV, 0: any) a template
+// argument of the row loop, so that the common cases compile to straight-line code with the path costs
+// in registers.
+template <bool forward, bool eight>
+void SgmPass(const MatchJob& j, uint8_t* sums_out_row)
 {
     const hn::ScalableTag<uint8_t> d;
     const int lanes = static_cast<int>(hn::Lanes(d));
     const int width = j.width;
     const int height = j.height;
     const int slot = j.slot;
-    const bool eight = j.aggregation == 2;
     PathLayout pl {j.path_rows, j.path_mins, static_cast<size_t>(slot + kPathPad),
         static_cast<size_t>(width + 2) * static_cast<size_t>(slot + kPathPad), width};
     std::memset(j.path_rows, 255, 3 * 2 * pl.row_bytes + kPathPad);
@@ -310,49 +377,69 @@ void SgmPass(const MatchJob& j, bool forward, uint8_t* sums_out_row)
     for (int i = 0; i < height; ++i) {
         const int y = forward ? i : height - 1 - i;
         const int ndisp = j.row_disp[y];
-        const int nvec = (ndisp + lanes - 1) / lanes;
+        const int row_nvec = (ndisp + lanes - 1) / lanes;
         const int cur = i & 1;
         const int prv = cur ^ 1;
         const bool has_prev_row = i > 0;
         plane_rows(j, y, &rows);
         uint8_t* volume_row = j.volume + static_cast<size_t>(y) * width * slot;
-        uint8_t hmin = 0;
-        for (int k = 0; k < width; ++k) {
-            const int x = forward ? k : width - 1 - k;
-            const int xb = forward ? x - 1 : x + 1; // the pixel before x on the horizontal path
-            PixelCosts(d, j, rows, x, ndisp, nvec, cost);
-            uint8_t* hout = line_slot[k & 1];
-            hmin = PathStep(d, cost, k > 0 ? line_slot[(k - 1) & 1] : nullptr, hmin, hout, nvec, slot, vp1, p2);
-            uint8_t* vout = pl.at(0, cur, x);
-            pl.min(0, cur, x) = PathStep(d, cost, has_prev_row ? pl.at(0, prv, x) : nullptr, pl.min(0, prv, x), vout, nvec, slot, vp1, p2);
-            uint8_t* d1out = nullptr;
-            uint8_t* d2out = nullptr;
-            if (eight) {
-                const bool p1ok = has_prev_row && xb >= 0 && xb < width; // diagonal from the horizontal predecessor's column
-                d1out = pl.at(1, cur, x);
-                pl.min(1, cur, x) = PathStep(d, cost, p1ok ? pl.at(1, prv, xb) : nullptr, pl.min(1, prv, xb), d1out, nvec, slot, vp1, p2);
-                const int xa = forward ? x + 1 : x - 1; // the other diagonal
-                const bool p2ok = has_prev_row && xa >= 0 && xa < width;
-                d2out = pl.at(2, cur, x);
-                pl.min(2, cur, x) = PathStep(d, cost, p2ok ? pl.at(2, prv, xa) : nullptr, pl.min(2, prv, xa), d2out, nvec, slot, vp1, p2);
-            }
-            uint8_t* vol = volume_row + static_cast<size_t>(x) * slot;
-            uint8_t* srow = sums_out_row + static_cast<size_t>(x) * slot;
-            for (int v = 0; v < nvec; ++v) {
-                const int o = v * lanes;
-                auto s = hn::SaturatedAdd(hn::Load(d, hout + o), hn::Load(d, vout + o));
-                if (eight) {
-                    s = hn::SaturatedAdd(s, hn::SaturatedAdd(hn::Load(d, d1out + o), hn::Load(d, d2out + o)));
+        auto row_loop = [&]<int NV>(int nvec_any) {
+            const int nvec = NV > 0 ? NV : nvec_any;
+            uint8_t hmin = 0;
+            for (int k = 0; k < width; ++k) {
+                const int x = forward ? k : width - 1 - k;
+                const int xb = forward ? x - 1 : x + 1; // the pixel before x on the horizontal path
+                PixelCosts(d, j, rows, x, ndisp, nvec, cost);
+                uint8_t* hout = line_slot[k & 1];
+                hmin = PathStep(d, cost, k > 0 ? line_slot[(k - 1) & 1] : nullptr, hmin, hout, nvec, slot, vp1, p2);
+                uint8_t* vout = pl.at(0, cur, x);
+                pl.min(0, cur, x) = PathStep(
+                    d, cost, has_prev_row ? pl.at(0, prv, x) : nullptr, pl.min(0, prv, x), vout, nvec, slot, vp1, p2);
+                uint8_t* d1out = nullptr;
+                uint8_t* d2out = nullptr;
+                if constexpr (eight) {
+                    const bool p1ok =
+                        has_prev_row && xb >= 0 && xb < width; // diagonal from the horizontal predecessor's column
+                    d1out = pl.at(1, cur, x);
+                    pl.min(1, cur, x) = PathStep(
+                        d, cost, p1ok ? pl.at(1, prv, xb) : nullptr, pl.min(1, prv, xb), d1out, nvec, slot, vp1, p2);
+                    const int xa = forward ? x + 1 : x - 1; // the other diagonal
+                    const bool p2ok = has_prev_row && xa >= 0 && xa < width;
+                    d2out = pl.at(2, cur, x);
+                    pl.min(2, cur, x) = PathStep(
+                        d, cost, p2ok ? pl.at(2, prv, xa) : nullptr, pl.min(2, prv, xa), d2out, nvec, slot, vp1, p2);
                 }
-                if (forward) {
-                    hn::Store(s, d, vol + o);
-                } else {
-                    hn::Store(hn::SaturatedAdd(s, hn::Load(d, vol + o)), d, srow + o);
+                uint8_t* vol = volume_row + static_cast<size_t>(x) * slot;
+                uint8_t* srow = sums_out_row + static_cast<size_t>(x) * slot;
+                auto vbest = hn::Set(d, 255);
+                for (int v = 0; v < nvec; ++v) {
+                    const int o = v * lanes;
+                    auto s = hn::SaturatedAdd(hn::Load(d, hout + o), hn::Load(d, vout + o));
+                    if constexpr (eight) {
+                        s = hn::SaturatedAdd(s, hn::SaturatedAdd(hn::Load(d, d1out + o), hn::Load(d, d2out + o)));
+                    }
+                    if constexpr (forward) {
+                        hn::Stream(
+                            s, d, vol + o); // the volume is far larger than the caches: skip the read for ownership
+                    } else {
+                        s = hn::SaturatedAdd(s, hn::Load(d, vol + o));
+                        hn::Store(s, d, srow + o);
+                        vbest = hn::Min(vbest, s);
+                    }
+                }
+                if (!forward) {
+                    j.row_min[x] = MinU8(d, vbest);
                 }
             }
+        };
+        switch (row_nvec) {
+        case 1: row_loop.template operator()<1>(row_nvec); break;
+        case 2: row_loop.template operator()<2>(row_nvec); break;
+        case 4: row_loop.template operator()<4>(row_nvec); break;
+        default: row_loop.template operator()<0>(row_nvec); break;
         }
         if (!forward) {
-            WtaRow<uint8_t>(j, y, sums_out_row, ndisp);
+            WtaRow<uint8_t>(j, y, sums_out_row, ndisp, j.row_min, /*saturated_past_range=*/true);
         }
     }
 }
@@ -372,6 +459,8 @@ void BoxPass(const MatchJob& j)
     const size_t row_cells = static_cast<size_t>(width) * slot;
     uint16_t* col = j.column_sums;
     uint16_t* sums = static_cast<uint16_t*>(j.sums);
+    uint16_t* row_min = reinterpret_cast<uint16_t*>(j.row_min);
+    const auto vmax16 = hn::Set(d16, 0xFFFF);
     std::memset(col, 0, row_cells * sizeof(uint16_t));
     alignas(64) uint16_t acc[256 + 64];
     PlaneRows rows;
@@ -404,16 +493,43 @@ void BoxPass(const MatchJob& j)
             }
         }
     };
+    // The row leaving the window and the row entering it share a ring slot: one pass over the column sums.
+    alignas(64) uint8_t fresh[256 + 64];
+    auto replace = [&](int yr, int range) {
+        plane_rows(j, yr, &rows);
+        uint8_t* r = ring(yr);
+        const int nvec = (range + lanes - 1) / lanes;
+        const int nv16 = nvec16(range);
+        for (int x = 0; x < width; ++x) {
+            uint8_t* c = r + static_cast<size_t>(x) * slot;
+            PixelCosts(d, j, rows, x, j.row_disp[yr], nvec, fresh);
+            uint16_t* cs = col + static_cast<size_t>(x) * slot;
+            for (int v = 0; v < nv16; ++v) {
+                const int o = v * lanes16;
+                const auto add = hn::PromoteTo(d16, hn::LoadU(d8h, fresh + o));
+                const auto sub = hn::PromoteTo(d16, hn::LoadU(d8h, c + o));
+                hn::Store(hn::Sub(hn::Add(hn::Load(d16, cs + o), add), sub), d16, cs + o);
+            }
+            for (int v = 0; v < nvec; ++v) {
+                hn::Store(hn::Load(d, fresh + v * lanes), d, c + v * lanes);
+            }
+        }
+    };
     for (int yr = height - 1; yr > height - 1 - ry && yr >= 0; --yr) {
         enter(yr, j.row_disp[std::min(height - 1, yr + ry)]);
     }
     for (int y = height - 1; y >= 0; --y) {
         const int range = j.row_disp[y];
         const int nv16 = nvec16(range);
-        if (y + ry + 1 <= height - 1) {
+        const bool mask_last = nv16 * lanes16 > range;
+        const auto vrange = hn::Set(d16, static_cast<uint16_t>(range));
+        const bool leaving = y + ry + 1 <= height - 1;
+        const bool entering = y - ry >= 0;
+        if (leaving && entering) {
+            replace(y - ry, range);
+        } else if (leaving) {
             leave(y + ry + 1, range);
-        }
-        if (y - ry >= 0) {
+        } else if (entering) {
             enter(y - ry, range);
         }
         for (int v = 0; v < nv16; ++v) {
@@ -432,6 +548,7 @@ void BoxPass(const MatchJob& j)
             const uint16_t* cin = xin < width ? col + static_cast<size_t>(xin) * slot : nullptr;
             const uint16_t* cout = xout >= 0 ? col + static_cast<size_t>(xout) * slot : nullptr;
             uint16_t* out = sums + static_cast<size_t>(x) * slot;
+            auto vbest = vmax16;
             for (int v = 0; v < nv16; ++v) {
                 const int o = v * lanes16;
                 auto a = hn::Load(d16, acc + o);
@@ -443,9 +560,14 @@ void BoxPass(const MatchJob& j)
                 }
                 hn::Store(a, d16, acc + o);
                 hn::Store(a, d16, out + o);
+                if (v == nv16 - 1 && mask_last) {
+                    a = hn::IfThenElse(hn::Lt(hn::Iota(d16, o), vrange), a, vmax16);
+                }
+                vbest = hn::Min(vbest, a);
             }
+            row_min[x] = MinU16(d16, vbest);
         }
-        WtaRow<uint16_t>(j, y, sums, range);
+        WtaRow<uint16_t>(j, y, sums, range, row_min, /*saturated_past_range=*/false);
     }
 }
 
@@ -458,8 +580,13 @@ void Match(const MatchJob& j)
         return;
     }
     uint8_t* sums = static_cast<uint8_t*>(j.sums);
-    SgmPass(j, /*forward=*/true, sums);
-    SgmPass(j, /*forward=*/false, sums);
+    if (j.aggregation == 2) {
+        SgmPass<true, true>(j, sums);
+        SgmPass<false, true>(j, sums);
+    } else {
+        SgmPass<true, false>(j, sums);
+        SgmPass<false, false>(j, sums);
+    }
 }
 
 } // namespace HWY_NAMESPACE
@@ -474,14 +601,21 @@ HWY_EXPORT(Match);
 HWY_EXPORT(TargetId);
 
 void census_planes(const uint8_t* padded, size_t padded_stride, int width, int height, int window_width,
-                   int window_height, uint8_t* planes, size_t stride, size_t plane_size)
+    int window_height, uint8_t* planes, size_t stride, size_t plane_size)
 {
-    HWY_DYNAMIC_DISPATCH(CensusPlanes)(padded, padded_stride, width, height, window_width, window_height, planes, stride, plane_size);
+    HWY_DYNAMIC_DISPATCH(CensusPlanes)
+    (padded, padded_stride, width, height, window_width, window_height, planes, stride, plane_size);
 }
 
-void match(const MatchJob& job) { HWY_DYNAMIC_DISPATCH(Match)(job); }
+void match(const MatchJob& job)
+{
+    HWY_DYNAMIC_DISPATCH(Match)(job);
+}
 
-const char* target_name() { return hwy::TargetName(HWY_DYNAMIC_DISPATCH(TargetId)()); }
+const char* target_name()
+{
+    return hwy::TargetName(HWY_DYNAMIC_DISPATCH(TargetId)());
+}
 
 } // namespace ocellus::stereo_simd
 #endif

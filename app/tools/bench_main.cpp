@@ -8,7 +8,8 @@
 //   ocellus-bench stereo [--repeat N] [--only METHOD] --json FILE
 //       stereo matching on Middlebury Aloe (opencv-doc) at 640x480 with 112 disparities and at 320x240
 //       with 64: Ocellus's matchers against OpenCV's StereoBM and StereoSGBM, keyed
-//       <method>@<width>x<height>, each with ms_median and its ratios to cv_sgbm and cv_bm of the same size.
+//       <method>@<width>x<height>, each with ms_median, ms_min and their ratios to cv_sgbm and cv_bm of the
+//       same size.
 
 #include "camera/replay_camera.h"
 #include "core/frame_stats.h"
@@ -114,48 +115,54 @@ int bench_stereo(int repeat, const std::string& only, const std::string& json_pa
     };
     const Case cases[] = {{cv::Size(640, 480), 112}, {cv::Size(320, 240), 64}};
     const char* const methods[] = {"ocellus_wta", "ocellus_sgm4_nolr", "ocellus_sgm4", "ocellus_sgm8",
-        "ocellus_sgm4_half", "cv_bm", "cv_sgbm"};
+        "ocellus_sgm4_half", "ocellus_sgm4_rowrange", "cv_bm", "cv_sgbm"};
     nlohmann::json doc = tool_document("stereo", std::string(tools::kAloeLeft) + " " + tools::kAloeRight);
     doc["simd_target"] = StereoMatcher::simd_target();
     doc["threads"] = 1;
     doc["repeat"] = repeat;
-    doc["note"] = "ocellus_sgm4 and ocellus_sgm8 include the left-right check; ocellus_sgm4_nolr does not";
+    doc["note"] = "ocellus_sgm4, _sgm8, _half and _rowrange include the left-right check, ocellus_sgm4_nolr does "
+                  "not; _rowrange searches the row-dependent range of the default AGV geometry (timing only)";
     for (const Case& c : cases) {
         tools::StereoCase sc;
         std::string why;
-        if (!tools::load_stereo_case(tools::kAloeLeft, tools::kAloeRight, tools::kAloeGt, tools::kAloeGtScale, "", c.size,
-                &sc, &why)) {
+        if (!tools::load_stereo_case(
+                tools::kAloeLeft, tools::kAloeRight, tools::kAloeGt, tools::kAloeGtScale, "", c.size, &sc, &why)) {
             std::fprintf(stderr, "ocellus-bench stereo: %s\n", why.c_str());
             return 1;
         }
-        std::vector<std::pair<std::string, double>> times;
+        std::vector<std::pair<std::string, tools::MethodTimes>> times;
         for (const char* name : methods) {
             if (!only.empty() && only != name) {
                 continue;
             }
-            std::unique_ptr<tools::StereoMethod> m = tools::make_stereo_method(name, sc.left.cols, sc.left.rows, c.num_disparities, &why);
+            std::unique_ptr<tools::StereoMethod> m =
+                tools::make_stereo_method(name, sc.left.cols, sc.left.rows, c.num_disparities, &why);
             if (!m) {
                 std::fprintf(stderr, "ocellus-bench stereo: %s: %s\n", name, why.c_str());
                 return 1;
             }
             times.emplace_back(name, tools::time_method_ms(*m, sc.left, sc.right, repeat));
         }
-        double sgbm = 0;
-        double bm = 0;
-        for (const auto& [name, ms] : times) {
-            sgbm = name == "cv_sgbm" ? ms : sgbm;
-            bm = name == "cv_bm" ? ms : bm;
+        tools::MethodTimes sgbm;
+        tools::MethodTimes bm;
+        for (const auto& [name, t] : times) {
+            sgbm = name == "cv_sgbm" ? t : sgbm;
+            bm = name == "cv_bm" ? t : bm;
         }
-        for (const auto& [name, ms] : times) {
-            nlohmann::json e = {{"ms_median", ms}, {"num_disparities", c.num_disparities}};
-            if (sgbm > 0) {
-                e["ratio_to_cv_sgbm"] = ms / sgbm;
+        for (const auto& [name, t] : times) {
+            nlohmann::json e = {
+                {"ms_median", t.median_ms}, {"ms_min", t.min_ms}, {"num_disparities", c.num_disparities}};
+            if (sgbm.median_ms > 0) {
+                e["ratio_to_cv_sgbm"] = t.median_ms / sgbm.median_ms;
+                e["ratio_to_cv_sgbm_min"] = t.min_ms / sgbm.min_ms;
             }
-            if (bm > 0) {
-                e["ratio_to_cv_bm"] = ms / bm;
+            if (bm.median_ms > 0) {
+                e["ratio_to_cv_bm"] = t.median_ms / bm.median_ms;
+                e["ratio_to_cv_bm_min"] = t.min_ms / bm.min_ms;
             }
             doc["methods"][name + "@" + sc.size_name] = e;
-            std::fprintf(stderr, "%-20s %-8s %8.2f ms\n", name.c_str(), sc.size_name.c_str(), ms);
+            std::fprintf(stderr, "%-20s %-8s median %8.2f ms  min %8.2f ms\n", name.c_str(), sc.size_name.c_str(),
+                t.median_ms, t.min_ms);
         }
     }
     return write_tool_json(json_path, doc) ? 0 : 1;

@@ -116,7 +116,7 @@ private:
 } // namespace
 
 bool load_stereo_case(const std::string& left, const std::string& right, const std::string& gt, double gt_scale,
-                      const std::string& mask, cv::Size size, StereoCase* out, std::string* why)
+    const std::string& mask, cv::Size size, StereoCase* out, std::string* why)
 {
     cv::Mat l = cv::imread(left, cv::IMREAD_GRAYSCALE);
     cv::Mat r = cv::imread(right, cv::IMREAD_GRAYSCALE);
@@ -177,28 +177,33 @@ StereoParams ocellus_method_params(const std::string& name, int num_disparities)
     p.num_disparities = num_disparities;
     if (name == "ocellus_wta") {
         p.aggregation = StereoAggregation::Box;
-        p.uniqueness_percent = 10;
     } else if (name == "ocellus_sgm8") {
         p.aggregation = StereoAggregation::Sgm8;
     } else if (name == "ocellus_sgm4_nolr") {
         p.lr_check = false;
     } else if (name == "ocellus_sgm4_half") {
         p.half_resolution = true;
+    } else if (name == "ocellus_sgm4_rowrange") {
+        // The default AGV geometry (camera 0.5 m up, 0.2 rad down, f 500 px at 640 columns, B 0.12 m):
+        // for timing only, Aloe is no floor scene.
+        p.row_range.enabled = true;
     }
     return p;
 }
 
-std::unique_ptr<StereoMethod> make_stereo_method(const std::string& name, int width, int height, int num_disparities,
-                                                 std::string* why)
+std::unique_ptr<StereoMethod> make_stereo_method(
+    const std::string& name, int width, int height, int num_disparities, std::string* why)
 {
     if (name.rfind("ocellus_", 0) == 0) {
-        if (name != "ocellus_wta" && name != "ocellus_sgm4" && name != "ocellus_sgm4_nolr" && name != "ocellus_sgm8"
-            && name != "ocellus_sgm4_half") {
+        if (name != "ocellus_wta" && name != "ocellus_sgm4" && name != "ocellus_sgm4_nolr" && name != "ocellus_sgm8" &&
+            name != "ocellus_sgm4_half" && name != "ocellus_sgm4_rowrange") {
             fail(why, "unknown method " + name);
             return nullptr;
         }
         auto m = std::make_unique<OcellusMethod>();
-        if (!m->init(ocellus_method_params(name, num_disparities), width, height, why)) {
+        StereoParams p = ocellus_method_params(name, num_disparities);
+        p.row_range.focal_px *= width / 640.0;
+        if (!m->init(p, width, height, why)) {
             return nullptr;
         }
         return m;
@@ -276,7 +281,7 @@ StereoScore score_disparity(const cv::Mat& disparity_px, const StereoCase& c)
     return s;
 }
 
-double time_method_ms(StereoMethod& m, const cv::Mat& left, const cv::Mat& right, int repeat)
+MethodTimes time_method_ms(StereoMethod& m, const cv::Mat& left, const cv::Mat& right, int repeat)
 {
     m.run(left, right);
     std::vector<double> t;
@@ -285,8 +290,8 @@ double time_method_ms(StereoMethod& m, const cv::Mat& left, const cv::Mat& right
         m.run(left, right);
         t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     }
-    std::nth_element(t.begin(), t.begin() + static_cast<std::ptrdiff_t>(t.size() / 2), t.end());
-    return t[t.size() / 2];
+    std::sort(t.begin(), t.end());
+    return {t[t.size() / 2], t.front()};
 }
 
 } // namespace ocellus::tools
