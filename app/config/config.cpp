@@ -152,6 +152,9 @@ const std::vector<KeySpec>& schema()
             .field = &field<&Config::camera, &CameraConfig::max_skew_ms>,
             .range = Range {0, 1000, true, false},
             .doc = "Largest timestamp difference of a stereo pair, in milliseconds; others are unpaired."},
+        {.path = "camera.libcamera_id",
+            .field = &field<&Config::camera, &CameraConfig::libcamera_id>,
+            .doc = "Camera of the libcamera backend, by libcamera id (`cam --list`); empty: the first one."},
 
         {.path = "replay.realtime",
             .field = &field<&Config::replay, &ReplayConfig::realtime>,

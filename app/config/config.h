@@ -38,6 +38,7 @@ struct CameraConfig {
     std::string stereo = "none"; // none | pair | side_by_side
     std::string device_right; // stereo = "pair": the right camera's device
     double max_skew_ms = 5.0; // stereo = "pair": frames further apart are not a pair
+    std::string libcamera_id; // libcamera: the camera's id ("" = the first one found)
     bool operator==(const CameraConfig&) const = default;
 };
 

@@ -1,6 +1,9 @@
 #include "runtime/sources.h"
 
 #include "camera/replay_camera.h"
+#if OCELLUS_HAVE_LIBCAMERA
+#include "camera/libcamera_camera.h"
+#endif
 #include "camera/v4l2_camera.h"
 #include "camera/v4l2_stereo.h"
 
@@ -89,6 +92,29 @@ std::unique_ptr<Camera> open_camera(const Config& config, std::string* why)
     if (c.backend == "v4l2") {
         return open_v4l2(config, why);
     }
+#if OCELLUS_HAVE_LIBCAMERA
+    if (c.backend == "libcamera") {
+        if (c.stereo != "none" || c.format == "Y16" || c.format == "MJPG" || c.format == "BGR3") {
+            *why = config.path + (c.stereo != "none" ? ": camera.stereo: the libcamera backend captures one camera"
+                                                     : ": camera.format: the libcamera backend captures GREY, YUYV, NV12 or auto");
+            return nullptr;
+        }
+        LibcameraOptions o;
+        o.camera_id = c.libcamera_id;
+        o.width = c.width;
+        o.height = c.height;
+        o.format = c.format;
+        o.rate_hz = c.rate_hz;
+        o.buffers = c.buffers;
+        o.backoff = {c.reconnect_initial_ms, c.reconnect_max_ms};
+        std::string reason;
+        std::unique_ptr<Camera> camera = open_libcamera_camera(o, &reason);
+        if (!camera) {
+            *why = config.path + ": camera.libcamera_id: " + reason;
+        }
+        return camera;
+    }
+#endif
     *why = config.path + ": camera.backend: the \"" + c.backend + "\" capture backend is not part of this build yet";
     return nullptr;
 }

@@ -55,3 +55,25 @@ TEST_CASE("V4l2Camera::open checks its options before touching a device")
     CHECK(V4l2Camera::open(o, &why) == nullptr);
     CHECK(why.find("GREY or BGR") != std::string::npos);
 }
+
+#if OCELLUS_HAVE_LIBCAMERA
+TEST_CASE("the libcamera backend names an unknown camera and the cameras it found")
+{
+    Config config;
+    config.path = "test.toml";
+    config.camera.backend = "libcamera";
+    config.camera.libcamera_id = "/base/no/such/camera";
+    std::string why;
+    CHECK(open_camera(config, &why) == nullptr);
+    INFO(why);
+    CHECK(why.find("test.toml: camera.libcamera_id: ") == 0);
+    const bool named = why.find("no libcamera camera /base/no/such/camera (found: ") != std::string::npos;
+    const bool no_manager = why.find("camera manager did not start") != std::string::npos;
+    CHECK((named || no_manager));
+
+    config.camera.libcamera_id.clear();
+    config.camera.format = "MJPG";
+    CHECK(open_camera(config, &why) == nullptr);
+    CHECK(why.find("camera.format: the libcamera backend captures GREY, YUYV, NV12 or auto") != std::string::npos);
+}
+#endif

@@ -39,6 +39,7 @@ const std::vector<std::string> kAllKeys = {
     "camera.stereo",
     "camera.device_right",
     "camera.max_skew_ms",
+    "camera.libcamera_id",
     "replay.realtime",
     "replay.loop",
     "replay.max_frames",
