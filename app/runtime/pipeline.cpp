@@ -161,16 +161,14 @@ nlohmann::json make_report(
         stages[name] = stage_json(*recorder);
     }
     report["stages"] = stages;
-    report["counters"] = {{"camera",
-                              {{"captures", result.camera.captures}, {"drops", result.camera.drops},
-                                  {"skipped", result.camera.skipped}, {"timeouts", result.camera.timeouts},
-                                  {"errors", result.camera.errors}, {"reconnects", result.camera.reconnects},
-                                  {"reconnect_attempts", result.camera.reconnect_attempts},
-                                  {"disconnects", result.camera.disconnects},
-                                  {"buffer_errors", result.camera.buffer_errors},
-                                  {"clock_fallbacks", result.camera.clock_fallbacks},
-                                  {"decode_errors", result.camera.decode_errors}, {"unpaired", result.camera.unpaired},
-                                  {"dmabuf_exports", result.camera.dmabuf_exports}}},
+    report["counters"] = {
+        {"camera",
+            {{"captures", result.camera.captures}, {"drops", result.camera.drops}, {"skipped", result.camera.skipped},
+                {"timeouts", result.camera.timeouts}, {"errors", result.camera.errors},
+                {"reconnects", result.camera.reconnects}, {"reconnect_attempts", result.camera.reconnect_attempts},
+                {"disconnects", result.camera.disconnects}, {"buffer_errors", result.camera.buffer_errors},
+                {"clock_fallbacks", result.camera.clock_fallbacks}, {"decode_errors", result.camera.decode_errors},
+                {"unpaired", result.camera.unpaired}, {"dmabuf_exports", result.camera.dmabuf_exports}}},
         {"pipeline", {{"queue_drops", result.queue_drops}, {"stalls", result.stalls}}}};
     report["camera"] = {{"cameras", info.cameras}, {"width", info.width}, {"height", info.height},
         {"format", std::string(to_string(info.format))}, {"rate_hz", info.rate_hz}};

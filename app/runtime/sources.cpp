@@ -27,8 +27,9 @@ std::unique_ptr<Camera> open_v4l2(const Config& config, std::string* why)
     o.mjpg_output = c.mjpg_decode == "GREY" ? PixelFormat::Grey8 : PixelFormat::Bgr8;
     o.backoff = {c.reconnect_initial_ms, c.reconnect_max_ms};
     if (c.format == "BGR3") {
-        *why = config.path + ": camera.format: BGR3 is a replay format; the v4l2 backend captures GREY, Y16, "
-                             "YUYV, NV12, MJPG or auto";
+        *why = config.path +
+            ": camera.format: BGR3 is a replay format; the v4l2 backend captures GREY, Y16, "
+            "YUYV, NV12, MJPG or auto";
         return nullptr;
     }
     std::string reason;
@@ -95,8 +96,9 @@ std::unique_ptr<Camera> open_camera(const Config& config, std::string* why)
 #if OCELLUS_HAVE_LIBCAMERA
     if (c.backend == "libcamera") {
         if (c.stereo != "none" || c.format == "Y16" || c.format == "MJPG" || c.format == "BGR3") {
-            *why = config.path + (c.stereo != "none" ? ": camera.stereo: the libcamera backend captures one camera"
-                                                     : ": camera.format: the libcamera backend captures GREY, YUYV, NV12 or auto");
+            *why = config.path +
+                (c.stereo != "none" ? ": camera.stereo: the libcamera backend captures one camera"
+                                    : ": camera.format: the libcamera backend captures GREY, YUYV, NV12 or auto");
             return nullptr;
         }
         LibcameraOptions o;

@@ -34,7 +34,9 @@ const std::vector<CaptureFormat>& capture_formats()
 std::optional<CaptureFormat> negotiate_format(
     std::string_view wanted, const std::vector<uint32_t>& offered, std::string* why)
 {
-    const auto is_offered = [&](uint32_t code) { return std::find(offered.begin(), offered.end(), code) != offered.end(); };
+    const auto is_offered = [&](uint32_t code) {
+        return std::find(offered.begin(), offered.end(), code) != offered.end();
+    };
     std::string offered_names;
     for (uint32_t code : offered) {
         offered_names += (offered_names.empty() ? "" : " ") + fourcc_name(code);
@@ -241,14 +243,18 @@ bool StereoPairer::pop_pair(Pair* pair)
         // Within the skew; but a later frame of one side may be closer still (the other side
         // skipped a frame). Prefer the closer one when it is already here.
         if (sides_[0].count > 1) {
-            const Entry l2 = sides_[0].entries[static_cast<size_t>((sides_[0].head + 1) % static_cast<int>(sides_[0].entries.size()))];
+            const Entry l2 =
+                sides_[0]
+                    .entries[static_cast<size_t>((sides_[0].head + 1) % static_cast<int>(sides_[0].entries.size()))];
             if (std::llabs(r.t_ns - l2.t_ns) < std::llabs(skew)) {
                 drop_front(0);
                 continue;
             }
         }
         if (sides_[1].count > 1) {
-            const Entry r2 = sides_[1].entries[static_cast<size_t>((sides_[1].head + 1) % static_cast<int>(sides_[1].entries.size()))];
+            const Entry r2 =
+                sides_[1]
+                    .entries[static_cast<size_t>((sides_[1].head + 1) % static_cast<int>(sides_[1].entries.size()))];
             if (std::llabs(r2.t_ns - l.t_ns) < std::llabs(skew)) {
                 drop_front(1);
                 continue;

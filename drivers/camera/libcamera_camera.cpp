@@ -79,7 +79,8 @@ public:
                 for (const auto& c : cm_->cameras()) {
                     known += (known.empty() ? "" : ", ") + c->id();
                 }
-                error_ = "no libcamera camera " + options_.camera_id + " (found: " + (known.empty() ? "none" : known) + ")";
+                error_ =
+                    "no libcamera camera " + options_.camera_id + " (found: " + (known.empty() ? "none" : known) + ")";
                 return -ENODEV;
             }
         }
@@ -134,6 +135,27 @@ public:
 
     int next(Capture& out, int timeout_ms) override
     {
+        const int rc = next_frame(out, timeout_ms);
+        CameraCounters c = counters_;
+        c.drops = sequence_.drops();
+        std::lock_guard lock(mutex_);
+        c.errors += queue_errors_;
+        published_ = c;
+        return rc;
+    }
+
+    // Safe from any thread: the copy the last next() left behind.
+    CameraCounters counters() const override
+    {
+        std::lock_guard lock(mutex_);
+        return published_;
+    }
+
+    void recycle(FrameBuffer& buffer) noexcept override { requeue(slots_[buffer.index]); }
+
+private:
+    int next_frame(Capture& out, int timeout_ms)
+    {
         out.reset();
         if (state_ == DeviceState::Faulted && reconnect(timeout_ms) < 0) {
             return -EAGAIN;
@@ -158,7 +180,8 @@ public:
             if (!completed_.empty()) {
                 break;
             }
-            if (completed_cv_.wait_until(lock, deadline) == std::cv_status::timeout && completed_.empty() && !disconnected_) {
+            if (completed_cv_.wait_until(lock, deadline) == std::cv_status::timeout && completed_.empty() &&
+                !disconnected_) {
                 ++counters_.timeouts;
                 return -EAGAIN;
             }
@@ -201,16 +224,6 @@ public:
         return 0;
     }
 
-    CameraCounters counters() const override
-    {
-        CameraCounters c = counters_;
-        c.drops = sequence_.drops();
-        return c;
-    }
-
-    void recycle(FrameBuffer& buffer) noexcept override { requeue(slots_[buffer.index]); }
-
-private:
     struct Slot {
         FrameBuffer buffer;
         std::unique_ptr<lc::Request> request;
@@ -258,8 +271,8 @@ private:
         }
         if (sc.pixelFormat != choice->pixel_format || sc.size.width != static_cast<unsigned>(options_.width) ||
             sc.size.height != static_cast<unsigned>(options_.height)) {
-            error_ = info_.name + ": asked for " + std::to_string(options_.width) + "x" + std::to_string(options_.height) +
-                " " + choice->name + ", the pipeline offers " + sc.toString();
+            error_ = info_.name + ": asked for " + std::to_string(options_.width) + "x" +
+                std::to_string(options_.height) + " " + choice->name + ", the pipeline offers " + sc.toString();
             return -EINVAL;
         }
         if (int rc = camera_->configure(config_.get()); rc < 0) {
@@ -386,7 +399,8 @@ private:
     {
         const auto now = Clock::now();
         if (now < next_attempt_) {
-            std::this_thread::sleep_for(std::min<Clock::duration>(next_attempt_ - now, std::chrono::milliseconds(timeout_ms)));
+            std::this_thread::sleep_for(
+                std::min<Clock::duration>(next_attempt_ - now, std::chrono::milliseconds(timeout_ms)));
             if (Clock::now() < next_attempt_) {
                 return -EAGAIN;
             }
@@ -442,14 +456,15 @@ private:
     std::unique_ptr<lc::FrameBufferAllocator> allocator_;
     lc::Stream* stream_ = nullptr;
     std::vector<Slot> slots_;
-    std::mutex mutex_;
+    mutable std::mutex mutex_;
     std::condition_variable completed_cv_;
     std::deque<lc::Request*> completed_;
     bool running_ = false;
     bool disconnected_ = false;
     uint64_t queue_errors_ = 0;
     SequenceTracker sequence_;
-    CameraCounters counters_;
+    CameraCounters counters_; // the capture thread's
+    CameraCounters published_; // guarded by mutex_
     uint64_t captures_ = 0;
     int attempt_ = 0;
     Clock::time_point next_attempt_ {};

@@ -1,12 +1,13 @@
 #include "camera/mjpeg_decoder.h"
 
-#include <turbojpeg.h>
-
 #include <cerrno>
+#include <turbojpeg.h>
 
 namespace ocellus {
 
-MjpegDecoder::MjpegDecoder() : handle_(tjInitDecompress()) { }
+MjpegDecoder::MjpegDecoder() : handle_(tjInitDecompress())
+{
+}
 
 MjpegDecoder::~MjpegDecoder()
 {
@@ -44,8 +45,8 @@ int MjpegDecoder::decode(const uint8_t* data, size_t size, PixelFormat format, u
         return rc;
     }
     if (w != width || h != height) {
-        *why = "JPEG is " + std::to_string(w) + "x" + std::to_string(h) + ", expected " + std::to_string(width) +
-            "x" + std::to_string(height);
+        *why = "JPEG is " + std::to_string(w) + "x" + std::to_string(h) + ", expected " + std::to_string(width) + "x" +
+            std::to_string(height);
         return -EINVAL;
     }
     int pixel_format = 0;

@@ -2,21 +2,21 @@
 
 #include "camera/mjpeg_decoder.h"
 
-#include <fcntl.h>
 #include <linux/videodev2.h>
-#include <poll.h>
 #include <sys/ioctl.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
-#include <unistd.h>
 
 #include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <ctime>
+#include <fcntl.h>
 #include <mutex>
+#include <poll.h>
 #include <thread>
+#include <unistd.h>
 
 namespace ocellus {
 
@@ -166,7 +166,7 @@ std::string resolve_v4l2_device(const std::string& name, std::string* why)
         candidates.push_back("/dev/v4l/by-path/" + name);
     }
     for (const std::string& c : candidates) {
-        struct stat st {};
+        struct stat st { };
         if (::stat(c.c_str(), &st) == 0) {
             if (!S_ISCHR(st.st_mode)) {
                 *why = c + " is not a character device";
@@ -175,8 +175,7 @@ std::string resolve_v4l2_device(const std::string& name, std::string* why)
             return c;
         }
     }
-    *why = name[0] == '/' ? name + " does not exist"
-                          : "no " + name + " in /dev/v4l/by-id or /dev/v4l/by-path";
+    *why = name[0] == '/' ? name + " does not exist" : "no " + name + " in /dev/v4l/by-id or /dev/v4l/by-path";
     return {};
 }
 
@@ -249,7 +248,8 @@ int V4l2Camera::open_device()
     } else if (caps & V4L2_CAP_VIDEO_CAPTURE_MPLANE) {
         mplane_ = true;
     } else {
-        return bail(-ENOTSUP, "the device has no video capture (driver " + std::string(reinterpret_cast<char*>(cap.driver)) + ")");
+        return bail(-ENOTSUP,
+            "the device has no video capture (driver " + std::string(reinterpret_cast<char*>(cap.driver)) + ")");
     }
     const uint32_t type = mplane_ ? V4L2_BUF_TYPE_VIDEO_CAPTURE_MPLANE : V4L2_BUF_TYPE_VIDEO_CAPTURE;
 
@@ -334,7 +334,8 @@ int V4l2Camera::open_device()
         if (options_.rate_hz > 0 && (parm.parm.capture.capability & V4L2_CAP_TIMEPERFRAME)) {
             constexpr uint32_t kRateScale = 1000;
             parm.parm.capture.timeperframe.numerator = kRateScale;
-            parm.parm.capture.timeperframe.denominator = static_cast<uint32_t>(std::lround(options_.rate_hz * kRateScale));
+            parm.parm.capture.timeperframe.denominator =
+                static_cast<uint32_t>(std::lround(options_.rate_hz * kRateScale));
             if (int rc = xioctl(fd_, VIDIOC_S_PARM, &parm); rc < 0) {
                 return bail(rc, "VIDIOC_S_PARM " + std::to_string(options_.rate_hz) + " fps: " + errno_text(rc));
             }
@@ -433,11 +434,13 @@ int V4l2Camera::open_device()
         }
         if (!decoded_ || decoded_->width() != info_.width || decoded_->height() != info_.height ||
             decoded_->format() != info_.format) {
-            decoded_ = std::make_unique<FramePool>(static_cast<int>(req.count), info_.width, info_.height, info_.format);
+            decoded_ =
+                std::make_unique<FramePool>(static_cast<int>(req.count), info_.width, info_.height, info_.format);
         }
     }
     sequence_.reset();
     state_ = DeviceState::Configured;
+    publish_counters();
     return 0;
 }
 
@@ -515,14 +518,22 @@ int V4l2Camera::buffer_count() const
     return buffers_ ? static_cast<int>(buffers_->slots.size()) : 0;
 }
 
-CameraCounters V4l2Camera::counters() const
+void V4l2Camera::publish_counters()
 {
     CameraCounters c = counters_;
     c.drops = sequence_.drops() + counters_.drops;
     if (buffers_) {
         c.errors += buffers_->queue_errors.load(std::memory_order_relaxed);
     }
-    return c;
+    std::lock_guard lock(published_mutex_);
+    published_ = c;
+}
+
+// Safe from any thread: the copy next(), start() and stop() leave behind.
+CameraCounters V4l2Camera::counters() const
+{
+    std::lock_guard lock(published_mutex_);
+    return published_;
 }
 
 uint32_t V4l2Camera::control_id(const ControlSetting& control, uint32_t* type)
@@ -596,7 +607,8 @@ int V4l2Camera::try_reconnect(int timeout_ms)
 {
     const auto now = std::chrono::steady_clock::now();
     if (now < next_attempt_) {
-        const auto wait = std::min(next_attempt_ - now, std::chrono::steady_clock::duration(std::chrono::milliseconds(timeout_ms)));
+        const auto wait =
+            std::min(next_attempt_ - now, std::chrono::steady_clock::duration(std::chrono::milliseconds(timeout_ms)));
         std::this_thread::sleep_for(wait);
         if (std::chrono::steady_clock::now() < next_attempt_) {
             return -EAGAIN;
@@ -613,7 +625,8 @@ int V4l2Camera::try_reconnect(int timeout_ms)
     }
     if (rc < 0) {
         state_ = DeviceState::Faulted;
-        next_attempt_ = std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.backoff.delay_ms(attempt_));
+        next_attempt_ =
+            std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.backoff.delay_ms(attempt_));
         ++attempt_;
         return -EAGAIN;
     }
@@ -623,6 +636,13 @@ int V4l2Camera::try_reconnect(int timeout_ms)
 }
 
 int V4l2Camera::next(Capture& out, int timeout_ms)
+{
+    const int rc = next_frame(out, timeout_ms);
+    publish_counters();
+    return rc;
+}
+
+int V4l2Camera::next_frame(Capture& out, int timeout_ms)
 {
     out.reset();
     // Buffers of a lost device whose last frame has been released: unmapping them lets go of the
@@ -643,13 +663,15 @@ int V4l2Camera::next(Capture& out, int timeout_ms)
             if (is_disconnect(rc)) {
                 ++counters_.disconnects;
                 close_device(true);
-                next_attempt_ = std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.backoff.delay_ms(0));
+                next_attempt_ =
+                    std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.backoff.delay_ms(0));
                 attempt_ = 1;
                 return -EAGAIN;
             }
             return rc;
         }
-        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+        const auto left =
+            std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
         if (left.count() <= 0) {
             ++counters_.timeouts;
             return -EAGAIN;
@@ -715,7 +737,8 @@ int V4l2Camera::dequeue(Capture& out)
     }
     int64_t t_ns = 0;
     if ((buf.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC) {
-        t_ns = static_cast<int64_t>(buf.timestamp.tv_sec) * kNsPerS + static_cast<int64_t>(buf.timestamp.tv_usec) * kNsPerUs;
+        t_ns = static_cast<int64_t>(buf.timestamp.tv_sec) * kNsPerS +
+            static_cast<int64_t>(buf.timestamp.tv_usec) * kNsPerUs;
     } else {
         ++counters_.clock_fallbacks;
         t_ns = monotonic_ns();

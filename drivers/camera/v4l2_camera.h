@@ -21,6 +21,7 @@
 
 #include <chrono>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -80,8 +81,10 @@ private:
     int start_streaming();
     int fail(int rc, const std::string& why);
     int dequeue(Capture& out);
+    int next_frame(Capture& out, int timeout_ms);
     int try_reconnect(int timeout_ms);
     uint32_t control_id(const ControlSetting& control, uint32_t* type);
+    void publish_counters();
 
     V4l2Options options_;
     CameraInfo info_;
@@ -104,7 +107,9 @@ private:
     };
     std::vector<Control> controls_;
     SequenceTracker sequence_;
-    CameraCounters counters_;
+    CameraCounters counters_; // the capture thread's
+    mutable std::mutex published_mutex_;
+    CameraCounters published_; // a copy for other threads, refreshed at the end of each call
     uint64_t captures_ = 0;
     int attempt_ = 0;
     std::chrono::steady_clock::time_point next_attempt_ {};

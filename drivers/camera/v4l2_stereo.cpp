@@ -1,10 +1,9 @@
 #include "camera/v4l2_stereo.h"
 
-#include <poll.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <poll.h>
 
 namespace ocellus {
 
@@ -43,8 +42,9 @@ std::unique_ptr<V4l2StereoCamera> V4l2StereoCamera::open(
     return std::unique_ptr<V4l2StereoCamera>(new V4l2StereoCamera(std::move(l), std::move(r), max_skew_ns));
 }
 
-V4l2StereoCamera::V4l2StereoCamera(std::unique_ptr<V4l2Camera> left, std::unique_ptr<V4l2Camera> right, int64_t max_skew_ns)
-    : sides_ {std::move(left), std::move(right)}, pairer_(kPending, max_skew_ns)
+V4l2StereoCamera::V4l2StereoCamera(
+    std::unique_ptr<V4l2Camera> left, std::unique_ptr<V4l2Camera> right, int64_t max_skew_ns) :
+    sides_ {std::move(left), std::move(right)}, pairer_(kPending, max_skew_ns)
 {
     info_ = sides_[0]->info();
     info_.name = sides_[0]->info().name + "+" + sides_[1]->info().name;
@@ -124,6 +124,13 @@ int V4l2StereoCamera::take(int side)
 
 int V4l2StereoCamera::next(Capture& out, int timeout_ms)
 {
+    const int rc = next_pair(out, timeout_ms);
+    unpaired_.store(pairer_.unpaired(), std::memory_order_relaxed);
+    return rc;
+}
+
+int V4l2StereoCamera::next_pair(Capture& out, int timeout_ms)
+{
     out.reset();
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
     while (true) {
@@ -188,9 +195,9 @@ CameraCounters V4l2StereoCamera::counters() const
     const CameraCounters a = sides_[0]->counters();
     const CameraCounters b = sides_[1]->counters();
     CameraCounters c;
-    c.captures = captures_;
+    c.captures = captures_.load(std::memory_order_relaxed);
     c.drops = a.drops + b.drops;
-    c.timeouts = timeouts_;
+    c.timeouts = timeouts_.load(std::memory_order_relaxed);
     c.errors = a.errors + b.errors;
     c.reconnects = a.reconnects + b.reconnects;
     c.reconnect_attempts = a.reconnect_attempts + b.reconnect_attempts;
@@ -198,7 +205,7 @@ CameraCounters V4l2StereoCamera::counters() const
     c.buffer_errors = a.buffer_errors + b.buffer_errors;
     c.clock_fallbacks = a.clock_fallbacks + b.clock_fallbacks;
     c.decode_errors = a.decode_errors + b.decode_errors;
-    c.unpaired = pairer_.unpaired();
+    c.unpaired = unpaired_.load(std::memory_order_relaxed);
     c.dmabuf_exports = a.dmabuf_exports + b.dmabuf_exports;
     return c;
 }

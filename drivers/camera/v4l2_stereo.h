@@ -10,6 +10,7 @@
 #include "camera/v4l2_camera.h"
 
 #include <array>
+#include <atomic>
 #include <memory>
 #include <string>
 #include <vector>
@@ -42,14 +43,16 @@ private:
     V4l2StereoCamera(std::unique_ptr<V4l2Camera> left, std::unique_ptr<V4l2Camera> right, int64_t max_skew_ns);
     void release_unpaired();
     int take(int side);
+    int next_pair(Capture& out, int timeout_ms);
 
     std::array<std::unique_ptr<V4l2Camera>, 2> sides_;
     StereoPairer pairer_;
     std::array<std::array<Capture, kPending + 1>, 2> pending_;
     CameraInfo info_;
     std::string error_;
-    uint64_t captures_ = 0;
-    uint64_t timeouts_ = 0;
+    std::atomic<uint64_t> captures_ {0};
+    std::atomic<uint64_t> timeouts_ {0};
+    std::atomic<uint64_t> unpaired_ {0};
 };
 
 } // namespace ocellus

@@ -226,7 +226,8 @@ TEST_CASE("MjpegDecoder decodes into the caller's memory and names corrupt data"
     CHECK(h == bgr.rows);
 
     cv::Mat out(h, w, CV_8UC3);
-    REQUIRE(decoder.decode(jpeg.data(), jpeg.size(), PixelFormat::Bgr8, out.data, static_cast<int>(out.step[0]), w, h, &why) == 0);
+    REQUIRE(decoder.decode(
+                jpeg.data(), jpeg.size(), PixelFormat::Bgr8, out.data, static_cast<int>(out.step[0]), w, h, &why) == 0);
     cv::Mat diff;
     cv::absdiff(out, bgr, diff);
     CHECK(cv::mean(diff)[0] < 6.0); // a lossy round trip, but the same picture
@@ -235,14 +236,16 @@ TEST_CASE("MjpegDecoder decodes into the caller's memory and names corrupt data"
     REQUIRE(decoder.decode(jpeg.data(), jpeg.size(), PixelFormat::Grey8, grey.data, w, w, h, &why) == 0);
     CHECK(cv::mean(grey)[0] > 10.0);
 
-    CHECK(decoder.decode(jpeg.data(), jpeg.size(), PixelFormat::Bgr8, out.data, static_cast<int>(out.step[0]), w + 2, h, &why) == -EINVAL);
+    CHECK(decoder.decode(jpeg.data(), jpeg.size(), PixelFormat::Bgr8, out.data, static_cast<int>(out.step[0]), w + 2, h,
+              &why) == -EINVAL);
     CHECK(why.find("expected") != std::string::npos);
     const uint8_t garbage[] = {1, 2, 3, 4, 5, 6};
     CHECK(decoder.decode(garbage, sizeof garbage, PixelFormat::Bgr8, out.data, w * 3, w, h, &why) == -EINVAL);
     CHECK(why.find("not a JPEG") != std::string::npos);
     std::vector<uint8_t> cut(jpeg.begin(), jpeg.begin() + 200); // header only, no scan data
     const uint64_t warnings = decoder.warnings();
-    const int cut_rc = decoder.decode(cut.data(), cut.size(), PixelFormat::Bgr8, out.data, static_cast<int>(out.step[0]), w, h, &why);
+    const int cut_rc =
+        decoder.decode(cut.data(), cut.size(), PixelFormat::Bgr8, out.data, static_cast<int>(out.step[0]), w, h, &why);
     CHECK((cut_rc == -EINVAL || decoder.warnings() == warnings + 1)); // refused, or decoded and counted
     CHECK(decoder.decode(jpeg.data(), jpeg.size(), PixelFormat::Yuyv, out.data, w * 2, w, h, &why) == -EINVAL);
 }

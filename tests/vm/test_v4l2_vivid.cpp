@@ -14,13 +14,12 @@
 
 #include <doctest/doctest.h>
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <set>
+#include <unistd.h>
 #include <vector>
 
 using namespace ocellus;
@@ -47,12 +46,14 @@ V4l2Options vivid_options(const char* device, const char* format)
     return o;
 }
 
-// Captures n frames; checks order and returns the measured rate.
+// Captures n frames; checks order and returns the driver's measured rate: frames it produced
+// (sequence numbers, so frames it dropped for want of a buffer count too) per second of kernel time.
 double capture_frames(V4l2Camera& camera, int n, std::set<const uint8_t*>* buffers)
 {
     Capture c;
     int64_t first_t = 0;
     int64_t last_t = 0;
+    uint64_t first_seq = 0;
     uint64_t last_seq = 0;
     for (int i = 0; i < n; ++i) {
         int rc = -EAGAIN;
@@ -69,13 +70,14 @@ double capture_frames(V4l2Camera& camera, int n, std::set<const uint8_t*>* buffe
             CHECK_MESSAGE(f.sequence() > last_seq, "sequence numbers must increase strictly");
         } else {
             first_t = f.t_ns();
+            first_seq = f.sequence();
         }
         last_t = f.t_ns();
         last_seq = f.sequence();
         buffers->insert(f.view().data);
         c.reset(); // recycles the buffer
     }
-    return (n - 1) / (static_cast<double>(last_t - first_t) * 1e-9);
+    return static_cast<double>(last_seq - first_seq) / (static_cast<double>(last_t - first_t) * 1e-9);
 }
 
 } // namespace
@@ -125,7 +127,7 @@ TEST_CASE("vivid: 30 frames per pixel format at the requested rate")
             const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
             camera->stop();
             const CameraCounters n = camera->counters();
-            std::printf("vivid %s %s: %llu frames, %llu drops, %.1f fps by kernel timestamps, %.2f s, "
+            std::printf("vivid %s %s: %llu frames, %llu drops, driver at %.1f fps by kernel timestamps, %.2f s, "
                         "%d buffers recycled, %llu DMABUF exports, %llu clock fallbacks\n",
                 k.format, k.mplane ? "mplane" : "single", static_cast<unsigned long long>(n.captures),
                 static_cast<unsigned long long>(n.drops), rate, wall_s, static_cast<int>(buffers.size()),
@@ -135,8 +137,9 @@ TEST_CASE("vivid: 30 frames per pixel format at the requested rate")
             // Every buffer granted took part and was reused: 30 frames through 4 buffers.
             CHECK(static_cast<int>(buffers.size()) == camera->buffer_count());
             CHECK(n.dmabuf_exports == static_cast<uint64_t>(camera->buffer_count()));
-            // Under software emulation vivid keeps its rate from kernel timers; allow slack.
-            CHECK(rate == doctest::Approx(kRateHz).epsilon(0.25));
+            // vivid paces itself with kernel timers; under software emulation on a busy host it
+            // runs a little late, and frames it lost show up as drops, not as a lower rate.
+            CHECK(rate == doctest::Approx(kRateHz).epsilon(0.15));
         }
     }
 }
@@ -284,8 +287,9 @@ TEST_CASE("vivid: two devices paired by timestamp within the maximum skew")
         static_cast<unsigned long long>(n.captures), static_cast<unsigned long long>(n.unpaired),
         static_cast<unsigned long long>(n.drops), worst_skew_ns * 1e-6, max_skew_ns * 1e-6);
     CHECK(n.captures == kFrames);
-    // A frame one side lost leaves its partner unpaired; apart from that pairing loses nothing.
-    CHECK(n.unpaired <= n.drops + 4);
+    // A frame one side lost leaves its partner unpaired. The devices' phase is random: near half a
+    // period apart, jitter decides which neighbour is closer and a few frames go unpaired.
+    CHECK(n.unpaired <= n.drops + kFrames / 4);
 }
 
 TEST_CASE("vivid: one side-by-side frame split into two views of the same buffer")
