@@ -379,6 +379,14 @@ def main():
     cpio = build_initramfs(args, stage, modroot, version, busybox)
     t_prepared = time.monotonic()
 
+    # The kernel unpacks the initramfs into RAM next to the compressed copy: with less than about
+    # 2.5 times its size the unpacking fails and the guest panics with "No working init found".
+    cpio_mb = os.path.getsize(cpio) / (1 << 20)
+    if cpio_mb * 2.5 > args.memory_mb:
+        print(f"vm {args.name}: FAILED: the initramfs is {cpio_mb:.0f} MiB, too big for {args.memory_mb} MiB of guest "
+              f"memory (give the test MEMORY_MB {int(cpio_mb * 2.5) + 64}, or link fewer libraries)")
+        return 1
+
     cmd = [qemu, *spec["machine"], "-m", str(args.memory_mb), "-smp", "1", "-nic", "none", "-display", "none",
            "-serial", "stdio", "-monitor", "none", "-no-reboot", "-kernel", kernel, "-initrd", cpio,
            "-append", f"console={spec['console']} quiet loglevel=3 panic=-1 rdinit=/init", *args.qemu_arg]
