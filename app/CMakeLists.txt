@@ -26,8 +26,10 @@ if(OCELLUS_WITH_SYSTEMD)
     target_compile_definitions(ocellus_app_runtime PRIVATE OCELLUS_WITH_SYSTEMD=1)
 endif()
 
+add_subdirectory(http)
+
 add_executable(ocellus main.cpp)
-target_link_libraries(ocellus PRIVATE ocellus_app_runtime ocellus_options)
+target_link_libraries(ocellus PRIVATE ocellus_app_runtime ocellus_app_http ocellus_options)
 
 # Host tools: evaluation against ground truth and benchmarks against peers. Both write JSON
 # {"task", "input", "methods": {name: {metric: value}}}.

@@ -4,6 +4,7 @@
 #include "camera/replay_camera.h"
 #include "camera/v4l2_enumerate.h"
 #include "config/config.h"
+#include "http/surface.h"
 #include "modes/modes.h"
 #include "runtime/log.h"
 #include "runtime/notify.h"
@@ -30,11 +31,14 @@ namespace {
 constexpr int kExitOk = 0;
 constexpr int kExitFailure = 1;
 constexpr int kExitUsage = 2;
+constexpr int64_t kMaxPort = 65535;
 
 const char* const kUsage = R"(usage: ocellus [-v|-q] <command> [options]
 
 commands:
-  run --config FILE [--report FILE.json]        run the configured pipeline (the daemon)
+  run --config FILE [--report FILE.json] [--http-port N]
+                                                run the configured pipeline (the daemon); --http-port
+                                                serves the operator surface on port N (0: any free one)
   replay --config FILE --input PATH --report FILE.json [--max-frames N] [--realtime]
                                                 replay a recording through the pipeline
   record --config FILE --output DIR [--frames N]
@@ -166,8 +170,21 @@ int run_pipeline_command(const Config& config, const std::string& report_path)
     OCELLUS_LOG_INFO("%s mode on %s (%dx%d %s, %s)", config.general.mode.c_str(), camera->info().name.c_str(),
         camera->info().width, camera->info().height, std::string(to_string(camera->info().format)).c_str(),
         context.deterministic ? "replay, deterministic" : "live");
+    std::unique_ptr<OperatorSurface> surface;
+    if (config.http.enabled) {
+        surface = OperatorSurface::create(config, camera->info(), *processor, &why);
+        if (!surface) {
+            std::fprintf(stderr, "%s\n", why.c_str());
+            return kExitFailure;
+        }
+        options.observer = surface.get();
+        surface->start();
+    }
     PipelineResult result;
     run_pipeline(*camera, *processor, options, notifier, &result);
+    if (surface) {
+        surface->stop();
+    }
     notifier.stopping();
     OCELLUS_LOG_INFO("processed %llu of %llu frames (%llu dropped, %llu skipped) in %.2f s, %.1f fps",
         static_cast<unsigned long long>(result.frames_processed), static_cast<unsigned long long>(result.frames_in),
@@ -270,6 +287,7 @@ int main_impl(int argc, char** argv)
     std::string output;
     std::optional<int64_t> max_frames;
     std::optional<int64_t> frames;
+    std::optional<int64_t> http_port;
     bool realtime = false;
     for (; i < args.size(); ++i) {
         const std::string& a = args[i];
@@ -282,6 +300,13 @@ int main_impl(int argc, char** argv)
             ok = take_value(args, &i, &input);
         } else if (a == "--max-frames" && command == "replay") {
             ok = take_count(args, &i, &max_frames);
+        } else if (a == "--http-port" && command == "run") {
+            ok = take_count(args, &i, &http_port);
+            if (ok && *http_port > kMaxPort) {
+                std::fprintf(stderr, "ocellus run: --http-port %lld is not a TCP port\n",
+                    static_cast<long long>(*http_port));
+                ok = false;
+            }
         } else if (a == "--realtime" && command == "replay") {
             realtime = true;
         } else if (a == "--output" && command == "record") {
@@ -311,6 +336,10 @@ int main_impl(int argc, char** argv)
     apply_log_level(config, forced_level);
 
     if (command == "run") {
+        if (http_port) {
+            config.http.enabled = true;
+            config.http.port = static_cast<int>(*http_port);
+        }
         return run_pipeline_command(config, report);
     }
     if (command == "replay") {

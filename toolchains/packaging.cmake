@@ -79,6 +79,7 @@ if(OCELLUS_WITH_SYSTEMD)
     list(APPEND OCELLUS_DEBIAN_DEPENDS libsystemd0)
 endif()
 list(APPEND OCELLUS_DEBIAN_DEPENDS libtomlplusplus3)
+list(APPEND OCELLUS_DEBIAN_DEPENDS libcpp-httplib0.11 libturbojpeg0) # operator surface (app/http)
 # Packages the maintainer scripts and the unit need, whatever the binary links.
 set(OCELLUS_DEBIAN_SCRIPT_DEPENDS "systemd-sysusers | adduser")
 

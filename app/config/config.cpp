@@ -344,6 +344,43 @@ const std::vector<KeySpec>& schema()
             .field = &field<&Config::mot, &MotConfig::lambda>,
             .range = Range {0, 1000, true, false},
             .doc = "Sharpness of the appearance likelihood (larger: sharper)."},
+
+        {.path = "http.enabled",
+            .field = &field<&Config::http, &HttpConfig::enabled>,
+            .doc = "Serve the operator surface: status page, MJPEG preview, Prometheus metrics and the "
+                   "JSON API (`ocellus run --http-port N` also enables it)."},
+        {.path = "http.bind_address",
+            .field = &field<&Config::http, &HttpConfig::bind_address>,
+            .doc = "Local IPv4 address the server listens on; 0.0.0.0 exposes it to the network."},
+        {.path = "http.port",
+            .field = &field<&Config::http, &HttpConfig::port>,
+            .range = Range {1, 65535},
+            .doc = "TCP port of the server."},
+        {.path = "http.token",
+            .field = &field<&Config::http, &HttpConfig::token>,
+            .doc = "Secret the control endpoints (POST /api/...) need in `Authorization: Bearer`; empty "
+                   "refuses every control request."},
+        {.path = "http.max_connections",
+            .field = &field<&Config::http, &HttpConfig::max_connections>,
+            .range = Range {4, 1024},
+            .doc = "Connections served at once (each MJPEG client holds one); more wait, beyond twice "
+                   "this many are closed."},
+        {.path = "http.max_request_bytes",
+            .field = &field<&Config::http, &HttpConfig::max_request_bytes>,
+            .range = Range {1024, 1048576},
+            .doc = "Largest request (headers plus body) in bytes; larger ones get 413 or 431."},
+        {.path = "http.stream_fps",
+            .field = &field<&Config::http, &HttpConfig::stream_fps>,
+            .range = Range {0, 60, true, false},
+            .doc = "Preview frames encoded per second; every stream and snapshot client shares them."},
+        {.path = "http.jpeg_quality",
+            .field = &field<&Config::http, &HttpConfig::jpeg_quality>,
+            .range = Range {10, 100},
+            .doc = "JPEG quality of the preview (libjpeg scale)."},
+        {.path = "http.record_dir",
+            .field = &field<&Config::http, &HttpConfig::record_dir>,
+            .is_path = true,
+            .doc = "Folder under which POST /api/record/start creates one ASL recording per request."},
     };
     return kSchema;
 }

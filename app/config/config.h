@@ -127,6 +127,19 @@ struct MotConfig {
     bool operator==(const MotConfig&) const = default;
 };
 
+struct HttpConfig {
+    bool enabled = false; // serve the operator surface (status page, stream, metrics, API)
+    std::string bind_address = "127.0.0.1";
+    int port = 8080;
+    std::string token; // control endpoints need it; empty: control endpoints are refused
+    int max_connections = 64; // server threads = simultaneous connections (streams included)
+    int max_request_bytes = 16384; // request line + headers + body
+    double stream_fps = 10.0; // preview frames encoded per second (all clients share them)
+    int jpeg_quality = 80;
+    std::string record_dir = "/var/lib/ocellus/recordings"; // POST /api/record/start writes below it
+    bool operator==(const HttpConfig&) const = default;
+};
+
 struct Config {
     std::string path; // the file it was read from ("" for defaults)
     GeneralConfig general;
@@ -141,6 +154,7 @@ struct Config {
     HeadConfig head;
     SlamConfig slam;
     MotConfig mot;
+    HttpConfig http;
     bool operator==(const Config&) const = default;
 };
 

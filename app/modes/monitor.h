@@ -32,6 +32,9 @@ public:
     std::string status_text() const override;
 
     const std::vector<MonitorFrameResult>& frames() const { return frames_; }
+    // The result of the newest processed frame (frame thread only).
+    const MonitorFrameResult& last() const { return last_; }
+    uint64_t frames_seen() const { return frames_seen_; }
     // FNV-1a over every per-frame result: equal digests mean identical results.
     uint64_t digest() const;
 

@@ -91,6 +91,18 @@ void run_pipeline(Camera& camera, ModeProcessor& processor, const PipelineOption
         }
         const auto t0 = Clock::now();
         processor.process(frame_index, *capture);
+        if (options.observer != nullptr) {
+            FrameObservation observation;
+            observation.frame_index = frame_index;
+            observation.capture = &*capture;
+            observation.process_ms = ms_since(t0);
+            observation.frames_processed = result->frames_processed + 1;
+            observation.queue_drops = queue.dropped();
+            observation.queue_depth = queue.depth();
+            observation.stalls = stalls.load();
+            observation.camera = camera.counters();
+            options.observer->frame_processed(observation, processor);
+        }
         capture->reset(); // return the buffers before waiting for the next capture
         result->frame_ms.record(ms_since(t0));
         ++frame_index;

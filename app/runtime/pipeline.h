@@ -45,8 +45,30 @@ public:
     virtual std::string status_text() const = 0; // a few words for systemd's STATUS= line
 };
 
+// What the frame loop knows right after the mode processed a capture.
+struct FrameObservation {
+    int64_t frame_index = 0;
+    const Capture* capture = nullptr; // still holding its frames; share() one to keep it
+    double process_ms = 0.0; // ModeProcessor::process() for this capture
+    uint64_t frames_processed = 0; // including this one
+    uint64_t queue_drops = 0;
+    int queue_depth = 0; // captures waiting for the frame loop
+    uint64_t stalls = 0;
+    CameraCounters camera;
+};
+
+// Sees every processed frame, on the frame thread, before its buffers go back to the camera.
+// frame_processed() must neither allocate nor block: hand frames to other threads through a
+// LatestValue (runtime/queue.h). Its time counts in PipelineResult::frame_ms.
+class FrameObserver {
+public:
+    virtual ~FrameObserver() = default;
+    virtual void frame_processed(const FrameObservation& observation, const ModeProcessor& processor) = 0;
+};
+
 struct PipelineOptions {
     bool deterministic = false;
+    FrameObserver* observer = nullptr; // optional, not owned
     int64_t max_frames = 0; // 0: until the input ends or a stop is requested
     int timeout_ms = 1000; // a capture wait longer than this is a stall
 };
