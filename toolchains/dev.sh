@@ -27,6 +27,8 @@ packages=(
     # libraries (see README: Dependencies)
     libopencv-dev libeigen3-dev libgpiod-dev libcamera-dev libsystemd-dev doctest-dev libhwy-dev
     libtomlplusplus-dev nlohmann-json3-dev libturbojpeg0-dev
+    # operator surface (app/http) and its browser, Prometheus and load tests
+    libcpp-httplib-dev chromium prometheus wrk
     # test data: Middlebury aloe, chessboards, graf, vtest.avi ...
     opencv-doc
     # service and packaging checks

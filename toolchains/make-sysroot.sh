@@ -23,6 +23,7 @@ packages=(
     libopencv-dev libeigen3-dev libhwy-dev
     libgpiod-dev libcamera-dev libsystemd-dev
     doctest-dev libtomlplusplus-dev nlohmann-json3-dev libturbojpeg0-dev
+    libcpp-httplib-dev
 )
 want=$(printf '%s\n' "${packages[@]}" | sort | tr '\n' ' ')
 

@@ -363,8 +363,8 @@ const std::vector<KeySpec>& schema()
         {.path = "http.max_connections",
             .field = &field<&Config::http, &HttpConfig::max_connections>,
             .range = Range {4, 1024},
-            .doc = "Connections served at once (each MJPEG client holds one); more wait, beyond twice "
-                   "this many are closed."},
+            .doc = "Connections served at once (each MJPEG client holds one, all but 4 may be streams); "
+                   "up to as many again wait, further ones are answered 503."},
         {.path = "http.max_request_bytes",
             .field = &field<&Config::http, &HttpConfig::max_request_bytes>,
             .range = Range {1024, 1048576},

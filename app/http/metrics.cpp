@@ -4,6 +4,7 @@
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -38,7 +39,13 @@ void append_value(std::string* out, double v)
         out->append(v > 0 ? "+Inf" : "-Inf");
         return;
     }
-    std::snprintf(text, sizeof text, "%.17g", v);
+    // The shortest of 15..17 significant digits that reads back as the same double.
+    for (int digits = 15; digits <= 17; ++digits) {
+        std::snprintf(text, sizeof text, "%.*g", digits, v);
+        if (std::strtod(text, nullptr) == v) {
+            break;
+        }
+    }
     out->append(text);
 }
 

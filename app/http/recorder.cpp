@@ -59,7 +59,10 @@ bool ApiRecorder::start(const std::string& dir, std::string* why)
         dropped_before_ = 0;
     }
     written_.store(0);
-    slot_ = std::make_unique<LatestValue<Capture>>(Backpressure::DropOldest);
+    {
+        std::lock_guard lock(slot_mutex_);
+        slot_ = std::make_unique<LatestValue<Capture>>(Backpressure::DropOldest);
+    }
     thread_ = std::thread([this] { run(); });
     active_.store(true, std::memory_order_release);
     OCELLUS_LOG_INFO("recording into %s", dir.c_str());
@@ -96,6 +99,7 @@ RecorderStatus ApiRecorder::status() const
     std::lock_guard lock(mutex_);
     s.dir = dir_;
     s.error = error_;
+    std::lock_guard slot_lock(slot_mutex_);
     s.dropped = s.active && slot_ ? slot_->dropped() : dropped_before_;
     return s;
 }
@@ -105,6 +109,7 @@ void ApiRecorder::offer(const Capture& capture)
     if (!active_.load(std::memory_order_acquire)) {
         return;
     }
+    std::lock_guard lock(slot_mutex_);
     Capture shared;
     shared.cameras = std::min(capture.cameras, camera_.cameras);
     for (int i = 0; i < shared.cameras; ++i) {

@@ -53,6 +53,7 @@ private:
     CameraInfo camera_;
     bool fsync_ = false;
     std::atomic<bool> active_ {false};
+    mutable std::mutex slot_mutex_; // held by offer() and while the slot is replaced: never contended in steady state
     std::unique_ptr<LatestValue<Capture>> slot_;
     std::unique_ptr<FramePool> pool_;
     std::unique_ptr<RecordingWriter> writer_;

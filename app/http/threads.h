@@ -8,7 +8,7 @@
 namespace ocellus {
 
 // Nice increment of every operator-surface thread (server workers, listener, encoder, recorder).
-inline constexpr int kSurfaceNice = 5;
+inline constexpr int kSurfaceNice = 10;
 
 // Raises the calling thread's nice value (Linux: setpriority on a thread id affects that thread only).
 // Lowering priority needs no privilege; a failure leaves the thread as it was.

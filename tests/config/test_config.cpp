@@ -85,6 +85,15 @@ const std::vector<std::string> kAllKeys = {
     "mot.association",
     "mot.histogram_bins",
     "mot.lambda",
+    "http.enabled",
+    "http.bind_address",
+    "http.port",
+    "http.token",
+    "http.max_connections",
+    "http.max_request_bytes",
+    "http.stream_fps",
+    "http.jpeg_quality",
+    "http.record_dir",
 };
 
 std::string joined(const std::vector<ConfigError>& errors)

@@ -36,7 +36,7 @@ def free_port():
 class Ocellus:
     """`ocellus run` on tests/data/recordings/default, paced and looping, with --http-port 0."""
 
-    def __init__(self, binary, source_dir, work_dir, extra_toml=""):
+    def __init__(self, binary, source_dir, work_dir, extra_toml="", env=None):
         os.makedirs(work_dir, exist_ok=True)
         self.work_dir = work_dir
         self.config = os.path.join(work_dir, "ocellus.toml")
@@ -53,7 +53,8 @@ class Ocellus:
                 f'record_dir = "{work_dir}/recordings"\n' + extra_toml)
         self.log = []
         self.proc = subprocess.Popen([binary, "run", "--config", self.config, "--http-port", "0"],
-                                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                     env=dict(os.environ, **(env or {})))
         self.port = None
         deadline = time.monotonic() + 30
         while self.port is None:

@@ -1,0 +1,12 @@
+# The operator surface (app/http/): unit tests of its parts, and end-to-end tests of `ocellus run` with
+# the server on, driven by a real browser (chromium), a real Prometheus, wrk and raw sockets.
+ocellus_add_test(test_http SOURCES test_http.cpp LIBS ocellus_app_http LABELS unit)
+
+if(NOT CMAKE_CROSSCOMPILING)
+    foreach(case api bad_requests browser prometheus load)
+        add_test(NAME http_${case}
+                 COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/${case}_test.py $<TARGET_FILE:ocellus> ${CMAKE_SOURCE_DIR}
+                         ${CMAKE_CURRENT_BINARY_DIR}/${case})
+        set_tests_properties(http_${case} PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 180)
+    endforeach()
+endif()
