@@ -510,6 +510,9 @@ private:
     {
         const auto threads = static_cast<std::size_t>(config_.http.max_connections);
         server_.new_task_queue = [this, threads] { return new BoundedPool(threads, threads, &shed_); };
+        // Headers and body go out in separate writes: without TCP_NODELAY, Nagle's algorithm and the
+        // client's delayed ACK add 40 ms to every answer.
+        server_.set_tcp_nodelay(true);
         server_.set_payload_max_length(static_cast<std::size_t>(config_.http.max_request_bytes));
         server_.set_read_timeout(kReadTimeout_s);
         server_.set_write_timeout(kWriteTimeout_s);
