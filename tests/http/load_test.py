@@ -27,7 +27,9 @@ ATTEMPTS = 2
 MAX_P99_RISE = 0.05
 WRK_SECONDS = 4
 WRK_CONNECTIONS = 8
-MAX_RSS_GROWTH_BYTES = 64 << 20
+MAX_RSS_GROWTH_BYTES = 32 << 20
+# AddressSanitizer's allocator keeps per-thread caches (the server has up to 64 workers) and a quarantine.
+MAX_RSS_GROWTH_BYTES_ASAN = 128 << 20
 MAX_STATUS_WAIT_S = 2.0
 
 
@@ -174,7 +176,9 @@ def main():
         print(f"resident memory: {rss_start / 2**20:.1f} MiB before, {rss_end / 2**20:.1f} MiB after load")
         if worst_status_s[0] > MAX_STATUS_WAIT_S:
             fail(f"/api/status took {worst_status_s[0]:.2f} s under load")
-        if rss_end - rss_start > MAX_RSS_GROWTH_BYTES:
+        with open(f"/proc/{o.proc.pid}/maps") as f:
+            limit = MAX_RSS_GROWTH_BYTES_ASAN if "libasan" in f.read() else MAX_RSS_GROWTH_BYTES
+        if rss_end - rss_start > limit:
             fail(f"resident memory grew by {(rss_end - rss_start) / 2**20:.1f} MiB under load")
         time.sleep(1.0)
         if o.metric("ocellus_http_streams") != 0:
