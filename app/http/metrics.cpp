@@ -238,8 +238,8 @@ int register_thermal_zones(MetricsRegistry& registry, const std::string& sysfs_r
         if (!read_line(zone / "type", &type)) {
             type = "unknown";
         }
-        const std::string labels = "zone=\"" + escape_label_value(zone.filename().string()) + "\",type=\"" +
-            escape_label_value(type) + "\"";
+        const std::string labels =
+            "zone=\"" + escape_label_value(zone.filename().string()) + "\",type=\"" + escape_label_value(type) + "\"";
         registry.gauge("ocellus_temperature_celsius", "Temperature of a thermal zone of the board.", labels,
             [path = zone / "temp"] {
                 double c = 0.0;

@@ -44,12 +44,12 @@ class MetricsRegistry {
 public:
     // `labels` is the inside of the braces, already escaped, e.g. `camera="0"`; empty for none.
     // Samples of one name must share its help text and type; the first registration sets them.
-    void counter(const std::string& name, const std::string& help, const std::string& labels,
-        std::function<uint64_t()> read);
-    void gauge(const std::string& name, const std::string& help, const std::string& labels,
-        std::function<double()> read);
-    void histogram(const std::string& name, const std::string& help, const std::string& labels,
-        const Histogram* histogram);
+    void counter(
+        const std::string& name, const std::string& help, const std::string& labels, std::function<uint64_t()> read);
+    void gauge(
+        const std::string& name, const std::string& help, const std::string& labels, std::function<double()> read);
+    void histogram(
+        const std::string& name, const std::string& help, const std::string& labels, const Histogram* histogram);
 
     std::string render() const;
     bool has(const std::string& name) const;

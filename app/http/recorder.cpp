@@ -1,7 +1,7 @@
 #include "http/recorder.h"
 
-#include "recording/writer.h"
 #include "http/threads.h"
+#include "recording/writer.h"
 #include "runtime/log.h"
 
 #include <cstring>
@@ -17,16 +17,17 @@ constexpr int kPoolBuffersPerCamera = 2;
 // follows the luma plane with the same stride).
 void copy_pixels(const ImageView& in, cv::Mat& out)
 {
-    const std::size_t row_bytes =
-        std::min(out.cols * out.elemSize(), static_cast<std::size_t>(in.stride_bytes));
+    const std::size_t row_bytes = std::min(out.cols * out.elemSize(), static_cast<std::size_t>(in.stride_bytes));
     for (int y = 0; y < out.rows; ++y) {
-        std::memcpy(out.ptr(y), in.data + static_cast<std::size_t>(y) * static_cast<std::size_t>(in.stride_bytes),
-            row_bytes);
+        std::memcpy(
+            out.ptr(y), in.data + static_cast<std::size_t>(y) * static_cast<std::size_t>(in.stride_bytes), row_bytes);
     }
 }
 } // namespace
 
-ApiRecorder::ApiRecorder(const CameraInfo& camera, bool fsync) : camera_(camera), fsync_(fsync) { }
+ApiRecorder::ApiRecorder(const CameraInfo& camera, bool fsync) : camera_(camera), fsync_(fsync)
+{
+}
 
 ApiRecorder::~ApiRecorder()
 {

@@ -18,12 +18,10 @@
 #include "runtime/log.h"
 #include "version.h"
 
-#include <httplib.h>
-
 #include <algorithm>
-#include <cctype>
 #include <array>
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
@@ -32,6 +30,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <httplib.h>
 #include <thread>
 #include <unistd.h>
 
@@ -66,8 +65,8 @@ thread_local bool t_shed = false;
 // beyond `max_waiting` queued ones marked to be answered 503 instead of being served.
 class BoundedPool final : public httplib::TaskQueue {
 public:
-    BoundedPool(std::size_t threads, std::size_t max_waiting, std::atomic<uint64_t>* shed)
-        : max_waiting_(max_waiting), shed_(shed)
+    BoundedPool(std::size_t threads, std::size_t max_waiting, std::atomic<uint64_t>* shed) :
+        max_waiting_(max_waiting), shed_(shed)
     {
         for (std::size_t i = 0; i < threads; ++i) {
             threads_.emplace_back([this] { work(); });
@@ -426,7 +425,8 @@ private:
     }
 
     // Only the named query keys are accepted, each at most once.
-    static bool check_query(const httplib::Request& req, httplib::Response& res, std::initializer_list<const char*> keys)
+    static bool check_query(
+        const httplib::Request& req, httplib::Response& res, std::initializer_list<const char*> keys)
     {
         if (!well_formed_query(req.target)) {
             reply_error(res, 400, "malformed query string");
@@ -560,7 +560,8 @@ private:
                 res.set_content(asset.data.data(), asset.data.size(), std::string(asset.content_type));
             });
         }
-        server_.Get("/snapshot.jpg", [this](const httplib::Request& req, httplib::Response& res) { snapshot(req, res); });
+        server_.Get(
+            "/snapshot.jpg", [this](const httplib::Request& req, httplib::Response& res) { snapshot(req, res); });
         server_.Get("/stream.mjpg", [this](const httplib::Request& req, httplib::Response& res) { stream(req, res); });
         server_.Get("/metrics", [this](const httplib::Request& req, httplib::Response& res) {
             if (!check_query(req, res, {})) {
@@ -579,9 +580,8 @@ private:
             }
         });
         server_.Get("/api/latency", [this](const httplib::Request& req, httplib::Response& res) { latency(req, res); });
-        server_.Post("/api/record/start", [this](const httplib::Request& req, httplib::Response& res) {
-            record_start(req, res);
-        });
+        server_.Post("/api/record/start",
+            [this](const httplib::Request& req, httplib::Response& res) { record_start(req, res); });
         server_.Post("/api/record/stop", [this](const httplib::Request& req, httplib::Response& res) {
             if (!authorised(req, res)) {
                 return;

@@ -3,6 +3,7 @@
 
 #include <sys/resource.h>
 #include <sys/syscall.h>
+
 #include <unistd.h>
 
 namespace ocellus {

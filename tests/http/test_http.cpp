@@ -87,7 +87,8 @@ TEST_CASE("metrics: a histogram is cumulative, with +Inf equal to the count")
         const std::string text = r.render();
         CAPTURE(text);
         CHECK(contains_line(text, "# TYPE ocellus_stage_latency_seconds histogram"));
-        CHECK(contains_line(text, "ocellus_stage_latency_seconds_bucket{stage=\"frame\",le=\"0.001\"} " + c.bucket_1ms));
+        CHECK(
+            contains_line(text, "ocellus_stage_latency_seconds_bucket{stage=\"frame\",le=\"0.001\"} " + c.bucket_1ms));
         CHECK(contains_line(text, "ocellus_stage_latency_seconds_bucket{stage=\"frame\",le=\"+Inf\"} " + c.inf));
         CHECK(contains_line(text, "ocellus_stage_latency_seconds_count{stage=\"frame\"} " + c.inf));
         bool sum_found = false;
