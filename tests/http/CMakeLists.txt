@@ -10,3 +10,5 @@ if(NOT CMAKE_CROSSCOMPILING)
         set_tests_properties(http_${case} PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 180)
     endforeach()
 endif()
+ocellus_add_test(test_surface_noalloc SOURCES test_surface_noalloc.cpp ../alloc_counter.cpp LIBS ocellus_app_http
+                 LABELS unit)
