@@ -74,7 +74,7 @@ TEST_CASE("the surface's frame hook does not allocate")
 
     // Control: the counter sees an allocation in the same window.
     test::set_allocation_counting(true);
-    auto* probe = new int(1);
+    int* volatile probe = new int(1); // volatile: the pair may not be elided
     test::set_allocation_counting(false);
     delete probe;
     CHECK(test::allocation_count() == 1);
