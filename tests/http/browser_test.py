@@ -105,7 +105,12 @@ def main():
         count1 = wait_for(COUNTER, "the frame counter")
         time.sleep(2.5)
         second = wait_for(PREVIEW_STATS, "a preview image")
+        # The page polls once a second; on a loaded machine a poll can be late, so allow a few.
+        deadline = time.monotonic() + 10
         count2 = wait_for(COUNTER, "the frame counter")
+        while count2 <= count1 and time.monotonic() < deadline:
+            time.sleep(0.5)
+            count2 = wait_for(COUNTER, "the frame counter")
         print(f"preview 1: {first}\npreview 2: {second}\nframes processed: {count1} -> {count2}")
         if first["width"] != 640 or first["height"] != 480:
             fail(f"preview is {first['width']}x{first['height']}, want 640x480")
