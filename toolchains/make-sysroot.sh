@@ -24,6 +24,7 @@ packages=(
     libgpiod-dev libcamera-dev libsystemd-dev
     doctest-dev libtomlplusplus-dev nlohmann-json3-dev libturbojpeg0-dev
     libdrm-dev
+    libcpp-httplib-dev
 )
 want=$(printf '%s\n' "${packages[@]}" | sort | tr '\n' ' ')
 

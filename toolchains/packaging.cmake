@@ -81,6 +81,7 @@ endif()
 list(APPEND OCELLUS_DEBIAN_DEPENDS libtomlplusplus3)
 list(APPEND OCELLUS_DEBIAN_DEPENDS libdrm2)
 list(APPEND OCELLUS_DEBIAN_DEPENDS libhwy1)
+list(APPEND OCELLUS_DEBIAN_DEPENDS libcpp-httplib0.11) # operator surface (app/http)
 # Packages the maintainer scripts and the unit need, whatever the binary links.
 set(OCELLUS_DEBIAN_SCRIPT_DEPENDS "systemd-sysusers | adduser")
 
