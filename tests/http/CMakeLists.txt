@@ -10,7 +10,8 @@ if(NOT CMAKE_CROSSCOMPILING)
         set_tests_properties(http_${case} PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 180)
     endforeach()
     # Two attempts of alternating phases, then wrk; slow in a sanitizer build on a loaded machine.
-    set_tests_properties(http_load PROPERTIES TIMEOUT 300)
+    # Alone, so that other tests running beside it do not move the p99 it compares.
+    set_tests_properties(http_load PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 endif()
 ocellus_add_test(test_surface_noalloc SOURCES test_surface_noalloc.cpp ../alloc_counter.cpp LIBS ocellus_app_http
                  LABELS unit)
