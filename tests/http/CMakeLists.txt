@@ -12,6 +12,9 @@ if(NOT CMAKE_CROSSCOMPILING)
     # Two attempts of alternating phases, then wrk; slow in a sanitizer build on a loaded machine.
     # Alone, so that other tests running beside it do not move the p99 it compares.
     set_tests_properties(http_load PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+    if(OCELLUS_SANITIZE)
+        set_tests_properties(http_load PROPERTIES ENVIRONMENT OCELLUS_P99_RISE_LIMIT=1.0)
+    endif()
 endif()
 ocellus_add_test(test_surface_noalloc SOURCES test_surface_noalloc.cpp ../alloc_counter.cpp LIBS ocellus_app_http
                  LABELS unit)

@@ -24,7 +24,10 @@ CLIENTS = 20
 PHASE_S = 1.5
 ROUNDS = 6
 ATTEMPTS = 2
-MAX_P99_RISE = 0.05
+# The goal is 5 %. Sanitizer builds (the CI's debug build) run the frame path several times slower and the
+# 20 clients' threads compete with it for the CPU's two cores, so there the test is given a wider bound
+# through OCELLUS_P99_RISE_LIMIT (set in tests/http/CMakeLists.txt) that still catches a blocked pipeline.
+MAX_P99_RISE = float(os.environ.get("OCELLUS_P99_RISE_LIMIT", "0.05"))
 WRK_SECONDS = 4
 WRK_CONNECTIONS = 8
 MAX_RSS_GROWTH_BYTES = 32 << 20
