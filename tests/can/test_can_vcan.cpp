@@ -63,14 +63,39 @@ void sleep_ms(int ms)
     std::this_thread::sleep_for(std::chrono::milliseconds(ms));
 }
 
+// Receivers (sockets without filters, such as candump's) the kernel lists on vcan0.
+int receivers()
+{
+    int n = 0;
+    if (FILE* f = std::fopen("/proc/net/can/rcvlist_all", "r")) {
+        char line[256];
+        while (std::fgets(line, sizeof line, f) != nullptr) {
+            const char* p = line;
+            while (*p == ' ') {
+                ++p;
+            }
+            n += std::strncmp(p, kIf, std::strlen(kIf)) == 0 && p[std::strlen(kIf)] == ' ';
+        }
+        (void)std::fclose(f);
+    }
+    return n;
+}
+
 // Starts candump in the background writing a -L log to a file; returns the file name.
 std::string start_candump(const std::string& name, int frames)
 {
     std::string path = "/tmp/ocellus-vcan-" + name + ".log";
     const std::string cmd =
         "timeout 5 candump -L -n " + std::to_string(frames) + " " + kIf + " > " + path + " 2>/dev/null &";
+    const int before = receivers();
     check(shell(cmd) == 0, "start candump");
-    sleep_ms(300); // let candump bind
+    // Frames sent before candump's socket is bound are not in its output: wait until the kernel lists
+    // one more receiver on vcan0 (a fixed sleep was too short under emulation on a loaded host).
+    bool bound = false;
+    for (int i = 0; i < 100 && !(bound = receivers() > before); ++i) {
+        sleep_ms(20);
+    }
+    check(bound, "candump bound to " + std::string(kIf) + " (/proc/net/can/rcvlist_all)");
     return path;
 }
 
@@ -125,7 +150,10 @@ void test_send_seen_by_candump()
     b.extended = true;
     can::CanFrame c = can::make_frame(0x7FF, {});
     for (const can::CanFrame& f : {a, b, c}) {
-        check(bus.send(f) == 0, "send " + can::format_log_line(0, kIf, f).substr(21));
+        std::string line = can::format_log_line(0, kIf, f); // "(0.000000) vcan0 ID#DATA\n"
+        line = line.substr(line.find(' ') + 1);
+        line.erase(line.find_last_not_of('\n') + 1);
+        check(bus.send(f) == 0, "send " + line);
     }
     const can::CanLog log = wait_log(path, 3);
     check(log.records.size() == 3 && log.problems.empty(), "candump printed 3 frames Ocellus parses");
@@ -194,6 +222,9 @@ void test_replay()
         same = seen.records[i].frame == in.records[i == 2 ? 3 : i].frame;
     }
     check(same, "candump saw the replayed frames");
+    if (!same) {
+        std::printf("candump -L output:\n%s", slurp(path).c_str());
+    }
     if (seen.records.size() == 3) {
         const double gap_ms = static_cast<double>(seen.records[2].t_ns - seen.records[0].t_ns) * 1e-6;
         check(gap_ms > 20 && gap_ms < 200, "original timing kept (" + std::to_string(gap_ms) + " ms for 30 ms)");

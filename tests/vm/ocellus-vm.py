@@ -17,6 +17,16 @@ helpers `load_module NAME [PARAMS]` and `unload_module NAME`, prints its exit st
 The host measures time (the guest clock drifts under emulation), enforces a timeout, prints the
 guest's console and exits with the script's status: 0 pass, 77 skipped (also when QEMU or the kernel
 cannot be obtained), anything else a failure.
+
+Optional host-side steps (new options; a guest script can also carry them in lines starting with
+`#vm: `, e.g. `#vm: --monitor-on=MARKER=screendump {workdir}/screen.ppm`):
+  --monitor-on MARKER=COMMAND  QEMU gets a monitor on a unix socket; the first console line holding
+                               MARKER sends COMMAND to it (e.g. `screendump FILE`, `system_powerdown`)
+  --host-check COMMAND         after the guest script exits 0, COMMAND runs on the host (sh -c) and its
+                               status is the result
+  --guest-package PKG          for a foreign architecture, the Debian package PKG (for its programs) is
+                               fetched into the cache; --host-tool paths are looked up there first
+COMMANDs expand {workdir}, {script_dir} and {binary:NAME} (the --binary whose file name is NAME).
 """
 
 import argparse
@@ -26,6 +36,7 @@ import gzip
 import os
 import re
 import shutil
+import socket
 import subprocess
 import sys
 import tempfile
@@ -161,6 +172,18 @@ def prepare_kernel(arch, cache):
     return os.path.join(root, "kernel"), os.path.join(root, "unpacked"), version, busybox
 
 
+def prepare_guest_package(arch, cache, package):
+    """Unpacks the Debian package `package` of a foreign arch into the cache; returns its root."""
+    root = os.path.join(cache, arch)
+    dest = os.path.join(root, "packages", package)
+    with open(os.path.join(root, ".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not os.path.isdir(dest):
+            os.makedirs(os.path.dirname(dest), exist_ok=True)
+            download_and_unpack(arch, root, package, dest)
+    return dest
+
+
 # ---------------------------------------------------------------- initramfs
 
 def elf_info(path):
@@ -291,7 +314,7 @@ unload_module() {
 """
 
 
-def build_initramfs(args, stage, modroot, version, busybox):
+def build_initramfs(args, stage, modroot, version, busybox, package_roots=()):
     for d in ["bin", "sbin", "usr/bin", "usr/sbin", "proc", "sys", "dev", "tmp", "lib/modules", "test/bin",
               "test/data"]:
         os.makedirs(os.path.join(stage, d), exist_ok=True)
@@ -310,6 +333,10 @@ def build_initramfs(args, stage, modroot, version, busybox):
     for t in args.host_tool:
         if args.arch != "amd64":
             t_host = os.path.join(ARCHES[args.arch]["sysroot"], t.lstrip("/"))
+            for r in package_roots:
+                if os.path.exists(os.path.join(r, t.lstrip("/"))):
+                    t_host = os.path.join(r, t.lstrip("/"))
+                    break
         else:
             t_host = t
         if not os.path.exists(t_host):
@@ -344,6 +371,78 @@ def build_initramfs(args, stage, modroot, version, busybox):
     return cpio
 
 
+# ---------------------------------------------------------------- host-side steps
+
+def expand(command, args):
+    """{workdir}, {script_dir} and {binary:NAME} in a host-side command."""
+    def binary(m):
+        for b in args.binary:
+            if os.path.basename(b) == m.group(1):
+                return b
+        raise SystemExit(f"{{binary:{m.group(1)}}}: no --binary named {m.group(1)}")
+    command = re.sub(r"\{binary:([^}]+)\}", binary, command)
+    return command.replace("{workdir}", args.workdir).replace("{script_dir}", os.path.dirname(os.path.abspath(args.script)))
+
+
+def monitor_command(path, command, timeout_s=30.0):
+    """Sends one command to QEMU's human monitor and waits for its next prompt (the command is done)."""
+    s = socket.socket(socket.AF_UNIX)
+    s.settimeout(timeout_s)
+    s.connect(path)
+    buf = b""
+    def until_prompt():
+        nonlocal buf
+        while b"(qemu) " not in buf:
+            chunk = s.recv(4096)
+            if not chunk:
+                raise OSError("monitor closed")
+            buf += chunk
+        reply, buf = buf.split(b"(qemu) ", 1)
+        return reply
+    until_prompt()  # banner
+    s.sendall(command.encode() + b"\n")
+    reply = until_prompt().decode("utf-8", "replace")
+    s.close()
+    # The reply starts with the echoed command line (with terminal escapes); keep what follows it.
+    lines = [l for l in re.sub(r"\x1b\[[0-9;]*[A-Za-z]", "", reply).replace("\r", "").split("\n")[1:] if l.strip()]
+    return "\n".join(lines)
+
+
+def watch_console(proc, log_path, triggers, monitor, timeout_s, t_boot):
+    """Waits for QEMU like proc.wait(timeout), sending each trigger's monitor command when its marker
+    first appears on the console. Returns True on a timeout."""
+    pending = list(triggers)
+    seen = 0
+    text = ""
+    while True:
+        try:
+            proc.wait(timeout=0.05)
+            return False
+        except subprocess.TimeoutExpired:
+            pass
+        if time.monotonic() - t_boot > timeout_s:
+            proc.kill()
+            proc.wait()
+            return True
+        if not pending:
+            continue
+        with open(log_path, "rb") as f:
+            f.seek(seen)
+            chunk = f.read()
+        seen += len(chunk)
+        text += chunk.decode("utf-8", "replace")
+        for marker, command in list(pending):
+            if marker in text:
+                pending.remove((marker, command))
+                t = time.monotonic() - t_boot
+                try:
+                    reply = monitor_command(monitor, command)
+                    print(f"vm: '{marker}' at {t:.1f} s -> monitor '{command}' done in "
+                          f"{time.monotonic() - t_boot - t:.2f} s" + (f": {reply}" if reply else ""), flush=True)
+                except OSError as e:
+                    print(f"vm: '{marker}' at {t:.1f} s -> monitor '{command}' failed: {e}", flush=True)
+
+
 # ---------------------------------------------------------------- boot
 
 def main():
@@ -361,7 +460,23 @@ def main():
     p.add_argument("--timeout-s", type=float, default=60)
     p.add_argument("--cache", default=os.path.join(os.environ.get("OCELLUS_CACHE", "/var/cache/ocellus"), "vm"))
     p.add_argument("--busybox", default="/bin/busybox", help="host busybox, for its applet list")
+    p.add_argument("--monitor-on", action="append", default=[], metavar="MARKER=COMMAND",
+                   help="send COMMAND to the QEMU monitor when the console first shows MARKER")
+    p.add_argument("--host-check", action="append", default=[], metavar="COMMAND",
+                   help="host command run after the guest passed; its status is the result")
+    p.add_argument("--guest-package", action="append", default=[], metavar="PKG",
+                   help="foreign-arch Debian package whose programs --host-tool may name")
     args = p.parse_args()
+    # Runner options a guest script carries (`#vm: --option=value` lines).
+    extra = [line[len("#vm:"):].strip() for line in open(args.script) if line.startswith("#vm:")]
+    if extra:
+        args = p.parse_args(sys.argv[1:] + extra)
+    triggers = []
+    for t in args.monitor_on:
+        marker, sep, command = t.partition("=")
+        if not sep or not marker or not command:
+            p.error(f"--monitor-on wants MARKER=COMMAND, got '{t}'")
+        triggers.append((marker, expand(command, args)))
 
     spec = ARCHES[args.arch]
     qemu = shutil.which(spec["qemu"])
@@ -376,11 +491,19 @@ def main():
     shutil.rmtree(args.workdir, ignore_errors=True)
     stage = os.path.join(args.workdir, "root")
     os.makedirs(stage)
-    cpio = build_initramfs(args, stage, modroot, version, busybox)
+    package_roots = [prepare_guest_package(args.arch, args.cache, g) for g in args.guest_package
+                     if args.arch != "amd64"]
+    cpio = build_initramfs(args, stage, modroot, version, busybox, package_roots)
     t_prepared = time.monotonic()
 
+    monitor = "none"
+    if triggers:
+        # A unix socket path must stay under 108 bytes: keep it in a short temporary directory.
+        monitor_dir = tempfile.mkdtemp(prefix="ocellus-vm-")
+        monitor_path = os.path.join(monitor_dir, "monitor.sock")
+        monitor = f"unix:{monitor_path},server=on,wait=off"
     cmd = [qemu, *spec["machine"], "-m", str(args.memory_mb), "-smp", "1", "-nic", "none", "-display", "none",
-           "-serial", "stdio", "-monitor", "none", "-no-reboot", "-kernel", kernel, "-initrd", cpio,
+           "-serial", "stdio", "-monitor", monitor, "-no-reboot", "-kernel", kernel, "-initrd", cpio,
            "-append", f"console={spec['console']} quiet loglevel=3 panic=-1 rdinit=/init", *args.qemu_arg]
     log_path = os.path.join(args.workdir, "console.log")
     print(f"vm {args.name}: Debian kernel {version} ({args.arch}), initramfs {os.path.getsize(cpio) // 1024} KiB, "
@@ -388,13 +511,17 @@ def main():
     with open(log_path, "wb") as log:
         t_boot = time.monotonic()
         proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
-        try:
-            proc.wait(timeout=args.timeout_s)
-            timed_out = False
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-            timed_out = True
+        if triggers:
+            timed_out = watch_console(proc, log_path, triggers, monitor_path, args.timeout_s, t_boot)
+            shutil.rmtree(monitor_dir, ignore_errors=True)
+        else:
+            try:
+                proc.wait(timeout=args.timeout_s)
+                timed_out = False
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+                timed_out = True
         t_end = time.monotonic()
     console = open(log_path, "rb").read().decode("utf-8", "replace").replace("\r", "")
     begin = console.find(BEGIN_MARK)
@@ -411,6 +538,12 @@ def main():
         return 1
     rc = int(m.group(1))
     print(f"vm {args.name}: guest script exit {rc}")
+    for check in args.host_check if rc == 0 else []:
+        command = expand(check, args)
+        rc = subprocess.run(["sh", "-c", command], cwd=args.workdir).returncode
+        print(f"vm {args.name}: host check exit {rc}: {command}")
+        if rc != 0:
+            break
     return rc
 
 

@@ -1,0 +1,38 @@
+# Real-kernel driver tests (label vm): SocketCAN on vcan, DRM on bochs-drm, libgpiod on the PL061,
+# each in a QEMU guest booted with Debian's kernel by tests/vm/ocellus-vm.py. The guest programs are
+# built by tests/can, tests/display and tests/gpio; the guest scripts here load the modules, set the
+# devices up and carry the host-side steps (`#vm:` lines: monitor commands on a console marker, a host
+# check of the screendump). Missing QEMU or kernel: skipped (77).
+
+# ocellus_add_vm_test reads these from the calling directory (tests/vm sets them for its own).
+set(OCELLUS_VM_RUNNER ${CMAKE_SOURCE_DIR}/tests/vm/ocellus-vm.py)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64|arm64")
+    set(OCELLUS_VM_ARCH arm64)
+elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+    set(OCELLUS_VM_ARCH amd64)
+else()
+    set(OCELLUS_VM_ARCH "")
+endif()
+find_package(Python3 COMPONENTS Interpreter)
+
+# The guest programs link with --as-needed, as ocellus_add_guest_binary does: only the libraries they
+# use go into the initramfs (without it OpenCV's whole dependency tree, ~190 MB, does not fit).
+foreach(guest test_can_vcan test_drm_bochs test_gpio_pl061)
+    if(TARGET ${guest})
+        target_link_options(${guest} PRIVATE -Wl,--as-needed)
+    endif()
+endforeach()
+
+# SocketCAN against the kernel's CAN core and vcan, with can-utils as peers (from the host on amd64,
+# the Debian arm64 package on arm64).
+ocellus_add_vm_test(vm_can_vcan SCRIPT can_vcan.sh BINARIES test_can_vcan MODULES can-raw vcan
+    HOST_TOOLS /usr/bin/candump /usr/bin/cansend /usr/bin/canplayer TIMEOUT 60)
+
+# The DRM display on bochs-drm (QEMU -vga std); the host compares a monitor screendump with the pattern.
+ocellus_add_vm_test(vm_drm_bochs SCRIPT drm_bochs.sh ARCH amd64 BINARIES test_drm_bochs MODULES bochs
+    QEMU_ARGS -vga std TIMEOUT 60)
+
+# libgpiod on the virt machine's PL061; the monitor's system_powerdown pulses line 3.
+if(TARGET test_gpio_pl061)
+    ocellus_add_vm_test(vm_gpio_pl061 SCRIPT gpio_pl061.sh ARCH arm64 BINARIES test_gpio_pl061 TIMEOUT 60)
+endif()
