@@ -42,6 +42,12 @@ int shell(const std::string& command)
 }
 
 int failures = 0;
+std::string figures; // the measured figures, printed in one line at the end
+
+void figure(const std::string& what)
+{
+    figures += (figures.empty() ? "" : "; ") + what;
+}
 
 void check(bool ok, const std::string& what)
 {
@@ -157,6 +163,7 @@ void test_send_seen_by_candump()
     }
     const can::CanLog log = wait_log(path, 3);
     check(log.records.size() == 3 && log.problems.empty(), "candump printed 3 frames Ocellus parses");
+    figure("candump saw " + std::to_string(log.records.size()) + "/3 frames sent");
     if (log.records.size() == 3) {
         check(log.records[0].frame == a && log.records[1].frame == b && log.records[2].frame == c,
             "candump saw the same IDs and data");
@@ -174,11 +181,14 @@ void test_cansend_received()
     const int64_t before = can::realtime_ns();
     check(shell("cansend vcan0 321#CAFE && cansend vcan0 12345678#0102") == 0, "cansend");
     can::CanFrame f;
-    check(receive_within(bus, f, 1000) && f == can::make_frame(0x321, {0xCA, 0xFE}), "cansend 321#CAFE received");
+    const bool first = receive_within(bus, f, 1000);
+    check(first && f == can::make_frame(0x321, {0xCA, 0xFE}), "cansend 321#CAFE received");
     check(f.t_ns >= before && f.t_ns < before + 2'000'000'000, "SO_TIMESTAMP receive time is plausible");
     can::CanFrame e = can::make_frame(0x12345678, {1, 2});
     e.extended = true;
-    check(receive_within(bus, f, 1000) && f == e, "cansend 12345678#0102 received (extended)");
+    const bool second = receive_within(bus, f, 1000);
+    check(second && f == e, "cansend 12345678#0102 received (extended)");
+    figure("received " + std::to_string(int(first) + int(second)) + "/2 cansend frames");
 }
 
 void test_filters()
@@ -200,6 +210,7 @@ void test_filters()
         got.push_back(f);
     }
     check(got.size() == 2 && got[0].id == 0x185 && got[1].id == 0x1FF, "filter 180:780 passes 185 and 1FF only");
+    figure("filter passed " + std::to_string(got.size()) + "/4");
 }
 
 void test_replay()
@@ -228,6 +239,9 @@ void test_replay()
     if (seen.records.size() == 3) {
         const double gap_ms = static_cast<double>(seen.records[2].t_ns - seen.records[0].t_ns) * 1e-6;
         check(gap_ms > 20 && gap_ms < 200, "original timing kept (" + std::to_string(gap_ms) + " ms for 30 ms)");
+        char text[64];
+        std::snprintf(text, sizeof text, "replay 3/3 frames, %.1f ms for 30 ms", gap_ms);
+        figure(text);
     }
 
     // A log Ocellus writes -> canplayer -> Ocellus
@@ -285,6 +299,10 @@ void test_drive_over_vcan()
     check(run_until([&] { return !drive.moving_to_target() && drive.target_reached(); }, 10000),
         "profile-position move completed");
     const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    char text[96];
+    std::snprintf(text, sizeof text, "drive: %llu SDO transfers, move to 0.5 rad in %.2f s (position %.4f rad)",
+        static_cast<unsigned long long>(drive.counters().sdo_transfers), took, drive.position());
+    figure(text);
     check(std::abs(drive.position() - 0.5) < 0.01,
         "position " + std::to_string(drive.position()) + " rad after " + std::to_string(took) + " s");
     check(drive.counters().tpdo > 0 && sim.counters().rpdo > 0, "PDOs both ways");
@@ -317,6 +335,7 @@ int main()
     test_filters();
     test_replay();
     test_drive_over_vcan();
+    std::printf("figures: %s\n", figures.c_str());
     std::printf("%s: %d failure(s)\n", failures == 0 ? "PASS" : "FAIL", failures);
     return failures == 0 ? 0 : 1;
 }
