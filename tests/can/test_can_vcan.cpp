@@ -7,7 +7,10 @@
 //   3. kernel filters from candump-style filter text pass only matching frames
 //   4. a candump -l log replays through Ocellus (LogReplay -> vcan0 -> candump), and a log Ocellus
 //      writes replays with canplayer
-//   5. the simulated drive on another socket of vcan0 completes NMT, SDO, PDO, CiA 402 enable and
+//   5. with --fd-interface IF (a vcan with MTU 72: `ip link set IF mtu 72`): CAN FD frames both ways
+//      with candump and cansend, BRS/ESI flags, classic frames on an FD socket, and the errors for FD
+//      on a classic interface and for an FD frame on a socket without FD
+//   6. the simulated drive on another socket of vcan0 completes NMT, SDO, PDO, CiA 402 enable and
 //      a profile-position move with the client.
 #include "can/candump_log.h"
 #include "can/socketcan_bus.h"
@@ -69,8 +72,8 @@ void sleep_ms(int ms)
     std::this_thread::sleep_for(std::chrono::milliseconds(ms));
 }
 
-// Receivers (sockets without filters, such as candump's) the kernel lists on vcan0.
-int receivers()
+// Receivers (sockets without filters, such as candump's) the kernel lists on an interface.
+int receivers(const char* interface = kIf)
 {
     int n = 0;
     if (FILE* f = std::fopen("/proc/net/can/rcvlist_all", "r")) {
@@ -80,7 +83,7 @@ int receivers()
             while (*p == ' ') {
                 ++p;
             }
-            n += std::strncmp(p, kIf, std::strlen(kIf)) == 0 && p[std::strlen(kIf)] == ' ';
+            n += std::strncmp(p, interface, std::strlen(interface)) == 0 && p[std::strlen(interface)] == ' ';
         }
         (void)std::fclose(f);
     }
@@ -88,20 +91,20 @@ int receivers()
 }
 
 // Starts candump in the background writing a -L log to a file; returns the file name.
-std::string start_candump(const std::string& name, int frames)
+std::string start_candump(const std::string& name, int frames, const char* interface = kIf)
 {
     std::string path = "/tmp/ocellus-vcan-" + name + ".log";
     const std::string cmd =
-        "timeout 5 candump -L -n " + std::to_string(frames) + " " + kIf + " > " + path + " 2>/dev/null &";
-    const int before = receivers();
+        "timeout 5 candump -L -n " + std::to_string(frames) + " " + interface + " > " + path + " 2>/dev/null &";
+    const int before = receivers(interface);
     check(shell(cmd) == 0, "start candump");
     // Frames sent before candump's socket is bound are not in its output: wait until the kernel lists
     // one more receiver on vcan0 (a fixed sleep was too short under emulation on a loaded host).
     bool bound = false;
-    for (int i = 0; i < 100 && !(bound = receivers() > before); ++i) {
+    for (int i = 0; i < 100 && !(bound = receivers(interface) > before); ++i) {
         sleep_ms(20);
     }
-    check(bound, "candump bound to " + std::string(kIf) + " (/proc/net/can/rcvlist_all)");
+    check(bound, "candump bound to " + std::string(interface) + " (/proc/net/can/rcvlist_all)");
     return path;
 }
 
@@ -149,7 +152,8 @@ void test_send_seen_by_candump()
     can::SocketCanOptions o;
     o.interface = kIf;
     can::SocketCanBus bus(o);
-    check(bus.open() == 0, "open vcan0: " + bus.last_error());
+    const int open_rc = bus.open();
+    check(open_rc == 0, "open vcan0 " + bus.last_error());
     const std::string path = start_candump("send", 3);
     can::CanFrame a = can::make_frame(0x123, {0xDE, 0xAD, 0xBE, 0xEF});
     can::CanFrame b = can::make_frame(0x1ABCDE, {1, 2, 3, 4, 5, 6, 7, 8});
@@ -264,6 +268,75 @@ void test_replay()
     check(receive_within(rx, f, 1000) && f == b, "canplayer frame 2 received");
 }
 
+void test_fd(const char* fd_if)
+{
+    // FD asked for on the classic vcan0 (MTU 16): refused with the reason. (The message is built after
+    // the call: argument evaluation order is unspecified.)
+    can::SocketCanOptions classic;
+    classic.interface = kIf;
+    classic.fd = true;
+    can::SocketCanBus refused(classic);
+    const int refused_rc = refused.open();
+    check(refused_rc == -EOPNOTSUPP && refused.last_error().find("MTU") != std::string::npos,
+        "FD on classic vcan0 refused (" + std::to_string(refused_rc) + "): " + refused.last_error());
+
+    can::SocketCanOptions o;
+    o.interface = fd_if;
+    o.fd = true;
+    can::SocketCanBus bus(o);
+    const int open_rc = bus.open();
+    check(open_rc == 0, std::string("open ") + fd_if + " with FD: " + bus.last_error());
+    const std::string path = start_candump("fd", 2, fd_if);
+    can::CanFrame big;
+    big.id = 0x123;
+    big.fd = true;
+    big.brs = true;
+    big.len = 64;
+    for (std::size_t i = 0; i < big.len; ++i) {
+        big.data[i] = static_cast<uint8_t>(i * 3 + 1);
+    }
+    can::CanFrame mid = big;
+    mid.id = 0x1234567;
+    mid.extended = true;
+    mid.brs = false;
+    mid.esi = true;
+    mid.len = 12;
+    const bool sent = bus.send(big) == 0 && bus.send(mid) == 0;
+    check(sent, "send FD frames of 64 and 12 bytes " + bus.last_error());
+    const can::CanLog log = wait_log(path, 2);
+    check(log.records.size() == 2 && log.problems.empty(), "candump printed 2 FD frames Ocellus parses");
+    if (log.records.size() == 2) {
+        check(log.records[0].frame == big && log.records[1].frame == mid, "candump saw the FD frames and flags");
+    }
+    figure("FD: candump saw " + std::to_string(log.records.size()) + "/2");
+
+    can::SocketCanBus rx(o);
+    check(rx.open() == 0, "open a second FD socket");
+    check(shell(std::string("cansend ") + fd_if + " 456##3" + "00112233445566778899AABB && cansend " + fd_if +
+              " 789#01") == 0,
+        "cansend an FD frame with BRS+ESI and a classic frame");
+    can::CanFrame f;
+    can::CanFrame want;
+    want.id = 0x456;
+    want.fd = want.brs = want.esi = true;
+    want.len = 12;
+    for (std::size_t i = 0; i < 12; ++i) {
+        want.data[i] = static_cast<uint8_t>(i * 0x11);
+    }
+    const bool got_fd = receive_within(rx, f, 1000) && f == want;
+    check(got_fd, "FD frame 456##3 received with 12 bytes, BRS and ESI");
+    const bool got_classic = receive_within(rx, f, 1000) && f == can::make_frame(0x789, {1}) && !f.fd;
+    check(got_classic, "classic frame received on the FD socket");
+    figure("FD: received " + std::to_string(int(got_fd) + int(got_classic)) + "/2 cansend frames");
+
+    // An FD frame on a socket opened without FD is refused before the kernel sees it.
+    can::SocketCanOptions plain;
+    plain.interface = fd_if;
+    can::SocketCanBus no_fd(plain);
+    const bool no_fd_refused = no_fd.open() == 0 && no_fd.send(big) == -EINVAL;
+    check(no_fd_refused, "FD frame on a socket without FD refused: " + no_fd.last_error());
+}
+
 void test_drive_over_vcan()
 {
     using namespace canopen;
@@ -311,8 +384,18 @@ void test_drive_over_vcan()
 
 } // namespace
 
-int main()
+int main(int argc, char** argv)
 {
+    const char* fd_if = nullptr;
+    for (int i = 1; i < argc; ++i) {
+        if (std::strcmp(argv[i], "--fd-interface") == 0 && i + 1 < argc) {
+            fd_if = argv[++i];
+        } else {
+            std::fprintf(stderr, "test_can_vcan: unknown or incomplete argument '%s' (want --fd-interface IF)\n",
+                argv[i]);
+            return 2;
+        }
+    }
     if (if_nametoindex(kIf) == 0) {
         std::printf("skipped: no %s (ip link add dev vcan0 type vcan && ip link set vcan0 up)\n", kIf);
         return 77;
@@ -334,6 +417,13 @@ int main()
     test_cansend_received();
     test_filters();
     test_replay();
+    if (fd_if != nullptr) {
+        if (if_nametoindex(fd_if) == 0) {
+            check(false, std::string("--fd-interface ") + fd_if + ": no such interface");
+        } else {
+            test_fd(fd_if);
+        }
+    }
     test_drive_over_vcan();
     std::printf("figures: %s\n", figures.c_str());
     std::printf("%s: %d failure(s)\n", failures == 0 ? "PASS" : "FAIL", failures);
