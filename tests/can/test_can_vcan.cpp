@@ -10,7 +10,9 @@
 //   5. with --fd-interface IF (a vcan with MTU 72: `ip link set IF mtu 72`): CAN FD frames both ways
 //      with candump and cansend, BRS/ESI flags, classic frames on an FD socket, and the errors for FD
 //      on a classic interface and for an FD frame on a socket without FD
-//   6. the simulated drive on another socket of vcan0 completes NMT, SDO, PDO, CiA 402 enable and
+//   6. a receiver with a small SO_RCVBUF that does not read while 200 frames arrive: the kernel drops
+//      the surplus and SO_RXQ_OVFL reports it, received + dropped = sent
+//   7. the simulated drive on another socket of vcan0 completes NMT, SDO, PDO, CiA 402 enable and
 //      a profile-position move with the client.
 #include "can/candump_log.h"
 #include "can/socketcan_bus.h"
@@ -337,6 +339,49 @@ void test_fd(const char* fd_if)
     check(no_fd_refused, "FD frame on a socket without FD refused: " + no_fd.last_error());
 }
 
+void test_receive_overflow()
+{
+    can::SocketCanOptions ro;
+    ro.interface = kIf;
+    ro.receive_buffer_bytes = 4096; // the kernel doubles it; a few frames fit
+    can::SocketCanBus rx(ro);
+    can::SocketCanOptions to;
+    to.interface = kIf;
+    to.tx_queue_frames = 256;
+    can::SocketCanBus tx(to);
+    const int rx_rc = rx.open();
+    const int tx_rc = tx.open();
+    check(rx_rc == 0 && tx_rc == 0, "open a small-buffer receiver and a sender " + rx.last_error() + tx.last_error());
+    constexpr int kFrames = 200;
+    int refused = 0;
+    for (int i = 0; i < kFrames; ++i) {
+        refused += tx.send(can::make_frame(0x300, {static_cast<uint8_t>(i)})) != 0;
+    }
+    for (int i = 0; i < 1000 && tx.tx_pending() > 0; ++i) {
+        (void)tx.flush();
+        sleep_ms(1);
+    }
+    check(refused == 0 && tx.tx_pending() == 0 && tx.counters().tx_frames == kFrames,
+        "200 frames sent (" + std::to_string(tx.counters().tx_frames) + " written, " + std::to_string(refused) +
+            " refused)");
+    sleep_ms(100);
+    uint64_t received = 0;
+    can::CanFrame f;
+    while (receive_within(rx, f, 200)) {
+        ++received;
+    }
+    // The drop count rides on the next queued frame: one more after the receiver drained.
+    check(tx.send(can::make_frame(0x301, {1})) == 0, "send one frame after the drain");
+    const bool last = receive_within(rx, f, 1000) && f.id == 0x301;
+    received += last ? 1 : 0;
+    const uint64_t dropped = rx.counters().rx_drops;
+    check(last && dropped > 0 && received + dropped == kFrames + 1,
+        "receive overflow counted: " + std::to_string(received) + " received + " + std::to_string(dropped) +
+            " dropped (SO_RXQ_OVFL) of " + std::to_string(kFrames + 1));
+    figure("overflow: " + std::to_string(received) + " received + " + std::to_string(dropped) + " dropped of " +
+        std::to_string(kFrames + 1));
+}
+
 void test_drive_over_vcan()
 {
     using namespace canopen;
@@ -424,6 +469,7 @@ int main(int argc, char** argv)
             test_fd(fd_if);
         }
     }
+    test_receive_overflow();
     test_drive_over_vcan();
     std::printf("figures: %s\n", figures.c_str());
     std::printf("%s: %d failure(s)\n", failures == 0 ? "PASS" : "FAIL", failures);
