@@ -36,3 +36,15 @@ ocellus_add_vm_test(vm_drm_bochs SCRIPT drm_bochs.sh ARCH amd64 BINARIES test_dr
 if(TARGET test_gpio_pl061)
     ocellus_add_vm_test(vm_gpio_pl061 SCRIPT gpio_pl061.sh ARCH arm64 BINARIES test_gpio_pl061 TIMEOUT 60)
 endif()
+
+# E-stop latency on the real kernel: PL061 line 3 (pulsed by system_powerdown) as the e-stop, the
+# CANopen master, supervisor and simulated drive on vcan0; edge to quick-stop frame under 5 ms.
+if(TARGET test_gpio_pl061)
+    add_executable(test_estop_pl061 test_estop_pl061.cpp)
+    target_link_libraries(test_estop_pl061 PRIVATE ocellus_options ocellus_drivers_gpio ocellus_drivers_can
+        ocellus_drivers_canopen)
+    target_link_options(test_estop_pl061 PRIVATE -Wl,--as-needed)
+    set_target_properties(test_estop_pl061 PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests/vm)
+    ocellus_add_vm_test(vm_estop_pl061 SCRIPT estop_pl061.sh ARCH arm64 BINARIES test_estop_pl061
+        MODULES can-raw vcan TIMEOUT 60)
+endif()
