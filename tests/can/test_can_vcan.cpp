@@ -436,8 +436,8 @@ int main(int argc, char** argv)
         if (std::strcmp(argv[i], "--fd-interface") == 0 && i + 1 < argc) {
             fd_if = argv[++i];
         } else {
-            std::fprintf(stderr, "test_can_vcan: unknown or incomplete argument '%s' (want --fd-interface IF)\n",
-                argv[i]);
+            std::fprintf(
+                stderr, "test_can_vcan: unknown or incomplete argument '%s' (want --fd-interface IF)\n", argv[i]);
             return 2;
         }
     }

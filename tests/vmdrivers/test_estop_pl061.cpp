@@ -45,10 +45,7 @@ constexpr int kSkip = 77;
 // The e-stop as a GPIO input line: edges with kernel timestamps through GpioLines::wait().
 class GpioEstop final : public EstopInput {
 public:
-    explicit GpioEstop(GpioLines& lines)
-        : lines_(lines)
-    {
-    }
+    explicit GpioEstop(GpioLines& lines) : lines_(lines) { }
     int fd() const override { return lines_.fd(); }
     int read(EstopEvent& out) override
     {
