@@ -1,6 +1,6 @@
-# Real-kernel driver tests (label vm): SocketCAN on vcan, DRM on bochs-drm, libgpiod on the PL061,
-# each in a QEMU guest booted with Debian's kernel by tests/vm/ocellus-vm.py. The guest programs are
-# built by tests/can, tests/display and tests/gpio; the guest scripts here load the modules, set the
+# Real-kernel driver tests (label vm): SocketCAN on vcan, DRM on bochs-drm, libgpiod on the PL061 and
+# the e-stop path from a PL061 edge to a quick-stop frame on vcan, each in a QEMU guest booted with Debian's kernel by tests/vm/ocellus-vm.py. The guest programs are
+# built by tests/can, tests/display and tests/gpio (test_estop_pl061 here); the guest scripts here load the modules, set the
 # devices up and carry the host-side steps (`#vm:` lines: monitor commands on a console marker, a host
 # check of the screendump). Missing QEMU or kernel: skipped (77).
 
@@ -38,7 +38,8 @@ if(TARGET test_gpio_pl061)
 endif()
 
 # E-stop latency on the real kernel: PL061 line 3 (pulsed by system_powerdown) as the e-stop, the
-# CANopen master, supervisor and simulated drive on vcan0; edge to quick-stop frame under 5 ms.
+# CANopen master, supervisor and simulated drive on vcan0; edge to quick-stop frame, bounded at 20 ms in
+# the emulated guest (the 5 ms goal is asserted by the host test tests/canopen/test_estop_latency).
 if(TARGET test_gpio_pl061)
     add_executable(test_estop_pl061 test_estop_pl061.cpp)
     target_link_libraries(test_estop_pl061 PRIVATE ocellus_options ocellus_drivers_gpio ocellus_drivers_can
