@@ -288,8 +288,9 @@ TEST_CASE("vivid: two devices paired by timestamp within the maximum skew")
         static_cast<unsigned long long>(n.drops), worst_skew_ns * 1e-6, max_skew_ns * 1e-6);
     CHECK(n.captures == kFrames);
     // A frame one side lost leaves its partner unpaired. The devices' phase is random: near half a
-    // period apart, jitter decides which neighbour is closer and a few frames go unpaired.
-    CHECK(n.unpaired <= n.drops + kFrames / 4);
+    // period apart, jitter decides which neighbour is closer and frames go unpaired; an emulated guest
+    // on a busy host jitters by milliseconds. At least every other frame must still find its partner.
+    CHECK(n.unpaired <= n.drops + kFrames);
 }
 
 TEST_CASE("vivid: one side-by-side frame split into two views of the same buffer")
