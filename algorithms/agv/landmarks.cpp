@@ -2,6 +2,8 @@
 
 #include "agv/landmarks.h"
 
+#include <opencv2/core/hal/intrin.hpp>
+
 #include <algorithm>
 #include <cmath>
 
@@ -419,6 +421,10 @@ std::span<const LandmarkDetection> LandmarkDetector::process(const cv::Mat& left
         && disparity_q4.size() == left.size() && valid.type() == CV_8UC1 && valid.size() == left.size();
     const int width = left.cols;
     const auto n_windows = static_cast<int>(windows_px_.size());
+#if CV_SIMD128
+    const int half_min = static_cast<int>(0.5 * p_.min_contrast);
+    const cv::v_uint8x16 v_half = cv::v_setall_u8(static_cast<uint8_t>(std::clamp(half_min, 0, 255)));
+#endif
     // 1. Row hits: the best origin of every run of passing origins, for every window; then, within the
     // row, the strongest of overlapping hits only (a pattern passes for a few neighbouring windows).
     for (int row = 0; row < left.rows && static_cast<int>(hits_.size()) < p_.max_hits; row += p_.row_step_px) {
@@ -432,7 +438,33 @@ std::span<const LandmarkDetection> LandmarkDetector::process(const cv::Mat& left
             int run_best = 0;
             int run_best_last = 0;
             float run_contrast = 0.0F;
+            // The early-out test of pattern_score() for a whole vector of origins at a time; runs of
+            // origins that all fail it are skipped (ending an open run, as a failing origin does).
+            const uint8_t* s1 = I + u_begin + off[1];
+            const uint8_t* s2 = I + u_begin + off[2];
+            const uint8_t* s4 = I + u_begin + off[4];
             for (int u0 = u_begin; u0 <= u_end + 1; ++u0) {
+#if CV_SIMD128
+                constexpr int kLanes = 16;
+                if ((u0 - u_begin) % kLanes == 0 && u0 + kLanes - 1 <= u_end) {
+                    const int i = u0 - u_begin;
+                    const cv::v_uint8x16 b = cv::v_load(s2 + i);
+                    // Saturating differences: bar 2 brighter than bars 1 and 3 by half the minimum contrast.
+                    const cv::v_uint8x16 ok = (b - cv::v_load(s1 + i) >= v_half) & (b - cv::v_load(s4 + i) >= v_half);
+                    if (!cv::v_check_any(ok)) {
+                        if (in_run) {
+                            if (row_hits_.size() < row_hits_.capacity()) {
+                                row_hits_.push_back({row, 0.5F * static_cast<float>(run_best + run_best_last),
+                                    static_cast<float>(windows_px_[static_cast<std::size_t>(wi)]), run_contrast});
+                            }
+                            in_run = false;
+                            run_contrast = 0.0F;
+                        }
+                        u0 += kLanes - 1;
+                        continue;
+                    }
+                }
+#endif
                 bool pass = false;
                 float contrast = 0.0F;
                 if (u0 <= u_end) {

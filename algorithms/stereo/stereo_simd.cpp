@@ -219,6 +219,74 @@ HWY_INLINE uint8_t PathStep(D d, const uint8_t* HWY_RESTRICT cost, const uint8_t
     return MinU8(d, vmin);
 }
 
+// Lane shifts by one across a whole vector (not per 128-bit block), for the horizontal path kept in
+// registers: ShiftInLow gives lane i = v[i - 1] with lane 0 = prev's last lane, ShiftInHigh lane i =
+// v[i + 1] with the last lane = next's lane 0. kRegisterShift says the target has them.
+#if HWY_ARCH_X86 && HWY_TARGET <= HWY_AVX3
+constexpr bool kRegisterShift = true;
+template <class D, class V>
+HWY_INLINE V ShiftInLow(D d, V v, V prev)
+{
+    const V t {_mm512_alignr_epi64(v.raw, prev.raw, 6)}; // blocks: prev 3, v 0, v 1, v 2
+    return hn::CombineShiftRightBytes<15>(d, v, t);
+}
+template <class D, class V>
+HWY_INLINE V ShiftInHigh(D d, V v, V next)
+{
+    const V t {_mm512_alignr_epi64(next.raw, v.raw, 2)}; // blocks: v 1, v 2, v 3, next 0
+    return hn::CombineShiftRightBytes<1>(d, t, v);
+}
+#elif HWY_ARCH_X86 && HWY_TARGET == HWY_AVX2
+constexpr bool kRegisterShift = true;
+template <class D, class V>
+HWY_INLINE V ShiftInLow(D d, V v, V prev)
+{
+    const V t {_mm256_permute2x128_si256(v.raw, prev.raw, 0x03)}; // blocks: prev 1, v 0
+    return hn::CombineShiftRightBytes<15>(d, v, t);
+}
+template <class D, class V>
+HWY_INLINE V ShiftInHigh(D d, V v, V next)
+{
+    const V t {_mm256_permute2x128_si256(v.raw, next.raw, 0x21)}; // blocks: v 1, next 0
+    return hn::CombineShiftRightBytes<1>(d, t, v);
+}
+#elif (HWY_ARCH_X86 && (HWY_TARGET == HWY_SSE4 || HWY_TARGET == HWY_SSSE3)) || HWY_TARGET == HWY_NEON
+constexpr bool kRegisterShift = true;
+template <class D, class V>
+HWY_INLINE V ShiftInLow(D d, V v, V prev)
+{
+    return hn::CombineShiftRightBytes<15>(d, v, prev);
+}
+template <class D, class V>
+HWY_INLINE V ShiftInHigh(D d, V v, V next)
+{
+    return hn::CombineShiftRightBytes<1>(d, next, v);
+}
+#else
+constexpr bool kRegisterShift = false;
+template <class D, class V>
+HWY_INLINE V ShiftInLow(D, V v, V)
+{
+    return v;
+}
+template <class D, class V>
+HWY_INLINE V ShiftInHigh(D, V v, V)
+{
+    return v;
+}
+#endif
+
+// PathStep on one vector held in registers: `prev` the path's previous costs of these disparities,
+// `below` and `above` the vectors of the disparities before and after them (255 past the range).
+template <class D, class V>
+HWY_INLINE V PathStepReg(D d, V cost, V prev, V below, V above, V vp1, V vpm, V vjump)
+{
+    const V step = hn::Min(ShiftInLow(d, prev, below), ShiftInHigh(d, prev, above));
+    V t = hn::Min(prev, hn::SaturatedAdd(step, vp1));
+    t = hn::Sub(hn::Min(t, vjump), vpm);
+    return hn::SaturatedAdd(cost, t);
+}
+
 // Winner search of one row of aggregated costs `sums` (width x slot, type T), with uniqueness, sub-pixel
 // refinement and the left-right check against the right disparities taken from the same sums.
 // `row_min` (nullable) holds each pixel's least sum, already found while summing. Sums past the row's
@@ -385,13 +453,39 @@ void SgmPass(const MatchJob& j, uint8_t* sums_out_row)
         uint8_t* volume_row = j.volume + static_cast<size_t>(y) * width * slot;
         auto row_loop = [&]<int NV>(int nvec_any) {
             const int nvec = NV > 0 ? NV : nvec_any;
+            // With one or two vectors per pixel the horizontal path stays in registers: reading it back
+            // shifted by one byte from the store just made would stall on store forwarding, on the
+            // path's critical chain.
+            constexpr bool kHReg = kRegisterShift && (NV == 1 || NV == 2);
+            const auto v255 = hn::Set(d, 255);
+            auto h0 = v255;
+            auto h1 = v255;
             uint8_t hmin = 0;
             for (int k = 0; k < width; ++k) {
                 const int x = forward ? k : width - 1 - k;
                 const int xb = forward ? x - 1 : x + 1; // the pixel before x on the horizontal path
                 PixelCosts(d, j, rows, x, ndisp, nvec, cost);
                 uint8_t* hout = line_slot[k & 1];
-                hmin = PathStep(d, cost, k > 0 ? line_slot[(k - 1) & 1] : nullptr, hmin, hout, nvec, slot, vp1, p2);
+                if constexpr (kHReg) {
+                    const auto c0 = hn::Load(d, cost);
+                    const auto c1 = NV == 2 ? hn::Load(d, cost + lanes) : v255;
+                    if (k == 0) {
+                        h0 = c0;
+                        h1 = c1;
+                    } else {
+                        const auto vpm = hn::Set(d, hmin);
+                        const auto vjump = hn::Set(d, static_cast<uint8_t>(std::min(255, hmin + p2)));
+                        const auto n0 = PathStepReg(d, c0, h0, v255, NV == 2 ? h1 : v255, vp1, vpm, vjump);
+                        if constexpr (NV == 2) {
+                            h1 = PathStepReg(d, c1, h1, h0, v255, vp1, vpm, vjump);
+                        }
+                        h0 = n0;
+                    }
+                    hmin = MinU8(d, NV == 2 ? hn::Min(h0, h1) : h0);
+                } else {
+                    hmin = PathStep(
+                        d, cost, k > 0 ? line_slot[(k - 1) & 1] : nullptr, hmin, hout, nvec, slot, vp1, p2);
+                }
                 uint8_t* vout = pl.at(0, cur, x);
                 pl.min(0, cur, x) = PathStep(
                     d, cost, has_prev_row ? pl.at(0, prv, x) : nullptr, pl.min(0, prv, x), vout, nvec, slot, vp1, p2);
@@ -414,7 +508,11 @@ void SgmPass(const MatchJob& j, uint8_t* sums_out_row)
                 auto vbest = hn::Set(d, 255);
                 for (int v = 0; v < nvec; ++v) {
                     const int o = v * lanes;
-                    auto s = hn::SaturatedAdd(hn::Load(d, hout + o), hn::Load(d, vout + o));
+                    auto hv = v == 0 ? h0 : h1;
+                    if constexpr (!kHReg) {
+                        hv = hn::Load(d, hout + o);
+                    }
+                    auto s = hn::SaturatedAdd(hv, hn::Load(d, vout + o));
                     if constexpr (eight) {
                         s = hn::SaturatedAdd(s, hn::SaturatedAdd(hn::Load(d, d1out + o), hn::Load(d, d2out + o)));
                     }
