@@ -150,19 +150,21 @@ int bench_stereo(int repeat, const std::string& only, const std::string& json_pa
             bm = name == "cv_bm" ? t : bm;
         }
         for (const auto& [name, t] : times) {
-            nlohmann::json e = {
-                {"ms_median", t.median_ms}, {"ms_min", t.min_ms}, {"num_disparities", c.num_disparities}};
+            nlohmann::json e = {{"ms_median", t.median_ms}, {"ms_min", t.min_ms}, {"cpu_ms_median", t.cpu_median_ms},
+                {"cpu_ms_min", t.cpu_min_ms}, {"num_disparities", c.num_disparities}};
             if (sgbm.median_ms > 0) {
                 e["ratio_to_cv_sgbm"] = t.median_ms / sgbm.median_ms;
                 e["ratio_to_cv_sgbm_min"] = t.min_ms / sgbm.min_ms;
+                e["ratio_to_cv_sgbm_cpu"] = t.cpu_median_ms / sgbm.cpu_median_ms;
             }
             if (bm.median_ms > 0) {
                 e["ratio_to_cv_bm"] = t.median_ms / bm.median_ms;
                 e["ratio_to_cv_bm_min"] = t.min_ms / bm.min_ms;
+                e["ratio_to_cv_bm_cpu"] = t.cpu_median_ms / bm.cpu_median_ms;
             }
             doc["methods"][name + "@" + sc.size_name] = e;
-            std::fprintf(stderr, "%-20s %-8s median %8.2f ms  min %8.2f ms\n", name.c_str(), sc.size_name.c_str(),
-                t.median_ms, t.min_ms);
+            std::fprintf(stderr, "%-20s %-8s median %8.2f ms  min %8.2f ms  cpu median %8.2f ms\n", name.c_str(),
+                sc.size_name.c_str(), t.median_ms, t.min_ms, t.cpu_median_ms);
         }
     }
     return write_tool_json(json_path, doc) ? 0 : 1;

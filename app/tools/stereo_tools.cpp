@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 
 namespace ocellus::tools {
@@ -283,15 +284,24 @@ StereoScore score_disparity(const cv::Mat& disparity_px, const StereoCase& c)
 
 MethodTimes time_method_ms(StereoMethod& m, const cv::Mat& left, const cv::Mat& right, int repeat)
 {
+    auto thread_cpu_ms = [] {
+        timespec ts {};
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+        return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+    };
     m.run(left, right);
     std::vector<double> t;
+    std::vector<double> cpu;
     for (int i = 0; i < repeat; ++i) {
+        const double c0 = thread_cpu_ms();
         const auto t0 = std::chrono::steady_clock::now();
         m.run(left, right);
         t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        cpu.push_back(thread_cpu_ms() - c0);
     }
     std::sort(t.begin(), t.end());
-    return {t[t.size() / 2], t.front()};
+    std::sort(cpu.begin(), cpu.end());
+    return {t[t.size() / 2], t.front(), cpu[cpu.size() / 2], cpu.front()};
 }
 
 } // namespace ocellus::tools

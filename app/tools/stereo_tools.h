@@ -66,6 +66,10 @@ StereoScore score_disparity(const cv::Mat& disparity_px, const StereoCase& c);
 struct MethodTimes {
     double median_ms = 0;
     double min_ms = 0; // the least disturbed run: on a shared machine the fairer comparison
+    // The calling thread's CPU time (CLOCK_THREAD_CPUTIME_ID): leaves out the time the thread waited
+    // for a core, which on a loaded machine dominates the wall-clock spread.
+    double cpu_median_ms = 0;
+    double cpu_min_ms = 0;
 };
 
 // Times of `repeat` runs after one warm-up run.
