@@ -424,6 +424,10 @@ std::span<const LandmarkDetection> LandmarkDetector::process(const cv::Mat& left
 #if CV_SIMD128
     const int half_min = static_cast<int>(0.5 * p_.min_contrast);
     const cv::v_uint8x16 v_half = cv::v_setall_u8(static_cast<uint8_t>(std::clamp(half_min, 0, 255)));
+    // pattern_score passes a signed sum S when S / 10 >= min_contrast in float: S >= 10 min_contrast - 1
+    // keeps every such S whatever the rounding (|S| <= 10 * 255 fits int16).
+    const auto contrast_bound = static_cast<int16_t>(
+        std::clamp(static_cast<int>(std::floor((kSamples - 2) * p_.min_contrast)) - 1, -32768, 32767));
 #endif
     // 1. Row hits: the best origin of every run of passing origins, for every window; then, within the
     // row, the strongest of overlapping hits only (a pattern passes for a few neighbouring windows).
@@ -440,18 +444,46 @@ std::span<const LandmarkDetection> LandmarkDetector::process(const cv::Mat& left
             float run_contrast = 0.0F;
             // The early-out test of pattern_score() for a whole vector of origins at a time; runs of
             // origins that all fail it are skipped (ending an open run, as a failing origin does).
-            const uint8_t* s1 = I + u_begin + off[1];
-            const uint8_t* s2 = I + u_begin + off[2];
-            const uint8_t* s4 = I + u_begin + off[4];
+            // Then the signed contrast, as the sum of the samples weighted by (-1 -1 2 2 -2 -2 2 2 -2 -2 1 1)
+            // (pattern_score's sum of opposite-bar differences), against a bound one below the exact one;
+            // origins that pass both go to pattern_score(), which decides.
+#if CV_SIMD128
+            uint32_t candidates = 0; // bit i: origin chunk_begin + i passed the vector tests
+            int chunk_begin = u_begin;
+#endif
             for (int u0 = u_begin; u0 <= u_end + 1; ++u0) {
 #if CV_SIMD128
                 constexpr int kLanes = 16;
+                if ((u0 - u_begin) % kLanes == 0) {
+                    candidates = 0xFFFFU;
+                    chunk_begin = u0;
+                }
                 if ((u0 - u_begin) % kLanes == 0 && u0 + kLanes - 1 <= u_end) {
-                    const int i = u0 - u_begin;
-                    const cv::v_uint8x16 b = cv::v_load(s2 + i);
+                    // Sample k of the 16 origins from u0 on: I + u0 + off[k], u0 + off[k] >= 0.
+                    auto at = [&](int k) { return I + (u0 + off[static_cast<std::size_t>(k)]); };
+                    const cv::v_uint8x16 b = cv::v_load(at(2));
                     // Saturating differences: bar 2 brighter than bars 1 and 3 by half the minimum contrast.
-                    const cv::v_uint8x16 ok = (b - cv::v_load(s1 + i) >= v_half) & (b - cv::v_load(s4 + i) >= v_half);
-                    if (!cv::v_check_any(ok)) {
+                    const cv::v_uint8x16 ok = (b - cv::v_load(at(1)) >= v_half) & (b - cv::v_load(at(4)) >= v_half);
+                    int mask = cv::v_check_any(ok) ? cv::v_signmask(ok) : 0;
+                    if (mask != 0) {
+                        cv::v_int16x8 lo = cv::v_setzero_s16();
+                        cv::v_int16x8 hi = cv::v_setzero_s16();
+                        for (int k = 0; k < kSamples; ++k) {
+                            static constexpr int kWeight[kSamples] = {-1, -1, 2, 2, -2, -2, 2, 2, -2, -2, 1, 1};
+                            cv::v_uint16x8 a;
+                            cv::v_uint16x8 c;
+                            cv::v_expand(cv::v_load(at(k)), a, c);
+                            const cv::v_int16x8 w = cv::v_setall_s16(static_cast<int16_t>(kWeight[k]));
+                            lo += cv::v_reinterpret_as_s16(a) * w;
+                            hi += cv::v_reinterpret_as_s16(c) * w;
+                        }
+                        const cv::v_int16x8 bound = cv::v_setall_s16(contrast_bound);
+                        const cv::v_uint8x16 strong = cv::v_pack(cv::v_reinterpret_as_u16(lo >= bound),
+                            cv::v_reinterpret_as_u16(hi >= bound));
+                        mask &= cv::v_signmask(strong);
+                    }
+                    candidates = static_cast<uint32_t>(mask);
+                    if (mask == 0) {
                         if (in_run) {
                             if (row_hits_.size() < row_hits_.capacity()) {
                                 row_hits_.push_back({row, 0.5F * static_cast<float>(run_best + run_best_last),
@@ -467,7 +499,11 @@ std::span<const LandmarkDetection> LandmarkDetector::process(const cv::Mat& left
 #endif
                 bool pass = false;
                 float contrast = 0.0F;
-                if (u0 <= u_end) {
+                bool candidate = true;
+#if CV_SIMD128
+                candidate = ((candidates >> (u0 - chunk_begin)) & 1U) != 0;
+#endif
+                if (u0 <= u_end && candidate) {
                     contrast = pattern_score(I, u0, off, &pass);
                 }
                 if (pass) {
