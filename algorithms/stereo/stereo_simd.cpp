@@ -564,11 +564,13 @@ void BoxPass(const MatchJob& j)
     PlaneRows rows;
     auto ring = [&](int yr) { return j.cost_ring + static_cast<size_t>(yr % j.box_height) * row_cells; };
     auto nvec16 = [&](int range) { return (range + lanes16 - 1) / lanes16; };
-    auto enter = [&](int yr, int range) {
+    // NV > 0: the byte vectors per pixel as a constant (and twice as many 16-bit ones), so that the
+    // common row lengths compile to straight-line code; 0: any.
+    auto enter = [&]<int NV>(int yr, int range) {
         plane_rows(j, yr, &rows);
         uint8_t* r = ring(yr);
-        const int nvec = (range + lanes - 1) / lanes;
-        const int nv16 = nvec16(range);
+        const int nvec = NV > 0 ? NV : (range + lanes - 1) / lanes;
+        const int nv16 = NV > 0 ? 2 * NV : nvec16(range);
         for (int x = 0; x < width; ++x) {
             uint8_t* c = r + static_cast<size_t>(x) * slot;
             PixelCosts(d, j, rows, x, j.row_disp[yr], nvec, c);
@@ -579,9 +581,9 @@ void BoxPass(const MatchJob& j)
             }
         }
     };
-    auto leave = [&](int yr, int range) {
+    auto leave = [&]<int NV>(int yr, int range) {
         const uint8_t* r = ring(yr);
-        const int nv16 = nvec16(range);
+        const int nv16 = NV > 0 ? 2 * NV : nvec16(range);
         for (int x = 0; x < width; ++x) {
             const uint8_t* c = r + static_cast<size_t>(x) * slot;
             uint16_t* cs = col + static_cast<size_t>(x) * slot;
@@ -593,11 +595,11 @@ void BoxPass(const MatchJob& j)
     };
     // The row leaving the window and the row entering it share a ring slot: one pass over the column sums.
     alignas(64) uint8_t fresh[256 + 64];
-    auto replace = [&](int yr, int range) {
+    auto replace = [&]<int NV>(int yr, int range) {
         plane_rows(j, yr, &rows);
         uint8_t* r = ring(yr);
-        const int nvec = (range + lanes - 1) / lanes;
-        const int nv16 = nvec16(range);
+        const int nvec = NV > 0 ? NV : (range + lanes - 1) / lanes;
+        const int nv16 = NV > 0 ? 2 * NV : nvec16(range);
         for (int x = 0; x < width; ++x) {
             uint8_t* c = r + static_cast<size_t>(x) * slot;
             PixelCosts(d, j, rows, x, j.row_disp[yr], nvec, fresh);
@@ -614,21 +616,21 @@ void BoxPass(const MatchJob& j)
         }
     };
     for (int yr = height - 1; yr > height - 1 - ry && yr >= 0; --yr) {
-        enter(yr, j.row_disp[std::min(height - 1, yr + ry)]);
+        enter.template operator()<0>(yr, j.row_disp[std::min(height - 1, yr + ry)]);
     }
-    for (int y = height - 1; y >= 0; --y) {
+    auto row = [&]<int NV>(int y) {
         const int range = j.row_disp[y];
-        const int nv16 = nvec16(range);
+        const int nv16 = NV > 0 ? 2 * NV : nvec16(range);
         const bool mask_last = nv16 * lanes16 > range;
         const auto vrange = hn::Set(d16, static_cast<uint16_t>(range));
         const bool leaving = y + ry + 1 <= height - 1;
         const bool entering = y - ry >= 0;
         if (leaving && entering) {
-            replace(y - ry, range);
+            replace.template operator()<NV>(y - ry, range);
         } else if (leaving) {
-            leave(y + ry + 1, range);
+            leave.template operator()<NV>(y + ry + 1, range);
         } else if (entering) {
-            enter(y - ry, range);
+            enter.template operator()<NV>(y - ry, range);
         }
         for (int v = 0; v < nv16; ++v) {
             hn::Store(hn::Zero(d16), d16, acc + v * lanes16);
@@ -666,6 +668,17 @@ void BoxPass(const MatchJob& j)
             row_min[x] = MinU16(d16, vbest);
         }
         WtaRow<uint16_t>(j, y, sums, range, row_min, /*saturated_past_range=*/false);
+    };
+    for (int y = height - 1; y >= 0; --y) {
+        const int range = j.row_disp[y];
+        const int nvec = (range + lanes - 1) / lanes;
+        const int nv = nvec16(range) == 2 * nvec ? nvec : 0;
+        switch (nv) {
+        case 1: row.template operator()<1>(y); break;
+        case 2: row.template operator()<2>(y); break;
+        case 4: row.template operator()<4>(y); break;
+        default: row.template operator()<0>(y); break;
+        }
     }
 }
 
