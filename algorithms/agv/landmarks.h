@@ -13,6 +13,9 @@
 // into one landmark; its bar code, a band below the pattern (a dark guard cell, four data cells, dark =
 // 1, most significant first, a bright guard cell), gives its ID; the disparity over the pattern gives its
 // distance by triangulation, and its width in metres checks that the size fits the design.
+// Speed: for each row and window, 16 origins at a time (OpenCV universal intrinsics: SSE2 or NEON) pass
+// through the score's early test and a bound on its signed contrast; only the few that pass both are
+// scored exactly, so the hits are the same as scoring every origin.
 //
 // Limits: the rows must cross the pattern (roll below ~10 degrees); landmarks viewed more than ~50 degrees
 // off their normal compress below the width check; 16 IDs.

@@ -15,6 +15,10 @@
 // disparity from the same sums (the right pixel x - d keeps the d of least cost), which the left-right
 // check compares against. Box aggregation keeps running column sums (16-bit) and processes rows
 // from the bottom up so that the row-dependent disparity range only ever shrinks.
+// When a pixel's disparities fit in one or two vectors (up to 128 on AVX-512, 64 on AVX2, 32 on SSE4 and
+// NEON) the horizontal SGM path stays in registers, its d - 1 and d + 1 neighbours made by whole-vector
+// lane shifts: reading it back from memory one byte off the store just made stalls on store forwarding,
+// on the path's serial chain. The box pass compiles the common vector counts to straight-line code.
 // Limits: disparities are searched in whole vectors, so the row-dependent range saves work in steps of
 // the vector width (64 disparities on AVX-512, 32 on AVX2, 16 on SSE4 and NEON).
 
