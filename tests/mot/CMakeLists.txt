@@ -1,0 +1,3 @@
+# Multi-target tracking: the MOTChallenge scores against hand-computed cases, the tracker on generated
+# sequences.
+ocellus_add_test(test_mot_metrics SOURCES test_mot_metrics.cpp LIBS ocellus_algorithms_mot LABELS unit)
