@@ -34,6 +34,7 @@ tasks:
   stereo [--left L --right R --gt GT [--gt-scale S] [--max-disp N] [--mask M]] [--size WxH ...]
          [--repeat N] --json FILE     stereo matchers against Middlebury-style ground truth
   agv-scene --json FILE              AGV obstacles, landmarks and path correction on synthetic scenes
+  mot --gt FILE --res FILE [--name NAME] [--iou T] --json FILE   MOTChallenge scores of a tracker's output
 )";
 
 const char* const kStereoMethods[] = {"ocellus_wta", "ocellus_sgm4", "ocellus_sgm8", "ocellus_sgm4_nolr",
@@ -207,6 +208,7 @@ bool parse_size(const std::string& s, cv::Size* out)
 
 namespace ocellus {
 int eval_agv_scene(const std::string& json_path); // eval_agv.cpp
+int eval_mot(const std::vector<std::string>& args); // eval_mot.cpp
 }
 
 int main(int argc, char** argv)
@@ -215,6 +217,9 @@ int main(int argc, char** argv)
     if (args.empty()) {
         std::fputs(kUsage, stderr);
         return kExitUsage;
+    }
+    if (args[0] == "mot") {
+        return ocellus::eval_mot(args);
     }
     std::string input;
     std::string json = "-";
