@@ -1,0 +1,164 @@
+// Two-part HSV histograms, Bhattacharyya coefficients and mean-shift steps; see colour_model.h.
+
+#include "mot/colour_model.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace ocellus::mot {
+
+namespace {
+
+constexpr int kHueRange = 180; // OpenCV's 8-bit hue
+
+bool fail(std::string* why, const char* msg)
+{
+    if (why) {
+        *why = msg;
+    }
+    return false;
+}
+
+// Pixel range of a box clipped to the image.
+struct Span {
+    int x0, x1, y0, y1;
+};
+
+Span clip(const Box2& b, int w, int h)
+{
+    Span s;
+    s.x0 = std::max(0, static_cast<int>(std::ceil(b.cx_px - b.half_w_px)));
+    s.x1 = std::min(w - 1, static_cast<int>(std::floor(b.cx_px + b.half_w_px)));
+    s.y0 = std::max(0, static_cast<int>(std::ceil(b.cy_px - b.half_h_px)));
+    s.y1 = std::min(h - 1, static_cast<int>(std::floor(b.cy_px + b.half_h_px)));
+    return s;
+}
+
+} // namespace
+
+bool ColourModelParams::valid(std::string* why) const
+{
+    if (hue_bins < 1 || sat_bins < 1 || value_bins < 1 || bins() > 65535) {
+        return fail(why, "colour bins must be >= 1 (and at most 65535 in all)");
+    }
+    if (min_saturation < 0 || min_saturation > 255 || min_value < 0 || min_value > 255) {
+        return fail(why, "min_saturation and min_value must be in 0..255");
+    }
+    if (pixel_step < 1) {
+        return fail(why, "pixel_step must be >= 1");
+    }
+    return true;
+}
+
+void compute_bin_image(const cv::Mat& hsv, const ColourModelParams& p, cv::Mat& bins)
+{
+    const int hs = p.hue_bins * p.sat_bins;
+    for (int y = 0; y < hsv.rows; ++y) {
+        const uint8_t* src = hsv.ptr<uint8_t>(y);
+        uint16_t* dst = bins.ptr<uint16_t>(y);
+        for (int x = 0; x < hsv.cols; ++x) {
+            const int hue = src[3 * x];
+            const int sat = src[3 * x + 1];
+            const int val = src[3 * x + 2];
+            int b;
+            if (sat >= p.min_saturation && val >= p.min_value) {
+                const int hb = std::min(p.hue_bins - 1, hue * p.hue_bins / kHueRange);
+                const int sb = std::min(p.sat_bins - 1, (sat - p.min_saturation) * p.sat_bins / (256 - p.min_saturation));
+                b = hb * p.sat_bins + sb;
+            } else {
+                b = hs + std::min(p.value_bins - 1, val * p.value_bins / 256);
+            }
+            dst[x] = static_cast<uint16_t>(b);
+        }
+    }
+}
+
+bool region_histogram(const cv::Mat& bins, const ColourModelParams& p, const Box2& box, float* hist)
+{
+    const int half = p.bins_per_half();
+    std::fill(hist, hist + 2 * half, 0.0f);
+    if (!(box.half_w_px > 0.5 && box.half_h_px > 0.5)) {
+        return false;
+    }
+    const Span s = clip(box, bins.cols, bins.rows);
+    const double inv_w2 = 1.0 / (box.half_w_px * box.half_w_px);
+    const double inv_h2 = 1.0 / (box.half_h_px * box.half_h_px);
+    double sum_top = 0;
+    double sum_bottom = 0;
+    for (int y = s.y0; y <= s.y1; y += p.pixel_step) {
+        const uint16_t* row = bins.ptr<uint16_t>(y);
+        const double dy = y - box.cy_px;
+        const double ry = dy * dy * inv_h2;
+        const int offset = dy < 0 ? 0 : half;
+        float* h = hist + offset;
+        double& sum = dy < 0 ? sum_top : sum_bottom;
+        for (int x = s.x0; x <= s.x1; x += p.pixel_step) {
+            const double dx = x - box.cx_px;
+            const double r = dx * dx * inv_w2 + ry;
+            if (r < 1.0) {
+                const float k = static_cast<float>(1.0 - r);
+                h[row[x]] += k;
+                sum += k;
+            }
+        }
+    }
+    if (sum_top <= 0 || sum_bottom <= 0) {
+        return false;
+    }
+    const float st = static_cast<float>(0.5 / sum_top);
+    const float sb = static_cast<float>(0.5 / sum_bottom);
+    for (int i = 0; i < half; ++i) {
+        hist[i] *= st;
+        hist[half + i] *= sb;
+    }
+    return true;
+}
+
+double bhattacharyya_coefficient(const float* a, const float* b, int n)
+{
+    double s = 0;
+    for (int i = 0; i < n; ++i) {
+        s += std::sqrt(static_cast<double>(a[i]) * b[i]);
+    }
+    return s;
+}
+
+bool mean_shift_step(const cv::Mat& bins, const ColourModelParams& p, const float* ref, const float* cur, Box2* box)
+{
+    const int half = p.bins_per_half();
+    const Span s = clip(*box, bins.cols, bins.rows);
+    const double inv_w2 = 1.0 / (box->half_w_px * box->half_w_px);
+    const double inv_h2 = 1.0 / (box->half_h_px * box->half_h_px);
+    double sw = 0;
+    double sx = 0;
+    double sy = 0;
+    for (int y = s.y0; y <= s.y1; y += p.pixel_step) {
+        const uint16_t* row = bins.ptr<uint16_t>(y);
+        const double dy = y - box->cy_px;
+        const double ry = dy * dy * inv_h2;
+        const int offset = dy < 0 ? 0 : half;
+        for (int x = s.x0; x <= s.x1; x += p.pixel_step) {
+            const double dx = x - box->cx_px;
+            if (dx * dx * inv_w2 + ry >= 1.0) {
+                continue;
+            }
+            const int b = offset + row[x];
+            const float c = cur[b];
+            if (c <= 0) {
+                continue;
+            }
+            const double w = std::sqrt(static_cast<double>(ref[b]) / c); // eq. 13
+            sw += w;
+            sx += w * x;
+            sy += w * y;
+        }
+    }
+    if (!(sw > 0)) {
+        return false;
+    }
+    box->cx_px = sx / sw;
+    box->cy_px = sy / sw;
+    return true;
+}
+
+} // namespace ocellus::mot

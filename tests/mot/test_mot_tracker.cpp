@@ -1,0 +1,236 @@
+// The colour model, and the tracker on generated sequences: identities kept through a crossing,
+// determinism for a seed, and no heap allocation per frame after configure().
+
+#include "alloc_counter.h"
+#include "mot/colour_model.h"
+#include "mot/metrics.h"
+#include "mot/tracker.h"
+#include "synth_sequence.h"
+
+#include <doctest/doctest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cstdio>
+#include <cstdlib>
+
+#include <cmath>
+#include <numeric>
+#include <string>
+#include <vector>
+
+using namespace ocellus;
+using namespace ocellus::mot;
+
+namespace {
+
+ImageView view_of(const cv::Mat& m)
+{
+    ImageView v;
+    v.data = m.data;
+    v.stride_bytes = static_cast<int>(m.step);
+    v.width = m.cols;
+    v.height = m.rows;
+    v.format = PixelFormat::Bgr8;
+    return v;
+}
+
+TrackerParams params_for(const synth::SynthSequence& s, const synth::SynthParams& sp)
+{
+    TrackerParams p;
+    p.image_width = sp.width;
+    p.image_height = sp.height;
+    p.H_ground_from_image = s.H_ground_from_image;
+    p.particles = 60;
+    p.colour.pixel_step = 2;
+    p.dynamics_sigma = 0.6;
+    p.detection_sigma = 2.0;
+    p.gate = 12;
+    p.max_spread = 8;
+    p.seed = 3;
+    return p;
+}
+
+// Runs the tracker over the sequence and returns its output as MOTChallenge result rows.
+std::vector<MotBox> run(const synth::SynthSequence& s, const TrackerParams& p)
+{
+    MultiTargetTracker tracker;
+    std::string why;
+    REQUIRE_MESSAGE(tracker.configure(p, &why), why);
+    std::vector<MotBox> out;
+    for (std::size_t f = 0; f < s.frames.size(); ++f) {
+        const std::vector<Detection>& d = s.detections[f];
+        REQUIRE_MESSAGE(tracker.process(view_of(s.frames[f]), d.data(), static_cast<int>(d.size()), &why), why);
+        for (int i = 0; i < tracker.track_count(); ++i) {
+            const TrackOutput& t = tracker.tracks()[i];
+            MotBox b;
+            b.frame = static_cast<int>(f) + 1;
+            b.id = t.id;
+            b.left_px = t.left_px;
+            b.top_px = t.top_px;
+            b.width_px = t.width_px;
+            b.height_px = t.height_px;
+            out.push_back(b);
+        }
+    }
+    return out;
+}
+
+} // namespace
+
+TEST_CASE("colour model: histogram, Bhattacharyya and a mean-shift step")
+{
+    ColourModelParams cp;
+    cv::Mat img(120, 160, CV_8UC3, cv::Scalar(90, 90, 90));
+    cv::rectangle(img, cv::Rect(60, 30, 20, 25), cv::Scalar(30, 30, 220), cv::FILLED); // red top
+    cv::rectangle(img, cv::Rect(60, 55, 20, 25), cv::Scalar(220, 60, 30), cv::FILLED); // blue bottom
+    cv::Mat hsv;
+    cv::cvtColor(img, hsv, cv::COLOR_BGR2HSV);
+    cv::Mat bins(img.rows, img.cols, CV_16UC1);
+    compute_bin_image(hsv, cp, bins);
+    std::vector<float> ref(cp.bins());
+    std::vector<float> cur(cp.bins());
+    const Box2 truth{70, 55, 10, 25};
+    REQUIRE(region_histogram(bins, cp, truth, ref.data()));
+    CHECK(std::accumulate(ref.begin(), ref.end(), 0.0) == doctest::Approx(1.0));
+    CHECK(bhattacharyya_coefficient(ref.data(), ref.data(), cp.bins()) == doctest::Approx(1.0));
+    // The top and bottom halves differ: the flipped object is a poor match.
+    cv::Mat flipped;
+    cv::flip(img(cv::Rect(60, 30, 20, 50)), flipped, 0);
+    cv::Mat img2 = img.clone();
+    flipped.copyTo(img2(cv::Rect(60, 30, 20, 50)));
+    cv::cvtColor(img2, hsv, cv::COLOR_BGR2HSV);
+    cv::Mat bins2(img.rows, img.cols, CV_16UC1);
+    compute_bin_image(hsv, cp, bins2);
+    REQUIRE(region_histogram(bins2, cp, truth, cur.data()));
+    CHECK(bhattacharyya_coefficient(ref.data(), cur.data(), cp.bins()) < 0.3);
+    // Mean-shift from an offset start moves towards the object.
+    Box2 b{78, 60, 10, 25};
+    for (int i = 0; i < 10; ++i) {
+        REQUIRE(region_histogram(bins, cp, b, cur.data()));
+        REQUIRE(mean_shift_step(bins, cp, ref.data(), cur.data(), &b));
+    }
+    CHECK(std::abs(b.cx_px - 70) < 2.0);
+    CHECK(std::abs(b.cy_px - 55) < 3.0);
+    // Outside the image there is no histogram.
+    CHECK_FALSE(region_histogram(bins, cp, Box2{-50, -50, 10, 10}, cur.data()));
+}
+
+TEST_CASE("tracker parameters are validated")
+{
+    TrackerParams p;
+    std::string why;
+    CHECK_FALSE(p.valid(&why)); // no image size
+    p.image_width = 64;
+    p.image_height = 48;
+    CHECK(p.valid(&why));
+    p.alpha_max = 1.5;
+    CHECK_FALSE(p.valid(&why));
+    CHECK(why.find("alpha_max") != std::string::npos);
+    p.alpha_max = 0.5;
+    p.H_ground_from_image = cv::Matx33d::zeros();
+    CHECK_FALSE(p.valid(&why));
+    CHECK(why.find("singular") != std::string::npos);
+}
+
+TEST_CASE("identities are kept through a crossing")
+{
+    const synth::SynthParams sp = synth::crossing_pair();
+    const synth::SynthSequence s = synth::make_sequence(sp);
+    struct Case {
+        const char* name;
+        bool meanshift;
+        Association association;
+    };
+    const Case cases[] = {
+        {"mean-shift, nearest gated", true, Association::NearestGated},
+        {"mean-shift, Hungarian", true, Association::Hungarian},
+    };
+    for (const Case& c : cases) {
+        CAPTURE(c.name);
+        TrackerParams p = params_for(s, sp);
+        p.use_meanshift = c.meanshift;
+        p.association = c.association;
+        const MotScores sc = score_mot(s.gt, run(s, p), MotMetricsParams{});
+        MESSAGE(c.name, ": MOTA ", sc.mota, " IDF1 ", sc.idf1, " IDSW ", sc.id_switches, " tracks ", sc.result_tracks);
+        CHECK(sc.id_switches == 0);
+        CHECK(sc.idf1 > 0.9);
+        CHECK(sc.mota > 0.85);
+        CHECK(sc.result_tracks == 2);
+    }
+}
+
+TEST_CASE("the tracker is deterministic for a seed")
+{
+    const synth::SynthParams sp = synth::crossing_pair();
+    const synth::SynthSequence s = synth::make_sequence(sp);
+    const TrackerParams p = params_for(s, sp);
+    const std::vector<MotBox> a = run(s, p);
+    const std::vector<MotBox> b = run(s, p);
+    REQUIRE(a.size() == b.size());
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        CHECK(a[i].id == b[i].id);
+        CHECK(a[i].left_px == b[i].left_px);
+        CHECK(a[i].top_px == b[i].top_px);
+    }
+}
+
+TEST_CASE("no heap allocation per frame after configure")
+{
+    const synth::SynthParams sp = synth::crossing_pair();
+    const synth::SynthSequence s = synth::make_sequence(sp);
+    for (Association a : {Association::NearestGated, Association::Hungarian}) {
+        TrackerParams p = params_for(s, sp);
+        p.association = a;
+        MultiTargetTracker tracker;
+        std::string why;
+        REQUIRE(tracker.configure(p, &why));
+        ocellus::test::reset_allocation_count();
+        ocellus::test::set_allocation_counting(true);
+        bool ok = true;
+        for (std::size_t f = 0; f < s.frames.size(); ++f) {
+            const std::vector<Detection>& d = s.detections[f];
+            ok = tracker.process(view_of(s.frames[f]), d.data(), static_cast<int>(d.size()), &why) && ok;
+        }
+        ocellus::test::set_allocation_counting(false);
+        CHECK(ok);
+        CHECK(ocellus::test::allocation_count() == 0);
+        CHECK(tracker.track_count() == 2);
+    }
+}
+
+TEST_CASE("a wrong image is refused")
+{
+    TrackerParams p;
+    p.image_width = 64;
+    p.image_height = 48;
+    MultiTargetTracker tracker;
+    std::string why;
+    REQUIRE(tracker.configure(p, &why));
+    cv::Mat small(20, 20, CV_8UC3, cv::Scalar(0, 0, 0));
+    CHECK_FALSE(tracker.process(view_of(small), nullptr, 0, &why));
+    CHECK(why.find("configured size") != std::string::npos);
+}
+
+TEST_CASE("debug-dump" * doctest::skip())
+{
+    const synth::SynthParams sp = synth::crossing_pair();
+    const synth::SynthSequence s = synth::make_sequence(sp);
+    TrackerParams p = params_for(s, sp);
+    if (std::getenv("NOMS")) p.use_meanshift = false;
+    MultiTargetTracker tracker;
+    std::string why;
+    REQUIRE(tracker.configure(p, &why));
+    for (std::size_t f = 0; f < s.frames.size(); ++f) {
+        const std::vector<Detection>& d = s.detections[f];
+        tracker.process(view_of(s.frames[f]), d.data(), static_cast<int>(d.size()), &why);
+        std::printf("f%zu gt:", f + 1);
+        for (const MotBox& g : s.gt) if (g.frame == static_cast<int>(f) + 1) std::printf(" [%d %.0f %.0f %.0f %.0f]", g.id, g.left_px, g.top_px, g.width_px, g.height_px);
+        std::printf(" det:");
+        for (const Detection& x : d) std::printf(" [%.0f %.0f]", x.left_px, x.top_px);
+        std::printf(" trk:");
+        for (int i = 0; i < tracker.track_count(); ++i) { const TrackOutput& t = tracker.tracks()[i]; std::printf(" [%d %.0f %.0f %.0f %.0f g%.1f,%.1f sp%.1f m%d]", t.id, t.left_px, t.top_px, t.width_px, t.height_px, t.x_ground, t.y_ground, t.spread, t.missed_frames); }
+        std::printf("\n");
+        if (f == 20) cv::imwrite("/tmp/motcli/f21.png", s.frames[f]);
+    }
+}
