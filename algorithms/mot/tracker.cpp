@@ -77,6 +77,9 @@ bool TrackerParams::valid(std::string* why) const
         !(scale_smoothing >= 0 && scale_smoothing <= 1)) {
         return fail(why, "meanshift_iterations >= 0, scale_step in [0, 0.5), scale_smoothing in [0, 1]");
     }
+    if (!(meanshift_min_similarity >= 0 && meanshift_min_similarity <= 1)) {
+        return fail(why, "meanshift_min_similarity must be in [0, 1]");
+    }
     if (max_missed_frames < 0) {
         return fail(why, "max_missed_frames must be >= 0");
     }
@@ -331,6 +334,9 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det)
             double rho = -1;
             if (region_histogram(bins_, p_.colour, box, cur)) {
                 rho = bhattacharyya_coefficient(cur, t.reference.data(), nb);
+            }
+            if (rho < p_.meanshift_min_similarity) {
+                rho = -1; // an occluded or lost box: mean-shift would pull it into whatever is nearby
             }
             for (int it = 0; it < p_.meanshift_iterations && rho >= 0; ++it) {
                 Box2 moved = box;

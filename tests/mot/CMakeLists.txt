@@ -2,4 +2,4 @@
 # sequences.
 ocellus_add_test(test_mot_metrics SOURCES test_mot_metrics.cpp LIBS ocellus_algorithms_mot LABELS unit)
 ocellus_add_test(test_mot_tracker SOURCES test_mot_tracker.cpp synth_sequence.cpp ../alloc_counter.cpp
-    LIBS ocellus_algorithms_mot opencv_imgproc opencv_imgcodecs LABELS unit)
+    LIBS ocellus_algorithms_mot opencv_imgproc LABELS unit)
