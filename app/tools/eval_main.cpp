@@ -34,7 +34,7 @@ tasks:
   stereo [--left L --right R --gt GT [--gt-scale S] [--max-disp N] [--mask M]] [--size WxH ...]
          [--repeat N] --json FILE     stereo matchers against Middlebury-style ground truth
   agv-scene --json FILE              AGV obstacles, landmarks and path correction on synthetic scenes
-  mot --gt FILE --res FILE [--name NAME] [--iou T] --json FILE   MOTChallenge scores of a tracker's output
+  mot (--gt F --res F [--name N] [--iou T] | --synth [--seeds N]) --json FILE   MOT scores (CLEAR-MOT, IDF1)
 )";
 
 const char* const kStereoMethods[] = {"ocellus_wta", "ocellus_sgm4", "ocellus_sgm8", "ocellus_sgm4_nolr",
