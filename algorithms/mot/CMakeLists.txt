@@ -3,6 +3,7 @@ add_library(ocellus_algorithms_mot STATIC
     assignment.cpp
     colour_model.cpp
     metrics.cpp
+    sort_tracker.cpp
     tracker.cpp)
 target_include_directories(ocellus_algorithms_mot PUBLIC ${PROJECT_SOURCE_DIR}/algorithms)
 target_link_libraries(ocellus_algorithms_mot

@@ -8,12 +8,14 @@
 //   ocellus-eval mot --synth [--seeds N] --json FILE
 //       the tracker on N generated crossing sequences (tests/mot/synth_sequence.h, seeds 1..N) with their
 //       noisy detections, as methods `ocellus` (mean-shift, the paper's nearest gated association),
-//       `ocellus_hungarian` (one-to-one association) and `bpf_no_meanshift` (Okuma et al.'s boosted
-//       particle filter). Scores are summed over the sequences (MOTA, IDF1 from the summed counts,
-//       MOTP weighted by matches); fps is the tracker alone, single thread.
+//       `ocellus_hungarian` (one-to-one association), `bpf_no_meanshift` (Okuma et al.'s boosted
+//       particle filter) and `sort_like` (Kalman + Hungarian on IoU, sort_tracker.h). Scores are summed
+//       over the sequences (MOTA, IDF1 from the summed counts, MOTP weighted by matches); fps is the
+//       tracker alone, single thread.
 
 #include "../../tests/mot/synth_sequence.h"
 #include "mot/metrics.h"
+#include "mot/sort_tracker.h"
 #include "mot/tracker.h"
 #include "tools/json_out.h"
 
@@ -81,10 +83,12 @@ int eval_synth(int seeds, const std::string& json)
         const char* name;
         bool meanshift;
         mot::Association association;
+        bool sort; // the SORT-like baseline instead of the particle filters
     };
-    const Method methods[] = {{"ocellus", true, mot::Association::NearestGated},
-        {"ocellus_hungarian", true, mot::Association::Hungarian},
-        {"bpf_no_meanshift", false, mot::Association::NearestGated}};
+    const Method methods[] = {{"ocellus", true, mot::Association::NearestGated, false},
+        {"ocellus_hungarian", true, mot::Association::Hungarian, false},
+        {"bpf_no_meanshift", false, mot::Association::NearestGated, false},
+        {"sort_like", false, mot::Association::Hungarian, true}};
     nlohmann::json doc = tool_document("mot", "synthetic crossing sequences, seeds 1.." + std::to_string(seeds));
     std::vector<mot::synth::SynthSequence> seqs;
     mot::synth::SynthParams sp = mot::synth::crossing_pair();
@@ -113,8 +117,9 @@ int eval_synth(int seeds, const std::string& json)
             p.association = m.association;
             p.seed = k + 1;
             mot::MultiTargetTracker tracker;
+            mot::SortTracker sort;
             std::string why;
-            if (!tracker.configure(p, &why)) {
+            if (!tracker.configure(p, &why) || !sort.configure(mot::SortParams{}, &why)) {
                 std::fprintf(stderr, "ocellus-eval mot: %s\n", why.c_str());
                 return 1;
             }
@@ -129,14 +134,17 @@ int eval_synth(int seeds, const std::string& json)
                 v.format = PixelFormat::Bgr8;
                 const std::vector<mot::Detection>& d = seq.detections[f];
                 const auto t0 = std::chrono::steady_clock::now();
-                if (!tracker.process(v, d.data(), static_cast<int>(d.size()), &why)) {
+                if (m.sort) {
+                    sort.process(d.data(), static_cast<int>(d.size()));
+                } else if (!tracker.process(v, d.data(), static_cast<int>(d.size()), &why)) {
                     std::fprintf(stderr, "ocellus-eval mot: %s\n", why.c_str());
                     return 1;
                 }
                 seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
                 ++frames;
-                for (int i = 0; i < tracker.track_count(); ++i) {
-                    const mot::TrackOutput& t = tracker.tracks()[i];
+                const int count = m.sort ? sort.track_count() : tracker.track_count();
+                for (int i = 0; i < count; ++i) {
+                    const mot::TrackOutput& t = m.sort ? sort.tracks()[i] : tracker.tracks()[i];
                     mot::MotBox b;
                     b.frame = static_cast<int>(f) + 1;
                     b.id = t.id;

@@ -4,6 +4,7 @@
 #include "alloc_counter.h"
 #include "mot/colour_model.h"
 #include "mot/metrics.h"
+#include "mot/sort_tracker.h"
 #include "mot/tracker.h"
 #include "synth_sequence.h"
 
@@ -224,4 +225,62 @@ TEST_CASE("a wrong image is refused")
     cv::Mat small(20, 20, CV_8UC3, cv::Scalar(0, 0, 0));
     CHECK_FALSE(tracker.process(view_of(small), nullptr, 0, &why));
     CHECK(why.find("configured size") != std::string::npos);
+}
+
+TEST_CASE("SORT-like baseline")
+{
+    SortTracker sort;
+    SortParams sp;
+    std::string why;
+    REQUIRE(sort.configure(sp, &why));
+    SUBCASE("two still detections are reported from the min_hits-th frame, ids kept")
+    {
+        const Detection d[2] = {{10, 10, 20, 50, 1}, {100, 10, 20, 50, 1}};
+        for (int f = 1; f <= 5; ++f) {
+            sort.process(d, 2);
+            CHECK(sort.track_count() == (f >= sp.min_hits ? 2 : 0));
+        }
+        REQUIRE(sort.track_count() == 2);
+        CHECK(sort.tracks()[0].id == 1);
+        CHECK(sort.tracks()[1].id == 2);
+        CHECK(sort.tracks()[0].left_px == doctest::Approx(10).epsilon(0.01));
+        // Detections stop: nothing is reported, the tracks end after max_missed_frames.
+        for (int f = 0; f <= sp.max_missed_frames; ++f) {
+            sort.process(nullptr, 0);
+            CHECK(sort.track_count() == 0);
+        }
+        sort.process(d, 2);
+        sort.process(d, 2);
+        sort.process(d, 2);
+        REQUIRE(sort.track_count() == 2);
+        CHECK(sort.tracks()[0].id == 3);
+    }
+    SUBCASE("the crossing sequence, without allocation")
+    {
+        const synth::SynthParams p = synth::crossing_pair();
+        const synth::SynthSequence s = synth::make_sequence(p);
+        std::vector<MotBox> out;
+        out.reserve(4 * s.frames.size());
+        ocellus::test::reset_allocation_count();
+        ocellus::test::set_allocation_counting(true);
+        for (std::size_t f = 0; f < s.frames.size(); ++f) {
+            sort.process(s.detections[f].data(), static_cast<int>(s.detections[f].size()));
+            for (int i = 0; i < sort.track_count(); ++i) {
+                const TrackOutput& t = sort.tracks()[i];
+                MotBox b;
+                b.frame = static_cast<int>(f) + 1;
+                b.id = t.id;
+                b.left_px = t.left_px;
+                b.top_px = t.top_px;
+                b.width_px = t.width_px;
+                b.height_px = t.height_px;
+                out.push_back(b);
+            }
+        }
+        ocellus::test::set_allocation_counting(false);
+        CHECK(ocellus::test::allocation_count() == 0);
+        const MotScores sc = score_mot(s.gt, out, MotMetricsParams{});
+        MESSAGE("sort_like: MOTA ", sc.mota, " IDF1 ", sc.idf1, " switches ", sc.id_switches);
+        CHECK(sc.mota > 0.5);
+    }
 }
