@@ -33,8 +33,7 @@ int Assignment::solve(const double* cost, int rows, int cols, int* row_to_col)
     if (rows <= 0 || cols <= 0) {
         return 0;
     }
-    if (rows > capacity_rows_ || cols > capacity_cols_ ||
-        transposed_.size() < static_cast<std::size_t>(rows) * cols) {
+    if (rows > capacity_rows_ || cols > capacity_cols_ || transposed_.size() < static_cast<std::size_t>(rows) * cols) {
         reserve(std::max(rows, capacity_rows_), std::max(cols, capacity_cols_));
     }
     const bool transpose = rows > cols;

@@ -63,7 +63,8 @@ void compute_bin_image(const cv::Mat& hsv, const ColourModelParams& p, cv::Mat& 
             int b;
             if (sat >= p.min_saturation && val >= p.min_value) {
                 const int hb = std::min(p.hue_bins - 1, hue * p.hue_bins / kHueRange);
-                const int sb = std::min(p.sat_bins - 1, (sat - p.min_saturation) * p.sat_bins / (256 - p.min_saturation));
+                const int sb =
+                    std::min(p.sat_bins - 1, (sat - p.min_saturation) * p.sat_bins / (256 - p.min_saturation));
                 b = hb * p.sat_bins + sb;
             } else {
                 b = hs + std::min(p.value_bins - 1, val * p.value_bins / 256);

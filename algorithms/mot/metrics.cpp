@@ -66,8 +66,8 @@ bool parse_double(std::string_view s, double* out)
 
 } // namespace
 
-bool parse_mot_text(std::string_view text, const std::string& name, MotFileKind kind, std::vector<MotBox>* out,
-    std::string* why)
+bool parse_mot_text(
+    std::string_view text, const std::string& name, MotFileKind kind, std::vector<MotBox>* out, std::string* why)
 {
     out->clear();
     std::map<std::pair<int, int>, int> first_line; // (frame, id) -> line
@@ -90,8 +90,9 @@ bool parse_mot_text(std::string_view text, const std::string& name, MotFileKind 
             const std::string_view field = line.substr(start, comma == line.npos ? line.npos : comma - start);
             if (n < 10) {
                 if (!parse_double(field, &v[n])) {
-                    return fail(why, where + "column " + std::to_string(n + 1) + " is not a number: '" +
-                                         std::string(trim(field)) + "'");
+                    return fail(why,
+                        where + "column " + std::to_string(n + 1) + " is not a number: '" + std::string(trim(field)) +
+                            "'");
                 }
             }
             ++n;
@@ -101,8 +102,9 @@ bool parse_mot_text(std::string_view text, const std::string& name, MotFileKind 
             start = comma + 1;
         }
         if (n < kMinColumns) {
-            return fail(why, where + "expected at least 6 comma-separated columns (frame,id,left,top,width,height), got " +
-                                 std::to_string(n));
+            return fail(why,
+                where + "expected at least 6 comma-separated columns (frame,id,left,top,width,height), got " +
+                    std::to_string(n));
         }
         if (v[0] != std::floor(v[0]) || v[0] < 1 || v[0] > 1e9) {
             return fail(why, where + "frame must be a positive integer");
@@ -130,8 +132,9 @@ bool parse_mot_text(std::string_view text, const std::string& name, MotFileKind 
         if (kind != MotFileKind::Detections) {
             const auto [it, inserted] = first_line.emplace(std::make_pair(b.frame, b.id), line_no);
             if (!inserted) {
-                return fail(why, where + "id " + std::to_string(b.id) + " appears twice in frame " +
-                                     std::to_string(b.frame) + " (first at line " + std::to_string(it->second) + ")");
+                return fail(why,
+                    where + "id " + std::to_string(b.id) + " appears twice in frame " + std::to_string(b.frame) +
+                        " (first at line " + std::to_string(it->second) + ")");
             }
         }
         out->push_back(b);

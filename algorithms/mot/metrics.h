@@ -42,8 +42,8 @@ enum class MotFileKind { GroundTruth, Result, Detections };
 
 // Parses the text of one file; `name` is used in messages ("gt.txt:12: ..."). Detections may repeat
 // the id (-1); ground truth and results may not repeat an id within a frame.
-bool parse_mot_text(std::string_view text, const std::string& name, MotFileKind kind, std::vector<MotBox>* out,
-    std::string* why);
+bool parse_mot_text(
+    std::string_view text, const std::string& name, MotFileKind kind, std::vector<MotBox>* out, std::string* why);
 bool read_mot_file(const std::string& path, MotFileKind kind, std::vector<MotBox>* out, std::string* why);
 
 double box_iou(const MotBox& a, const MotBox& b);

@@ -57,7 +57,7 @@ bool SortTracker::configure(const SortParams& params, std::string* why)
         return false;
     }
     p_ = params;
-    tracks_.assign(p_.max_targets, Track{});
+    tracks_.assign(p_.max_targets, Track {});
     cost_.assign(static_cast<std::size_t>(p_.max_targets) * p_.max_detections, 0.0);
     row_to_col_.assign(p_.max_targets, -1);
     det_used_.assign(p_.max_detections, 0);
@@ -168,7 +168,7 @@ void SortTracker::process(const Detection* detections, int detection_count)
         }
         const MotBox b = to_box(t.x);
         TrackOutput& o = outputs_[output_count_++];
-        o = TrackOutput{};
+        o = TrackOutput {};
         o.id = t.id;
         o.left_px = b.left_px;
         o.top_px = b.top_px;

@@ -100,10 +100,10 @@ bool MultiTargetTracker::configure(const TrackerParams& params, std::string* why
     hsv_.create(p_.image_height, p_.image_width, CV_8UC3);
     bins_.create(p_.image_height, p_.image_width, CV_16UC1);
     const int nb = p_.colour.bins();
-    targets_.assign(p_.max_targets, Target{});
+    targets_.assign(p_.max_targets, Target {});
     for (Target& t : targets_) {
-        t.particles.assign(p_.particles, Particle{});
-        t.scratch.assign(p_.particles, Particle{});
+        t.particles.assign(p_.particles, Particle {});
+        t.scratch.assign(p_.particles, Particle {});
         t.reference.assign(nb, 0.0f);
     }
     hist_.assign(nb, 0.0f);
@@ -383,8 +383,8 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det)
                         }
                     }
                 }
-                q.scale = std::clamp((1.0 - p_.scale_smoothing) * q.scale + p_.scale_smoothing * best_s, kMinScale,
-                    kMaxScale);
+                q.scale = std::clamp(
+                    (1.0 - p_.scale_smoothing) * q.scale + p_.scale_smoothing * best_s, kMinScale, kMaxScale);
             }
             const cv::Point2d g = to_ground(box.cx_px, box.cy_px + box.half_h_px);
             const double sd = std::sqrt(p_.meanshift_var);
@@ -450,7 +450,8 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det)
     t.missed = det ? 0 : t.missed + 1;
 }
 
-bool MultiTargetTracker::process(const ImageView& bgr, const Detection* detections, int detection_count, std::string* why)
+bool MultiTargetTracker::process(
+    const ImageView& bgr, const Detection* detections, int detection_count, std::string* why)
 {
     if (!configured_) {
         return fail(why, "tracker not configured");

@@ -53,7 +53,8 @@ struct TrackerParams {
     double alpha_max = 0.5;
     bool use_meanshift = true;
     int meanshift_iterations = 3;
-    double meanshift_min_similarity = 0.8; // no mean-shift from a box less similar (Bhattacharyya coefficient) to the reference
+    double meanshift_min_similarity =
+        0.8; // no mean-shift from a box less similar (Bhattacharyya coefficient) to the reference
     double meanshift_var = 0.3; // ground units^2, Sigma of N(x~, Sigma) (the paper's 0.3)
     double scale_step = 0.1; // adaptive scale tries (1 +- step) s
     double scale_smoothing = 0.1; // s <- (1 - g) s + g s_best

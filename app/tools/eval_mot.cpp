@@ -6,10 +6,10 @@
 //       by default the result file's name without directory and extension.
 //
 //   ocellus-eval mot --synth [--seeds N] --json FILE
-//       the tracker on N generated crossing sequences (tests/mot/synth_sequence.h, seeds 1..N) with their
-//       noisy detections, as methods `ocellus` (mean-shift, the paper's nearest gated association),
-//       `ocellus_hungarian` (one-to-one association), `bpf_no_meanshift` (Okuma et al.'s boosted
-//       particle filter) and `sort_like` (Kalman + Hungarian on IoU, sort_tracker.h). Scores are summed
+//       the tracker on N generated crossing sequences and N crowd scenes (keys <method>@crowd)
+//       (tests/mot/synth_sequence.h, seeds 1..N) with their noisy detections, as methods `ocellus` (mean-shift, the
+//       paper's nearest gated association), `ocellus_hungarian` (one-to-one association), `bpf_no_meanshift` (Okuma et
+//       al.'s boosted particle filter) and `sort_like` (Kalman + Hungarian on IoU, sort_tracker.h). Scores are summed
 //       over the sequences (MOTA, IDF1 from the summed counts, MOTP weighted by matches); fps is the
 //       tracker alone, single thread.
 
@@ -19,9 +19,9 @@
 #include "mot/tracker.h"
 #include "tools/json_out.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <algorithm>
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -46,10 +46,10 @@ std::string file_stem(const std::string& path)
 nlohmann::json scores_json(const mot::MotScores& s)
 {
     return {{"mota", s.mota}, {"motp", s.motp}, {"idf1", s.idf1}, {"idp", s.idp}, {"idr", s.idr},
-        {"id_switches", s.id_switches}, {"fragmentations", s.fragmentations}, {"mt", s.mt}, {"pt", s.pt},
-        {"ml", s.ml}, {"gt_boxes", s.gt_boxes}, {"result_boxes", s.result_boxes}, {"matches", s.matches},
-        {"false_positives", s.false_positives}, {"false_negatives", s.false_negatives},
-        {"gt_tracks", s.gt_tracks}, {"result_tracks", s.result_tracks}, {"idtp", s.idtp}};
+        {"id_switches", s.id_switches}, {"fragmentations", s.fragmentations}, {"mt", s.mt}, {"pt", s.pt}, {"ml", s.ml},
+        {"gt_boxes", s.gt_boxes}, {"result_boxes", s.result_boxes}, {"matches", s.matches},
+        {"false_positives", s.false_positives}, {"false_negatives", s.false_negatives}, {"gt_tracks", s.gt_tracks},
+        {"result_tracks", s.result_tracks}, {"idtp", s.idtp}};
 }
 
 // Sums the counts of several sequences and recomputes the ratios.
@@ -69,7 +69,8 @@ void accumulate(const mot::MotScores& s, mot::MotScores* total, double* iou_sum)
     total->result_tracks += s.result_tracks;
     total->idtp += s.idtp;
     *iou_sum += s.motp * s.matches;
-    total->mota = 1.0 - static_cast<double>(total->false_negatives + total->false_positives + total->id_switches) /
+    total->mota = 1.0 -
+        static_cast<double>(total->false_negatives + total->false_positives + total->id_switches) /
             std::max(1, total->gt_boxes);
     total->motp = total->matches > 0 ? *iou_sum / total->matches : 0.0;
     total->idp = static_cast<double>(total->idtp) / std::max(1, total->result_boxes);
@@ -90,82 +91,91 @@ int eval_synth(int seeds, const std::string& json)
         {"bpf_no_meanshift", false, mot::Association::NearestGated, false},
         {"sort_like", false, mot::Association::Hungarian, true}};
     nlohmann::json doc = tool_document("mot", "synthetic crossing sequences, seeds 1.." + std::to_string(seeds));
-    std::vector<mot::synth::SynthSequence> seqs;
-    mot::synth::SynthParams sp = mot::synth::crossing_pair();
-    for (int seed = 1; seed <= seeds; ++seed) {
-        sp.seed = static_cast<uint64_t>(seed);
-        seqs.push_back(mot::synth::make_sequence(sp));
-    }
-    for (const Method& m : methods) {
-        mot::MotScores total;
-        double iou_sum = 0;
-        double seconds = 0;
-        int frames = 0;
-        for (std::size_t k = 0; k < seqs.size(); ++k) {
-            const mot::synth::SynthSequence& seq = seqs[k];
-            mot::TrackerParams p;
-            p.image_width = sp.width;
-            p.image_height = sp.height;
-            p.H_ground_from_image = seq.H_ground_from_image;
-            p.particles = 60;
-            p.colour.pixel_step = 2;
-            p.dynamics_sigma = 1.0;
-            p.detection_sigma = 2.0;
-            p.gate = 12;
-            p.max_spread = 8;
-            p.use_meanshift = m.meanshift;
-            p.association = m.association;
-            p.seed = k + 1;
-            mot::MultiTargetTracker tracker;
-            mot::SortTracker sort;
-            std::string why;
-            if (!tracker.configure(p, &why) || !sort.configure(mot::SortParams{}, &why)) {
-                std::fprintf(stderr, "ocellus-eval mot: %s\n", why.c_str());
-                return 1;
-            }
-            std::vector<mot::MotBox> out;
-            for (std::size_t f = 0; f < seq.frames.size(); ++f) {
-                const cv::Mat& img = seq.frames[f];
-                ImageView v;
-                v.data = img.data;
-                v.stride_bytes = static_cast<int>(img.step);
-                v.width = img.cols;
-                v.height = img.rows;
-                v.format = PixelFormat::Bgr8;
-                const std::vector<mot::Detection>& d = seq.detections[f];
-                const auto t0 = std::chrono::steady_clock::now();
-                if (m.sort) {
-                    sort.process(d.data(), static_cast<int>(d.size()));
-                } else if (!tracker.process(v, d.data(), static_cast<int>(d.size()), &why)) {
+    struct Scene {
+        const char* suffix;
+        mot::synth::SynthParams params;
+    };
+    const Scene scenes[] = {{"", mot::synth::crossing_pair()}, {"@crowd", mot::synth::crowd_scene()}};
+    for (const Scene& scene : scenes) {
+        std::vector<mot::synth::SynthSequence> seqs;
+        mot::synth::SynthParams sp = scene.params;
+        for (int seed = 1; seed <= seeds; ++seed) {
+            sp.seed = static_cast<uint64_t>(seed);
+            seqs.push_back(mot::synth::make_sequence(sp));
+        }
+        for (const Method& m : methods) {
+            mot::MotScores total;
+            double iou_sum = 0;
+            double seconds = 0;
+            int frames = 0;
+            for (std::size_t k = 0; k < seqs.size(); ++k) {
+                const mot::synth::SynthSequence& seq = seqs[k];
+                mot::TrackerParams p;
+                p.image_width = sp.width;
+                p.image_height = sp.height;
+                p.H_ground_from_image = seq.H_ground_from_image;
+                p.particles = 60;
+                p.colour.pixel_step = 2;
+                p.dynamics_sigma = 1.0;
+                p.detection_sigma = 2.0;
+                p.gate = 12;
+                p.max_spread = 8;
+                p.use_meanshift = m.meanshift;
+                p.association = m.association;
+                p.seed = k + 1;
+                mot::MultiTargetTracker tracker;
+                mot::SortTracker sort;
+                std::string why;
+                if (!tracker.configure(p, &why) || !sort.configure(mot::SortParams {}, &why)) {
                     std::fprintf(stderr, "ocellus-eval mot: %s\n", why.c_str());
                     return 1;
                 }
-                seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-                ++frames;
-                const int count = m.sort ? sort.track_count() : tracker.track_count();
-                for (int i = 0; i < count; ++i) {
-                    const mot::TrackOutput& t = m.sort ? sort.tracks()[i] : tracker.tracks()[i];
-                    mot::MotBox b;
-                    b.frame = static_cast<int>(f) + 1;
-                    b.id = t.id;
-                    b.left_px = t.left_px;
-                    b.top_px = t.top_px;
-                    b.width_px = t.width_px;
-                    b.height_px = t.height_px;
-                    out.push_back(b);
+                std::vector<mot::MotBox> out;
+                for (std::size_t f = 0; f < seq.frames.size(); ++f) {
+                    const cv::Mat& img = seq.frames[f];
+                    ImageView v;
+                    v.data = img.data;
+                    v.stride_bytes = static_cast<int>(img.step);
+                    v.width = img.cols;
+                    v.height = img.rows;
+                    v.format = PixelFormat::Bgr8;
+                    const std::vector<mot::Detection>& d = seq.detections[f];
+                    const auto t0 = std::chrono::steady_clock::now();
+                    if (m.sort) {
+                        sort.process(d.data(), static_cast<int>(d.size()));
+                    } else if (!tracker.process(v, d.data(), static_cast<int>(d.size()), &why)) {
+                        std::fprintf(stderr, "ocellus-eval mot: %s\n", why.c_str());
+                        return 1;
+                    }
+                    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+                    ++frames;
+                    const int count = m.sort ? sort.track_count() : tracker.track_count();
+                    for (int i = 0; i < count; ++i) {
+                        const mot::TrackOutput& t = m.sort ? sort.tracks()[i] : tracker.tracks()[i];
+                        mot::MotBox b;
+                        b.frame = static_cast<int>(f) + 1;
+                        b.id = t.id;
+                        b.left_px = t.left_px;
+                        b.top_px = t.top_px;
+                        b.width_px = t.width_px;
+                        b.height_px = t.height_px;
+                        out.push_back(b);
+                    }
                 }
+                accumulate(mot::score_mot(seq.gt, out, mot::MotMetricsParams {}), &total, &iou_sum);
             }
-            accumulate(mot::score_mot(seq.gt, out, mot::MotMetricsParams{}), &total, &iou_sum);
+            nlohmann::json j = scores_json(total);
+            j["fps"] = seconds > 0 ? frames / seconds : 0.0;
+            j["frames"] = frames;
+            const std::string key = std::string(m.name) + scene.suffix;
+            doc["methods"][key] = j;
+            std::fprintf(stderr,
+                "%-26s MOTA %6.3f  MOTP %5.3f  IDF1 %5.3f  IDSW %d  FM %d  MT %d PT %d ML %d  %.1f fps\n", key.c_str(),
+                total.mota, total.motp, total.idf1, total.id_switches, total.fragmentations, total.mt, total.pt,
+                total.ml, j["fps"].get<double>());
         }
-        nlohmann::json j = scores_json(total);
-        j["fps"] = seconds > 0 ? frames / seconds : 0.0;
-        j["frames"] = frames;
-        doc["methods"][m.name] = j;
-        std::fprintf(stderr, "%-20s MOTA %6.3f  MOTP %5.3f  IDF1 %5.3f  IDSW %d  FM %d  MT %d PT %d ML %d  %.1f fps\n",
-            m.name, total.mota, total.motp, total.idf1, total.id_switches, total.fragmentations, total.mt, total.pt,
-            total.ml, j["fps"].get<double>());
+        doc["image_size"] = std::to_string(sp.width) + "x" + std::to_string(sp.height);
     }
-    doc["image_size"] = std::to_string(sp.width) + "x" + std::to_string(sp.height);
     return write_tool_json(json, doc) ? 0 : 1;
 }
 

@@ -37,6 +37,29 @@ SynthParams crossing_pair()
     return p;
 }
 
+SynthParams crowd_scene()
+{
+    SynthParams p;
+    p.frames = 150;
+    p.clutter_rects = 8;
+    p.det_false_per_frame = 0.05;
+    auto walker = [](double x0, double z0, double vx, double vz, cv::Vec3b shirt, cv::Vec3b trousers) {
+        Walker w;
+        w.x0_dm = x0;
+        w.z0_dm = z0;
+        w.vx_dm = vx;
+        w.vz_dm = vz;
+        w.shirt_bgr = shirt;
+        w.trousers_bgr = trousers;
+        return w;
+    };
+    p.walkers = {walker(-28, 58, 0.4, 0.0, {40, 40, 220}, {200, 80, 30}),
+        walker(28, 64, -0.4, 0.0, {40, 200, 40}, {30, 210, 230}),
+        walker(-20, 75, 0.25, -0.05, {200, 60, 200}, {60, 60, 60}),
+        walker(10, 55, -0.25, 0.08, {230, 200, 40}, {40, 100, 160})};
+    return p;
+}
+
 SynthSequence make_sequence(const SynthParams& p)
 {
     SynthSequence s;
@@ -45,7 +68,8 @@ SynthSequence make_sequence(const SynthParams& p)
     std::uniform_real_distribution<double> uni(0.0, 1.0);
     // image (u, v, 1) ~ H (X, Z, 1): u = f X / Z + cx, v = f h / Z + horizon.
     const double cx = 0.5 * p.width;
-    const cv::Matx33d H_image_from_ground(p.focal_px, cx, 0, 0, p.horizon_v_px, p.focal_px * p.camera_height_dm, 0, 1, 0);
+    const cv::Matx33d H_image_from_ground(
+        p.focal_px, cx, 0, 0, p.horizon_v_px, p.focal_px * p.camera_height_dm, 0, 1, 0);
     s.H_ground_from_image = H_image_from_ground.inv();
 
     // Background: a wide noise panorama so a panning camera sees texture move.

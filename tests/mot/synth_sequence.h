@@ -62,4 +62,7 @@ SynthSequence make_sequence(const SynthParams& p);
 // Two people crossing in front of each other (the nearer one occludes), distinct colours.
 SynthParams crossing_pair();
 
+// Four people on crossing and overtaking paths at different depths, 150 frames, background clutter.
+SynthParams crowd_scene();
+
 } // namespace ocellus::mot::synth

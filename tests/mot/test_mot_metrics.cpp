@@ -27,7 +27,7 @@ MotBox box(int frame, int id, double x)
 
 MotScores score(const std::vector<MotBox>& gt, const std::vector<MotBox>& res)
 {
-    return score_mot(gt, res, MotMetricsParams{});
+    return score_mot(gt, res, MotMetricsParams {});
 }
 
 } // namespace

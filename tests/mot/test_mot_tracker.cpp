@@ -11,7 +11,6 @@
 #include <doctest/doctest.h>
 #include <opencv2/imgproc.hpp>
 
-
 #include <cmath>
 #include <numeric>
 #include <string>
@@ -88,7 +87,7 @@ TEST_CASE("colour model: histogram, Bhattacharyya and a mean-shift step")
     compute_bin_image(hsv, cp, bins);
     std::vector<float> ref(cp.bins());
     std::vector<float> cur(cp.bins());
-    const Box2 truth{70, 55, 10, 25};
+    const Box2 truth {70, 55, 10, 25};
     REQUIRE(region_histogram(bins, cp, truth, ref.data()));
     CHECK(std::accumulate(ref.begin(), ref.end(), 0.0) == doctest::Approx(1.0));
     CHECK(bhattacharyya_coefficient(ref.data(), ref.data(), cp.bins()) == doctest::Approx(1.0));
@@ -103,7 +102,7 @@ TEST_CASE("colour model: histogram, Bhattacharyya and a mean-shift step")
     REQUIRE(region_histogram(bins2, cp, truth, cur.data()));
     CHECK(bhattacharyya_coefficient(ref.data(), cur.data(), cp.bins()) < 0.3);
     // Mean-shift from an offset start moves towards the object.
-    Box2 b{78, 60, 10, 25};
+    Box2 b {78, 60, 10, 25};
     for (int i = 0; i < 10; ++i) {
         REQUIRE(region_histogram(bins, cp, b, cur.data()));
         REQUIRE(mean_shift_step(bins, cp, ref.data(), cur.data(), &b));
@@ -111,7 +110,7 @@ TEST_CASE("colour model: histogram, Bhattacharyya and a mean-shift step")
     CHECK(std::abs(b.cx_px - 70) < 2.0);
     CHECK(std::abs(b.cy_px - 55) < 3.0);
     // Outside the image there is no histogram.
-    CHECK_FALSE(region_histogram(bins, cp, Box2{-50, -50, 10, 10}, cur.data()));
+    CHECK_FALSE(region_histogram(bins, cp, Box2 {-50, -50, 10, 10}, cur.data()));
 }
 
 TEST_CASE("tracker parameters are validated")
@@ -162,13 +161,14 @@ TEST_CASE("identities are kept through a crossing")
             p.use_meanshift = c.meanshift;
             p.association = c.association;
             p.seed = seed;
-            const MotScores sc = score_mot(s.gt, run(s, p), MotMetricsParams{});
+            const MotScores sc = score_mot(s.gt, run(s, p), MotMetricsParams {});
             switches += sc.id_switches;
             extra_tracks += sc.result_tracks - 2;
             idf1 += sc.idf1 / kSeeds;
             mota += sc.mota / kSeeds;
         }
-        MESSAGE(std::string(c.name), ": mean MOTA ", mota, " mean IDF1 ", idf1, " switches ", switches, " extra tracks ", extra_tracks);
+        MESSAGE(std::string(c.name), ": mean MOTA ", mota, " mean IDF1 ", idf1, " switches ", switches,
+            " extra tracks ", extra_tracks);
         CHECK(switches <= 1);
         CHECK(idf1 > 0.9);
         CHECK(mota > 0.85);
@@ -279,7 +279,7 @@ TEST_CASE("SORT-like baseline")
         }
         ocellus::test::set_allocation_counting(false);
         CHECK(ocellus::test::allocation_count() == 0);
-        const MotScores sc = score_mot(s.gt, out, MotMetricsParams{});
+        const MotScores sc = score_mot(s.gt, out, MotMetricsParams {});
         MESSAGE("sort_like: MOTA ", sc.mota, " IDF1 ", sc.idf1, " switches ", sc.id_switches);
         CHECK(sc.mota > 0.5);
     }
