@@ -156,9 +156,13 @@ SynthSequence make_sequence(const SynthParams& p)
                 continue;
             }
             int visible = 0;
-            for (int y = 0; y < p.height; ++y) {
+            const cv::Rect inside =
+                cv::Rect(static_cast<int>(std::floor(boxes[k].x)) - 1, static_cast<int>(std::floor(boxes[k].y)) - 1,
+                    static_cast<int>(std::ceil(boxes[k].width)) + 3, static_cast<int>(std::ceil(boxes[k].height)) + 3) &
+                cv::Rect(0, 0, p.width, p.height);
+            for (int y = inside.y; y < inside.y + inside.height; ++y) {
                 const uint16_t* row = owner.ptr<uint16_t>(y);
-                for (int x = 0; x < p.width; ++x) {
+                for (int x = inside.x; x < inside.x + inside.width; ++x) {
                     visible += row[x] == k + 1;
                 }
             }

@@ -147,6 +147,13 @@ TEST_CASE("identities are kept through a crossing")
         {"no mean-shift, nearest gated", false, Association::NearestGated},
     };
     constexpr int kSeeds = 4;
+    std::vector<synth::SynthSequence> seqs;
+    const synth::SynthParams sp = synth::crossing_pair();
+    for (uint64_t seed = 1; seed <= kSeeds; ++seed) {
+        synth::SynthParams q = sp;
+        q.seed = seed;
+        seqs.push_back(synth::make_sequence(q));
+    }
     for (const Case& c : cases) {
         CAPTURE(c.name);
         int switches = 0;
@@ -154,9 +161,7 @@ TEST_CASE("identities are kept through a crossing")
         double idf1 = 0;
         double mota = 0;
         for (uint64_t seed = 1; seed <= kSeeds; ++seed) {
-            synth::SynthParams sp = synth::crossing_pair();
-            sp.seed = seed;
-            const synth::SynthSequence s = synth::make_sequence(sp);
+            const synth::SynthSequence& s = seqs[seed - 1];
             TrackerParams p = params_for(s, sp);
             p.use_meanshift = c.meanshift;
             p.association = c.association;
