@@ -13,6 +13,9 @@ add_library(ocellus_app_runtime STATIC
     runtime/signals.cpp
     runtime/pipeline.cpp
     modes/monitor.cpp
+    modes/agv.cpp
+    actuators/wheel_drives.cpp
+    actuators/gpio_estop.cpp
     modes/modes.cpp
     runtime/record.cpp
     runtime/sources.cpp)

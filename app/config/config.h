@@ -74,6 +74,16 @@ struct CanConfig {
     bool operator==(const CanConfig&) const = default;
 };
 
+struct CanopenConfig {
+    int left_node = 1; // node id of the left wheel drive
+    int right_node = 2;
+    double counts_per_rev = 4096.0; // encoder counts per wheel revolution
+    int sync_period_ms = 10;
+    int heartbeat_timeout_ms = 100;
+    int command_timeout_ms = 500; // no speed command for this long: quick stop
+    bool operator==(const CanopenConfig&) const = default;
+};
+
 struct GpioConfig {
     std::string backend = "sim"; // sim | libgpiod
     std::string chip = "gpiochip0";
@@ -104,6 +114,26 @@ struct AgvConfig {
     double corridor_width_m = 0.8;
     double ttc_slow_s = 3.0;
     double ttc_stop_s = 1.0;
+    int uniqueness_percent = 0;
+    bool lr_check = true;
+    bool half_resolution = false;
+    bool row_range = true; // the paper's row-dependent disparity range
+    double max_object_height_m = 0.3; // row range: tallest thing near the vehicle, below the camera
+    double min_obstacle_height_m = 0.10;
+    double stop_distance_m = 0.4;
+    bool interleave = true; // landmarks (frame A) and lines (frame B) on alternate frames
+    std::string landmarks; // "id:x,y,z,facing_deg[,floor]; ..." in the map frame
+    std::string lines; // "x1,y1,x2,y2; ..." painted floor lines, axis-parallel
+    double start_x_m = 0.0; // initial pose in the map
+    double start_y_m = 0.0;
+    double start_yaw_deg = 0.0;
+    double speed_mps = 0.5; // cruise speed command
+    double slow_speed_mps = 0.2; // after a slow-down command
+    double wheel_radius_m = 0.1;
+    double track_m = 0.5; // distance between the wheels
+    double wheel_acceleration_radps2 = 20.0;
+    double wheel_quick_stop_radps2 = 60.0;
+    int64_t sim_estop_frame = -1; // simulation: press the e-stop at this frame (-1: never)
     bool operator==(const AgvConfig&) const = default;
 };
 
@@ -143,6 +173,7 @@ struct Config {
     RecordConfig record;
     MonitorConfig monitor;
     CanConfig can;
+    CanopenConfig canopen;
     GpioConfig gpio;
     SarConfig sar;
     AgvConfig agv;

@@ -1,5 +1,6 @@
 #include "modes/modes.h"
 
+#include "modes/agv.h"
 #include "modes/monitor.h"
 
 namespace ocellus {
@@ -9,6 +10,9 @@ std::unique_ptr<ModeProcessor> make_processor(const std::string& mode, std::stri
     if (mode == "monitor") {
         return std::make_unique<MonitorProcessor>();
     }
+    if (mode == "agv") {
+        return std::make_unique<AgvProcessor>();
+    }
     *why =
         "general.mode: the \"" + mode + "\" mode is not part of this build yet (available: " + available_modes() + ")";
     return nullptr;
@@ -16,7 +20,7 @@ std::unique_ptr<ModeProcessor> make_processor(const std::string& mode, std::stri
 
 const char* available_modes()
 {
-    return "monitor";
+    return "monitor agv";
 }
 
 } // namespace ocellus

@@ -3,6 +3,7 @@ add_library(ocellus_testdata STATIC make_recordings.cpp)
 target_include_directories(ocellus_testdata PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ocellus_testdata
     PUBLIC ocellus_drivers_recording ocellus_drivers_camera
+    PRIVATE ocellus_agv_scene
     PRIVATE ocellus_options opencv_imgcodecs opencv_imgproc)
 
 add_executable(ocellus-make-recordings make_recordings_main.cpp)

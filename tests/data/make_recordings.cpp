@@ -2,6 +2,7 @@
 
 #include "camera/frame.h"
 #include "recording/writer.h"
+#include "scene_renderer.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -243,11 +244,122 @@ bool make_stereo(const std::string& data, const std::string& dir, std::string* w
     return true;
 }
 
+// The agv recording: a vehicle in a 6 x 6 m room driving along +x towards a box, painted lines along
+// the corridor edges and two wall landmarks ahead. The odometry is the exact motion (no drift), so a
+// replay's pose is the rendered one until the corrections start.
+constexpr int kAgvPairs = 32;
+constexpr int kAgvWidth = 320;
+constexpr int kAgvHeight = 240;
+constexpr double kAgvRateHz = 16.0;
+constexpr double kAgvSpeedMps = 0.75;
+constexpr double kAgvStartXm = -1.5;
+constexpr double kAgvBoxFrontXm = 0.5; // 2.0 m ahead of the start
+constexpr double kAgvFocalPerWidth = 0.8125; // f = 260 px at 320 px wide (about 63 degrees across)
+constexpr double kAgvBaselineM = 0.1;
+constexpr double kAgvCameraHeightM = 0.5;
+constexpr double kAgvCameraTiltRad = 0.2;
+constexpr int64_t kAgvOdometryDelayNs = 10'000'000; // odometry 10 ms after each frame
+
+agv::sim::Scene agv_scene()
+{
+    agv::sim::Scene scene;
+    scene.seed = 7;
+    agv::sim::SceneBox box;
+    box.size_m = cv::Vec3d(0.4, 0.5, 0.4);
+    box.centre_m = cv::Vec2d(kAgvBoxFrontXm + 0.5 * box.size_m[0], 0.05);
+    box.brightness = 170;
+    scene.boxes.push_back(box);
+    agv::MapLine left_line;
+    left_line.a_m = cv::Vec2d(-2.8, 0.6);
+    left_line.b_m = cv::Vec2d(2.8, 0.6);
+    agv::MapLine right_line = left_line;
+    right_line.a_m[1] = -0.6;
+    right_line.b_m[1] = -0.6;
+    scene.map.lines = {left_line, right_line};
+    scene.map.landmarks = {agv::sim::wall_landmark(3, 3.0, 1.2, 0.9, std::numbers::pi),
+        agv::sim::wall_landmark(5, 3.0, -1.3, 0.9, std::numbers::pi)};
+    return scene;
+}
+
 } // namespace
+
+bool make_agv_recording(const std::string& dir, int width, int height, std::string* why)
+{
+    agv::StereoCamera cam;
+    cam.width_px = width;
+    cam.height_px = height;
+    cam.f_px = kAgvFocalPerWidth * width;
+    cam.cx_px = 0.5 * (width - 1);
+    cam.cy_px = 0.5 * (height - 1);
+    cam.baseline_m = kAgvBaselineM;
+    cam.height_m = kAgvCameraHeightM;
+    cam.tilt_rad = kAgvCameraTiltRad;
+
+    CameraInfo info;
+    info.name = "synthetic AGV approach to a box";
+    info.cameras = 2;
+    info.width = width;
+    info.height = height;
+    info.format = PixelFormat::Grey8;
+    info.rate_hz = kAgvRateHz;
+    // T_BS: the camera in the vehicle frame (x forward, y left, z up). Its columns are the camera axes
+    // written in the vehicle frame (the transpose of R_cam_from_vehicle); the right camera sits one
+    // baseline along the camera's x axis, which is the vehicle's -y.
+    const cv::Matx33d R_vehicle_from_cam = cam.R_cam_from_vehicle().t();
+    for (int c = 0; c < 2; ++c) {
+        CameraCalibration& k = info.calibration[c];
+        k.known = true;
+        k.fx = cam.f_px;
+        k.fy = cam.f_px;
+        k.cx = cam.cx_px;
+        k.cy = cam.cy_px;
+        for (int r = 0; r < 3; ++r) {
+            for (int col = 0; col < 3; ++col) {
+                k.T_BS[r * 4 + col] = R_vehicle_from_cam(r, col);
+            }
+        }
+        k.T_BS[3] = 0.0;
+        k.T_BS[7] = c == 0 ? 0.0 : -kAgvBaselineM;
+        k.T_BS[11] = kAgvCameraHeightM;
+    }
+    auto writer = RecordingWriter::create(dir, info, false, why);
+    if (!writer) {
+        return false;
+    }
+    const agv::sim::Scene scene = agv_scene();
+    FramePool pool(2, width, height, PixelFormat::Grey8);
+    agv::sim::RenderedPair rendered;
+    for (int i = 0; i < kAgvPairs; ++i) {
+        const int64_t t_ns = frame_t_ns(i, kAgvRateHz);
+        agv::Pose2D pose;
+        pose.x_m = kAgvStartXm + kAgvSpeedMps * i / kAgvRateHz;
+        agv::sim::render(scene, cam, pose, true, &rendered);
+        Capture capture;
+        capture.frames[0] = frame_of(pool, rendered.left, static_cast<uint64_t>(i), t_ns);
+        capture.frames[1] = frame_of(pool, rendered.right, static_cast<uint64_t>(i), t_ns);
+        capture.cameras = 2;
+        capture.sequence = static_cast<uint64_t>(i);
+        capture.t_ns = t_ns;
+        if (writer->write(capture) != 0) {
+            *why = writer->last_error();
+            return false;
+        }
+        OdometrySample s;
+        s.t_ns = t_ns + kAgvOdometryDelayNs;
+        s.v_mps = kAgvSpeedMps;
+        s.omega_radps = 0.0;
+        if (writer->write_odometry(s) != 0) {
+            *why = writer->last_error();
+            return false;
+        }
+    }
+    return true;
+}
 
 bool make_recordings(const std::string& opencv_data, const std::string& out, std::string* why)
 {
-    return make_default(opencv_data, out + "/default", why) && make_stereo(opencv_data, out + "/stereo", why);
+    return make_default(opencv_data, out + "/default", why) && make_stereo(opencv_data, out + "/stereo", why) &&
+        make_agv_recording(out + "/agv", kAgvWidth, kAgvHeight, why);
 }
 
 } // namespace ocellus::testdata

@@ -8,6 +8,10 @@
 //             gpio.csv (6 edges)
 //   stereo/   stereo ASL, 20 pairs 320x240 grey at 20 Hz: aloeL/aloeR.jpg cropped to 4:3, scaled and
 //             shifted by a few pixels per frame, with sensor.yaml per camera and odometry.csv
+//   agv/      stereo ASL, 32 pairs 320x240 grey at 16 Hz rendered by tests/agv/scene_renderer: a vehicle
+//             driving straight at 0.75 m/s towards a box obstacle (2.0 m to 0.55 m ahead), floor lines
+//             and wall landmarks; sensor.yaml per camera whose T_BS is the camera mounting in the
+//             vehicle frame (height, tilt, baseline), odometry.csv (16 Hz)
 
 #include <string>
 
@@ -15,7 +19,11 @@ namespace ocellus::testdata {
 
 inline constexpr const char* kOpenCvDocData = "/usr/share/doc/opencv-doc/examples/data";
 
-// Writes <out>/default and <out>/stereo (neither may exist yet). false with the reason on failure.
+// Writes <out>/default, <out>/stereo and <out>/agv (none may exist yet). false with the reason on failure.
 bool make_recordings(const std::string& opencv_data, const std::string& out, std::string* why);
+
+// The agv recording alone into `dir` (which may not exist yet), at any size (the bundled one is
+// 320x240; 640x480 for frame-rate measurements): the focal length scales with the width.
+bool make_agv_recording(const std::string& dir, int width, int height, std::string* why);
 
 } // namespace ocellus::testdata
