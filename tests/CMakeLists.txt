@@ -28,6 +28,7 @@ if(OCELLUS_BUILD_TESTS)
 
     add_subdirectory(unit)
     add_subdirectory(agv)
+    add_subdirectory(modes)
     add_subdirectory(recording)
     add_subdirectory(config)
     add_subdirectory(layering)

@@ -98,9 +98,9 @@ bool parse_agv_map(const std::string& landmarks, const std::string& lines, agv::
         const auto colon = entry.find(':');
         std::string rest = colon == std::string::npos ? "" : entry.substr(colon + 1);
         bool on_floor = false;
-        if (const auto f = rest.rfind(",floor"); f != std::string::npos && f + 6 == rest.size()) {
+        if (const auto comma = rest.rfind(','); comma != std::string::npos && trim(rest.substr(comma + 1)) == "floor") {
             on_floor = true;
-            rest = rest.substr(0, f);
+            rest = rest.substr(0, comma);
         }
         char* end = nullptr;
         const std::string id_text = colon == std::string::npos ? "" : trim(entry.substr(0, colon));
