@@ -284,6 +284,10 @@ void WheelDrives::loop()
             next_snapshot = now + kSnapshotPeriodNs;
         }
     }
+    // Commands that came after the last pass are taken (and counted) but not applied: the drives stop.
+    while (commands_.pop_wait(std::chrono::milliseconds(0))) {
+        ++commands;
+    }
     // Leave the drives in a safe state: quick stop both and get the frames on the wire.
     left_->quick_stop();
     right_->quick_stop();
