@@ -404,9 +404,13 @@ nlohmann::json AgvProcessor::results() const
 
 std::string AgvProcessor::status_text() const
 {
+    char ttc[24] = "none";
+    if (last_.ttc_s >= 0.0) {
+        std::snprintf(ttc, sizeof ttc, "%.1f s", last_.ttc_s);
+    }
     char text[256];
-    std::snprintf(text, sizeof text, "%s%s, obstacles %d, ttc %.1f s; %s", agv::to_string(last_.command),
-        last_.estop ? " (e-stop)" : "", last_.obstacles, last_.ttc_s, drives_.status_text().c_str());
+    std::snprintf(text, sizeof text, "%s%s, obstacles %d, ttc %s; %s", agv::to_string(last_.command),
+        last_.estop ? " (e-stop)" : "", last_.obstacles, ttc, drives_.status_text().c_str());
     return text;
 }
 

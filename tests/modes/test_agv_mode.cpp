@@ -134,6 +134,34 @@ TEST_CASE("agv replay matches the committed expected output, twice bit-identical
     CHECK(a.results["drives"]["configured"] == true);
 }
 
+TEST_CASE("the status line names the command, the obstacle and the drives")
+{
+    Config config = agv_config();
+    clear_stop_request();
+    ReplayOptions options;
+    options.input = config.camera.input;
+    options.max_frames = 2;
+    std::string why;
+    std::unique_ptr<Camera> camera = open_replay_camera(options, &why);
+    REQUIRE_MESSAGE(camera, why);
+    ProcessorContext context;
+    context.deterministic = true;
+    context.expected_frames = 2;
+    AgvProcessor processor;
+    REQUIRE_MESSAGE(processor.configure(config, camera->info(), context, &why), why);
+    PipelineOptions po;
+    po.deterministic = true;
+    Notifier notifier;
+    PipelineResult result;
+    run_pipeline(*camera, processor, po, notifier, &result);
+    const std::string status = processor.status_text();
+    CAPTURE(status);
+    CHECK(status.rfind("slow, obstacles ", 0) == 0);
+    CHECK(status.find("ttc 2.") != std::string::npos);
+    CHECK(status.find("drives ") != std::string::npos);
+    CHECK(status.find("can tx=") != std::string::npos);
+}
+
 TEST_CASE("an e-stop stops the mode and puts both drives into quick stop")
 {
     Config config = agv_config();
