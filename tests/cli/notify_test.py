@@ -27,7 +27,10 @@ with open(config, "w") as f:
 
 # The leak check at exit of a sanitizer build takes a while and is not part of the shutdown; the unit
 # tests check for leaks.
-env = dict(os.environ, NOTIFY_SOCKET=sock_path, WATCHDOG_USEC="2000000", ASAN_OPTIONS="detect_leaks=0")
+# ThreadSanitizer likewise sleeps a second at exit (atexit_sleep_ms) before its final report.
+tsan = os.environ.get("TSAN_OPTIONS", "")
+env = dict(os.environ, NOTIFY_SOCKET=sock_path, WATCHDOG_USEC="2000000", ASAN_OPTIONS="detect_leaks=0",
+           TSAN_OPTIONS=(tsan + " " if tsan else "") + "atexit_sleep_ms=0")
 proc = subprocess.Popen([ocellus, "-q", "run", "--config", config], env=env)
 
 messages = []
