@@ -13,7 +13,6 @@ namespace ocellus::agv {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
-constexpr double kDegToRad = kPi / 180.0;
 constexpr int kMaxTopViewPx = 4096;
 
 double wrap_half_pi(double a)

@@ -432,7 +432,8 @@ private:
             reply_error(res, 400, "malformed query string");
             return false;
         }
-        for (const auto& [key, value] : req.params) {
+        for (const auto& param : req.params) {
+            const std::string& key = param.first; // a plain reference: clang 14 lambdas cannot capture bindings
             if (std::none_of(keys.begin(), keys.end(), [&](const char* k) { return key == k; })) {
                 reply_error(res, 400, "unknown query parameter '" + key + "'");
                 return false;
