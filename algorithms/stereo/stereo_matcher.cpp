@@ -219,8 +219,8 @@ bool StereoMatcher::configure(const StereoParams& params, int width, int height,
         b->column_sums = aligned_bytes(W * slot * sizeof(uint16_t), 0);
     } else {
         b->volume = aligned_bytes(H * W * slot, 0);
-        b->path_rows = aligned_bytes(3 * 2 * (W + 2) * pslot + stereo_simd::kPathPad, 255);
-        b->path_mins = aligned_bytes(3 * 2 * (W + 2), 0);
+        b->path_rows = aligned_bytes(size_t {3} * 2 * (W + 2) * pslot + stereo_simd::kPathPad, 255);
+        b->path_mins = aligned_bytes(size_t {3} * 2 * (W + 2), 0);
         b->line = aligned_bytes(3 * pslot, 255);
     }
     b->sums = aligned_bytes(W * slot * sizeof(uint16_t), 255);
@@ -248,7 +248,7 @@ void halve(const cv::Mat& in, cv::Mat& out)
         const uint8_t* a = in.ptr<uint8_t>(2 * y);
         const uint8_t* b = in.ptr<uint8_t>(2 * y + 1);
         uint8_t* o = out.ptr<uint8_t>(y);
-        for (int x = 0; x < out.cols; ++x) {
+        for (std::ptrdiff_t x = 0; x < out.cols; ++x) {
             o[x] = static_cast<uint8_t>((a[2 * x] + a[2 * x + 1] + b[2 * x] + b[2 * x + 1] + 2) / 4);
         }
     }

@@ -184,7 +184,7 @@ HWY_INLINE void PixelCosts(
             acc = hn::IfThenElse(
                 hn::Lt(hn::Iota(d, v * lanes), hn::Set(d, static_cast<uint8_t>(lim))), acc, hn::Set(d, 255));
         }
-        hn::Store(acc, d, out + v * lanes);
+        hn::Store(acc, d, out + static_cast<std::ptrdiff_t>(v) * lanes);
     }
 }
 
@@ -199,26 +199,26 @@ HWY_INLINE uint8_t PathStep(D d, const uint8_t* HWY_RESTRICT cost, const uint8_t
     auto vmin = hn::Set(d, 255);
     if (prev == nullptr) {
         for (int v = 0; v < nvec; ++v) {
-            const auto c = hn::Load(d, cost + v * lanes);
-            hn::Store(c, d, out + v * lanes);
+            const auto c = hn::Load(d, cost + static_cast<std::ptrdiff_t>(v) * lanes);
+            hn::Store(c, d, out + static_cast<std::ptrdiff_t>(v) * lanes);
             vmin = hn::Min(vmin, c);
         }
     } else {
         const auto vpm = hn::Set(d, prev_min);
         const auto vjump = hn::Set(d, static_cast<uint8_t>(std::min(255, prev_min + p2)));
         for (int v = 0; v < nvec; ++v) {
-            const uint8_t* p = prev + v * lanes;
+            const uint8_t* p = prev + static_cast<std::ptrdiff_t>(v) * lanes;
             const auto same = hn::Load(d, p);
             const auto step = hn::Min(hn::LoadU(d, p - 1), hn::LoadU(d, p + 1));
             auto t = hn::Min(same, hn::SaturatedAdd(step, vp1));
             t = hn::Sub(hn::Min(t, vjump), vpm);
-            const auto l = hn::SaturatedAdd(hn::Load(d, cost + v * lanes), t);
-            hn::Store(l, d, out + v * lanes);
+            const auto l = hn::SaturatedAdd(hn::Load(d, cost + static_cast<std::ptrdiff_t>(v) * lanes), t);
+            hn::Store(l, d, out + static_cast<std::ptrdiff_t>(v) * lanes);
             vmin = hn::Min(vmin, l);
         }
     }
     for (int v = nvec; v * lanes < slot; ++v) {
-        hn::Store(hn::Set(d, 255), d, out + v * lanes);
+        hn::Store(hn::Set(d, 255), d, out + static_cast<std::ptrdiff_t>(v) * lanes);
     }
     return MinU8(d, vmin);
 }
@@ -438,14 +438,14 @@ void SgmPass(const MatchJob& j, uint8_t* sums_out_row)
     const int slot = j.slot;
     PathLayout pl {j.path_rows, j.path_mins, static_cast<size_t>(slot + kPathPad),
         static_cast<size_t>(width + 2) * static_cast<size_t>(slot + kPathPad), width};
-    std::memset(j.path_rows, 255, 3 * 2 * pl.row_bytes + kPathPad);
-    std::memset(j.path_mins, 0, 3 * 2 * static_cast<size_t>(width + 2));
+    std::memset(j.path_rows, 255, size_t {3} * 2 * pl.row_bytes + kPathPad);
+    std::memset(j.path_mins, 0, size_t {3} * 2 * static_cast<size_t>(width + 2));
     std::memset(j.line, 255, 3 * pl.pslot);
     uint8_t* line_slot[2] = {j.line + kPathPad, j.line + kPathPad + pl.pslot};
     alignas(64) uint8_t cost[256 + 64];
     const auto vp1 = hn::Set(d, j.p1);
     const int p2 = j.p2;
-    PlaneRows rows;
+    PlaneRows rows {};
     for (int i = 0; i < height; ++i) {
         const int y = forward ? i : height - 1 - i;
         const int ndisp = j.row_disp[y];
@@ -565,7 +565,7 @@ void BoxPass(const MatchJob& j)
     const auto vmax16 = hn::Set(d16, 0xFFFF);
     std::memset(col, 0, row_cells * sizeof(uint16_t));
     alignas(64) uint16_t acc[256 + 64];
-    PlaneRows rows;
+    PlaneRows rows {};
     auto ring = [&](int yr) { return j.cost_ring + static_cast<size_t>(yr % j.box_height) * row_cells; };
     auto nvec16 = [&](int range) { return (range + lanes16 - 1) / lanes16; };
     // NV > 0: the byte vectors per pixel as a constant (and twice as many 16-bit ones), so that the
@@ -615,7 +615,8 @@ void BoxPass(const MatchJob& j)
                 hn::Store(hn::Sub(hn::Add(hn::Load(d16, cs + o), add), sub), d16, cs + o);
             }
             for (int v = 0; v < nvec; ++v) {
-                hn::Store(hn::Load(d, fresh + v * lanes), d, c + v * lanes);
+                hn::Store(hn::Load(d, fresh + static_cast<std::ptrdiff_t>(v) * lanes), d,
+                    c + static_cast<std::ptrdiff_t>(v) * lanes);
             }
         }
     };
@@ -637,7 +638,7 @@ void BoxPass(const MatchJob& j)
             enter.template operator()<NV>(y - ry, range);
         }
         for (int v = 0; v < nv16; ++v) {
-            hn::Store(hn::Zero(d16), d16, acc + v * lanes16);
+            hn::Store(hn::Zero(d16), d16, acc + static_cast<std::ptrdiff_t>(v) * lanes16);
         }
         for (int x = 0; x < std::min(rx, width); ++x) {
             const uint16_t* cs = col + static_cast<size_t>(x) * slot;
