@@ -142,7 +142,7 @@ FloorLineResult FloorLineDetector::process(const cv::Mat& left, const cv::Mat& d
             const uint8_t* p1 = p0 + left.step[0];
             const float top = (1.0F - a) * p0[0] + a * p0[1];
             const float bottom = (1.0F - a) * p1[0] + a * p1[1];
-            t[c] = static_cast<uint8_t>((1.0F - b) * top + b * bottom + 0.5F);
+            t[c] = static_cast<uint8_t>(std::lround((1.0F - b) * top + b * bottom));
         }
     }
     // 3x3 Sobel; the border rows and columns are outside `inside_` anyway.
@@ -162,8 +162,8 @@ FloorLineResult FloorLineDetector::process(const cv::Mat& left, const cv::Mat& d
     const bool check_floor = floor != nullptr && disparity_q4.type() == CV_16SC1 && disparity_q4.size() == left.size()
         && valid.type() == CV_8UC1 && valid.size() == left.size();
     auto on_floor = [&](int r, int c) {
-        const int u = static_cast<int>(map_x_.at<float>(r, c) + 0.5F);
-        const int v = static_cast<int>(map_y_.at<float>(r, c) + 0.5F);
+        const int u = static_cast<int>(std::lround(map_x_.at<float>(r, c)));
+        const int v = static_cast<int>(std::lround(map_y_.at<float>(r, c)));
         if (!valid.at<uint8_t>(v, u)) {
             return true; // unknown: let it vote
         }

@@ -11,7 +11,7 @@ namespace ocellus::agv {
 
 namespace {
 
-constexpr int kSamples = 2 * kLandmarkBars; // two per bar
+constexpr int kSamples = static_cast<int>(kLandmarkSamples);
 constexpr int kSamplesPerOctave = 4;
 constexpr double kFirstBarFraction = 1.0 / 8.0; // x_min over the window length (three octaves)
 constexpr double kPatternSpan = 7.0; // (x_max - x_min) / x_min
@@ -27,8 +27,9 @@ constexpr int kFitPasses = 3;
 constexpr double kRefineInner = 0.1;
 constexpr double kFitWindowTolerance = 0.15;
 constexpr double kFitOriginTolerance = 0.08;
-constexpr double kRefineScaleRange = 0.15;
+constexpr double kRefineScaleFrom = 0.85; // window scales tried: 0.85, 0.86, ..., 1.14
 constexpr double kRefineScaleStep = 0.01;
+constexpr int kRefineScales = 30;
 constexpr double kRefineOriginFraction = 0.08;
 constexpr double kRefineOriginStep = 0.5;
 constexpr double kMinCodeMargin = 0.2; // each cell must differ from the threshold by this part of the contrast
@@ -69,8 +70,8 @@ bool LandmarkDetector::overlap(const Hit& a, const Hit& b)
     return std::min(a1, b1) - std::max(a0, b0) > kMaxOverlap * std::min(a1 - a0, b1 - b0);
 }
 
-float LandmarkDetector::pattern_score(const uint8_t* I, int u0, const std::array<int, 2 * kLandmarkBars>& off,
-    bool* pass) const
+float LandmarkDetector::pattern_score(
+    const uint8_t* I, int u0, const std::array<int, kLandmarkSamples>& off, bool* pass) const
 {
     *pass = false;
     // Early out, most origins: the second bar must be brighter than the first and the third by half the
@@ -167,7 +168,9 @@ bool LandmarkDetector::configure(const StereoCamera& cam, const LandmarkParams& 
     p_ = params;
     windows_px_.clear();
     offsets_.clear();
-    for (double L = params.min_window_px; L <= params.max_window_px; L *= params.window_ratio) {
+    // Window lengths min, min r, min r^2, ... up to max; valid() keeps r > 1, so this ends.
+    double L = params.min_window_px;
+    while (L <= params.max_window_px) {
         windows_px_.push_back(static_cast<int>(std::lround(L)));
         std::array<int, kSamples> off{};
         for (int k = 0; k < kSamples; ++k) {
@@ -175,6 +178,7 @@ bool LandmarkDetector::configure(const StereoCamera& cam, const LandmarkParams& 
                 std::lround(L * kFirstBarFraction * std::exp2((k + 0.5) / kSamplesPerOctave)));
         }
         offsets_.push_back(off);
+        L *= params.window_ratio;
     }
     hits_.clear();
     hits_.reserve(static_cast<std::size_t>(params.max_hits));
@@ -203,7 +207,8 @@ bool sample_row(const cv::Mat& left, int row, double origin, double L, double* c
     double g[kSamples];
     for (int k = 0; k < kSamples; ++k) {
         const double in_bar = (k % 2 == 0) ? inner : 1.0 - inner;
-        const double x = origin + L * kFirstBarFraction * std::exp2(0.5 * (k / 2 + in_bar));
+        const int bar = k / 2;
+        const double x = origin + L * kFirstBarFraction * std::exp2(0.5 * (bar + in_bar));
         const int xi = static_cast<int>(std::floor(x));
         if (xi < 0 || xi + 1 >= left.cols) {
             return false;
@@ -285,8 +290,14 @@ void LandmarkDetector::refine(const cv::Mat& left, const Cluster& c, Model* m) c
     const Model m0 = *m;
     double best = -1e30;
     const double o_range = std::max(2.0, m0.window_px * kRefineOriginFraction);
-    for (double scale = 1.0 - kRefineScaleRange; scale <= 1.0 + kRefineScaleRange; scale += kRefineScaleStep) {
-        for (double delta = -o_range; delta <= o_range; delta += kRefineOriginStep) {
+    // The scale is accumulated step by step, as the detector was tuned with; the origin offsets are exact.
+    double scale = kRefineScaleFrom;
+    for (int si = 0; si < kRefineScales; ++si, scale += kRefineScaleStep) {
+        for (int oi = 0;; ++oi) {
+            const double delta = -o_range + oi * kRefineOriginStep;
+            if (delta > o_range) {
+                break;
+            }
             Model t = m0;
             t.origin += delta;
             t.window_px *= scale;
@@ -349,6 +360,7 @@ bool LandmarkDetector::decode(const cv::Mat& left, int cluster, LandmarkDetectio
     // Dark and bright levels from the band's middle row, at the bar centres.
     const int mid = (best_first + best_last) / 2;
     const double w_mid = u_right(mid) - u_left(mid);
+    constexpr int kBarsPerShade = kLandmarkBars / 2; // dark bars, and bright ones
     double dark = 0.0;
     double bright = 0.0;
     for (int b = 0; b < kLandmarkBars; ++b) {
@@ -357,7 +369,7 @@ bool LandmarkDetector::decode(const cv::Mat& left, int cluster, LandmarkDetectio
         const double s0 = (x0 + 0.25 * (x1 - x0) - 1.0) / kPatternSpan;
         const double s1 = (x0 + 0.75 * (x1 - x0) - 1.0) / kPatternSpan;
         const double v = row_mean(left, mid, u_left(mid) + s0 * w_mid, u_left(mid) + s1 * w_mid);
-        (b % 2 == 0 ? dark : bright) += v / (kLandmarkBars / 2);
+        (b % 2 == 0 ? dark : bright) += v / kBarsPerShade;
     }
     const double contrast = bright - dark;
     if (contrast < p_.min_contrast) {

@@ -25,6 +25,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include <array>
+#include <cstddef>
 #include <span>
 #include <string>
 #include <vector>
@@ -32,6 +33,7 @@
 namespace ocellus::agv {
 
 constexpr int kLandmarkBars = 6; // three octaves, two bars per octave
+constexpr std::size_t kLandmarkSamples = 2 * static_cast<std::size_t>(kLandmarkBars); // two per bar
 constexpr int kLandmarkCodeBits = 4;
 constexpr int kLandmarkIds = 1 << kLandmarkCodeBits;
 constexpr int kLandmarkCodeCells = kLandmarkCodeBits + 2; // guard, bits, guard
@@ -103,7 +105,7 @@ private:
         double last_origin;
     };
     static bool overlap(const Hit& a, const Hit& b);
-    float pattern_score(const uint8_t* row, int u0, const std::array<int, 2 * kLandmarkBars>& off, bool* pass) const;
+    float pattern_score(const uint8_t* row, int u0, const std::array<int, kLandmarkSamples>& off, bool* pass) const;
     // Fits the origin and window of a cluster finely on its rows (sub-window steps).
     // origin(row) = origin + origin_per_row (row - row_mid), likewise the window length.
     struct Model {
@@ -122,7 +124,7 @@ private:
     StereoCamera cam_;
     LandmarkParams p_;
     std::vector<int> windows_px_;
-    std::vector<std::array<int, 2 * kLandmarkBars>> offsets_;
+    std::vector<std::array<int, kLandmarkSamples>> offsets_;
     std::vector<Hit> hits_;
     std::vector<Hit> row_hits_;
     std::vector<int> hit_cluster_;

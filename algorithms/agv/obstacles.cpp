@@ -32,7 +32,7 @@ bool check_inputs(const StereoCamera& cam, const cv::Mat& disparity_q4, const cv
 // Value at fraction q of the first n entries of v (partially reorders them).
 float percentile(std::vector<float>& v, int n, double q)
 {
-    const int k = std::clamp(static_cast<int>(q * (n - 1) + 0.5), 0, n - 1);
+    const int k = std::clamp(static_cast<int>(std::lround(q * (n - 1))), 0, n - 1);
     std::nth_element(v.begin(), v.begin() + k, v.begin() + n);
     return v[static_cast<std::size_t>(k)];
 }
@@ -317,7 +317,8 @@ std::span<const Obstacle> ObstacleDetector::process(const cv::Mat& disparity_q4,
             // Robust statistics of the blob from its cells.
             auto collect = [&](auto value) {
                 for (int j = 0; j < area; ++j) {
-                    scratch_[static_cast<std::size_t>(j)] = value(queue_[static_cast<std::size_t>(start + j)]);
+                    scratch_[static_cast<std::size_t>(j)] =
+                        value(queue_[static_cast<std::size_t>(start) + static_cast<std::size_t>(j)]);
                 }
             };
             collect([&](int c) { return p_vehicle_[static_cast<std::size_t>(c)][2]; });
@@ -337,7 +338,7 @@ std::span<const Obstacle> ObstacleDetector::process(const cv::Mat& disparity_q4,
                 int x1 = -1;
                 int y1 = -1;
                 for (int j = 0; j < area; ++j) {
-                    const int c = queue_[static_cast<std::size_t>(start + j)];
+                    const int c = queue_[static_cast<std::size_t>(start) + static_cast<std::size_t>(j)];
                     x0 = std::min(x0, c % gcols_);
                     x1 = std::max(x1, c % gcols_);
                     y0 = std::min(y0, c / gcols_);

@@ -162,7 +162,8 @@ void score_obstacles(const StereoCamera& cam, const sim::Scene& scene, const sim
     for (std::size_t i = 0; i < obstacles.size(); ++i) {
         std::map<int, int> votes;
         for (int k = 0; k < obstacles[i].area_cells; ++k) {
-            const cv::Point px = det.cell_pixel(cells[static_cast<std::size_t>(obstacles[i].first_cell + k)]);
+            const cv::Point px =
+                det.cell_pixel(cells[static_cast<std::size_t>(obstacles[i].first_cell) + static_cast<std::size_t>(k)]);
             ++votes[gt.object_id.at<int32_t>(px)];
         }
         int best = 0;
