@@ -2,6 +2,7 @@
 
 #include <libcamera/libcamera.h>
 #include <sys/mman.h>
+#include <system_error>
 
 #include <algorithm>
 #include <chrono>
@@ -29,7 +30,7 @@ std::shared_ptr<lc::CameraManager> camera_manager(std::string* why)
     if (!cm) {
         cm = std::make_shared<lc::CameraManager>();
         if (int rc = cm->start(); rc < 0) {
-            *why = "libcamera camera manager did not start: " + std::string(std::strerror(-rc));
+            *why = "libcamera camera manager did not start: " + std::generic_category().message(-rc);
             return nullptr;
         }
         shared = cm;
@@ -38,9 +39,9 @@ std::shared_ptr<lc::CameraManager> camera_manager(std::string* why)
 }
 
 struct FormatChoice {
-    const char* name;
-    lc::PixelFormat pixel_format;
-    PixelFormat delivered;
+    const char* name {};
+    lc::PixelFormat pixel_format {};
+    PixelFormat delivered {};
 };
 
 const FormatChoice kFormats[] = {
@@ -276,7 +277,7 @@ private:
             return -EINVAL;
         }
         if (int rc = camera_->configure(config_.get()); rc < 0) {
-            error_ = info_.name + ": configure: " + std::strerror(-rc);
+            error_ = info_.name + ": configure: " + std::generic_category().message(-rc);
             return rc;
         }
         info_.width = options_.width;
@@ -338,7 +339,7 @@ private:
 #endif
         }
         if (int rc = camera_->start(&controls); rc < 0) {
-            error_ = info_.name + ": start: " + std::strerror(-rc);
+            error_ = info_.name + ": start: " + std::generic_category().message(-rc);
             return rc;
         }
         {

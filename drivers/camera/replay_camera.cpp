@@ -9,6 +9,7 @@
 #include <opencv2/videoio.hpp>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cctype>
 #include <chrono>
@@ -134,27 +135,23 @@ struct PlanItem {
     enum class Kind : uint8_t { Capture, Corrupt, Unpaired };
     Kind kind = Kind::Capture;
     int64_t t_ns = 0;
-    std::string path[kMaxCameras]; // image files (ASL, image pairs)
-    std::string where[kMaxCameras]; // "<index file>:<line>" for messages
+    std::array<std::string, kMaxCameras> path; // image files (ASL, image pairs)
+    std::array<std::string, kMaxCameras> where; // "<index file>:<line>" for messages
     std::string problem; // Corrupt / Unpaired: what is wrong
-    cv::Mat preloaded[kMaxCameras]; // with preload
+    std::array<cv::Mat, kMaxCameras> preloaded; // with preload
 };
 
 struct ReplayCamera::Impl {
     ReplayOptions options;
-    ReplayInput kind = ReplayInput::Asl;
     CameraInfo info;
-    DeviceState state = DeviceState::Closed;
     std::string last_error;
 
     std::vector<PlanItem> plan; // ASL and image pairs, and preloaded videos
-    bool video_streamed = false; // a video decoded in next()
     cv::VideoCapture video;
     cv::Mat video_frame;
     int64_t video_frame_count = 0;
     double video_fps = 0;
     int64_t video_index = 0;
-    bool video_ended = false;
 
     std::unique_ptr<FramePool> pools[kMaxCameras];
     std::vector<uchar> file_buf;
@@ -165,12 +162,18 @@ struct ReplayCamera::Impl {
     int64_t pass_span_ns = 0; // last - first timestamp of one pass, plus one period
     int64_t delivered_in_pass = 0;
     uint64_t sequence = 0;
-    bool paced = false; // realtime: the wall clock origin is set
     Clock::time_point wall0;
     int64_t t0_ns = 0;
 
     mutable std::mutex counters_mutex;
     CameraCounters counters;
+
+    // The one-byte members last, together (no padding between the larger ones).
+    ReplayInput kind = ReplayInput::Asl;
+    DeviceState state = DeviceState::Closed;
+    bool video_streamed = false; // a video decoded in next()
+    bool video_ended = false;
+    bool paced = false; // realtime: the wall clock origin is set
 
     void count(uint64_t CameraCounters::*field, uint64_t n = 1)
     {
@@ -375,8 +378,8 @@ bool plan_image_pairs(ReplayCamera::Impl& r, const std::string& dir, std::string
         PlanItem item;
         item.t_ns = i++ * period;
         const std::string right = "right" + name.substr(4);
-        item.path[0] = dir + "/" + name;
-        item.path[1] = dir + "/" + right;
+        item.path[0] = (dir + "/").append(name);
+        item.path[1] = (dir + "/").append(right);
         item.where[0] = item.path[0];
         item.where[1] = item.path[1];
         if (!fs::exists(item.path[1], ec)) {

@@ -6,6 +6,7 @@
 #include <sys/ioctl.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
+#include <system_error>
 
 #include <atomic>
 #include <cerrno>
@@ -44,7 +45,7 @@ int64_t monotonic_ns()
 
 std::string errno_text(int rc)
 {
-    return std::strerror(-rc);
+    return std::generic_category().message(-rc);
 }
 
 bool is_disconnect(int rc)

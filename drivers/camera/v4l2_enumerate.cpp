@@ -2,6 +2,7 @@
 
 #include <linux/videodev2.h>
 #include <sys/ioctl.h>
+#include <system_error>
 
 #include <algorithm>
 #include <cerrno>
@@ -100,7 +101,7 @@ int enumerate_v4l2_devices(const std::string& dev_dir, std::vector<V4l2DeviceInf
         info.path = path;
         const int fd = open(path.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
         if (fd < 0) {
-            info.card = std::string("cannot open: ") + std::strerror(errno);
+            info.card = "cannot open: " + std::generic_category().message(errno);
             out->push_back(std::move(info));
             continue;
         }
@@ -118,7 +119,7 @@ int enumerate_v4l2_devices(const std::string& dev_dir, std::vector<V4l2DeviceInf
                 list_formats(fd, V4L2_BUF_TYPE_VIDEO_CAPTURE_MPLANE, &info);
             }
         } else {
-            info.card = std::string("not a V4L2 device: ") + std::strerror(errno);
+            info.card = "not a V4L2 device: " + std::generic_category().message(errno);
         }
         close(fd);
         out->push_back(std::move(info));

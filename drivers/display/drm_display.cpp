@@ -138,8 +138,15 @@ int DrmDisplay::pick_output(const std::string& device)
             chosen = 0;
         }
         if (chosen < 0) {
-            message = "display: mode '" + options_.mode + "' not offered by " + name + " on " + device + " (offers " +
-                offered + ")";
+            message.assign("display: mode '")
+                .append(options_.mode)
+                .append("' not offered by ")
+                .append(name)
+                .append(" on ")
+                .append(device)
+                .append(" (offers ")
+                .append(offered)
+                .append(")");
             result = -EINVAL;
             drmModeFreeConnector(connector);
             break;
@@ -165,14 +172,14 @@ int DrmDisplay::pick_output(const std::string& device)
             drmModeFreeEncoder(encoder);
         }
         if (crtc == 0) {
-            message = "display: no CRTC can drive " + name + " on " + device;
+            message.assign("display: no CRTC can drive ").append(name).append(" on ").append(device);
             drmModeFreeConnector(connector);
             continue;
         }
         connector_id_ = connector->connector_id;
         crtc_id_ = crtc;
         mode_ = connector->modes[chosen];
-        info_ = {device + " " + name, mode_.hdisplay, mode_.vdisplay, static_cast<int>(mode_.vrefresh)};
+        info_ = {(device + " ").append(name), mode_.hdisplay, mode_.vdisplay, static_cast<int>(mode_.vrefresh)};
         result = 0;
         drmModeFreeConnector(connector);
     }

@@ -72,8 +72,14 @@ int SimGpioLines::open(const GpioOptions& options)
             for (const SimChip& c : chips_) {
                 have += (have.empty() ? "" : ", ") + c.name;
             }
-            return fail(
-                -ENODEV, "gpio line '" + config.name + "': no GPIO chip '" + chip_name + "' (have: " + have + ")");
+            return fail(-ENODEV,
+                std::string("gpio line '")
+                    .append(config.name)
+                    .append("': no GPIO chip '")
+                    .append(chip_name)
+                    .append("' (have: ")
+                    .append(have)
+                    .append(")"));
         }
         int offset = parse_line_offset(config.line);
         const int count = static_cast<int>(chip->line_names.size());
