@@ -22,6 +22,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <exception>
 #include <string>
 #include <vector>
 
@@ -172,7 +173,9 @@ int bench_stereo(int repeat, const std::string& only, const std::string& json_pa
 
 } // namespace
 
-int main(int argc, char** argv)
+namespace {
+
+int run(int argc, char** argv)
 {
     std::vector<std::string> args(argv + 1, argv + argc);
     const char* usage = "usage: ocellus-bench monitor [--input PATH] [--repeat N] --json FILE\n"
@@ -203,4 +206,19 @@ int main(int argc, char** argv)
         return bench_stereo(repeat, only, json);
     }
     return bench_monitor(input, repeat, json);
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+    // Anything thrown (out of memory, a library's exception) ends the tool with a message, not an abort.
+    try {
+        return run(argc, argv);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "ocellus-bench: %s\n", e.what());
+    } catch (...) {
+        std::fprintf(stderr, "ocellus-bench: unknown exception\n");
+    }
+    return 1;
 }

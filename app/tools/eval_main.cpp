@@ -21,6 +21,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <string>
 #include <vector>
 
@@ -211,7 +212,9 @@ int eval_agv_scene(const std::string& json_path); // eval_agv.cpp
 int eval_mot(const std::vector<std::string>& args); // eval_mot.cpp
 }
 
-int main(int argc, char** argv)
+namespace {
+
+int run(int argc, char** argv)
 {
     std::vector<std::string> args(argv + 1, argv + argc);
     if (args.empty()) {
@@ -277,4 +280,19 @@ int main(int argc, char** argv)
     }
     std::fputs(kUsage, stderr);
     return kExitUsage;
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+    // Anything thrown (out of memory, a library's exception) ends the tool with a message, not an abort.
+    try {
+        return run(argc, argv);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "ocellus-eval: %s\n", e.what());
+    } catch (...) {
+        std::fprintf(stderr, "ocellus-eval: unknown exception\n");
+    }
+    return 1;
 }
