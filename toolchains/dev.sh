@@ -5,7 +5,8 @@
 #                             default (the bundled recording, simulated CAN bus and GPIO)
 #   toolchains/dev.sh test    install what is needed, build and pass every test: unit, replay and
 #                             system tests under ASan+UBSan, threaded tests under TSan, the fuzz
-#                             smoke runs, and the aarch64 cross build with its unit tests under qemu-user
+#                             smoke runs, clang-tidy on the product code, and the aarch64 cross
+#                             build with its unit tests under qemu-user
 #   toolchains/dev.sh setup   only install the Debian packages
 #
 # Caches live outside the tree: ${OCELLUS_CACHE:-/var/cache/ocellus} holds ccache and the cross
@@ -82,6 +83,8 @@ test_all() {
     setup
     local t0=$SECONDS
     step "debug: unit, replay, system tests under ASan+UBSan" cmake --workflow --preset debug
+    step "tidy: clang-tidy on the product code (cached by preprocessed source)" \
+        python3 toolchains/tidy.py build/debug
     step "vm: V4L2 and other drivers on Debian's kernel in QEMU (debug build)" \
         ctest --test-dir build/debug -L vm --output-on-failure
     step "tsan: threaded tests under ThreadSanitizer" cmake --workflow --preset tsan
