@@ -4,7 +4,8 @@
 
 namespace ocellus {
 
-GpioEstop::GpioEstop(GpioLines& lines, int index) : lines_(lines), index_(index)
+GpioEstop::GpioEstop(GpioLines& lines, int index, int reset_index) :
+    lines_(lines), index_(index), reset_index_(reset_index)
 {
     bool active = false;
     if (lines_.get(index_, active) == 0) {
@@ -19,6 +20,12 @@ int GpioEstop::read(canopen::EstopEvent& out)
         const int err = lines_.wait(event, 0);
         if (err < 0) {
             return err; // -EAGAIN: nothing waits
+        }
+        if (event.line == reset_index_ && reset_index_ >= 0) {
+            if (event.active) {
+                reset_presses_.fetch_add(1, std::memory_order_acq_rel);
+            }
+            continue;
         }
         if (event.line != index_) {
             other_events_.fetch_add(1, std::memory_order_relaxed);

@@ -120,12 +120,27 @@ bool WheelDrives::configure(const Config& config, std::string* why)
         line.active_low = config.gpio.estop_active_low;
         line.debounce = DebounceMode::Leading;
         go.lines.push_back(line);
+        if (!config.gpio.reset_line.empty()) {
+            LineConfig reset;
+            reset.name = "reset";
+            reset.line = config.gpio.reset_line;
+            reset.direction = LineDirection::Input;
+            reset.active_low = config.gpio.reset_active_low;
+            reset.debounce = DebounceMode::Leading; // as the e-stop: a press counts at once
+            go.lines.push_back(reset);
+        }
         if (open_gpio_lines(config.gpio.backend, go, gpio_, why) < 0) {
-            *why = "gpio.estop_line \"" + config.gpio.estop_line + "\": " + *why;
+            *why = "gpio.estop_line \"" + config.gpio.estop_line + "\"" +
+                (config.gpio.reset_line.empty() ? "" : ", gpio.reset_line \"" + config.gpio.reset_line + "\"") + ": " +
+                *why;
             return false;
         }
         estop_line_name_ = line.name;
-        estop_ = std::make_unique<GpioEstop>(*gpio_, gpio_->find(line.name));
+        reset_line_name_ = config.gpio.reset_line.empty() ? "" : "reset";
+        auto gpio_estop = std::make_unique<GpioEstop>(
+            *gpio_, gpio_->find(line.name), reset_line_name_.empty() ? -1 : gpio_->find(reset_line_name_));
+        gpio_estop_ = gpio_estop.get();
+        estop_ = std::move(gpio_estop);
     } else {
         auto sim = std::make_unique<canopen::SimulatedEstop>();
         sim_estop_ = sim.get();
@@ -191,6 +206,22 @@ void WheelDrives::release_estop(int64_t t_ns)
     }
 }
 
+void WheelDrives::request_reset()
+{
+    reset_requests_.fetch_add(1, std::memory_order_acq_rel);
+}
+
+void WheelDrives::press_reset_button()
+{
+    auto* sim = dynamic_cast<SimGpioLines*>(gpio_.get());
+    if (sim == nullptr || reset_line_name_.empty()) {
+        return;
+    }
+    const bool active_low = sim->line(sim->find(reset_line_name_)).active_low;
+    (void)sim->inject(reset_line_name_, !active_low);
+    (void)sim->inject(reset_line_name_, active_low);
+}
+
 bool WheelDrives::estop_pressed() const
 {
     return estop_ && estop_->pressed();
@@ -218,6 +249,7 @@ void WheelDrives::publish(int64_t now_ns)
     snapshot_.configured = left_->configured() && right_->configured();
     snapshot_.tripped = supervisor_->tripped();
     snapshot_.reason = supervisor_->reason();
+    snapshot_.awaiting_reset = latched_.load(std::memory_order_acquire) && !estop_->pressed();
     snapshot_.can = master_bus_->counters();
     snapshot_.left = left_->counters();
     snapshot_.right = right_->counters();
@@ -237,6 +269,11 @@ void WheelDrives::loop()
     uint64_t commands = 0;
     int64_t next_snapshot = now;
     int64_t last_feedback_tpdo = 0;
+    uint64_t resets_seen = 0; // request_reset() calls and button presses handled
+    uint64_t estop_trips_seen = 0;
+    bool estop_latched = false;
+    uint64_t resets = 0;
+    uint64_t resets_refused = 0;
     while (!stop_.load(std::memory_order_acquire)) {
         now = can::monotonic_ns();
         if (simulated_) {
@@ -256,14 +293,38 @@ void WheelDrives::loop()
             right_->enable();
             enabled = true;
         }
-        // A trip holds until its cause is gone; the next command after that re-enables the drives.
-        if (supervisor_->tripped() && target_dirty && supervisor_->reset(now) == 0) {
+        // An operator reset: a request or a press of the reset button since the last pass.
+        const uint64_t reset_total = reset_requests_.load(std::memory_order_acquire) +
+            (gpio_estop_ != nullptr ? gpio_estop_->reset_presses() : 0);
+        const bool reset_asked = reset_total != resets_seen;
+        resets_seen = reset_total;
+        // A trip holds until its cause is gone. Any e-stop press (even one that came after a command
+        // timeout had already stopped the drives) latches until the operator's reset with the e-stop
+        // released; the other trips clear on the next command.
+        const uint64_t estop_trips = supervisor_->counters().estop_trips;
+        if (estop_trips != estop_trips_seen) {
+            estop_trips_seen = estop_trips;
+            estop_latched = true;
+        }
+        if (estop_latched) {
+            if (reset_asked && (!supervisor_->tripped() || supervisor_->reset(now) == 0) && !estop_->pressed()) {
+                estop_latched = false;
+                left_->enable();
+                right_->enable();
+                ++resets;
+            } else if (reset_asked) {
+                ++resets_refused; // the e-stop is still pressed
+            }
+        } else if (supervisor_->tripped() && target_dirty && supervisor_->reset(now) == 0) {
             left_->enable();
             right_->enable();
+        } else if (reset_asked) {
+            ++resets_refused; // nothing to clear
         }
+        latched_.store(estop_latched, std::memory_order_release);
         const bool operational = left_->state() == canopen::DriveState::OperationEnabled &&
             right_->state() == canopen::DriveState::OperationEnabled;
-        if (have_target && target_dirty && operational && !supervisor_->tripped()) {
+        if (have_target && target_dirty && operational && !supervisor_->tripped() && !estop_latched) {
             left_->set_velocity(target.left_radps);
             right_->set_velocity(target.right_radps);
             target_dirty = false;
@@ -281,6 +342,8 @@ void WheelDrives::loop()
             publish(now);
             std::lock_guard lock(snapshot_mutex_);
             snapshot_.commands = commands;
+            snapshot_.resets = resets;
+            snapshot_.resets_refused = resets_refused;
             next_snapshot = now + kSnapshotPeriodNs;
         }
     }
@@ -302,6 +365,8 @@ void WheelDrives::loop()
     publish(now);
     std::lock_guard lock(snapshot_mutex_);
     snapshot_.commands = commands;
+    snapshot_.resets = resets;
+    snapshot_.resets_refused = resets_refused;
 }
 
 WheelDrivesSnapshot WheelDrives::snapshot() const
@@ -315,23 +380,25 @@ nlohmann::json WheelDrives::report() const
     const WheelDrivesSnapshot s = snapshot();
     return {{"bus", simulated_ ? "sim" : "socketcan"}, {"configured", s.configured},
         {"left_state", canopen::to_string(s.left_state)}, {"right_state", canopen::to_string(s.right_state)},
-        {"tripped", s.tripped}, {"stop_reason", canopen::to_string(s.reason)}, {"commands", s.commands},
+        {"tripped", s.tripped}, {"stop_reason", canopen::to_string(s.reason)}, {"awaiting_reset", s.awaiting_reset},
+        {"resets", s.resets}, {"resets_refused", s.resets_refused}, {"commands", s.commands},
         {"commands_refused", refused()}, {"odometry_refused", odometry_refused()},
         {"target_radps", {s.target.left_radps, s.target.right_radps}},
-        {"measured_radps", {s.measured.left_radps, s.measured.right_radps}},
-        {"can", can::format_counters(s.can)}, {"left", canopen::format_counters(s.left)},
-        {"right", canopen::format_counters(s.right)}, {"supervisor", canopen::format_counters(s.supervisor)},
-        {"gpio_estop", gpio_ ? "line" : "simulated"}};
+        {"measured_radps", {s.measured.left_radps, s.measured.right_radps}}, {"can", can::format_counters(s.can)},
+        {"left", canopen::format_counters(s.left)}, {"right", canopen::format_counters(s.right)},
+        {"supervisor", canopen::format_counters(s.supervisor)}, {"gpio_estop", gpio_ ? "line" : "simulated"},
+        {"reset_button", !reset_line_name_.empty()}};
 }
 
 std::string WheelDrives::status_text() const
 {
     const WheelDrivesSnapshot s = snapshot();
     char text[160];
-    std::snprintf(text, sizeof text, "drives %s/%s%s%s, can tx=%llu rx=%llu busoff=%llu, sdo_timeouts=%llu",
+    std::snprintf(text, sizeof text, "drives %s/%s%s%s%s, can tx=%llu rx=%llu busoff=%llu, sdo_timeouts=%llu",
         short_state(s.left_state), short_state(s.right_state), s.tripped ? " stop:" : "",
-        s.tripped ? canopen::to_string(s.reason) : "", static_cast<unsigned long long>(s.can.tx_frames),
-        static_cast<unsigned long long>(s.can.rx_frames), static_cast<unsigned long long>(s.can.bus_off),
+        s.tripped ? canopen::to_string(s.reason) : "", s.awaiting_reset ? " (awaiting reset)" : "",
+        static_cast<unsigned long long>(s.can.tx_frames), static_cast<unsigned long long>(s.can.rx_frames),
+        static_cast<unsigned long long>(s.can.bus_off),
         static_cast<unsigned long long>(s.left.sdo_timeouts + s.right.sdo_timeouts));
     return text;
 }

@@ -9,15 +9,19 @@
 // The frame thread hands body speed commands (v, omega) to the loop through a lossless Fifo; the loop
 // turns them into wheel speeds (v -/+ omega * track / 2, over the wheel radius) and feeds the command
 // watchdog. An e-stop edge, a command timeout or a lost heartbeat puts both drives into quick stop
-// (SafetySupervisor); the loop re-enables them on the next command once the cause is gone (e-stop
-// released). The e-stop is the GPIO line gpio.estop_line (GpioEstop) or, without one, a SimulatedEstop
-// the mode can press (sim runs and tests).
+// (SafetySupervisor). After a command timeout or a lost heartbeat the loop re-enables them on the next
+// command once the cause is gone. After an e-stop, releasing the button is not enough: the drives stay
+// in quick stop until an operator reset (the gpio.reset_line button, request_reset() from the HTTP
+// control endpoint, or the mode) arrives with the e-stop released, so a released mushroom button never
+// restarts the vehicle by itself. The e-stop is the GPIO line gpio.estop_line (GpioEstop) or, without
+// one, a SimulatedEstop the mode can press (sim runs and tests).
 //
 // Feedback: the loop publishes wheel odometry (from the drives' velocity TPDOs) through a second Fifo,
 // and a snapshot of states, velocities and counters for reports and the status line.
 // Threads: configure() and start()/stop() from the owner; command(), press_estop(), drain_odometry(),
 // snapshot() from the frame thread while running. Not copyable.
 
+#include "actuators/gpio_estop.h"
 #include "can/can_bus.h"
 #include "canopen/cia402.h"
 #include "canopen/sim_drive.h"
@@ -67,6 +71,9 @@ struct WheelDrivesSnapshot {
     bool tripped = false;
     canopen::StopReason reason = canopen::StopReason::None;
     uint64_t commands = 0; // taken from the Fifo
+    uint64_t resets = 0; // operator resets that cleared an e-stop trip
+    uint64_t resets_refused = 0; // operator resets with the e-stop still pressed or nothing to clear
+    bool awaiting_reset = false; // stopped by the e-stop, released, waiting for the operator
     can::CanCounters can;
     canopen::DriveCounters left;
     canopen::DriveCounters right;
@@ -91,6 +98,13 @@ public:
     void press_estop(int64_t t_ns);
     void release_estop(int64_t t_ns);
     bool estop_pressed() const;
+    // Any thread: the operator's reset. Clears an e-stop trip once the e-stop is released; a reset
+    // while it is still pressed, or with nothing tripped, is counted and has no effect.
+    void request_reset();
+    // With a simulated GPIO reset line: an injected press of the button.
+    void press_reset_button();
+    // An e-stop press is latched: the drives ignore commands until the operator's reset.
+    bool estop_latched() const { return latched_.load(std::memory_order_acquire); }
     // Wheel odometry published since the last call, at most out.size() samples. Returns the count.
     std::size_t drain_odometry(std::span<OdometrySample> out);
 
@@ -124,6 +138,8 @@ private:
     std::unique_ptr<canopen::Cia402Drive> right_;
     std::unique_ptr<GpioLines> gpio_;
     std::string estop_line_name_;
+    std::string reset_line_name_; // empty: no reset button
+    GpioEstop* gpio_estop_ = nullptr; // estop_ when it is a GPIO line
     std::unique_ptr<canopen::EstopInput> estop_;
     canopen::SimulatedEstop* sim_estop_ = nullptr; // estop_ when no GPIO line is configured
     std::unique_ptr<canopen::SafetySupervisor> supervisor_;
@@ -133,6 +149,8 @@ private:
     Fifo<OdometrySample, 256> odometry_;
     std::thread thread_;
     std::atomic<bool> stop_ {false};
+    std::atomic<uint64_t> reset_requests_ {0}; // request_reset() calls
+    std::atomic<bool> latched_ {false}; // an e-stop press waits for the operator's reset
     bool running_ = false;
 
     mutable std::mutex snapshot_mutex_;

@@ -263,6 +263,13 @@ const std::vector<KeySpec>& schema()
         {.path = "gpio.estop_active_low",
             .field = &field<&Config::gpio, &GpioConfig::estop_active_low>,
             .doc = "The e-stop input reads low when the stop is pressed."},
+        {.path = "gpio.reset_line",
+            .field = &field<&Config::gpio, &GpioConfig::reset_line>,
+            .doc = "Name or offset of the operator's reset button: after an e-stop the drives stay stopped "
+                   "until it is pressed with the e-stop released (or POST /api/drives/reset); empty: no button."},
+        {.path = "gpio.reset_active_low",
+            .field = &field<&Config::gpio, &GpioConfig::reset_active_low>,
+            .doc = "The reset button reads low when pressed."},
 
         {.path = "sar.object",
             .field = &field<&Config::sar, &SarConfig::object>,
@@ -350,7 +357,8 @@ const std::vector<KeySpec>& schema()
             .doc = "Match a 2x2-averaged pair and scale the disparities back up (the paper's half-resolution mode)."},
         {.path = "agv.row_range",
             .field = &field<&Config::agv, &AgvConfig::row_range>,
-            .doc = "Search each row only up to the disparity of the highest object plane (paper section 3.5), from camera_height_m and camera_tilt_deg."},
+            .doc = "Search each row only up to the disparity of the highest object plane (paper section 3.5), from "
+                   "camera_height_m and camera_tilt_deg."},
         {.path = "agv.max_object_height_m",
             .field = &field<&Config::agv, &AgvConfig::max_object_height_m>,
             .range = Range {0, 10, true, false},
@@ -365,10 +373,12 @@ const std::vector<KeySpec>& schema()
             .doc = "Stop whatever the speed when an obstacle in the corridor is this close, in metres."},
         {.path = "agv.interleave",
             .field = &field<&Config::agv, &AgvConfig::interleave>,
-            .doc = "Look for landmarks and floor lines on alternate frames (the paper's frames A and B); false: both every frame."},
+            .doc = "Look for landmarks and floor lines on alternate frames (the paper's frames A and B); false: both "
+                   "every frame."},
         {.path = "agv.landmarks",
             .field = &field<&Config::agv, &AgvConfig::landmarks>,
-            .doc = "Landmarks of the map: \"id:x,y,z,facing_deg[,floor]; ...\" in metres and degrees (facing: the direction from the landmark towards its reader)."},
+            .doc = "Landmarks of the map: \"id:x,y,z,facing_deg[,floor]; ...\" in metres and degrees (facing: the "
+                   "direction from the landmark towards its reader)."},
         {.path = "agv.lines",
             .field = &field<&Config::agv, &AgvConfig::lines>,
             .doc = "Painted floor lines of the map, parallel to its axes: \"x1,y1,x2,y2; ...\" in metres."},
@@ -544,6 +554,20 @@ const std::vector<Rule>& rules()
                 }
                 return "sar.min_tracked = " + std::to_string(c.sar.min_tracked) +
                     " must not exceed sar.features = " + std::to_string(c.sar.features);
+            }},
+        {{"gpio.reset_line", "gpio.estop_line"}, "`gpio.reset_line` needs `gpio.estop_line`, on another line",
+            [](const Config& c) -> std::string {
+                if (c.gpio.reset_line.empty()) {
+                    return {};
+                }
+                if (c.gpio.estop_line.empty()) {
+                    return "gpio.reset_line = \"" + c.gpio.reset_line +
+                        "\" needs gpio.estop_line: the reset button clears e-stop trips of that line";
+                }
+                if (c.gpio.reset_line == c.gpio.estop_line) {
+                    return "gpio.reset_line and gpio.estop_line are both \"" + c.gpio.reset_line + "\"";
+                }
+                return {};
             }},
         {{"agv.census_width", "agv.census_height"},
             "`agv.census_width` * `agv.census_height` <= 64 (the census bits fit in 64 bits)",

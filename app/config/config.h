@@ -90,6 +90,8 @@ struct GpioConfig {
     std::string chip = "gpiochip0";
     std::string estop_line; // name or offset of the e-stop input, empty: none
     bool estop_active_low = true;
+    std::string reset_line; // name or offset of the operator's reset button, empty: none
+    bool reset_active_low = true;
     bool operator==(const GpioConfig&) const = default;
 };
 

@@ -304,7 +304,8 @@ void AgvProcessor::process(int64_t frame_index, const Capture& capture)
         drives_.press_estop(capture.t_ns);
     }
     const bool scheduled_estop = estop_frame >= 0 && frame_index >= estop_frame;
-    const bool estop = scheduled_estop || (!context_.deterministic && drives_.estop_pressed());
+    const bool estop =
+        scheduled_estop || (!context_.deterministic && (drives_.estop_pressed() || drives_.estop_latched()));
 
     AgvFrameResult r;
     r.t_ns = capture.t_ns;
@@ -345,6 +346,7 @@ void AgvProcessor::process(int64_t frame_index, const Capture& capture)
         first_stop_frame_ = frame_index;
     }
     last_ = r;
+    last_obstacles_ = out.obstacles;
     if (frames_.size() < capacity_) {
         frames_.push_back(r);
     }

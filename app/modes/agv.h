@@ -26,6 +26,7 @@
 #include "runtime/pipeline.h"
 #include "stereo/stereo_matcher.h"
 
+#include <span>
 #include <vector>
 
 namespace ocellus {
@@ -68,6 +69,12 @@ public:
     std::string status_text() const override;
 
     const std::vector<AgvFrameResult>& frames() const { return frames_; }
+    // The last frame's result and obstacles (valid until the next process(), on the frame thread).
+    const AgvFrameResult& last() const { return last_; }
+    std::span<const agv::Obstacle> last_obstacles() const { return last_obstacles_; }
+    uint64_t frames_seen() const { return frames_seen_; }
+    WheelDrives& drives() { return drives_; }
+    const WheelDrives& drives() const { return drives_; }
     uint64_t digest() const; // FNV-1a over every per-frame result
     const agv::StereoCamera& camera() const { return params_.camera; }
 
@@ -99,6 +106,7 @@ private:
     int64_t first_stop_frame_ = -1;
     std::string last_error_;
     AgvFrameResult last_;
+    std::span<const agv::Obstacle> last_obstacles_;
 };
 
 } // namespace ocellus
