@@ -3,12 +3,15 @@
 
 #include "http/overlay.h"
 
+#include "modes/agv.h"
 #include "modes/monitor.h"
 
 #include <opencv2/imgproc.hpp>
 
+#include <array>
 #include <cstdio>
 #include <mutex>
+#include <numbers>
 
 namespace ocellus {
 
@@ -88,14 +91,259 @@ private:
     uint64_t frames_seen_ = 0;
 };
 
+// Darkens the top band of the preview for text.
+void draw_band(cv::Mat& bgr)
+{
+    cv::Mat band = bgr(cv::Rect(0, 0, bgr.cols, kBandHeightPx));
+    band.convertTo(band, -1, 1.0 - kBandAlpha, 0.0);
+}
+
+void put_line(cv::Mat& bgr, const char* text, int y, const cv::Scalar& colour = kTextColour)
+{
+    cv::putText(bgr, text, {kTextX, y}, cv::FONT_HERSHEY_SIMPLEX, kFontScale, colour, 1, cv::LINE_AA);
+}
+
+constexpr std::size_t kMaxAgvBoxes = 64; // as agv::ObstacleParams::max_obstacles
+constexpr int kBorderPx = 4;
+const cv::Scalar kGoColour(80, 200, 80);
+const cv::Scalar kSlowColour(40, 190, 240);
+const cv::Scalar kStopColour(40, 40, 230);
+const cv::Scalar kBoxColour(0, 220, 255);
+
+const cv::Scalar& command_colour(agv::SpeedCommand c)
+{
+    return c == agv::SpeedCommand::Normal ? kGoColour : c == agv::SpeedCommand::Slow ? kSlowColour : kStopColour;
+}
+
+// agv: the obstacles' boxes with their distance on the left view, a border in the colour of the speed
+// command (green cruise, amber slow, red stop), and a band with the command, the nearest obstacle in
+// the corridor, its time to collision, the pose and the drives' state. POST /api/drives/reset is the
+// operator's reset after an e-stop.
+class AgvOverlay final : public ModeOverlay {
+public:
+    explicit AgvOverlay(AgvProcessor& agv) : agv_(agv) { }
+
+    void latch(const ModeProcessor& /*processor*/, const FrameObservation& observation) override
+    {
+        const std::span<const agv::Obstacle> obstacles = agv_.last_obstacles();
+        const WheelDrivesSnapshot drives = agv_.drives().snapshot();
+        std::lock_guard lock(mutex_);
+        last_ = agv_.last();
+        frame_index_ = observation.frame_index;
+        frames_seen_ = agv_.frames_seen();
+        drives_ = drives;
+        boxes_ = std::min(obstacles.size(), kMaxAgvBoxes);
+        for (std::size_t i = 0; i < boxes_; ++i) {
+            obstacles_[i] = obstacles[i];
+        }
+    }
+
+    void draw(int camera, cv::Mat& bgr) const override
+    {
+        if (bgr.rows < 2 * kBandHeightPx || bgr.cols < 2 * kBandHeightPx) {
+            return;
+        }
+        AgvFrameResult r;
+        WheelDrivesSnapshot d;
+        std::array<agv::Obstacle, kMaxAgvBoxes> boxes;
+        std::size_t n = 0;
+        int64_t frame_index = 0;
+        {
+            std::lock_guard lock(mutex_);
+            r = last_;
+            d = drives_;
+            n = boxes_;
+            std::copy_n(obstacles_.begin(), n, boxes.begin());
+            frame_index = frame_index_;
+        }
+        const cv::Scalar& colour = command_colour(r.command);
+        cv::rectangle(bgr, cv::Rect(0, 0, bgr.cols, bgr.rows), colour, kBorderPx);
+        if (camera != 0) {
+            return; // the obstacles are found in the left view
+        }
+        char line[160];
+        for (std::size_t i = 0; i < n; ++i) {
+            const cv::Rect box = boxes[i].bbox_px & cv::Rect(0, 0, bgr.cols, bgr.rows);
+            cv::rectangle(bgr, box, kBoxColour, 2);
+            std::snprintf(line, sizeof line, "%.2f m", boxes[i].nearest_x_m);
+            cv::putText(bgr, line, {box.x + 2, std::max(box.y - 4, kBandHeightPx + 12)}, cv::FONT_HERSHEY_SIMPLEX,
+                kFontScale, kBoxColour, 1, cv::LINE_AA);
+        }
+        draw_band(bgr);
+        const char* command = r.estop ? "E-STOP" : agv::to_string(r.command);
+        if (r.in_corridor) {
+            char ttc[24] = "inf";
+            if (r.ttc_s >= 0.0) {
+                std::snprintf(ttc, sizeof ttc, "%.1f s", r.ttc_s);
+            }
+            std::snprintf(line, sizeof line, "frame %lld  %s  nearest %.2f m  ttc %s",
+                static_cast<long long>(frame_index), command, r.distance_m, ttc);
+        } else {
+            std::snprintf(line, sizeof line, "frame %lld  %s  corridor clear  obstacles %d",
+                static_cast<long long>(frame_index), command, r.obstacles);
+        }
+        put_line(bgr, line, kTextY1, colour);
+        std::snprintf(line, sizeof line, "pose %.2f %.2f m %.0f deg  drives %s%s", r.pose.x_m, r.pose.y_m,
+            r.pose.yaw_rad * 180.0 / std::numbers::pi, d.tripped ? canopen::to_string(d.reason) : "running",
+            d.awaiting_reset ? ", awaiting reset" : "");
+        put_line(bgr, line, kTextY2);
+    }
+
+    nlohmann::json results() const override
+    {
+        std::lock_guard lock(mutex_);
+        nlohmann::json obstacles = nlohmann::json::array();
+        for (std::size_t i = 0; i < boxes_; ++i) {
+            const agv::Obstacle& o = obstacles_[i];
+            obstacles.push_back({{"bbox_px", {o.bbox_px.x, o.bbox_px.y, o.bbox_px.width, o.bbox_px.height}},
+                {"nearest_x_m", o.nearest_x_m}, {"min_y_m", o.min_y_m}, {"max_y_m", o.max_y_m},
+                {"height_m", o.height_m}});
+        }
+        return {{"frame_index", frame_index_}, {"frames_seen", frames_seen_}, {"t_ns", last_.t_ns},
+            {"command", agv::to_string(last_.command)}, {"estop", last_.estop}, {"v_cmd_mps", last_.v_cmd_mps},
+            {"in_corridor", last_.in_corridor}, {"distance_m", last_.distance_m}, {"ttc_s", last_.ttc_s},
+            {"obstacles", obstacles},
+            {"pose", {{"x_m", last_.pose.x_m}, {"y_m", last_.pose.y_m}, {"yaw_rad", last_.pose.yaw_rad}}},
+            {"landmarks", last_.landmarks}, {"line_found", last_.line_found},
+            {"drives",
+                {{"tripped", drives_.tripped}, {"stop_reason", canopen::to_string(drives_.reason)},
+                    {"awaiting_reset", drives_.awaiting_reset}, {"resets", drives_.resets},
+                    {"measured_radps", {drives_.measured.left_radps, drives_.measured.right_radps}}}}};
+    }
+
+    std::vector<ModeAction> actions() override
+    {
+        return {{"drives/reset",
+            "Operator reset after an e-stop: the drives restart on the next command once the e-stop is released.",
+            [this](const nlohmann::json& /*request*/) -> ActionReply {
+                WheelDrives& drives = agv_.drives();
+                if (drives.estop_pressed()) {
+                    return {409, {{"error", "the e-stop is still pressed: release it, then reset"}}};
+                }
+                const bool latched = drives.estop_latched();
+                drives.request_reset();
+                return {202, {{"reset", latched ? "requested" : "nothing to reset"}, {"awaiting_reset", latched}}};
+            }}};
+    }
+
+    void register_metrics(MetricsRegistry& m) override
+    {
+        const WheelDrives* drives = &agv_.drives();
+        using Read = uint64_t (*)(const WheelDrivesSnapshot&);
+        struct Item {
+            const char* name;
+            const char* help;
+            const char* labels;
+            Read read;
+        };
+        static const Item kItems[] = {
+            {"ocellus_can_frames_total", "CAN frames on the drives' bus.", "dir=\"tx\"",
+                [](const WheelDrivesSnapshot& s) { return s.can.tx_frames; }},
+            {"ocellus_can_frames_total", "", "dir=\"rx\"",
+                [](const WheelDrivesSnapshot& s) { return s.can.rx_frames; }},
+            {"ocellus_can_bus_off_total", "Bus-off events of the drives' CAN bus.", "",
+                [](const WheelDrivesSnapshot& s) { return s.can.bus_off; }},
+            {"ocellus_drive_sdo_timeouts_total", "SDO requests to a drive that timed out.", "drive=\"left\"",
+                [](const WheelDrivesSnapshot& s) { return s.left.sdo_timeouts; }},
+            {"ocellus_drive_sdo_timeouts_total", "", "drive=\"right\"",
+                [](const WheelDrivesSnapshot& s) { return s.right.sdo_timeouts; }},
+            {"ocellus_drive_faults_total", "Fault states a drive entered.", "drive=\"left\"",
+                [](const WheelDrivesSnapshot& s) { return s.left.faults; }},
+            {"ocellus_drive_faults_total", "", "drive=\"right\"",
+                [](const WheelDrivesSnapshot& s) { return s.right.faults; }},
+            {"ocellus_safety_trips_total", "Quick stops of the drives, by cause.", "cause=\"estop\"",
+                [](const WheelDrivesSnapshot& s) { return s.supervisor.estop_trips; }},
+            {"ocellus_safety_trips_total", "", "cause=\"command_timeout\"",
+                [](const WheelDrivesSnapshot& s) { return s.supervisor.command_timeouts; }},
+            {"ocellus_safety_trips_total", "", "cause=\"heartbeat\"",
+                [](const WheelDrivesSnapshot& s) { return s.supervisor.heartbeat_trips; }},
+            {"ocellus_drive_resets_total", "Operator resets that cleared an e-stop.", "",
+                [](const WheelDrivesSnapshot& s) { return s.resets; }},
+        };
+        for (const Item& item : kItems) {
+            const Read read = item.read;
+            m.counter(item.name, item.help, item.labels, [drives, read] { return read(drives->snapshot()); });
+        }
+        m.gauge("ocellus_drives_tripped", "1 while the drives are in quick stop.", "",
+            [drives] { return drives->snapshot().tripped ? 1.0 : 0.0; });
+        m.gauge("ocellus_drives_awaiting_reset", "1 while the e-stop is released and waits for the operator's reset.",
+            "", [drives] { return drives->snapshot().awaiting_reset ? 1.0 : 0.0; });
+    }
+
+private:
+    AgvProcessor& agv_;
+    mutable std::mutex mutex_;
+    AgvFrameResult last_;
+    WheelDrivesSnapshot drives_;
+    std::array<agv::Obstacle, kMaxAgvBoxes> obstacles_ {};
+    std::size_t boxes_ = 0;
+    int64_t frame_index_ = -1;
+    uint64_t frames_seen_ = 0;
+};
+
+// Any mode without an overlay of its own: the mode and frame on the preview, the frame in the results.
+class PlainOverlay final : public ModeOverlay {
+public:
+    explicit PlainOverlay(std::string mode) : mode_(std::move(mode)) { }
+
+    void latch(const ModeProcessor& /*processor*/, const FrameObservation& observation) override
+    {
+        std::lock_guard lock(mutex_);
+        frame_index_ = observation.frame_index;
+        frames_processed_ = observation.frames_processed;
+        process_ms_ = observation.process_ms;
+    }
+
+    void draw(int camera, cv::Mat& bgr) const override
+    {
+        if (camera != 0 || bgr.rows < kBandHeightPx || bgr.cols < kBandHeightPx) {
+            return;
+        }
+        int64_t frame_index = 0;
+        double process_ms = 0.0;
+        {
+            std::lock_guard lock(mutex_);
+            frame_index = frame_index_;
+            process_ms = process_ms_;
+        }
+        draw_band(bgr);
+        char line[128];
+        std::snprintf(line, sizeof line, "%s  frame %lld  %.1f ms", mode_.c_str(), static_cast<long long>(frame_index),
+            process_ms);
+        put_line(bgr, line, kTextY1);
+    }
+
+    nlohmann::json results() const override
+    {
+        std::lock_guard lock(mutex_);
+        return {{"mode", mode_}, {"frame_index", frame_index_}, {"frames_processed", frames_processed_},
+            {"process_ms", process_ms_}};
+    }
+
+private:
+    const std::string mode_;
+    mutable std::mutex mutex_;
+    int64_t frame_index_ = -1;
+    uint64_t frames_processed_ = 0;
+    double process_ms_ = 0.0;
+};
+
 } // namespace
 
-std::unique_ptr<ModeOverlay> make_overlay(const std::string& mode, const ModeProcessor& processor, std::string* why)
+std::unique_ptr<ModeOverlay> make_overlay(const std::string& mode, ModeProcessor& processor, std::string* why)
 {
-    if (mode == "monitor" && dynamic_cast<const MonitorProcessor*>(&processor) != nullptr) {
-        return std::make_unique<MonitorOverlay>();
+    if (mode == "monitor") {
+        if (dynamic_cast<const MonitorProcessor*>(&processor) != nullptr) {
+            return std::make_unique<MonitorOverlay>();
+        }
+    } else if (mode == "agv") {
+        if (auto* agv = dynamic_cast<AgvProcessor*>(&processor)) {
+            return std::make_unique<AgvOverlay>(*agv);
+        }
+    } else {
+        return std::make_unique<PlainOverlay>(mode);
     }
-    *why = "the operator surface has no overlay for the \"" + mode + "\" mode";
+    *why = "the operator surface: the processor is not the \"" + mode + "\" mode's";
     return nullptr;
 }
 

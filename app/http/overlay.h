@@ -7,9 +7,12 @@
 //                   (a short lock of the overlay's own mutex is fine); it runs on the frame path.
 //   encoder thread  draw(): paint onto the BGR preview of one camera (frame geometry).
 //   HTTP threads    results(): the latest results as JSON.
-// Modes with control endpoints (panorama capture, head home/move, clear faults) list them in
-// actions(); the server routes POST /api/<name> to them behind the token.
+// Modes with control endpoints (panorama capture, head home/move, drive reset) list them in
+// actions(); the server routes POST /api/<name> to them behind the token. Modes whose drivers count
+// things (CAN frames, drive faults, e-stop trips) add them to /metrics in register_metrics(), before
+// the server starts; the readers run on HTTP threads and must be thread-safe.
 
+#include "http/metrics.h"
 #include "runtime/pipeline.h"
 
 #include <nlohmann/json.hpp>
@@ -41,10 +44,12 @@ public:
     virtual void draw(int camera, cv::Mat& bgr) const = 0;
     virtual nlohmann::json results() const = 0;
     virtual std::vector<ModeAction> actions() { return {}; }
+    virtual void register_metrics(MetricsRegistry& /*registry*/) { }
 };
 
-// The overlay of `mode` for `processor` (which must be that mode's processor), or nullptr with the
-// reason when the mode has none in this build.
-std::unique_ptr<ModeOverlay> make_overlay(const std::string& mode, const ModeProcessor& processor, std::string* why);
+// The overlay of `mode` for `processor` (which must be that mode's processor). A mode without an
+// overlay of its own gets a plain one (mode, frame and the processor's status line on the preview).
+// nullptr with the reason when `processor` is not the processor of `mode`.
+std::unique_ptr<ModeOverlay> make_overlay(const std::string& mode, ModeProcessor& processor, std::string* why);
 
 } // namespace ocellus

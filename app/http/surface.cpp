@@ -230,7 +230,7 @@ public:
 
     ~Surface() override { stop(); }
 
-    bool init(const ModeProcessor& processor, std::string* why)
+    bool init(ModeProcessor& processor, std::string* why)
     {
         overlay_ = make_overlay(config_.general.mode, processor, why);
         if (!overlay_) {
@@ -242,6 +242,7 @@ public:
         }
         max_streams_ = std::max(1, config_.http.max_connections - kReservedThreads);
         register_metrics();
+        overlay_->register_metrics(metrics_);
         setup_server();
         const std::string& host = config_.http.bind_address;
         if (config_.http.port == 0) {
@@ -825,7 +826,7 @@ bool secrets_equal(const std::string& given, const std::string& expected)
 }
 
 std::unique_ptr<OperatorSurface> OperatorSurface::create(
-    const Config& config, const CameraInfo& camera, const ModeProcessor& processor, std::string* why)
+    const Config& config, const CameraInfo& camera, ModeProcessor& processor, std::string* why)
 {
     auto surface = std::make_unique<Surface>(config, camera);
     if (!surface->init(processor, why)) {

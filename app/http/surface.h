@@ -27,7 +27,7 @@ class OperatorSurface : public FrameObserver {
 public:
     // Binds the listening socket (so a busy port is an error here, not later); nullptr with the reason.
     static std::unique_ptr<OperatorSurface> create(
-        const Config& config, const CameraInfo& camera, const ModeProcessor& processor, std::string* why);
+        const Config& config, const CameraInfo& camera, ModeProcessor& processor, std::string* why);
     ~OperatorSurface() override = default;
 
     // Starts the encoder and the server threads / stops and joins them (also stops a recording).

@@ -34,9 +34,10 @@ def free_port():
 
 
 class Ocellus:
-    """`ocellus run` on tests/data/recordings/default, paced and looping, with --http-port 0."""
+    """`ocellus run` on a bundled recording (tests/data/recordings/default unless told), paced and
+    looping, with --http-port 0."""
 
-    def __init__(self, binary, source_dir, work_dir, extra_toml="", env=None):
+    def __init__(self, binary, source_dir, work_dir, extra_toml="", env=None, recording="default"):
         os.makedirs(work_dir, exist_ok=True)
         self.work_dir = work_dir
         self.config = os.path.join(work_dir, "ocellus.toml")
@@ -44,7 +45,7 @@ class Ocellus:
             f.write(
                 "[camera]\n"
                 'backend = "replay"\n'
-                f'input = "{source_dir}/tests/data/recordings/default"\n'
+                f'input = "{source_dir}/tests/data/recordings/{recording}"\n'
                 "[replay]\n"
                 "realtime = true\n"
                 "loop = true\n"
