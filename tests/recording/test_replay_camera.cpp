@@ -493,8 +493,20 @@ TEST_CASE("realtime pacing follows the recorded timestamps")
 {
     using Clock = std::chrono::steady_clock;
     ReplayOptions o = options_for(kRecordings + "/default");
-    o.realtime = true;
     o.max_frames = 10;
+    // The same frames as fast as possible: what reading and decoding alone take here (much more under
+    // qemu-user emulation than natively), which pacing cannot make shorter.
+    double unpaced_s = 0.0;
+    {
+        auto fast = open(o);
+        REQUIRE(fast->start() == 0);
+        Capture c;
+        const auto t0 = Clock::now();
+        while (fast->next(c, kNoWait) == 0) {
+        }
+        unpaced_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    }
+    o.realtime = true;
     auto cam = open(o);
     REQUIRE(cam->start() == 0);
     Capture c;
@@ -512,6 +524,7 @@ TEST_CASE("realtime pacing follows the recorded timestamps")
     const double elapsed_s = std::chrono::duration<double>(Clock::now() - t0).count();
     const double recorded_s = static_cast<double>(last_ns - first_ns) * 1e-9; // 0.3 s
     CHECK(elapsed_s >= recorded_s - 0.002);
-    CHECK(elapsed_s <= recorded_s + 0.5); // generous: CI machines are loaded
+    CAPTURE(unpaced_s);
+    CHECK(elapsed_s <= recorded_s + unpaced_s + 0.5); // generous: CI machines are loaded
     CHECK(cam->next(c, kNoWait) == -ENODATA);
 }
