@@ -1,9 +1,14 @@
 // Time from an e-stop edge to the quick-stop frame on the bus, with the CANopen master, the
-// simulated drive and a monitor each on their own thread on the virtual bus, in real time.
+// simulated drive and a monitor each on their own thread on the virtual bus, in real time. The edge
+// comes from the simulated e-stop input, or from a simulated GPIO input line (real-time clock, edges
+// injected from the test thread) read through GpioEstop, as the wheel drives read the e-stop line.
 // Prints the median and maximum over the trials; asserts the median and 90th percentile < 5 ms
 // (the goal). "edge -> wire" is the hub's time stamp of the frame (CLOCK_REALTIME, like
 // SO_TIMESTAMP) minus the edge's; "edge -> receiver" adds the monitor thread's wake-up.
 #include "rig.h"
+
+#include "actuators/gpio_estop.h"
+#include "gpio/sim_gpio.h"
 
 #include <doctest/doctest.h>
 
@@ -48,11 +53,43 @@ TEST_CASE("e-stop edge to quick-stop frame on the bus")
     can::VirtualCanBus master_bus(hub), drive_bus(hub), monitor(hub, big_queue());
     SimulatedDrive sim(drive_bus);
     Cia402Drive drive(master_bus, DriveOptions {});
-    SimulatedEstop estop;
-    SafetySupervisor supervisor({&drive}, &estop, no_watchdog());
+
+    SimulatedEstop sim_estop;
+    std::unique_ptr<SimGpioLines> lines;
+    std::unique_ptr<GpioEstop> gpio_estop;
+    EstopInput* estop = &sim_estop;
+    std::function<void(bool)> set_estop = [&](bool pressed) {
+        if (pressed) {
+            sim_estop.press(can::monotonic_ns());
+        } else {
+            sim_estop.release(can::monotonic_ns());
+        }
+    };
+    const char* source = "simulated e-stop input";
+    SUBCASE("simulated e-stop input") { }
+    SUBCASE("simulated GPIO line through GpioEstop")
+    {
+        GpioOptions go;
+        LineConfig line;
+        line.name = "estop";
+        line.line = "estop";
+        line.direction = LineDirection::Input;
+        line.active_low = true;
+        line.debounce = DebounceMode::Leading;
+        go.lines.push_back(line);
+        SimGpioOptions so;
+        so.real_time = true;
+        std::string why;
+        REQUIRE_MESSAGE(open_sim_gpio(go, so, lines, &why) == 0, why);
+        gpio_estop = std::make_unique<GpioEstop>(*lines, lines->find("estop"));
+        estop = gpio_estop.get();
+        set_estop = [&](bool pressed) { REQUIRE(lines->inject("estop", !pressed) == 0); }; // active low
+        source = "simulated GPIO line";
+    }
+    SafetySupervisor supervisor({&drive}, estop, no_watchdog());
     CanopenMaster master(master_bus);
     master.add(drive);
-    master.set_supervisor(&supervisor, &estop);
+    master.set_supervisor(&supervisor, estop);
 
     std::atomic<bool> stop {false};
     std::atomic<bool> want_enable {false};
@@ -106,12 +143,12 @@ TEST_CASE("e-stop edge to quick-stop frame on the bus")
         armed.store(true);
         const int64_t edge_real = can::realtime_ns();
         const int64_t edge_mono = can::monotonic_ns();
-        estop.press(edge_mono);
+        set_estop(true);
         REQUIRE(wait_for([&] { return rx_mono_ns.load() != 0; }, 1000));
         to_receiver_ms.push_back(static_cast<double>(rx_mono_ns.load() - edge_mono) * 1e-6);
         to_wire_ms.push_back(static_cast<double>(wire_real_ns.load() - edge_real) * 1e-6);
         REQUIRE(wait_for([&] { return drive_state.load() == static_cast<int>(DriveState::QuickStopActive); }, 1000));
-        estop.release(can::monotonic_ns());
+        set_estop(false);
     }
     stop.store(true);
     drive_thread.join();
@@ -123,8 +160,9 @@ TEST_CASE("e-stop edge to quick-stop frame on the bus")
     const double wire_max = percentile(to_wire_ms, 1.0);
     const double rx_median = percentile(to_receiver_ms, 0.5);
     const double rx_max = percentile(to_receiver_ms, 1.0);
-    std::printf("e-stop edge -> quick-stop frame on the wire: median %.3f ms, p90 %.3f ms, max %.3f ms (%d trials)\n",
-        wire_median, wire_p90, wire_max, kTrials);
+    std::printf("%s: e-stop edge -> quick-stop frame on the wire: median %.3f ms, p90 %.3f ms, max %.3f ms "
+                "(%d trials)\n",
+        source, wire_median, wire_p90, wire_max, kTrials);
     std::printf("e-stop edge -> frame at another node:        median %.3f ms, max %.3f ms\n", rx_median, rx_max);
     CHECK(wire_median < kGoalMs);
     CHECK(wire_p90 < kGoalMs);
