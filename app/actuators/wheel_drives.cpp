@@ -254,6 +254,9 @@ void WheelDrives::publish(int64_t now_ns)
     snapshot_.left = left_->counters();
     snapshot_.right = right_->counters();
     snapshot_.supervisor = supervisor_->counters();
+    if (gpio_) {
+        snapshot_.gpio = gpio_->counters();
+    }
     (void)now_ns;
 }
 
@@ -387,6 +390,7 @@ nlohmann::json WheelDrives::report() const
         {"measured_radps", {s.measured.left_radps, s.measured.right_radps}}, {"can", can::format_counters(s.can)},
         {"left", canopen::format_counters(s.left)}, {"right", canopen::format_counters(s.right)},
         {"supervisor", canopen::format_counters(s.supervisor)}, {"gpio_estop", gpio_ ? "line" : "simulated"},
+        {"gpio", gpio_ ? format_counters(s.gpio) : ""},
         {"reset_button", !reset_line_name_.empty()}};
 }
 

@@ -78,6 +78,7 @@ struct WheelDrivesSnapshot {
     canopen::DriveCounters left;
     canopen::DriveCounters right;
     canopen::SupervisorCounters supervisor;
+    GpioCounters gpio; // the e-stop (and reset button) lines; zero without them
 };
 
 class WheelDrives {

@@ -259,6 +259,12 @@ public:
                 [](const WheelDrivesSnapshot& s) { return s.supervisor.heartbeat_trips; }},
             {"ocellus_drive_resets_total", "Operator resets that cleared an e-stop.", "",
                 [](const WheelDrivesSnapshot& s) { return s.resets; }},
+            {"ocellus_gpio_events_total", "Debounced edges of the e-stop and reset lines.", "",
+                [](const WheelDrivesSnapshot& s) { return s.gpio.events; }},
+            {"ocellus_gpio_bounces_total", "Raw edges of the e-stop and reset lines debounced away.", "",
+                [](const WheelDrivesSnapshot& s) { return s.gpio.bounces; }},
+            {"ocellus_gpio_errors_total", "Failed reads of the e-stop and reset lines.", "",
+                [](const WheelDrivesSnapshot& s) { return s.gpio.errors; }},
         };
         for (const Item& item : kItems) {
             const Read read = item.read;

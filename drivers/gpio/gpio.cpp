@@ -276,4 +276,25 @@ bool DebouncedLines::pop(GpioEvent& out)
     return true;
 }
 
+std::string format_counters(const GpioCounters& c)
+{
+    std::string s;
+    auto add = [&](const char* name, uint64_t v) {
+        if (!s.empty()) {
+            s += ' ';
+        }
+        s += name;
+        s += '=';
+        s += std::to_string(v);
+    };
+    add("edges", c.edges);
+    add("events", c.events);
+    add("filtered", c.filtered);
+    add("bounces", c.bounces);
+    add("overruns", c.overruns);
+    add("writes", c.writes);
+    add("errors", c.errors);
+    return s;
+}
+
 } // namespace ocellus

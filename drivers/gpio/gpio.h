@@ -98,6 +98,9 @@ public:
     virtual const std::string& last_error() const = 0;
 };
 
+// "edges=4 events=2 ..." for reports and status lines.
+std::string format_counters(const GpioCounters& c);
+
 // Opens lines with the named backend: "sim" (simulated lines on a board named after the configuration,
 // see sim_gpio.h) or "libgpiod". 0, or a negative errno with *why: -EINVAL for an unknown backend,
 // -ENOTSUP for libgpiod in a build without it (OCELLUS_WITH_GPIOD=OFF), else the backend's errors.

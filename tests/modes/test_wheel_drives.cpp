@@ -109,6 +109,11 @@ TEST_CASE("after an e-stop the drives restart only on the operator's reset, with
     const nlohmann::json report = drives.report();
     CHECK(report["resets"] == 1);
     CHECK(report["reset_button"] == button);
+    if (button) {
+        // e-stop press and release, two reset presses and releases
+        const std::string gpio = report["gpio"];
+        CHECK_MESSAGE(gpio.find("events=6") != std::string::npos, gpio);
+    }
     drives.stop();
 }
 
