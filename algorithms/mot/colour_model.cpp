@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 
 namespace ocellus::mot {
 
@@ -21,7 +22,7 @@ bool fail(std::string* why, const char* msg)
 
 // Pixel range of a box clipped to the image.
 struct Span {
-    int x0, x1, y0, y1;
+    int x0 = 0, x1 = -1, y0 = 0, y1 = -1;
 };
 
 Span clip(const Box2& b, int w, int h)
@@ -57,9 +58,10 @@ void compute_bin_image(const cv::Mat& hsv, const ColourModelParams& p, cv::Mat& 
         const uint8_t* src = hsv.ptr<uint8_t>(y);
         uint16_t* dst = bins.ptr<uint16_t>(y);
         for (int x = 0; x < hsv.cols; ++x) {
-            const int hue = src[3 * x];
-            const int sat = src[3 * x + 1];
-            const int val = src[3 * x + 2];
+            const uint8_t* px = src + static_cast<std::ptrdiff_t>(3) * x;
+            const int hue = px[0];
+            const int sat = px[1];
+            const int val = px[2];
             int b;
             if (sat >= p.min_saturation && val >= p.min_value) {
                 const int hb = std::min(p.hue_bins - 1, hue * p.hue_bins / kHueRange);
@@ -77,7 +79,7 @@ void compute_bin_image(const cv::Mat& hsv, const ColourModelParams& p, cv::Mat& 
 bool region_histogram(const cv::Mat& bins, const ColourModelParams& p, const Box2& box, float* hist)
 {
     const int half = p.bins_per_half();
-    std::fill(hist, hist + 2 * half, 0.0f);
+    std::fill(hist, hist + static_cast<std::ptrdiff_t>(2) * half, 0.0f);
     if (!(box.half_w_px > 0.5 && box.half_h_px > 0.5)) {
         return false;
     }

@@ -12,6 +12,7 @@
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <system_error>
 #include <unordered_map>
 #include <utility>
 
@@ -146,7 +147,7 @@ bool read_mot_file(const std::string& path, MotFileKind kind, std::vector<MotBox
 {
     std::ifstream in(path, std::ios::binary);
     if (!in) {
-        return fail(why, path + ": cannot open: " + std::strerror(errno));
+        return fail(why, path + ": cannot open: " + std::generic_category().message(errno));
     }
     std::ostringstream ss;
     ss << in.rdbuf();
