@@ -98,27 +98,41 @@ void draw_band(cv::Mat& bgr)
     band.convertTo(band, -1, 1.0 - kBandAlpha, 0.0);
 }
 
+// Smaller text on small previews (320x240), so a band line fits.
+double font_scale(const cv::Mat& bgr)
+{
+    constexpr int kSmallWidthPx = 480;
+    constexpr double kSmallFontScale = 0.36;
+    return bgr.cols < kSmallWidthPx ? kSmallFontScale : kFontScale;
+}
+
 void put_line(cv::Mat& bgr, const char* text, int y, const cv::Scalar& colour = kTextColour)
 {
-    cv::putText(bgr, text, {kTextX, y}, cv::FONT_HERSHEY_SIMPLEX, kFontScale, colour, 1, cv::LINE_AA);
+    cv::putText(bgr, text, {kTextX, y}, cv::FONT_HERSHEY_SIMPLEX, font_scale(bgr), colour, 1, cv::LINE_AA);
 }
 
 constexpr std::size_t kMaxAgvBoxes = 64; // as agv::ObstacleParams::max_obstacles
+constexpr std::size_t kMaxAgvLandmarks = 16;
+constexpr double kFloorBandPx = 1.5; // disparity within this of the floor line: painted as floor
 constexpr int kBorderPx = 4;
 const cv::Scalar kGoColour(80, 200, 80);
 const cv::Scalar kSlowColour(40, 190, 240);
 const cv::Scalar kStopColour(40, 40, 230);
 const cv::Scalar kBoxColour(0, 220, 255);
+const cv::Scalar kLandmarkColour(255, 160, 40);
+const cv::Vec3b kFloorColour(40, 110, 40);
 
 const cv::Scalar& command_colour(agv::SpeedCommand c)
 {
     return c == agv::SpeedCommand::Normal ? kGoColour : c == agv::SpeedCommand::Slow ? kSlowColour : kStopColour;
 }
 
-// agv: the obstacles' boxes with their distance on the left view, a border in the colour of the speed
-// command (green cruise, amber slow, red stop), and a band with the command, the nearest obstacle in
-// the corridor, its time to collision, the pose and the drives' state. POST /api/drives/reset is the
-// operator's reset after an e-stop.
+// agv: on the left view the obstacles' boxes with their distance and the landmarks (of the last frame
+// A) with their ids and ranges; the right view is replaced by the disparity as a colour map (near warm,
+// far cool, invalid black) with the pixels on the fitted floor line painted green (the floor mask the
+// obstacles are separated from); a border in the colour of the speed command (green cruise, amber slow,
+// red stop), and a band with the command, the nearest obstacle in the corridor, its time to collision,
+// the pose and the drives' state. POST /api/drives/reset is the operator's reset after an e-stop.
 class AgvOverlay final : public ModeOverlay {
 public:
     explicit AgvOverlay(AgvProcessor& agv) : agv_(agv) { }
@@ -135,6 +149,17 @@ public:
         boxes_ = std::min(obstacles.size(), kMaxAgvBoxes);
         for (std::size_t i = 0; i < boxes_; ++i) {
             obstacles_[i] = obstacles[i];
+        }
+        if (last_.kind == 'A') { // frame B finds no landmarks: keep those of the last frame A
+            const std::span<const agv::LandmarkDetection> landmarks = agv_.last_landmarks();
+            landmark_count_ = std::min(landmarks.size(), kMaxAgvLandmarks);
+            std::copy_n(landmarks.begin(), landmark_count_, landmarks_.begin());
+        }
+        floor_ = agv_.last_floor();
+        // Same size every frame: copyTo reuses the buffer after the first frame.
+        const cv::Mat& disparity = agv_.disparity_q4();
+        if (!disparity.empty()) {
+            disparity.copyTo(disparity_);
         }
     }
 
@@ -157,17 +182,38 @@ public:
             frame_index = frame_index_;
         }
         const cv::Scalar& colour = command_colour(r.command);
+        if (camera == 1) {
+            draw_disparity(bgr);
+            cv::rectangle(bgr, cv::Rect(0, 0, bgr.cols, bgr.rows), colour, kBorderPx);
+            return;
+        }
         cv::rectangle(bgr, cv::Rect(0, 0, bgr.cols, bgr.rows), colour, kBorderPx);
         if (camera != 0) {
-            return; // the obstacles are found in the left view
+            return;
         }
         char line[160];
+        std::array<agv::LandmarkDetection, kMaxAgvLandmarks> landmarks;
+        std::size_t landmark_count = 0;
+        {
+            std::lock_guard lock(mutex_);
+            landmark_count = landmark_count_;
+            std::copy_n(landmarks_.begin(), landmark_count, landmarks.begin());
+        }
+        for (std::size_t i = 0; i < landmark_count; ++i) {
+            const agv::LandmarkDetection& l = landmarks[i];
+            const cv::Rect box(cv::Point(static_cast<int>(l.u_left_px), l.row_top_px),
+                cv::Point(static_cast<int>(l.u_right_px), l.row_bottom_px));
+            cv::rectangle(bgr, box, kLandmarkColour, 2);
+            std::snprintf(line, sizeof line, "L%d %.1f m", l.id, l.range_m);
+            cv::putText(bgr, line, {box.x, std::min(box.br().y + 14, bgr.rows - 4)}, cv::FONT_HERSHEY_SIMPLEX,
+                font_scale(bgr), kLandmarkColour, 1, cv::LINE_AA);
+        }
         for (std::size_t i = 0; i < n; ++i) {
             const cv::Rect box = boxes[i].bbox_px & cv::Rect(0, 0, bgr.cols, bgr.rows);
             cv::rectangle(bgr, box, kBoxColour, 2);
             std::snprintf(line, sizeof line, "%.2f m", boxes[i].nearest_x_m);
             cv::putText(bgr, line, {box.x + 2, std::max(box.y - 4, kBandHeightPx + 12)}, cv::FONT_HERSHEY_SIMPLEX,
-                kFontScale, kBoxColour, 1, cv::LINE_AA);
+                font_scale(bgr), kBoxColour, 1, cv::LINE_AA);
         }
         draw_band(bgr);
         const char* command = r.estop ? "E-STOP" : agv::to_string(r.command);
@@ -176,14 +222,14 @@ public:
             if (r.ttc_s >= 0.0) {
                 std::snprintf(ttc, sizeof ttc, "%.1f s", r.ttc_s);
             }
-            std::snprintf(line, sizeof line, "frame %lld  %s  nearest %.2f m  ttc %s",
+            std::snprintf(line, sizeof line, "%lld %s  nearest %.2f m  ttc %s",
                 static_cast<long long>(frame_index), command, r.distance_m, ttc);
         } else {
-            std::snprintf(line, sizeof line, "frame %lld  %s  corridor clear  obstacles %d",
+            std::snprintf(line, sizeof line, "%lld %s  corridor clear  obstacles %d",
                 static_cast<long long>(frame_index), command, r.obstacles);
         }
         put_line(bgr, line, kTextY1, colour);
-        std::snprintf(line, sizeof line, "pose %.2f %.2f m %.0f deg  drives %s%s", r.pose.x_m, r.pose.y_m,
+        std::snprintf(line, sizeof line, "pose %.2f %.2f m %.0f deg  drives: %s%s", r.pose.x_m, r.pose.y_m,
             r.pose.yaw_rad * 180.0 / std::numbers::pi, d.tripped ? canopen::to_string(d.reason) : "running",
             d.awaiting_reset ? ", awaiting reset" : "");
         put_line(bgr, line, kTextY2);
@@ -192,6 +238,11 @@ public:
     nlohmann::json results() const override
     {
         std::lock_guard lock(mutex_);
+        nlohmann::json landmarks = nlohmann::json::array();
+        for (std::size_t i = 0; i < landmark_count_; ++i) {
+            const agv::LandmarkDetection& l = landmarks_[i];
+            landmarks.push_back({{"id", l.id}, {"range_m", l.range_m}, {"bearing_rad", l.bearing_rad}});
+        }
         nlohmann::json obstacles = nlohmann::json::array();
         for (std::size_t i = 0; i < boxes_; ++i) {
             const agv::Obstacle& o = obstacles_[i];
@@ -204,7 +255,9 @@ public:
             {"in_corridor", last_.in_corridor}, {"distance_m", last_.distance_m}, {"ttc_s", last_.ttc_s},
             {"obstacles", obstacles},
             {"pose", {{"x_m", last_.pose.x_m}, {"y_m", last_.pose.y_m}, {"yaw_rad", last_.pose.yaw_rad}}},
-            {"landmarks", last_.landmarks}, {"line_found", last_.line_found},
+            {"landmarks", landmarks}, {"line_found", last_.line_found},
+            {"floor", {{"fitted", floor_.fitted}, {"slope_px_per_row", floor_.slope_px_per_row},
+                          {"offset_px", floor_.offset_px}}},
             {"drives",
                 {{"tripped", drives_.tripped}, {"stop_reason", canopen::to_string(drives_.reason)},
                     {"awaiting_reset", drives_.awaiting_reset}, {"resets", drives_.resets},
@@ -277,9 +330,52 @@ public:
     }
 
 private:
+    // The disparity colour map with the floor painted, into the right view's preview (same size).
+    // Encoder thread only: draw_disparity_ and draw_grey_ are its buffers, sized on the first image.
+    void draw_disparity(cv::Mat& bgr) const
+    {
+        agv::FloorFit floor;
+        {
+            std::lock_guard lock(mutex_);
+            if (disparity_.size() != bgr.size() || disparity_.type() != CV_16S) {
+                return;
+            }
+            disparity_.copyTo(draw_disparity_);
+            floor = floor_;
+        }
+        const double scale = 255.0 / (16.0 * std::max(1, agv_.max_disparity_px()));
+        draw_grey_.create(bgr.size(), CV_8UC1);
+        for (int y = 0; y < bgr.rows; ++y) {
+            const int16_t* d = draw_disparity_.ptr<int16_t>(y);
+            uint8_t* g = draw_grey_.ptr<uint8_t>(y);
+            for (int x = 0; x < bgr.cols; ++x) {
+                g[x] = static_cast<uint8_t>(std::clamp(d[x] * scale, 0.0, 255.0));
+            }
+        }
+        cv::applyColorMap(draw_grey_, bgr, cv::COLORMAP_JET); // near (large disparity) warm, far cool
+        for (int y = 0; y < bgr.rows; ++y) {
+            const int16_t* d = draw_disparity_.ptr<int16_t>(y);
+            cv::Vec3b* out = bgr.ptr<cv::Vec3b>(y);
+            const double floor_px = floor.disparity_px(y);
+            for (int x = 0; x < bgr.cols; ++x) {
+                if (d[x] < 0) {
+                    out[x] = cv::Vec3b(0, 0, 0);
+                } else if (std::abs(d[x] / 16.0 - floor_px) <= kFloorBandPx) {
+                    out[x] = kFloorColour;
+                }
+            }
+        }
+    }
+
     AgvProcessor& agv_;
     mutable std::mutex mutex_;
     AgvFrameResult last_;
+    std::array<agv::LandmarkDetection, kMaxAgvLandmarks> landmarks_ {};
+    std::size_t landmark_count_ = 0;
+    agv::FloorFit floor_;
+    cv::Mat disparity_;
+    mutable cv::Mat draw_disparity_;
+    mutable cv::Mat draw_grey_;
     WheelDrivesSnapshot drives_;
     std::array<agv::Obstacle, kMaxAgvBoxes> obstacles_ {};
     std::size_t boxes_ = 0;

@@ -347,6 +347,8 @@ void AgvProcessor::process(int64_t frame_index, const Capture& capture)
     }
     last_ = r;
     last_obstacles_ = out.obstacles;
+    last_landmarks_ = out.landmarks;
+    last_floor_ = out.floor;
     if (frames_.size() < capacity_) {
         frames_.push_back(r);
     }

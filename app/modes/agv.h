@@ -72,6 +72,11 @@ public:
     // The last frame's result and obstacles (valid until the next process(), on the frame thread).
     const AgvFrameResult& last() const { return last_; }
     std::span<const agv::Obstacle> last_obstacles() const { return last_obstacles_; }
+    std::span<const agv::LandmarkDetection> last_landmarks() const { return last_landmarks_; } // frame A
+    const agv::FloorFit& last_floor() const { return last_floor_; }
+    // The last frame's disparity (CV_16S, 1/16 px, -16 invalid) and the search range in pixels.
+    const cv::Mat& disparity_q4() const { return matcher_.disparity_q4(); }
+    int max_disparity_px() const { return config_.agv.max_disparity; }
     uint64_t frames_seen() const { return frames_seen_; }
     WheelDrives& drives() { return drives_; }
     const WheelDrives& drives() const { return drives_; }
@@ -107,6 +112,8 @@ private:
     std::string last_error_;
     AgvFrameResult last_;
     std::span<const agv::Obstacle> last_obstacles_;
+    std::span<const agv::LandmarkDetection> last_landmarks_;
+    agv::FloorFit last_floor_;
 };
 
 } // namespace ocellus

@@ -33,13 +33,19 @@ def check_running(o):
     if "drives/reset" not in names:
         fail(f"no drives/reset among the actions {names}")
     results = o.json("/api/results")["results"]
-    for key in ("command", "estop", "in_corridor", "distance_m", "ttc_s", "obstacles", "pose", "drives"):
+    for key in ("command", "estop", "in_corridor", "distance_m", "ttc_s", "obstacles", "landmarks", "floor", "pose",
+                "drives"):
         if key not in results:
             fail(f"/api/results has no {key}: {results}")
     wait_for("obstacles in the results", lambda: o.json("/api/results")["results"]["obstacles"])
     box = o.json("/api/results")["results"]["obstacles"][0]
     if len(box["bbox_px"]) != 4 or box["nearest_x_m"] <= 0:
         fail(f"odd obstacle {box}")
+    # The bundled approach sees two wall landmarks (ids 3 and 5) from its first frames.
+    wait_for("landmarks in the results", lambda: o.json("/api/results")["results"]["landmarks"])
+    ids = sorted(l["id"] for l in o.json("/api/results")["results"]["landmarks"])
+    if not set(ids) <= {3, 5}:
+        fail(f"unexpected landmark ids {ids}")
     wait_for("CAN frames on /metrics", lambda: o.metric("ocellus_can_frames_total") > 0)
     for name in ("ocellus_safety_trips_total", "ocellus_drive_faults_total", "ocellus_drives_tripped",
                  "ocellus_drives_awaiting_reset", "ocellus_drive_resets_total"):
