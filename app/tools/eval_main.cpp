@@ -6,10 +6,11 @@
 //       (cv::mean, cv::Laplacian + cv::meanStdDev, cv::cornerMinEigenVal per tile) on every frame.
 //
 //   ocellus-eval stereo [--left L --right R --gt GT [--gt-scale S] [--max-disp N] [--mask M]]
-//                       [--size WxH ...] [--repeat N] [--only METHOD] --json FILE
+//                       [--size WxH ...] [--repeat N] [--only METHOD] [--plot DIR] --json FILE
 //       disparity errors and times of Ocellus's matchers and OpenCV's on a Middlebury-style pair, single
 //       thread. Without a pair: Middlebury Aloe from opencv-doc at 640x480 and 320x240. The first size's
-//       results are keyed by method name, further sizes' by <method>@<width>x<height>.
+//       results are keyed by method name, further sizes' by <method>@<width>x<height>. --plot DIR writes
+//       each result's disparity and error maps and the ground truth as PNG images into DIR.
 
 #include "camera/replay_camera.h"
 #include "core/frame_stats.h"
@@ -22,6 +23,7 @@
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -33,7 +35,7 @@ const char* const kUsage = R"(usage: ocellus-eval <task> [options]
 tasks:
   monitor --input PATH --json FILE   image measures against OpenCV reference computations
   stereo [--left L --right R --gt GT [--gt-scale S] [--max-disp N] [--mask M]] [--size WxH ...]
-         [--repeat N] --json FILE     stereo matchers against Middlebury-style ground truth
+         [--repeat N] [--plot DIR] --json FILE   stereo matchers against Middlebury-style ground truth
   agv-scene --json FILE              AGV obstacles, landmarks and path correction on synthetic scenes
   mot (--gt F --res F [--name N] [--iou T] | --synth [--seeds N]) --json FILE   MOT scores (CLEAR-MOT, IDF1)
 )";
@@ -126,6 +128,7 @@ struct StereoOptions {
     int repeat = 5;
     std::string only; // one method (for tuning); empty: all
     std::vector<cv::Size> sizes;
+    std::string plot_dir; // empty: no pictures
 };
 
 int eval_stereo(const StereoOptions& o, const std::string& json_path)
@@ -167,6 +170,11 @@ int eval_stereo(const StereoOptions& o, const std::string& json_path)
             nd = std::max(16, static_cast<int>(std::ceil((gmax + 1) / 16.0)) * 16);
         }
         nlohmann::json sizes_entry = {{"size", c.size_name}, {"num_disparities", nd}};
+        if (!opt.plot_dir.empty() &&
+            !tools::write_ground_truth_plot(c, nd, opt.plot_dir + "/stereo_" + c.size_name, &why)) {
+            std::fprintf(stderr, "ocellus-eval stereo: --plot: %s\n", why.c_str());
+            return 1;
+        }
         for (const char* name : kStereoMethods) {
             if (!opt.only.empty() && opt.only != name) {
                 continue;
@@ -183,6 +191,11 @@ int eval_stereo(const StereoOptions& o, const std::string& json_path)
             m->disparity_px(d);
             const tools::StereoScore s = tools::score_disparity(d, c);
             const std::string key = si == 0 ? std::string(name) : std::string(name) + "@" + c.size_name;
+            if (!opt.plot_dir.empty() &&
+                !tools::write_disparity_plots(d, c, nd, opt.plot_dir + "/stereo_" + c.size_name + "_" + name, &why)) {
+                std::fprintf(stderr, "ocellus-eval stereo: --plot: %s\n", why.c_str());
+                return 1;
+            }
             doc["methods"][key] = {{"bad1_all", s.bad1_all}, {"bad2_all", s.bad2_all}, {"bad4_all", s.bad4_all},
                 {"bad2_valid", s.bad2_valid}, {"avg_err_px", s.avg_err_px}, {"density", s.density}, {"ms_median", ms},
                 {"ms_min", times.min_ms}, {"size", c.size_name}, {"num_disparities", nd}};
@@ -253,6 +266,14 @@ int run(int argc, char** argv)
             ++i;
         } else if (args[0] == "stereo" && has_value && args[i] == "--only") {
             so.only = args[++i];
+        } else if (args[0] == "stereo" && has_value && args[i] == "--plot") {
+            so.plot_dir = args[++i];
+            std::error_code ec;
+            std::filesystem::create_directories(so.plot_dir, ec);
+            if (ec) {
+                std::fprintf(stderr, "ocellus-eval: --plot %s: %s\n", so.plot_dir.c_str(), ec.message().c_str());
+                return 1;
+            }
         } else if (args[0] == "stereo" && has_value && args[i] == "--size") {
             cv::Size sz;
             if (!parse_size(args[++i], &sz)) {

@@ -234,6 +234,70 @@ std::unique_ptr<StereoMethod> make_stereo_method(
     return nullptr;
 }
 
+namespace {
+
+cv::Mat disparity_colour_map(const cv::Mat& disparity_px, int num_disparities)
+{
+    cv::Mat grey;
+    disparity_px.convertTo(grey, CV_8U, 255.0 / std::max(1, num_disparities));
+    cv::Mat colour;
+    cv::applyColorMap(grey, colour, cv::COLORMAP_JET);
+    colour.setTo(cv::Scalar::all(0), disparity_px <= 0.0f);
+    return colour;
+}
+
+bool write_png(const std::string& path, const cv::Mat& image, std::string* why)
+{
+    bool ok = false;
+    try {
+        ok = cv::imwrite(path, image);
+    } catch (const cv::Exception&) {
+        ok = false;
+    }
+    if (!ok) {
+        *why = path + ": cannot write the image";
+    }
+    return ok;
+}
+
+} // namespace
+
+bool write_disparity_plots(const cv::Mat& disparity_px, const StereoCase& c, int num_disparities,
+    const std::string& prefix, std::string* why)
+{
+    cv::Mat shown = disparity_px.clone();
+    shown.setTo(0.0f, disparity_px < 0.0f);
+    if (!write_png(prefix + "_disparity.png", disparity_colour_map(shown, num_disparities), why)) {
+        return false;
+    }
+    const cv::Vec3b kGood(60, 180, 60), kBad1(40, 220, 230), kBad2(30, 140, 250), kBad4(40, 40, 220),
+        kMissing(200, 90, 30);
+    cv::Mat error(c.gt_px.size(), CV_8UC3, cv::Scalar::all(0));
+    for (int y = 0; y < c.gt_px.rows; ++y) {
+        const float* g = c.gt_px.ptr<float>(y);
+        const float* d = disparity_px.ptr<float>(y);
+        const uint8_t* m = c.mask.ptr<uint8_t>(y);
+        cv::Vec3b* out = error.ptr<cv::Vec3b>(y);
+        for (int x = 0; x < c.gt_px.cols; ++x) {
+            if (!(g[x] > 0.0f) || m[x] == 0) {
+                continue;
+            }
+            if (d[x] < 0.0f) {
+                out[x] = kMissing;
+                continue;
+            }
+            const double e = std::abs(static_cast<double>(d[x]) - g[x]);
+            out[x] = e <= 1.0 ? kGood : e <= 2.0 ? kBad1 : e <= 4.0 ? kBad2 : kBad4;
+        }
+    }
+    return write_png(prefix + "_error.png", error, why);
+}
+
+bool write_ground_truth_plot(const StereoCase& c, int num_disparities, const std::string& prefix, std::string* why)
+{
+    return write_png(prefix + "_gt.png", disparity_colour_map(c.gt_px, num_disparities), why);
+}
+
 StereoScore score_disparity(const cv::Mat& disparity_px, const StereoCase& c)
 {
     int64_t n = 0;

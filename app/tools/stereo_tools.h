@@ -63,6 +63,15 @@ struct StereoScore {
 // outputs wrong by more than 2 px, the mean absolute error of valid outputs and the share of valid outputs.
 StereoScore score_disparity(const cv::Mat& disparity_px, const StereoCase& c);
 
+// Pictures of a result: a colour map of `disparity_px` (near warm, far cool, scaled to num_disparities;
+// invalid black) and an error map against the ground truth (green within 1 px, yellow 1-2, orange 2-4,
+// red > 4, blue where the method gave nothing, black where the truth is unknown or masked out), written
+// as <prefix>_disparity.png and <prefix>_error.png. False with the path that could not be written.
+bool write_disparity_plots(const cv::Mat& disparity_px, const StereoCase& c, int num_disparities,
+    const std::string& prefix, std::string* why);
+// The ground truth as a colour map, <prefix>_gt.png.
+bool write_ground_truth_plot(const StereoCase& c, int num_disparities, const std::string& prefix, std::string* why);
+
 struct MethodTimes {
     double median_ms = 0;
     double min_ms = 0; // the least disturbed run: on a shared machine the fairer comparison
