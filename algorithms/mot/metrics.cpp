@@ -208,8 +208,12 @@ std::map<int, std::vector<int>> by_frame(const std::vector<MotBox>& boxes)
 
 } // namespace
 
-MotScores score_mot(const std::vector<MotBox>& gt, const std::vector<MotBox>& result, const MotMetricsParams& params)
+MotScores score_mot(const std::vector<MotBox>& gt, const std::vector<MotBox>& result, const MotMetricsParams& params,
+    std::vector<MotMatch>* matches)
 {
+    if (matches != nullptr) {
+        matches->clear();
+    }
     MotScores s;
     const double thr = params.iou_threshold;
     const Indexed gix = index_ids(gt);
@@ -315,14 +319,19 @@ MotScores score_mot(const std::vector<MotBox>& gt, const std::vector<MotBox>& re
             const int b = gt_match[a];
             if (b < 0) {
                 matched_prev[g] = 0;
+                if (matches != nullptr) {
+                    matches->push_back({frame, gt[gidx[a]].id, -1, false});
+                }
                 continue;
             }
             ++frame_matches;
             ++frames_matched[g];
             iou_sum += iou[static_cast<std::size_t>(a) * nr + b];
             const int r = rix.dense_id[ridx[b]];
-            if (last_match[g] >= 0 && last_match[g] != r) {
-                ++s.id_switches;
+            const bool id_switch = last_match[g] >= 0 && last_match[g] != r;
+            s.id_switches += id_switch ? 1 : 0;
+            if (matches != nullptr) {
+                matches->push_back({frame, gt[gidx[a]].id, result[ridx[b]].id, id_switch});
             }
             if (ever_matched[g] && !matched_prev[g]) {
                 ++s.fragmentations;

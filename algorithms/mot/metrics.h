@@ -78,6 +78,17 @@ struct MotScores {
     int idfn = 0;
 };
 
-MotScores score_mot(const std::vector<MotBox>& gt, const std::vector<MotBox>& result, const MotMetricsParams& params);
+// One ground-truth box's fate in the CLEAR-MOT matching: the result track it was matched to (-1 when
+// missed), and whether that match is an identity switch.
+struct MotMatch {
+    int frame = 0;
+    int gt_id = 0;
+    int result_id = -1;
+    bool id_switch = false;
+};
+
+// With `matches`, also every ground-truth box's match, in frame order (for identity timelines).
+MotScores score_mot(const std::vector<MotBox>& gt, const std::vector<MotBox>& result, const MotMetricsParams& params,
+    std::vector<MotMatch>* matches = nullptr);
 
 } // namespace ocellus::mot

@@ -1,17 +1,22 @@
 // ocellus-eval mot: MOTChallenge scores of any tracker's output.
 //
-//   ocellus-eval mot --gt FILE --res FILE [--name NAME] [--iou T] --json FILE
+//   ocellus-eval mot --gt FILE --res FILE [--name NAME] [--iou T] [--plot DIR] --json FILE
 //       CLEAR-MOT (MOTA, MOTP as mean IoU, identity switches, fragmentations, MT/PT/ML) and IDF1/IDP/IDR
 //       of a result file against a gt.txt (algorithms/mot/metrics.h). The method is keyed by --name,
 //       by default the result file's name without directory and extension.
 //
-//   ocellus-eval mot --synth [--seeds N] --json FILE
+//   ocellus-eval mot --synth [--seeds N] [--plot DIR] --json FILE
 //       the tracker on N generated crossing sequences and N crowd scenes (keys <method>@crowd)
 //       (tests/mot/synth_sequence.h, seeds 1..N) with their noisy detections, as methods `ocellus` (mean-shift, the
 //       paper's nearest gated association), `ocellus_hungarian` (one-to-one association), `bpf_no_meanshift` (Okuma et
 //       al.'s boosted particle filter) and `sort_like` (Kalman + Hungarian on IoU, sort_tracker.h). Scores are summed
 //       over the sequences (MOTA, IDF1 from the summed counts, MOTP weighted by matches); fps is the
 //       tracker alone, single thread.
+//
+//   --plot DIR writes an identity timeline per method (and, with --synth, per scene's first sequence):
+//   one row per ground-truth track, one column per frame, coloured by the result track it was matched
+//   to (one colour per result id), grey where it was missed, white where the target is absent, and a
+//   red tick at each identity switch.
 
 #include "../../tests/mot/synth_sequence.h"
 #include "mot/metrics.h"
@@ -19,8 +24,13 @@
 #include "mot/tracker.h"
 #include "tools/json_out.h"
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include <algorithm>
 #include <chrono>
+#include <filesystem>
+#include <map>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -78,7 +88,75 @@ void accumulate(const mot::MotScores& s, mot::MotScores* total, double* iou_sum)
     total->idf1 = 2.0 * total->idtp / std::max(1, total->gt_boxes + total->result_boxes);
 }
 
-int eval_synth(int seeds, const std::string& json)
+// The identity timeline of one scored sequence as a PNG image.
+bool write_identity_timeline(const std::vector<mot::MotMatch>& matches, const std::string& title,
+    const std::string& path, std::string* why)
+{
+    constexpr int kRowPx = 10;
+    constexpr int kMarginPx = 46;
+    constexpr int kTitlePx = 22;
+    constexpr int kMaxWidthPx = 1400;
+    std::map<int, int> rows; // gt id -> row
+    int last_frame = 1;
+    for (const mot::MotMatch& m : matches) {
+        rows.emplace(m.gt_id, 0);
+        last_frame = std::max(last_frame, m.frame);
+    }
+    int r = 0;
+    for (auto& [id, row] : rows) {
+        row = r++;
+    }
+    const int px_per_frame = std::max(1, (kMaxWidthPx - kMarginPx) / last_frame);
+    cv::Mat img(kTitlePx + std::max(1, r) * kRowPx + 4, kMarginPx + last_frame * px_per_frame, CV_8UC3,
+        cv::Scalar::all(255));
+    cv::putText(img, title, {4, 15}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar::all(0), 1, cv::LINE_AA);
+    for (const auto& [id, row] : rows) {
+        cv::putText(img, std::to_string(id), {4, kTitlePx + row * kRowPx + kRowPx - 1}, cv::FONT_HERSHEY_PLAIN, 0.8,
+            cv::Scalar::all(0), 1);
+    }
+    for (const mot::MotMatch& m : matches) {
+        const int y = kTitlePx + rows[m.gt_id] * kRowPx;
+        const int x = kMarginPx + (m.frame - 1) * px_per_frame;
+        cv::Scalar colour(170, 170, 170);
+        if (m.result_id >= 0) {
+            // A colour per result id: hues spread by the golden angle.
+            cv::Mat hsv(1, 1, CV_8UC3,
+                cv::Scalar((static_cast<unsigned>(m.result_id) * 47U) % 180U, 200, 210));
+            cv::Mat bgr;
+            cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
+            const cv::Vec3b c = bgr.at<cv::Vec3b>(0, 0);
+            colour = cv::Scalar(c[0], c[1], c[2]);
+        }
+        cv::rectangle(img, cv::Rect(x, y + 1, px_per_frame, kRowPx - 2), colour, cv::FILLED);
+        if (m.id_switch) {
+            cv::rectangle(img, cv::Rect(x, y - 1, std::max(2, px_per_frame), kRowPx + 2), cv::Scalar(0, 0, 230),
+                cv::FILLED);
+        }
+    }
+    bool ok = false;
+    try {
+        ok = cv::imwrite(path, img);
+    } catch (const cv::Exception&) {
+        ok = false;
+    }
+    if (!ok) {
+        *why = path + ": cannot write the image";
+    }
+    return ok;
+}
+
+bool make_plot_dir(const std::string& dir, std::string* why)
+{
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec) {
+        *why = "--plot " + dir + ": " + ec.message();
+        return false;
+    }
+    return true;
+}
+
+int eval_synth(int seeds, const std::string& json, const std::string& plot_dir)
 {
     struct Method {
         const char* name;
@@ -162,7 +240,18 @@ int eval_synth(int seeds, const std::string& json)
                         out.push_back(b);
                     }
                 }
-                accumulate(mot::score_mot(seq.gt, out, mot::MotMetricsParams {}), &total, &iou_sum);
+                std::vector<mot::MotMatch> matches;
+                accumulate(mot::score_mot(seq.gt, out, mot::MotMetricsParams {}, plot_dir.empty() ? nullptr : &matches),
+                    &total, &iou_sum);
+                if (!plot_dir.empty() && k == 0) {
+                    const std::string scene_name = scene.suffix[0] != '\0' ? scene.suffix + 1 : "crossing";
+                    const std::string title = std::string(m.name) + " on " + scene_name + ", seed 1";
+                    if (!write_identity_timeline(
+                            matches, title, plot_dir + "/mot_" + m.name + "_" + scene_name + ".png", &why)) {
+                        std::fprintf(stderr, "ocellus-eval mot: --plot: %s\n", why.c_str());
+                        return 1;
+                    }
+                }
             }
             nlohmann::json j = scores_json(total);
             j["fps"] = seconds > 0 ? frames / seconds : 0.0;
@@ -190,6 +279,7 @@ int eval_mot(const std::vector<std::string>& args)
     mot::MotMetricsParams params;
     bool synth = false;
     int seeds = 4;
+    std::string plot_dir;
     for (std::size_t i = 1; i < args.size(); ++i) {
         const bool has_value = i + 1 < args.size();
         if (has_value && args[i] == "--gt") {
@@ -208,6 +298,8 @@ int eval_mot(const std::vector<std::string>& args)
             }
         } else if (has_value && args[i] == "--json") {
             json = args[++i];
+        } else if (has_value && args[i] == "--plot") {
+            plot_dir = args[++i];
         } else if (has_value && args[i] == "--iou") {
             char* end = nullptr;
             params.iou_threshold = std::strtod(args[i + 1].c_str(), &end);
@@ -222,8 +314,12 @@ int eval_mot(const std::vector<std::string>& args)
         }
     }
     std::string why;
+    if (!plot_dir.empty() && !make_plot_dir(plot_dir, &why)) {
+        std::fprintf(stderr, "ocellus-eval mot: %s\n", why.c_str());
+        return 1;
+    }
     if (synth) {
-        return eval_synth(seeds, json);
+        return eval_synth(seeds, json, plot_dir);
     }
     if (gt_path.empty() || res_path.empty()) {
         std::fprintf(stderr, "ocellus-eval mot: needs --gt FILE and --res FILE\n");
@@ -243,7 +339,13 @@ int eval_mot(const std::vector<std::string>& args)
     if (name.empty()) {
         name = file_stem(res_path);
     }
-    const mot::MotScores s = mot::score_mot(gt, res, params);
+    std::vector<mot::MotMatch> matches;
+    const mot::MotScores s = mot::score_mot(gt, res, params, plot_dir.empty() ? nullptr : &matches);
+    if (!plot_dir.empty() &&
+        !write_identity_timeline(matches, name + " on " + gt_path, plot_dir + "/mot_" + name + ".png", &why)) {
+        std::fprintf(stderr, "ocellus-eval mot: --plot: %s\n", why.c_str());
+        return 1;
+    }
     nlohmann::json doc = tool_document("mot", gt_path + " " + res_path);
     doc["iou_threshold"] = params.iou_threshold;
     doc["methods"][name] = scores_json(s);

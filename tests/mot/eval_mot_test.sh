@@ -1,6 +1,6 @@
 #!/bin/sh
-# ocellus-eval mot end to end: a hand-computed identity switch scored from files, and a malformed
-# result file refused with its file:line.
+# ocellus-eval mot end to end: a hand-computed identity switch scored from files (and drawn as an
+# identity timeline), and a malformed result file refused with its file:line.
 set -eu
 eval_bin="$1"
 dir=$(mktemp -d)
@@ -17,7 +17,8 @@ for k in ["mota", "motp", "idf1", "idp", "idr", "id_switches", "fragmentations",
     assert k in m, k
 assert m["id_switches"] == 1 and abs(m["mota"] - 0.75) < 1e-9 and abs(m["idf1"] - 0.5) < 1e-9, m
 PY
-"$eval_bin" mot --gt "$dir/gt.txt" --res "$dir/swap.txt" --name mine --json "$dir/named.json"
+"$eval_bin" mot --gt "$dir/gt.txt" --res "$dir/swap.txt" --name mine --plot "$dir/plots" --json "$dir/named.json"
+head -c 8 "$dir/plots/mot_mine.png" | od -An -c | grep -q "P   N   G"
 grep -q '"mine"' "$dir/named.json"
 printf '1,1,0,10,50,100\n2,1,0\n' > "$dir/bad.txt"
 if "$eval_bin" mot --gt "$dir/gt.txt" --res "$dir/bad.txt" --json "$dir/x.json" 2> "$dir/err.txt"; then

@@ -90,6 +90,23 @@ TEST_CASE("an identity switch")
     CHECK(s.idp == doctest::Approx(0.5));
     CHECK(s.idr == doctest::Approx(0.5));
     CHECK(s.mt == 1);
+
+    // The per-box matches behind the timeline: frames 1-2 on result 1, the switch at frame 3.
+    std::vector<MotMatch> matches;
+    score_mot(gt, res, MotMetricsParams {}, &matches);
+    REQUIRE(matches.size() == 4);
+    const int expected_result[] = {1, 1, 2, 2};
+    for (int i = 0; i < 4; ++i) {
+        CAPTURE(i);
+        CHECK(matches[i].frame == i + 1);
+        CHECK(matches[i].gt_id == 1);
+        CHECK(matches[i].result_id == expected_result[i]);
+        CHECK(matches[i].id_switch == (i == 2));
+    }
+    // A miss is a match to -1.
+    score_mot(gt, {box(1, 1, 0)}, MotMetricsParams {}, &matches);
+    REQUIRE(matches.size() == 4);
+    CHECK(matches[1].result_id == -1);
 }
 
 TEST_CASE("a fragmentation without a switch")
