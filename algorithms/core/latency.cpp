@@ -10,17 +10,37 @@ LatencyRecorder::LatencyRecorder(std::size_t capacity) :
 {
 }
 
+LatencyRecorder::LatencyRecorder(const LatencyRecorder& other) :
+    ring_(other.ring_), scratch_(other.scratch_), next_(other.next_), count_(other.count()), max_ms_(other.max_ms_),
+    last_ms_(other.last_ms())
+{
+}
+
+LatencyRecorder& LatencyRecorder::operator=(const LatencyRecorder& other)
+{
+    if (this != &other) {
+        ring_ = other.ring_;
+        scratch_ = other.scratch_;
+        next_ = other.next_;
+        count_.store(other.count(), std::memory_order_release);
+        max_ms_ = other.max_ms_;
+        last_ms_.store(other.last_ms(), std::memory_order_release);
+    }
+    return *this;
+}
+
 void LatencyRecorder::record(double ms)
 {
     ring_[next_] = ms;
     next_ = (next_ + 1) % ring_.size();
-    ++count_;
     max_ms_ = std::max(max_ms_, ms);
+    last_ms_.store(ms, std::memory_order_release);
+    count_.store(count_.load(std::memory_order_relaxed) + 1, std::memory_order_release);
 }
 
 double LatencyRecorder::percentile(double p) const
 {
-    const std::size_t n = std::min<uint64_t>(count_, ring_.size());
+    const std::size_t n = std::min<uint64_t>(count_.load(std::memory_order_relaxed), ring_.size());
     if (n == 0) {
         return 0.0;
     }

@@ -237,6 +237,16 @@ public:
             return false;
         }
         actions_ = overlay_->actions();
+        // The mode's own stages (stereo, tracking, ...), fed on the frame thread from its recorders.
+        for (const auto& [name, recorder] : processor.stage_timings()) {
+            if (name == "process" || name == "observer" || name == "frame_path" || name == "preview_encode") {
+                continue; // the surface's own names
+            }
+            auto stage = std::make_unique<ModeStage>();
+            stage->name = name;
+            stage->recorder = recorder;
+            mode_stages_.push_back(std::move(stage));
+        }
         if (!preview_.configure(camera_, config_.http.stream_fps, config_.http.jpeg_quality, overlay_.get(), why)) {
             return false;
         }
@@ -317,6 +327,15 @@ public:
         observer_hist_.observe_ms(observer_ms);
         path_hist_.observe_ms(o.process_ms + observer_ms);
         path_ring_.push(o.process_ms + observer_ms);
+        for (const std::unique_ptr<ModeStage>& stage : mode_stages_) {
+            const uint64_t count = stage->recorder->count();
+            if (count != stage->seen) { // the stage ran for this frame (some run on every n-th only)
+                stage->seen = count;
+                const double ms = stage->recorder->last_ms();
+                stage->ring.push(ms);
+                stage->hist.observe_ms(ms);
+            }
+        }
     }
 
 private:
@@ -372,12 +391,17 @@ private:
         register_thermal_zones(metrics_);
 
         const char* stage_help = "Latency of pipeline stages: process (the mode), observer (this surface's "
-                                 "hook), frame_path (both), preview_encode (off the frame path).";
+                                 "hook), frame_path (both), preview_encode (off the frame path), and the "
+                                 "mode's own stages (inside process).";
         metrics_.histogram("ocellus_stage_latency_seconds", stage_help, "stage=\"process\"", &process_hist_);
         metrics_.histogram("ocellus_stage_latency_seconds", stage_help, "stage=\"observer\"", &observer_hist_);
         metrics_.histogram("ocellus_stage_latency_seconds", stage_help, "stage=\"frame_path\"", &path_hist_);
         metrics_.histogram(
             "ocellus_stage_latency_seconds", stage_help, "stage=\"preview_encode\"", &preview_.encode_latency());
+        for (const std::unique_ptr<ModeStage>& stage : mode_stages_) {
+            metrics_.histogram("ocellus_stage_latency_seconds", stage_help,
+                "stage=\"" + escape_label_value(stage->name) + "\"", &stage->hist);
+        }
     }
 
     // ---- replies ---------------------------------------------------------------------------------
@@ -740,6 +764,15 @@ private:
             {"count", ring.total()}};
     }
 
+    json stages_json() const
+    {
+        json stages = {{"process", stage_json(process_ring_)}, {"frame_path", stage_json(path_ring_)}};
+        for (const std::unique_ptr<ModeStage>& stage : mode_stages_) {
+            stages[stage->name] = stage_json(stage->ring);
+        }
+        return stages;
+    }
+
     json status_json()
     {
         const RecorderStatus rec = recorder_->status();
@@ -773,7 +806,7 @@ private:
                          {"timeouts", timeouts_.load()}, {"errors", errors_.load()},
                          {"reconnects", reconnects_.load()}}},
                     {"pipeline", {{"queue_drops", queue_drops_.load()}, {"stalls", stalls_.load()}}}}},
-            {"stages", {{"process", stage_json(process_ring_)}, {"frame_path", stage_json(path_ring_)}}},
+            {"stages", stages_json()},
             {"preview",
                 {{"encoded", preview_.encoded()}, {"dropped_encoder", preview_.dropped()},
                     {"dropped_clients", client_skipped_.load()}, {"streams", streams_.load()},
@@ -805,6 +838,14 @@ private:
     uint64_t fps_frames_ = 0;
     Histogram process_hist_, observer_hist_, path_hist_;
     LatencyRing process_ring_, path_ring_;
+    struct ModeStage {
+        std::string name;
+        const LatencyRecorder* recorder = nullptr;
+        uint64_t seen = 0; // recorder->count() at the last frame
+        LatencyRing ring;
+        Histogram hist;
+    };
+    std::vector<std::unique_ptr<ModeStage>> mode_stages_; // fixed at init
 
     // Written by HTTP threads.
     std::array<std::atomic<uint64_t>, kCountedCodes.size()> responses_ {};

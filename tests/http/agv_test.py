@@ -29,6 +29,8 @@ def check_running(o):
     status = o.json("/api/status")
     if status["mode"] != "agv":
         fail(f"mode is {status['mode']}")
+    for stage in ("stereo", "floor_obstacles_landmarks", "floor_obstacles_lines"):
+        wait_for(f"the mode's {stage} stage on the status", lambda: o.json("/api/status")["stages"].get(stage, {}).get("count"))
     names = [a["name"] for a in status["actions"]]
     if "drives/reset" not in names:
         fail(f"no drives/reset among the actions {names}")
@@ -47,6 +49,9 @@ def check_running(o):
     if not set(ids) <= {3, 5}:
         fail(f"unexpected landmark ids {ids}")
     wait_for("CAN frames on /metrics", lambda: o.metric("ocellus_can_frames_total") > 0)
+    code, _, body = o.get("/metrics")
+    if b'ocellus_stage_latency_seconds_count{stage="stereo"}' not in body:
+        fail("no stereo stage histogram on /metrics")
     for name in ("ocellus_safety_trips_total", "ocellus_drive_faults_total", "ocellus_drives_tripped",
                  "ocellus_drives_awaiting_reset", "ocellus_drive_resets_total"):
         o.metric(name)
