@@ -12,6 +12,8 @@ ocellus_add_test(test_replay_threaded SOURCES test_replay_threaded.cpp
                  LIBS ocellus_drivers_camera Threads::Threads LABELS "unit;threaded")
 # (GDAL's internal lock order, reached through imgcodecs, is suppressed by tests/tsan.supp, which the
 # tsan test preset passes in TSAN_OPTIONS.)
+# Regenerates every bundled recording (minutes under qemu-user): labelled replay, so the cross-built
+# unit runs leave it to the host.
 ocellus_add_test(test_bundled_recordings SOURCES test_bundled_recordings.cpp
-                 LIBS ocellus_testdata opencv_imgcodecs LABELS unit)
+                 LIBS ocellus_testdata opencv_imgcodecs LABELS replay)
 ocellus_add_test(test_replay_noalloc SOURCES test_replay_noalloc.cpp ../alloc_counter.cpp LIBS ocellus_drivers_camera LABELS unit)

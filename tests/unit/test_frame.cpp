@@ -62,7 +62,7 @@ TEST_CASE("Capture::reset releases every frame")
 TEST_CASE("handles released on other threads return their buffers exactly once")
 {
     constexpr int kBuffers = 4;
-    constexpr int kRounds = 2000;
+    constexpr int kRounds = 400; // each round starts three threads; ThreadSanitizer needs one race
     FramePool pool(kBuffers, 16, 16, PixelFormat::Grey8);
     for (int round = 0; round < kRounds; ++round) {
         Frame f = pool.acquire(nullptr, static_cast<uint64_t>(round), round);
