@@ -625,3 +625,15 @@ TEST_CASE("config_reference_markdown lists every key")
 
 } // namespace
 } // namespace ocellus
+
+TEST_CASE("the README's configuration reference is the one the binary prints")
+{
+    // After adding or changing a key: paste the output of `ocellus config-reference` over the table in
+    // the README's Configuration section.
+    std::ifstream in(std::string(OCELLUS_SOURCE_DIR) + "/README.md");
+    REQUIRE(in);
+    const std::string readme((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string markdown = ocellus::config_reference_markdown();
+    CHECK_MESSAGE(readme.find(markdown) != std::string::npos,
+        "README.md's configuration table differs from `ocellus config-reference`: paste its output over it");
+}
