@@ -20,7 +20,7 @@ set(OCELLUS_SANITIZE "" CACHE STRING "Sanitizers for project code: '', 'address,
 set_property(CACHE OCELLUS_SANITIZE PROPERTY STRINGS "" "address,undefined" "thread")
 
 # ---- dependencies -------------------------------------------------------------------------------------
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio features2d calib3d video)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio features2d calib3d video objdetect)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(tomlplusplus 3 REQUIRED)

@@ -14,6 +14,7 @@ add_library(ocellus_app_runtime STATIC
     runtime/pipeline.cpp
     modes/monitor.cpp
     modes/agv.cpp
+    modes/mot.cpp
     actuators/wheel_drives.cpp
     actuators/gpio_estop.cpp
     modes/modes.cpp

@@ -487,6 +487,18 @@ const std::vector<KeySpec>& schema()
             .field = &field<&Config::mot, &MotConfig::lambda>,
             .range = Range {0, 1000, true, false},
             .doc = "Sharpness of the appearance likelihood (larger: sharper)."},
+        {.path = "mot.detect_every",
+            .field = &field<&Config::mot, &MotConfig::detect_every>,
+            .range = Range {1, 1000},
+            .doc = "Run the person detector (hog, cascade) on every n-th frame, on a worker thread."},
+        {.path = "mot.detect_scale",
+            .field = &field<&Config::mot, &MotConfig::detect_scale>,
+            .range = Range {0.25, 4},
+            .doc = "Resize the frame by this factor before detection; above 1 finds smaller (farther) people."},
+        {.path = "mot.ground_homography",
+            .field = &field<&Config::mot, &MotConfig::ground_homography>,
+            .doc = "Image-to-ground-plane homography, nine row-major numbers \"h11,...,h33\", in which "
+                   "targets move and are associated; empty: the image plane."},
 
         {.path = "http.enabled",
             .field = &field<&Config::http, &HttpConfig::enabled>,

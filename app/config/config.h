@@ -165,6 +165,9 @@ struct MotConfig {
     std::string association = "nearest"; // nearest | hungarian
     int histogram_bins = 10;
     double lambda = 20.0;
+    int detect_every = 1; // run the detector on every n-th frame
+    double detect_scale = 1.0; // resize before detection (above 1: smaller people)
+    std::string ground_homography; // image -> ground, "h11,...,h33"; empty: the image plane
     bool operator==(const MotConfig&) const = default;
 };
 
