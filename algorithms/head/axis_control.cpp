@@ -56,6 +56,10 @@ bool AxisParams::valid(std::string* why) const
         *why = "the joint is not present";
         return false;
     }
+    if (!(feedback_delay_s >= 0 && feedback_delay_s < 1)) {
+        *why = "the feedback delay must be in [0, 1) s";
+        return false;
+    }
     return joint.valid(why) && pid.valid(why) && homing.valid(why);
 }
 
@@ -213,7 +217,7 @@ AxisCommand AxisController::step(const AxisFeedback& in)
     using K = AxisCommand::Kind;
     const double dt = last_ns_ < 0 ? 0.0 : static_cast<double>(in.t_ns - last_ns_) * kNsToS;
     last_ns_ = in.t_ns;
-    encoder_ = in.encoder;
+    encoder_ = in.encoder + in.velocity * params_.feedback_delay_s;
     velocity_ = in.velocity;
     if (!configured_) {
         return {};
@@ -350,6 +354,7 @@ bool HeadMotion::configure(const HeadMotionParams& params, std::string* why)
         a.pid = params.pid;
         a.pid.output_limit = j.max_velocity;
         a.require_homing = params.require_homing;
+        a.feedback_delay_s = params.feedback_delay_s;
         const double range = j.max - j.min;
         a.homing.search_speed = params.homing_search_fraction * j.max_velocity;
         a.homing.latch_speed = params.homing_latch_fraction * j.max_velocity;

@@ -6,7 +6,8 @@
 // commands the set-point is followed by the PID position loop (pid.h) with the profile velocity as
 // feedforward; for a drive in profile-position mode the set-point itself is streamed as the drive's
 // target. Soft limits: a move outside [min, max] is refused, and a velocity move brakes so that it stops
-// at the limit (v <= sqrt(2 a d)). Limit switches: an active switch stops any motion towards it (the
+// at the limit (v <= sqrt(2 a d)). The feedback (read at the last SYNC) is extrapolated by its velocity
+// over feedback_delay_s, which removes most of the overshoot the stale position would cause. Limit switches: an active switch stops any motion towards it (the
 // axis holds and reports limit_hit) and allows motion away from it; a switch during homing in the search
 // direction fails the homing. A drive fault or quick stop puts the axis into Fault until clear_fault().
 // HeadMotion owns one AxisController per present joint and plans synchronised multi-axis moves.
@@ -35,6 +36,7 @@ struct AxisParams {
     PidGains pid; // output_limit is raised to the joint's maximum velocity when larger
     HomingParams homing; // home_position and direction are taken from the joint
     bool require_homing = true; // moves are refused until homed
+    double feedback_delay_s = 0.0; // age of the feedback; position() is extrapolated over it
     bool valid(std::string* why) const;
 };
 
@@ -110,6 +112,7 @@ struct HeadMotionParams {
     double homing_search_fraction = 0.25; // search speed as a fraction of the joint's maximum velocity
     double homing_latch_fraction = 0.02;
     bool require_homing = true;
+    double feedback_delay_s = 0.0; // see AxisParams
     bool valid(std::string* why) const;
 };
 

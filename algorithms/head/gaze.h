@@ -28,10 +28,10 @@ struct GazeParams {
     double fx_px = 500.0, fy_px = 500.0, cx_px = 320.0, cy_px = 240.0; // dominant camera
     double saccade_threshold_rad = 0.08;
     double saccade_refractory_s = 0.15;
-    double pursuit_gain = 4.0; // 1/s
+    double pursuit_gain = 10.0; // 1/s
     double max_velocity_radps = 3.0;
-    double alpha = 0.5; // alpha-beta filter gains
-    double beta = 0.1;
+    double alpha = 0.7; // alpha-beta filter gains (near critical damping: beta = alpha^2 / (2 - alpha))
+    double beta = 0.35;
     double command_latency_s = 0.01; // command to motion (one SYNC period, the drive's response)
     double vergence_gain = 3.0; // 1/s
     int lost_frames = 5;

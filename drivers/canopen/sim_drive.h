@@ -57,6 +57,7 @@ public:
     DriveState state() const { return state_; }
     NmtState nmt_state() const { return nmt_; }
     int32_t position_counts() const;
+    double physical_counts() const { return actual_; } // the axis in power-up coordinates (homing does not move it)
     double velocity_counts_s() const { return velocity_; }
     OperationMode mode() const { return static_cast<OperationMode>(mode_display_); }
     const SimDriveCounters& counters() const { return counters_; }

@@ -4,3 +4,4 @@ ocellus_add_test(test_head_kinematics SOURCES test_head_kinematics.cpp LIBS ocel
 ocellus_add_test(test_head_motion SOURCES test_head_motion.cpp LIBS ocellus_algorithms_head LABELS unit)
 ocellus_add_test(test_head_gaze SOURCES test_head_gaze.cpp LIBS ocellus_algorithms_head LABELS unit)
 ocellus_add_test(test_head_protocol SOURCES test_head_protocol.cpp LIBS ocellus_algorithms_head LABELS unit)
+ocellus_add_test(test_head_closed_loop SOURCES test_head_closed_loop.cpp LIBS ocellus_app_head LABELS unit)
