@@ -247,6 +247,47 @@ ParseResult parse_request(std::string_view d, Request* out)
     return r;
 }
 
+std::string format_request(const Request& r)
+{
+    std::string s = std::to_string(r.seq) + " " + to_string(r.verb);
+    const auto num = [&s](double v) {
+        char buf[32];
+        const auto res = std::to_chars(buf, buf + sizeof buf, v);
+        s += ' ';
+        s.append(buf, res.ptr);
+    };
+    switch (r.verb) {
+    case Verb::Home:
+    case Verb::Status:
+        if (r.has_axis) {
+            s += ' ';
+            s += to_string(r.axis);
+        }
+        break;
+    case Verb::Move:
+    case Verb::MoveVelocity:
+        for (std::size_t i = 0; i < r.move_count && i < kAxisCount; ++i) {
+            s += ' ';
+            s += to_string(r.moves[i].axis);
+            num(r.moves[i].value);
+        }
+        break;
+    case Verb::Gaze:
+        num(r.x);
+        num(r.y);
+        break;
+    case Verb::Fixate:
+        num(r.x);
+        num(r.y);
+        num(r.z);
+        break;
+    case Verb::Stop:
+    case Verb::Reset:
+        break;
+    }
+    return s;
+}
+
 std::string format_ok(uint32_t seq, std::string_view text)
 {
     std::string s = std::to_string(seq) + " OK";

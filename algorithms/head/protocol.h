@@ -78,6 +78,10 @@ ParseResult parse_request(std::string_view datagram, Request* out);
 double to_joint_units(Axis axis, double protocol_value);
 double to_protocol_units(Axis axis, double joint_value);
 
+// The request as a datagram in canonical form (single spaces, shortest round-trip numbers, no newline):
+// parse_request(format_request(r)) gives r back. For clients and the fuzz target.
+std::string format_request(const Request& r);
+
 // Replies. Never longer than kMaxReplyBytes (text is cut).
 inline constexpr std::size_t kMaxReplyBytes = 1400;
 std::string format_ok(uint32_t seq, std::string_view text = {});

@@ -142,6 +142,12 @@ struct HeadConfig {
     std::string bind_address = "127.0.0.1";
     int udp_port = 7411;
     bool home_at_start = true;
+    std::string joints; // overrides of the ISR joint table (algorithms/head/head_model.h parse_joints)
+    double focal_px = 500.0; // tracking camera focal length, pixels
+    double pursuit_gain = 10.0; // 1/s
+    double saccade_threshold_deg = 5.0;
+    double command_latency_ms = 4.0; // command to motion, on top of the measured capture-to-command time
+    int64_t sim_estop_frame = -1; // simulation: press the e-stop at this frame (-1: never)
     bool operator==(const HeadConfig&) const = default;
 };
 

@@ -106,3 +106,18 @@ TEST_CASE("replies")
     CHECK(format_error(9, "not-homed", "neck_pan") == "9 ERR not-homed neck_pan");
     CHECK(format_ok(1, std::string(5000, 'a')).size() == kMaxReplyBytes);
 }
+
+TEST_CASE("format_request gives the canonical datagram that parses back")
+{
+    const char* cases[] = {"1 HOME", "2 HOME right_tilt", "3 MOVE neck_pan 0.1 left_zoom 0.5", "4 MOVEV baseline -2.5",
+        "5 STOP", "6 STATUS", "7 GAZE 1.25 -3", "8 FIXATE 1e-07 2 3e+05", "9 RESET"};
+    for (const char* c : cases) {
+        CAPTURE(c);
+        Request r;
+        REQUIRE(parse_request(c, &r).ok());
+        CHECK(format_request(r) == c);
+    }
+    Request r;
+    REQUIRE(parse_request("10   MOVE\tneck_tilt   -0.30000000000000004\n", &r).ok());
+    CHECK(format_request(r) == "10 MOVE neck_tilt -0.30000000000000004");
+}
