@@ -14,6 +14,7 @@ add_library(ocellus_app_runtime STATIC
     runtime/pipeline.cpp
     modes/monitor.cpp
     modes/agv.cpp
+    modes/head.cpp
     actuators/wheel_drives.cpp
     actuators/gpio_estop.cpp
     modes/modes.cpp
@@ -22,7 +23,7 @@ add_library(ocellus_app_runtime STATIC
 target_include_directories(ocellus_app_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                                                       ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(ocellus_app_runtime
-    PUBLIC ocellus_app_config ocellus_algorithms ocellus_drivers nlohmann_json::nlohmann_json Threads::Threads
+    PUBLIC ocellus_app_config ocellus_app_head ocellus_algorithms ocellus_drivers nlohmann_json::nlohmann_json Threads::Threads
     PRIVATE ocellus_options)
 if(OCELLUS_WITH_SYSTEMD)
     target_link_libraries(ocellus_app_runtime PRIVATE PkgConfig::SYSTEMD)

@@ -9,9 +9,10 @@ add_library(ocellus_algorithms_head STATIC
     homing.cpp
     axis_control.cpp
     gaze.cpp
-    protocol.cpp)
+    protocol.cpp
+    template_tracker.cpp)
 target_include_directories(ocellus_algorithms_head PUBLIC ${PROJECT_SOURCE_DIR}/algorithms)
 target_link_libraries(ocellus_algorithms_head
-    PUBLIC Eigen3::Eigen
+    PUBLIC ocellus_algorithms_core Eigen3::Eigen opencv_core opencv_imgproc
     PRIVATE ocellus_options)
 target_link_libraries(ocellus_algorithms INTERFACE ocellus_algorithms_head)

@@ -1,6 +1,7 @@
 #include "modes/modes.h"
 
 #include "modes/agv.h"
+#include "modes/head.h"
 #include "modes/monitor.h"
 
 namespace ocellus {
@@ -13,6 +14,9 @@ std::unique_ptr<ModeProcessor> make_processor(const std::string& mode, std::stri
     if (mode == "agv") {
         return std::make_unique<AgvProcessor>();
     }
+    if (mode == "head") {
+        return std::make_unique<HeadProcessor>();
+    }
     *why =
         "general.mode: the \"" + mode + "\" mode is not part of this build yet (available: " + available_modes() + ")";
     return nullptr;
@@ -20,7 +24,7 @@ std::unique_ptr<ModeProcessor> make_processor(const std::string& mode, std::stri
 
 const char* available_modes()
 {
-    return "monitor agv";
+    return "monitor agv head";
 }
 
 } // namespace ocellus

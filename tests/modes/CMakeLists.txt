@@ -1,2 +1,3 @@
 # Pipeline modes on bundled recordings: replay with committed expected outputs, determinism, e-stop.
 ocellus_add_test(test_agv_mode SOURCES test_agv_mode.cpp LIBS ocellus_app_runtime LABELS "replay;threaded")
+ocellus_add_test(test_head_mode SOURCES test_head_mode.cpp LIBS ocellus_app_runtime LABELS replay)

@@ -1,0 +1,324 @@
+#include "modes/head.h"
+
+#include "head/head_model.h"
+
+#include <opencv2/core.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+namespace ocellus {
+
+namespace {
+using head::Axis;
+using head::index;
+
+constexpr std::size_t kLiveResultCapacity = 10000; // as the other modes: the first minutes live
+constexpr int64_t kStepNs = 1'000'000; // the drives' simulation step
+constexpr int64_t kHomingLimitNs = 20'000'000'000; // give up homing after this long
+constexpr double kSimStartFraction = 0.05; // simulated joints power up this fraction of their range from home
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+void fnv1a(uint64_t* h, const void* data, std::size_t size)
+{
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (std::size_t i = 0; i < size; ++i) {
+        *h ^= p[i];
+        *h *= 1099511628211ULL;
+    }
+}
+
+double ms_since(std::chrono::steady_clock::time_point t0)
+{
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+const char* kind_name(head::GazeCommand::Kind k)
+{
+    switch (k) {
+    case head::GazeCommand::Kind::None:
+        return "none";
+    case head::GazeCommand::Kind::Hold:
+        return "hold";
+    case head::GazeCommand::Kind::Pursuit:
+        return "pursuit";
+    case head::GazeCommand::Kind::Saccade:
+        return "saccade";
+    }
+    return "?";
+}
+} // namespace
+
+bool HeadProcessor::configure(
+    const Config& config, const CameraInfo& camera, const ProcessorContext& context, std::string* why)
+{
+    config_ = config;
+    context_ = context;
+    if (config.can.backend != "sim") {
+        *why = "head mode: can.backend = \"" + config.can.backend +
+            "\": this build drives the head on simulated drives only (can.backend = \"sim\")";
+        return false;
+    }
+    camera_on_head_ = config.camera.backend != "replay";
+
+    // Camera intrinsics for gaze: the calibration when known, else head.focal_px and the image centre.
+    const CameraCalibration& c0 = camera.calibration[0];
+    gaze_params_ = head::GazeParams {};
+    gaze_params_.fx_px = c0.known ? c0.fx : config.head.focal_px;
+    gaze_params_.fy_px = c0.known ? c0.fy : config.head.focal_px;
+    gaze_params_.cx_px = c0.known ? c0.cx : 0.5 * (camera.width - 1);
+    gaze_params_.cy_px = c0.known ? c0.cy : 0.5 * (camera.height - 1);
+    gaze_params_.pursuit_gain = config.head.pursuit_gain;
+    gaze_params_.saccade_threshold_rad = config.head.saccade_threshold_deg * kDegToRad;
+    gaze_params_.command_latency_s = config.head.command_latency_ms * 1e-3;
+    if (!gaze_.configure(gaze_params_, why)) {
+        *why = "head gaze: " + *why;
+        return false;
+    }
+
+    head::TemplateTrackerParams tp;
+    tp.image_width = camera.width;
+    tp.image_height = camera.height;
+    if (!tracker_.configure(tp, why)) {
+        *why = "head tracker: " + *why + " (" + camera.name + " is " + std::to_string(camera.width) + "x" +
+            std::to_string(camera.height) + ")";
+        return false;
+    }
+    grey_.create(camera.height, camera.width, CV_8UC1);
+
+    HeadDrivesOptions o;
+    o.motion.model = head::isr_head_model();
+    if (!head::parse_joints(config.head.joints, &o.motion.model, why)) {
+        *why = "head.joints: " + *why;
+        return false;
+    }
+    o.motion.pid.kp = 40.0;
+    o.motion.pid.ki = 2.0;
+    o.motion.pid.integral_limit = 0.02;
+    o.simulated = true;
+    o.sync_period_ns = static_cast<int64_t>(std::max(1, std::min(config.canopen.sync_period_ms, 5))) * kStepNs;
+    o.heartbeat_timeout_ns = std::max<int64_t>(static_cast<int64_t>(config.canopen.heartbeat_timeout_ms) * kStepNs,
+        2 * o.sync_period_ns + kStepNs);
+    o.home_at_start = config.head.home_at_start;
+    for (std::size_t i = 0; i < head::kAxisCount; ++i) {
+        const head::JointSpec& j = o.motion.model.joints[i];
+        if (j.present) {
+            o.sim_start[i] = std::clamp(j.home_position + kSimStartFraction * (j.max - j.min), j.min, j.max);
+        }
+    }
+    head_ns_ = 0;
+    if (!drives_.configure(o, head_ns_, why)) {
+        *why = "head drives: " + *why;
+        return false;
+    }
+    // Homing before the first frame (the encoders are incremental).
+    if (config.head.home_at_start) {
+        while (!drives_.homed() && head_ns_ < kHomingLimitNs) {
+            advance_to(head_ns_ + kStepNs);
+            bool failed = false;
+            for (std::size_t i = 0; i < head::kAxisCount; ++i) {
+                if (drives_.motion().present(static_cast<Axis>(i)) &&
+                    drives_.motion().axis(static_cast<Axis>(i)).homing().failed()) {
+                    failed = true;
+                }
+            }
+            if (failed) {
+                homing_failed_ = true;
+                break;
+            }
+        }
+        if (!drives_.homed()) {
+            *why = "head: homing did not finish (" + drives_.status_text() + ")";
+            return false;
+        }
+        homing_s_ = static_cast<double>(head_ns_) * 1e-9;
+    }
+    capacity_ = context.expected_frames > 0 ? static_cast<std::size_t>(context.expected_frames) : kLiveResultCapacity;
+    frames_.clear();
+    frames_.reserve(capacity_);
+    first_capture_ns_ = -1;
+    return true;
+}
+
+void HeadProcessor::advance_to(int64_t head_ns)
+{
+    while (head_ns_ < head_ns) {
+        head_ns_ += kStepNs;
+        drives_.step(head_ns_);
+    }
+}
+
+void HeadProcessor::start()
+{
+    if (!context_.deterministic) {
+        if (server_.open(config_.head.bind_address, config_.head.udp_port) != 0) {
+            last_error_ = server_.last_error();
+        }
+    }
+}
+
+void HeadProcessor::stop()
+{
+    server_.close();
+}
+
+void HeadProcessor::process(int64_t frame_index, const Capture& capture)
+{
+    ++frames_seen_;
+    if (capture.cameras < 1) {
+        return;
+    }
+    if (first_capture_ns_ < 0) {
+        first_capture_ns_ = capture.t_ns;
+        capture_offset_ns_ = head_ns_ - capture.t_ns;
+    }
+    // The head's clock follows the captures (a replay's timestamps, or the live camera's).
+    const int64_t t_capture = capture.t_ns + capture_offset_ns_;
+    advance_to(t_capture);
+    head::HeadMotion& m = drives_.motion();
+    const int64_t estop_frame = config_.head.sim_estop_frame;
+    if (estop_frame >= 0 && frame_index == estop_frame) {
+        drives_.press_estop(head_ns_);
+        advance_to(head_ns_ + kStepNs); // the edge reaches the supervisor
+    }
+
+    auto t0 = std::chrono::steady_clock::now();
+    const ImageView& view = capture.frames[0].view();
+    const ImageView* grey = &view;
+    ImageView converted;
+    if (view.format != PixelFormat::Grey8) {
+        to_grey(view, grey_);
+        converted = view_of(grey_, view.t_ns);
+        grey = &converted;
+    }
+    if (!tracker_.initialised()) {
+        if (!tracker_.init(*grey, gaze_params_.cx_px, gaze_params_.cy_px, &last_error_)) {
+            return;
+        }
+    }
+    const head::TrackResult tr = tracker_.track(*grey);
+    track_ms_.record(ms_since(t0));
+
+    t0 = std::chrono::steady_clock::now();
+    HeadFrameResult r;
+    r.t_ns = capture.t_ns;
+    r.frame = frame_index;
+    r.found = tr.found;
+    r.u_px = tr.u_px;
+    r.v_px = tr.v_px;
+    r.score = tr.score;
+    r.pan_rad = m.axis(Axis::NeckPan).position();
+    r.tilt_rad = m.axis(Axis::NeckTilt).position();
+    head::GazeObservation o;
+    o.t_capture_ns = t_capture;
+    o.target_valid = tr.found;
+    o.u_px = tr.u_px;
+    o.v_px = tr.v_px;
+    o.pan_rad = camera_on_head_ ? r.pan_rad : 0.0;
+    o.tilt_rad = camera_on_head_ ? r.tilt_rad : 0.0;
+    // Decided at the capture's time in a deterministic replay; live, after the measured processing.
+    const int64_t now = context_.deterministic ? t_capture : t_capture + static_cast<int64_t>(ms_since(t0) * 1e6);
+    const head::GazeCommand c = gaze_.update(o, now, r.pan_rad, r.tilt_rad);
+    r.command = c.kind;
+    r.target_pan_rad = c.predicted_pan;
+    r.target_tilt_rad = c.predicted_tilt;
+    r.tripped = drives_.tripped() || m.any_fault();
+    if (!tr.found) {
+        ++lost_frames_;
+    }
+    if (!r.tripped) {
+        if (c.kind == head::GazeCommand::Kind::Saccade) {
+            const head::JointTarget t[] = {{Axis::NeckPan, std::clamp(c.pan, m.model().joint(Axis::NeckPan).min,
+                                                               m.model().joint(Axis::NeckPan).max)},
+                {Axis::NeckTilt,
+                    std::clamp(c.tilt, m.model().joint(Axis::NeckTilt).min, m.model().joint(Axis::NeckTilt).max)}};
+            r.refused += m.move(t, now) == head::CommandResult::Ok ? 0 : 1;
+            ++saccades_;
+        } else if (c.kind == head::GazeCommand::Kind::Pursuit) {
+            r.refused += m.move_velocity(Axis::NeckPan, c.pan, now) == head::CommandResult::Ok ? 0 : 1;
+            r.refused += m.move_velocity(Axis::NeckTilt, c.tilt, now) == head::CommandResult::Ok ? 0 : 1;
+            ++pursuit_;
+        } else if (c.kind == head::GazeCommand::Kind::Hold) {
+            m.stop_all(now);
+        }
+    }
+    refused_ += static_cast<uint64_t>(r.refused);
+    if (tr.found && c.kind == head::GazeCommand::Kind::Pursuit) {
+        const double pan_target = o.pan_rad + std::atan((tr.u_px - gaze_params_.cx_px) / gaze_params_.fx_px);
+        const double tilt_target = o.tilt_rad + std::atan((gaze_params_.cy_px - tr.v_px) / gaze_params_.fy_px);
+        const double e = std::hypot(pan_target - r.pan_rad, tilt_target - r.tilt_rad);
+        error_sum2_ += e * e;
+        ++error_n_;
+    }
+    if (!context_.deterministic && server_.fd() >= 0) {
+        (void)server_.poll(0, [&](const head::Request& req) { return execute_request(req, drives_, gaze_params_, head_ns_); });
+    }
+    control_ms_.record(ms_since(t0));
+    last_ = r;
+    if (frames_.size() < capacity_) {
+        frames_.push_back(r);
+    }
+}
+
+StageTimings HeadProcessor::stage_timings() const
+{
+    return {{"track", &track_ms_}, {"gaze_drives", &control_ms_}};
+}
+
+uint64_t HeadProcessor::digest() const
+{
+    uint64_t h = 1469598103934665603ULL;
+    for (const HeadFrameResult& r : frames_) {
+        const double values[] = {r.u_px, r.v_px, r.score, r.target_pan_rad, r.target_tilt_rad, r.pan_rad, r.tilt_rad};
+        const int ints[] = {r.found, static_cast<int>(r.command), r.tripped, r.refused};
+        fnv1a(&h, &r.t_ns, sizeof r.t_ns);
+        fnv1a(&h, values, sizeof values);
+        fnv1a(&h, ints, sizeof ints);
+    }
+    return h;
+}
+
+nlohmann::json HeadProcessor::results() const
+{
+    nlohmann::json frames = nlohmann::json::array();
+    for (const HeadFrameResult& r : frames_) {
+        frames.push_back({{"t_ns", r.t_ns}, {"frame", r.frame}, {"found", r.found}, {"u_px", r.u_px},
+            {"v_px", r.v_px}, {"score", r.score}, {"command", kind_name(r.command)},
+            {"target_deg", {r.target_pan_rad / kDegToRad, r.target_tilt_rad / kDegToRad}},
+            {"head_deg", {r.pan_rad / kDegToRad, r.tilt_rad / kDegToRad}}, {"tripped", r.tripped},
+            {"refused", r.refused}});
+    }
+    char digest_text[17];
+    std::snprintf(digest_text, sizeof digest_text, "%016llx", static_cast<unsigned long long>(digest()));
+    const nlohmann::json totals = {{"frames_seen", frames_seen_}, {"frames_kept", frames_.size()},
+        {"lost_frames", lost_frames_}, {"saccades", saccades_}, {"pursuit", pursuit_}, {"refused", refused_},
+        {"homing_s", homing_s_}, {"homing_failed", homing_failed_},
+        {"pursuit_rms_error_deg", error_n_ > 0 ? std::sqrt(error_sum2_ / static_cast<double>(error_n_)) / kDegToRad : -1.0},
+        {"camera_on_head", camera_on_head_}};
+    const HeadDrivesCounters& k = drives_.counters();
+    const HeadServerCounters& s = server_.counters();
+    return {{"camera",
+                {{"fx_px", gaze_params_.fx_px}, {"fy_px", gaze_params_.fy_px}, {"cx_px", gaze_params_.cx_px},
+                    {"cy_px", gaze_params_.cy_px}}},
+        {"totals", totals}, {"digest", digest_text}, {"frames", frames},
+        {"drives",
+            {{"status", drives_.status_text()}, {"control_cycles", k.control_cycles}, {"drive_commands", k.drive_commands},
+                {"command_errors", k.command_errors}, {"faults", k.faults}}},
+        {"server",
+            {{"datagrams", s.datagrams}, {"malformed", s.malformed}, {"refused", s.refused}, {"replies", s.replies}}},
+        {"last_error", last_error_}};
+}
+
+std::string HeadProcessor::status_text() const
+{
+    char text[256];
+    std::snprintf(text, sizeof text, "%s, target %s, pan %.1f tilt %.1f deg; %s", kind_name(last_.command),
+        last_.found ? "found" : "lost", last_.pan_rad / kDegToRad, last_.tilt_rad / kDegToRad,
+        drives_.status_text().c_str());
+    return text;
+}
+
+} // namespace ocellus

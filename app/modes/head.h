@@ -1,0 +1,95 @@
+#pragma once
+// The `head` mode: the active vision head of Batista et al. tracking a target.
+//
+//   frame thread: capture -> TemplateTracker (the target: the patch at the image centre of the first
+//                 frame) -> GazeController (saccade or smooth pursuit, latency compensated) ->
+//                 HeadMotion (synchronised profiles, PID on velocity drives) -> HeadDrives (CiA 402
+//                 drives on CAN, safety supervisor, e-stop)
+//
+// The drives are stepped on the frame thread in the head's own time, 1 ms at a time up to each
+// capture's timestamp, so every command is decided on the frame thread and a replay is deterministic.
+// This build runs the head on the simulated drives only (can.backend = "sim", one SimulatedDrive per
+// joint on the virtual bus, joints powering up 5 % of their range away from home); the head homes at
+// start (head.home_at_start) before the first frame is processed. An e-stop (head.sim_estop_frame in
+// simulation) or a drive fault quick-stops every drive; gaze commands are refused from then on.
+//
+// Which way the camera looks: on a live camera the camera sits on the head, so the target's direction
+// is the encoder pan/tilt at capture plus its image offset. A replayed recording was taken by a camera
+// that did not move with this head, so its frames are treated as a fixed camera looking along the
+// head's zero pose: the direction is the image offset alone, and the head turns towards it.
+// The UDP command server (head.bind_address:head.udp_port) is served between frames when the replay is
+// not deterministic (outside commands would make results depend on timing).
+
+#include "actuators/head_drives.h"
+#include "head/gaze.h"
+#include "head/head_server.h"
+#include "head/template_tracker.h"
+#include "runtime/pipeline.h"
+
+#include <opencv2/core/mat.hpp>
+
+#include <vector>
+
+namespace ocellus {
+
+struct HeadFrameResult {
+    int64_t t_ns = 0;
+    int64_t frame = 0;
+    bool found = false;
+    double u_px = 0.0, v_px = 0.0;
+    double score = 0.0;
+    head::GazeCommand::Kind command = head::GazeCommand::Kind::None;
+    double target_pan_rad = 0.0, target_tilt_rad = 0.0; // predicted direction of the target
+    double pan_rad = 0.0, tilt_rad = 0.0; // joints (encoders) at the frame
+    bool tripped = false;
+    int refused = 0; // motion commands the axes refused on this frame
+};
+
+class HeadProcessor final : public ModeProcessor {
+public:
+    bool configure(
+        const Config& config, const CameraInfo& camera, const ProcessorContext& context, std::string* why) override;
+    void start() override;
+    void process(int64_t frame_index, const Capture& capture) override;
+    void stop() override;
+    StageTimings stage_timings() const override;
+    nlohmann::json results() const override;
+    std::string status_text() const override;
+
+    const std::vector<HeadFrameResult>& frames() const { return frames_; }
+    uint64_t digest() const;
+    HeadDrives& drives() { return drives_; }
+
+private:
+    void advance_to(int64_t head_ns);
+
+    Config config_;
+    ProcessorContext context_;
+    head::GazeParams gaze_params_;
+    head::GazeController gaze_;
+    head::TemplateTracker tracker_;
+    HeadDrives drives_;
+    HeadServer server_;
+    bool camera_on_head_ = false;
+    cv::Mat grey_;
+    int64_t head_ns_ = 0; // the head's clock
+    int64_t first_capture_ns_ = -1;
+    int64_t capture_offset_ns_ = 0; // head time = capture time + offset
+    double homing_s_ = -1.0;
+    bool homing_failed_ = false;
+    LatencyRecorder track_ms_;
+    LatencyRecorder control_ms_;
+    std::vector<HeadFrameResult> frames_;
+    std::size_t capacity_ = 0;
+    uint64_t frames_seen_ = 0;
+    uint64_t lost_frames_ = 0;
+    uint64_t saccades_ = 0;
+    uint64_t pursuit_ = 0;
+    uint64_t refused_ = 0;
+    double error_sum2_ = 0.0; // squared angle between target direction and head, frames in pursuit
+    uint64_t error_n_ = 0;
+    std::string last_error_;
+    HeadFrameResult last_;
+};
+
+} // namespace ocellus

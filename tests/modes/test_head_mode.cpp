@@ -1,0 +1,171 @@
+// The `head` mode on the bundled recording (tests/data/recordings/default) with config/head.toml: the
+// head homes on its simulated drives, the tracker follows the centre patch of the first frame, and gaze
+// control turns the head towards it. Committed expected output, bit-identical replays, and the e-stop.
+//
+// To re-create the expected output after an intended change:
+//   OCELLUS_UPDATE_EXPECTED=1 <build>/tests/test_head_mode -tc="head replay matches*"
+
+#include "camera/replay_camera.h"
+#include "config/config.h"
+#include "modes/head.h"
+#include "runtime/pipeline.h"
+#include "runtime/signals.h"
+
+#include <doctest/doctest.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+
+using namespace ocellus;
+
+namespace {
+
+const std::string kConfig = std::string(OCELLUS_SOURCE_DIR) + "/config/head.toml";
+const std::string kExpected = std::string(OCELLUS_TEST_DATA) + "/expected/head_default.json";
+
+Config head_config()
+{
+    Config config;
+    std::vector<ConfigError> errors;
+    const bool ok = load_config(kConfig, &config, &errors);
+    REQUIRE_MESSAGE(ok, (errors.empty() ? std::string("?") : errors.front().to_string()));
+    return config;
+}
+
+struct Run {
+    PipelineResult result;
+    nlohmann::json results;
+    uint64_t digest = 0;
+};
+
+Run replay(const Config& config, int64_t max_frames = 0)
+{
+    clear_stop_request();
+    ReplayOptions options;
+    options.input = config.camera.input;
+    options.max_frames = max_frames;
+    std::string why;
+    std::unique_ptr<Camera> camera = open_replay_camera(options, &why);
+    REQUIRE_MESSAGE(camera, why);
+    ProcessorContext context;
+    context.deterministic = true;
+    context.expected_frames = std::max<int64_t>(0, replay_capture_count(*camera));
+    HeadProcessor processor;
+    REQUIRE_MESSAGE(processor.configure(config, camera->info(), context, &why), why);
+    PipelineOptions po;
+    po.deterministic = true;
+    Notifier notifier;
+    Run run;
+    run_pipeline(*camera, processor, po, notifier, &run.result);
+    run.results = processor.results();
+    run.digest = processor.digest();
+    return run;
+}
+
+} // namespace
+
+TEST_CASE("head replay matches the committed expected output, twice bit-identical")
+{
+    const Config config = head_config();
+    const Run a = replay(config);
+    REQUIRE(a.result.ok);
+    const Run b = replay(config);
+    CHECK(a.digest == b.digest);
+    CHECK(a.results["frames"].dump() == b.results["frames"].dump());
+
+    nlohmann::json deterministic = a.results;
+    if (std::getenv("OCELLUS_UPDATE_EXPECTED") != nullptr) {
+        std::ofstream(kExpected) << deterministic.dump(1) << '\n';
+        MESSAGE("wrote " << kExpected);
+    }
+    std::ifstream in(kExpected);
+    REQUIRE_MESSAGE(in.good(), "missing " << kExpected << " (run with OCELLUS_UPDATE_EXPECTED=1 to create it)");
+    const nlohmann::json expected = nlohmann::json::parse(in);
+    CHECK(deterministic["totals"]["saccades"] == expected["totals"]["saccades"]);
+    CHECK(deterministic["totals"]["pursuit"] == expected["totals"]["pursuit"]);
+    CHECK(deterministic["totals"]["lost_frames"] == expected["totals"]["lost_frames"]);
+    CHECK(deterministic["totals"]["homing_s"].get<double>() ==
+        doctest::Approx(expected["totals"]["homing_s"].get<double>()).epsilon(1e-9));
+    const auto& got = deterministic["frames"];
+    const auto& want = expected["frames"];
+    REQUIRE(got.size() == want.size());
+    for (std::size_t i = 0; i < got.size(); ++i) {
+        CAPTURE(i);
+        for (const char* key : {"t_ns", "found", "command", "tripped", "refused"}) {
+            CAPTURE(key);
+            CHECK(got[i][key] == want[i][key]);
+        }
+        for (const char* key : {"u_px", "v_px", "score"}) {
+            CAPTURE(key);
+            CHECK(got[i][key].get<double>() == doctest::Approx(want[i][key].get<double>()).epsilon(1e-6));
+        }
+        for (const char* key : {"target_deg", "head_deg"}) {
+            for (int k = 0; k < 2; ++k) {
+                CHECK(got[i][key][k].get<double>() == doctest::Approx(want[i][key][k].get<double>()).epsilon(1e-6));
+            }
+        }
+    }
+
+    // What the run must show regardless of the recorded numbers: homed before the first frame, the
+    // target found on every frame, the head turned towards the target's direction (within 1 degree by
+    // the end), and no command refused.
+    const auto& totals = a.results["totals"];
+    CHECK(totals["homing_s"].get<double>() > 0.0);
+    CHECK(totals["lost_frames"] == 0);
+    CHECK(totals["refused"] == 0);
+    const auto& last = a.results["frames"].back();
+    CHECK(std::abs(last["target_deg"][0].get<double>() - last["head_deg"][0].get<double>()) < 1.0);
+    CHECK(std::abs(last["target_deg"][1].get<double>() - last["head_deg"][1].get<double>()) < 1.0);
+    MESSAGE("head mode on the default recording: homing " << totals["homing_s"] << " s, saccades "
+                                                           << totals["saccades"] << ", pursuit rms error "
+                                                           << totals["pursuit_rms_error_deg"] << " deg");
+}
+
+TEST_CASE("head mode: a simulated e-stop quick-stops the head and gaze commands stop")
+{
+    Config config = head_config();
+    config.head.sim_estop_frame = 8;
+    const Run run = replay(config);
+    REQUIRE(run.result.ok);
+    const auto& frames = run.results["frames"];
+    REQUIRE(frames.size() > 10);
+    CHECK(frames[7]["tripped"] == false);
+    for (std::size_t i = 8; i < frames.size(); ++i) {
+        CAPTURE(i);
+        CHECK(frames[i]["tripped"] == true);
+    }
+    // The head stands still after the stop: its position does not change over the last frames.
+    const auto& a = frames[frames.size() - 3]["head_deg"];
+    const auto& b = frames.back()["head_deg"];
+    CHECK(a[0].get<double>() == doctest::Approx(b[0].get<double>()).epsilon(1e-9));
+    CHECK(run.results["drives"]["status"].get<std::string>().find("stop: e-stop") != std::string::npos);
+}
+
+TEST_CASE("head mode refuses real CAN in this build and a bad joint table, naming the key")
+{
+    Config config = head_config();
+    ReplayOptions options;
+    options.input = config.camera.input;
+    std::string why;
+    std::unique_ptr<Camera> camera = open_replay_camera(options, &why);
+    REQUIRE(camera);
+    ProcessorContext context;
+    context.deterministic = true;
+    {
+        Config c = config;
+        c.can.backend = "socketcan";
+        HeadProcessor p;
+        CHECK_FALSE(p.configure(c, camera->info(), context, &why));
+        CHECK(why.find("can.backend") != std::string::npos);
+    }
+    {
+        Config c = config;
+        c.head.joints = "neck_pan:1,2";
+        HeadProcessor p;
+        CHECK_FALSE(p.configure(c, camera->info(), context, &why));
+        CHECK(why.find("head.joints") != std::string::npos);
+    }
+}
