@@ -99,9 +99,8 @@ bool HeadProcessor::configure(
     o.motion.pid.ki = 2.0;
     o.motion.pid.integral_limit = 0.02;
     o.simulated = true;
-    o.sync_period_ns = static_cast<int64_t>(std::max(1, std::min(config.canopen.sync_period_ms, 5))) * kStepNs;
-    o.heartbeat_timeout_ns = std::max<int64_t>(static_cast<int64_t>(config.canopen.heartbeat_timeout_ms) * kStepNs,
-        2 * o.sync_period_ns + kStepNs);
+    o.sync_period_ns = static_cast<int64_t>(config.canopen.sync_period_ms) * kStepNs;
+    o.heartbeat_timeout_ns = static_cast<int64_t>(config.canopen.heartbeat_timeout_ms) * kStepNs;
     o.home_at_start = config.head.home_at_start;
     for (std::size_t i = 0; i < head::kAxisCount; ++i) {
         const head::JointSpec& j = o.motion.model.joints[i];

@@ -107,6 +107,21 @@ TEST_CASE("a step move: overshoot and settling time on the simulated drive")
     CHECK(rig.head.motion().axis(Axis::NeckPan).settled(1e-3));
 }
 
+TEST_CASE("a joint on a profile-position drive follows the streamed set-points")
+{
+    HeadDrivesOptions o = four_joints();
+    o.motion.model.joint(Axis::RightPan).velocity_commanded = false;
+    Rig rig(o);
+    REQUIRE(home(rig));
+    rig.run(50);
+    const Step s = step_move(rig, Axis::RightPan, -0.4, 1e-3, 500);
+    MESSAGE("right_pan in profile position mode 0 -> -0.4 rad: overshoot " << s.overshoot * 1e3
+                                                                         << " mrad, settled after " << s.settle_s << " s");
+    CHECK(s.overshoot < 1e-3);
+    CHECK(std::abs(s.final_error) < 2e-4);
+    CHECK(rig.head.drive(Axis::RightPan)->mode() == canopen::OperationMode::ProfilePosition);
+}
+
 TEST_CASE("a synchronised move of three joints finishes together")
 {
     Rig rig(four_joints());
