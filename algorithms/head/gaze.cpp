@@ -43,6 +43,8 @@ void GazeController::reset()
 {
     pan_ = {};
     tilt_ = {};
+    vergence_ = {};
+    vergence_velocity_ = 0.0;
     last_capture_ns_ = -1;
     last_saccade_ns_ = -1;
     missed_ = 0;
@@ -81,7 +83,10 @@ GazeCommand GazeController::update(const GazeObservation& obs, int64_t now_ns, d
     missed_ = 0;
     const double dt = last_capture_ns_ < 0 ? 0.0 : static_cast<double>(obs.t_capture_ns - last_capture_ns_) * kNsToS;
     last_capture_ns_ = obs.t_capture_ns;
-    const double pan_meas = obs.pan_rad + std::atan((obs.u_px - params_.cx_px) / params_.fx_px);
+    // With a disparity the direction is the cyclopean one (the mean of the two image points), which the
+    // symmetric vergence leaves unchanged; the dominant camera's alone would mix vergence into version.
+    const double u_px = std::isfinite(obs.disparity_px) ? obs.u_px - 0.5 * obs.disparity_px : obs.u_px;
+    const double pan_meas = obs.pan_rad - std::atan((u_px - params_.cx_px) / params_.fx_px);
     const double tilt_meas = obs.tilt_rad + std::atan((params_.cy_px - obs.v_px) / params_.fy_px);
     pan_.update(pan_meas, dt, params_.alpha, params_.beta);
     tilt_.update(tilt_meas, dt, params_.alpha, params_.beta);
@@ -112,10 +117,19 @@ GazeCommand GazeController::update(const GazeObservation& obs, int64_t now_ns, d
         ++counters_.pursuit;
     }
     if (std::isfinite(obs.disparity_px)) {
-        const double delta = std::atan(obs.disparity_px / params_.fx_px); // > 0: converge more
+        const double wanted = obs.vergence_rad + std::atan(obs.disparity_px / params_.fx_px); // d > 0: converge
+        vergence_.update(wanted, dt, params_.alpha, params_.beta);
+        const double since_capture_s = std::max(0.0, static_cast<double>(now_ns - obs.t_capture_ns) * kNsToS);
+        const double now_vergence = obs.vergence_rad + vergence_velocity_ * since_capture_s;
+        const double error = vergence_.angle + vergence_.rate * lead_s - now_vergence;
+        const double lim = params_.max_velocity_radps;
+        vergence_velocity_ = std::clamp(vergence_.rate + params_.vergence_gain * error, -lim, lim);
         c.vergence = true;
-        c.left_pan_velocity = -0.5 * params_.vergence_gain * delta;
-        c.right_pan_velocity = 0.5 * params_.vergence_gain * delta;
+        c.left_pan_velocity = -0.5 * vergence_velocity_;
+        c.right_pan_velocity = 0.5 * vergence_velocity_;
+    } else {
+        vergence_.primed = false;
+        vergence_velocity_ = 0.0;
     }
     return c;
 }

@@ -200,7 +200,7 @@ std::string execute_request(const head::Request& r, HeadDrives& drives, const he
         }
         return head::format_ok(r.seq, status(r, drives));
     case head::Verb::Gaze: {
-        const double pan = m.axis(Axis::NeckPan).position() + std::atan((r.x - camera.cx_px) / camera.fx_px);
+        const double pan = m.axis(Axis::NeckPan).position() - std::atan((r.x - camera.cx_px) / camera.fx_px);
         const double tilt = m.axis(Axis::NeckTilt).position() + std::atan((camera.cy_px - r.y) / camera.fy_px);
         const head::JointTarget t[] = {{Axis::NeckPan, pan}, {Axis::NeckTilt, tilt}};
         std::size_t bad = 0;

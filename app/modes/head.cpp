@@ -101,6 +101,11 @@ bool HeadProcessor::configure(
     o.simulated = true;
     o.sync_period_ns = static_cast<int64_t>(config.canopen.sync_period_ms) * kStepNs;
     o.heartbeat_timeout_ns = static_cast<int64_t>(config.canopen.heartbeat_timeout_ms) * kStepNs;
+    if (o.heartbeat_timeout_ns <= o.sync_period_ns) {
+        *why = "head mode: canopen.heartbeat_timeout_ms (" + std::to_string(config.canopen.heartbeat_timeout_ms) +
+            ") must exceed canopen.sync_period_ms (" + std::to_string(config.canopen.sync_period_ms) + ")";
+        return false;
+    }
     o.home_at_start = config.head.home_at_start;
     for (std::size_t i = 0; i < head::kAxisCount; ++i) {
         const head::JointSpec& j = o.motion.model.joints[i];
@@ -246,7 +251,7 @@ void HeadProcessor::process(int64_t frame_index, const Capture& capture)
     }
     refused_ += static_cast<uint64_t>(r.refused);
     if (tr.found && c.kind == head::GazeCommand::Kind::Pursuit) {
-        const double pan_target = o.pan_rad + std::atan((tr.u_px - gaze_params_.cx_px) / gaze_params_.fx_px);
+        const double pan_target = o.pan_rad - std::atan((tr.u_px - gaze_params_.cx_px) / gaze_params_.fx_px);
         const double tilt_target = o.tilt_rad + std::atan((gaze_params_.cy_px - tr.v_px) / gaze_params_.fy_px);
         const double e = std::hypot(pan_target - r.pan_rad, tilt_target - r.tilt_rad);
         error_sum2_ += e * e;

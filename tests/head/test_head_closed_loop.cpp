@@ -3,6 +3,7 @@
 // move, soft limits, a limit switch, e-stop -> quick stop, a drive fault, and smooth pursuit of a
 // moving synthetic target with the gaze controller.
 #include "head/gaze.h"
+#include "head/kinematics.h"
 #include "head_rig.h"
 
 #include <algorithm>
@@ -273,7 +274,7 @@ TEST_CASE("smooth pursuit of a moving target through the gaze controller")
             GazeObservation o;
             o.t_capture_ns = rig.t_ns;
             o.target_valid = true;
-            o.u_px = gp.cx_px + gp.fx_px * std::tan(target_pan(t) - pan);
+            o.u_px = gp.cx_px - gp.fx_px * std::tan(target_pan(t) - pan); // left of centre: the target is to the left
             o.v_px = gp.cy_px - gp.fy_px * std::tan(target_tilt(t) - tilt);
             o.pan_rad = m.axis(Axis::NeckPan).position();
             o.tilt_rad = m.axis(Axis::NeckTilt).position();
@@ -305,4 +306,78 @@ TEST_CASE("smooth pursuit of a moving target through the gaze controller")
     CHECK(gc.counters().saccades >= 1); // the target starts 0.3 rad off
     CHECK(rms < 6e-3);
     CHECK(worst < 1e-2);
+}
+
+TEST_CASE("vergence from stereo disparity fixates a target approaching in depth")
+{
+    Rig rig(four_joints());
+    REQUIRE(home(rig));
+    HeadMotion& m = rig.head.motion();
+    GazeParams gp;
+    GazeController gc;
+    std::string why;
+    REQUIRE(gc.configure(gp, &why));
+    const HeadGeometry& g = m.model().geometry;
+    // Straight ahead of the eyes at their height, from 1.5 m to 0.6 m in 2 s, slightly to the left.
+    const auto target = [](double t) { return Eigen::Vector3d(0.08 + 1.5 - 0.45 * t, 0.05, 0.14); };
+    const auto project = [&](const CameraPose& cam, const Eigen::Vector3d& p, double* u, double* v) {
+        const Eigen::Vector3d c = to_camera(cam, p);
+        *u = gp.cx_px + gp.fx_px * c.x() / c.z();
+        *v = gp.cy_px + gp.fy_px * c.y() / c.z();
+    };
+    const double t0 = rig.seconds();
+    double first_disparity = NAN, last_disparity = NAN;
+    for (int ms = 0; ms < 2000; ++ms) {
+        rig.step();
+        if (ms % 33 != 0) {
+            continue;
+        }
+        const double t = rig.seconds() - t0;
+        JointVector q {};
+        for (Axis a : {Axis::NeckPan, Axis::NeckTilt, Axis::LeftPan, Axis::RightPan}) {
+            q[index(a)] = rig.head.sim_true_position(a);
+        }
+        const HeadPoses h = forward_kinematics(g, q);
+        double ul, vl, ur, vr;
+        project(h.left, target(t), &ul, &vl);
+        project(h.right, target(t), &ur, &vr);
+        GazeObservation o;
+        o.t_capture_ns = rig.t_ns;
+        o.target_valid = true;
+        o.u_px = ul;
+        o.v_px = vl;
+        o.disparity_px = ul - ur;
+        o.pan_rad = m.axis(Axis::NeckPan).position();
+        o.tilt_rad = m.axis(Axis::NeckTilt).position();
+        o.vergence_rad = m.axis(Axis::RightPan).position() - m.axis(Axis::LeftPan).position();
+        if (std::isnan(first_disparity)) {
+            first_disparity = o.disparity_px;
+        }
+        last_disparity = o.disparity_px;
+        const GazeCommand c = gc.update(o, rig.t_ns, o.pan_rad, o.tilt_rad);
+        if (c.kind == GazeCommand::Kind::Pursuit) {
+            CHECK(m.move_velocity(Axis::NeckPan, c.pan, rig.t_ns) == CommandResult::Ok);
+            CHECK(m.move_velocity(Axis::NeckTilt, c.tilt, rig.t_ns) == CommandResult::Ok);
+        }
+        REQUIRE(c.vergence);
+        CHECK(m.move_velocity(Axis::LeftPan, c.left_pan_velocity, rig.t_ns) == CommandResult::Ok);
+        CHECK(m.move_velocity(Axis::RightPan, c.right_pan_velocity, rig.t_ns) == CommandResult::Ok);
+    }
+    JointVector q {};
+    for (Axis a : {Axis::NeckPan, Axis::NeckTilt, Axis::LeftPan, Axis::RightPan}) {
+        q[index(a)] = rig.head.sim_true_position(a);
+    }
+    const HeadPoses h = forward_kinematics(g, q);
+    const Eigen::Vector3d p = target(rig.seconds() - t0);
+    const Eigen::Vector3d l = to_camera(h.left, p), r = to_camera(h.right, p);
+    MESSAGE("vergence on a target approaching from 1.5 to 0.6 m: disparity " << first_disparity << " px -> "
+                                                                            << last_disparity << " px; offsets left "
+                                                                            << gp.fx_px * l.x() / l.z() << " px, right "
+                                                                            << gp.fx_px * r.x() / r.z() << " px");
+    CHECK(std::abs(first_disparity) > 30);
+    CHECK(std::abs(last_disparity) < 5);
+    CHECK(std::abs(gp.fx_px * l.x() / l.z()) < 5);
+    CHECK(std::abs(gp.fx_px * r.x() / r.z()) < 5);
+    CHECK(q[index(Axis::LeftPan)] < 0); // converged: the left eye turned right, the right eye left
+    CHECK(q[index(Axis::RightPan)] > 0);
 }

@@ -42,7 +42,7 @@ Result simulate(bool compensate, double rate_radps, double start_rad, double lat
             GazeObservation o;
             o.t_capture_ns = static_cast<int64_t>(ms) * 1'000'000;
             o.target_valid = true;
-            o.u_px = p.cx_px + p.fx_px * std::tan(target - pan);
+            o.u_px = p.cx_px - p.fx_px * std::tan(target - pan); // pan turns left, the image moves right
             o.v_px = p.cy_px;
             o.pan_rad = pan;
             pending.push_back(o);

@@ -89,8 +89,8 @@ TEST_CASE("UDP round trip: homing, moves, status, gaze and fixation")
     f.rig.run(200);
     CHECK(f.rig.head.motion().axis(Axis::LeftPan).mode() == AxisMode::Hold);
 
-    // GAZE: centre pixel (cx + fx, cy) -> pan by atan(1) = 45 deg from 20 deg.
-    CHECK(f.ask(c, "6 GAZE 820 240") == "6 OK\n");
+    // GAZE: centre pixel (cx - fx, cy), left of centre -> pan left by atan(1) = 45 deg from 20 deg.
+    CHECK(f.ask(c, "6 GAZE -180 240") == "6 OK\n");
     f.rig.run(700);
     CHECK(f.rig.head.sim_true_position(Axis::NeckPan) == doctest::Approx(65 * M_PI / 180).epsilon(2e-3));
 
