@@ -19,11 +19,12 @@ constexpr int8_t kHomingMethodNegative = 17; // CiA 402: negative limit switch, 
 constexpr int8_t kHomingMethodPositive = 18;
 constexpr double kHomingSpeedFraction = 0.25; // drive homing speed over the joint's maximum velocity
 
-can::VirtualCanOptions sim_bus_options()
+// The master receives every drive's TPDOs and heartbeats: a deep receive queue. Transmit queues stay
+// at their default depth (the virtual bus scans them on every send).
+can::VirtualCanOptions master_bus_options()
 {
     can::VirtualCanOptions o;
     o.rx_queue_frames = kSimBusQueueFrames;
-    o.tx_queue_frames = kSimBusQueueFrames;
     return o;
 }
 
@@ -72,7 +73,7 @@ bool HeadDrives::configure(const HeadDrivesOptions& options, int64_t now_ns, std
     const head::HeadModel& model = options.motion.model;
     if (options.simulated) {
         hub_ = std::make_unique<can::VirtualCanHub>("head0");
-        master_bus_ = std::make_unique<can::VirtualCanBus>(*hub_, sim_bus_options());
+        master_bus_ = std::make_unique<can::VirtualCanBus>(*hub_, master_bus_options());
         bus_ = master_bus_.get();
     } else {
         bus_ = options.bus;
@@ -96,7 +97,7 @@ bool HeadDrives::configure(const HeadDrivesOptions& options, int64_t now_ns, std
             return false;
         }
         if (options.simulated) {
-            sim_buses_[i] = std::make_unique<can::VirtualCanBus>(*hub_, sim_bus_options());
+            sim_buses_[i] = std::make_unique<can::VirtualCanBus>(*hub_);
             canopen::SimDriveOptions so;
             so.node = d.node;
             so.max_velocity_counts_s = kSimVelocityHeadroom * j.max_velocity * j.counts_per_unit;
