@@ -15,18 +15,12 @@ constexpr double kTravelMargin = 1.2; // a homing search may travel this times t
 const char* to_string(AxisMode m)
 {
     switch (m) {
-    case AxisMode::Unhomed:
-        return "unhomed";
-    case AxisMode::Homing:
-        return "homing";
-    case AxisMode::Hold:
-        return "hold";
-    case AxisMode::Profile:
-        return "profile";
-    case AxisMode::Velocity:
-        return "velocity";
-    case AxisMode::Fault:
-        return "fault";
+    case AxisMode::Unhomed: return "unhomed";
+    case AxisMode::Homing: return "homing";
+    case AxisMode::Hold: return "hold";
+    case AxisMode::Profile: return "profile";
+    case AxisMode::Velocity: return "velocity";
+    case AxisMode::Fault: return "fault";
     }
     return "?";
 }
@@ -34,18 +28,12 @@ const char* to_string(AxisMode m)
 const char* to_string(CommandResult r)
 {
     switch (r) {
-    case CommandResult::Ok:
-        return "ok";
-    case CommandResult::NotPresent:
-        return "no such joint on this head";
-    case CommandResult::NotHomed:
-        return "not homed";
-    case CommandResult::OutOfRange:
-        return "outside the soft limits";
-    case CommandResult::Faulted:
-        return "axis in fault";
-    case CommandResult::Invalid:
-        return "invalid value";
+    case CommandResult::Ok: return "ok";
+    case CommandResult::NotPresent: return "no such joint on this head";
+    case CommandResult::NotHomed: return "not homed";
+    case CommandResult::OutOfRange: return "outside the soft limits";
+    case CommandResult::Faulted: return "axis in fault";
+    case CommandResult::Invalid: return "invalid value";
     }
     return "?";
 }
@@ -136,8 +124,7 @@ CommandResult AxisController::move_to(double target, int64_t t_ns, double durati
     if (mode_ == AxisMode::Hold && !hold_primed_) {
         setpoint_ = position();
     }
-    profile_.plan_duration(
-        setpoint_, target, params_.joint.max_velocity, params_.joint.max_acceleration, duration_s);
+    profile_.plan_duration(setpoint_, target, params_.joint.max_velocity, params_.joint.max_acceleration, duration_s);
     profile_start_ns_ = t_ns;
     mode_ = AxisMode::Profile;
     limit_hit_ = false;
@@ -265,17 +252,14 @@ AxisCommand AxisController::step(const AxisFeedback& in)
             return {K::Velocity, 0.0};
         }
         switch (out.action) {
-        case HomingOutput::Action::Velocity:
-            return {K::Velocity, out.velocity};
-        case HomingOutput::Action::StartDriveHoming:
-            return {K::StartDriveHoming, 0.0};
+        case HomingOutput::Action::Velocity: return {K::Velocity, out.velocity};
+        case HomingOutput::Action::StartDriveHoming: return {K::StartDriveHoming, 0.0};
         case HomingOutput::Action::Stop:
             if (!params_.joint.velocity_commanded) {
                 return {K::Position, setpoint_ - offset_};
             }
             return {K::Velocity, 0.0};
-        case HomingOutput::Action::None:
-            break;
+        case HomingOutput::Action::None: break;
         }
         return {};
     }

@@ -7,11 +7,11 @@
 // feedforward; for a drive in profile-position mode the set-point itself is streamed as the drive's
 // target. Soft limits: a move outside [min, max] is refused, and a velocity move brakes so that it stops
 // at the limit (v <= sqrt(2 a d)). The feedback (read at the last SYNC) is extrapolated by its velocity
-// over feedback_delay_s, which removes most of the overshoot the stale position would cause. Limit switches: an active switch stops any motion towards it (the
-// axis holds and reports limit_hit) and allows motion away from it; a switch during homing in the search
-// direction fails the homing. A drive fault or quick stop puts the axis into Fault until clear_fault().
-// HeadMotion owns one AxisController per present joint and plans synchronised multi-axis moves.
-// Pure and single-threaded: the caller feeds one AxisFeedback per period and applies the AxisCommand.
+// over feedback_delay_s, which removes most of the overshoot the stale position would cause. Limit switches: an active
+// switch stops any motion towards it (the axis holds and reports limit_hit) and allows motion away from it; a switch
+// during homing in the search direction fails the homing. A drive fault or quick stop puts the axis into Fault until
+// clear_fault(). HeadMotion owns one AxisController per present joint and plans synchronised multi-axis moves. Pure and
+// single-threaded: the caller feeds one AxisFeedback per period and applies the AxisCommand.
 
 #include "head/head_model.h"
 #include "head/homing.h"

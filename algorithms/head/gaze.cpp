@@ -98,8 +98,8 @@ GazeCommand GazeController::update(const GazeObservation& obs, int64_t now_ns, d
     c.predicted_tilt = tilt_.angle + tilt_.rate * lead_s;
     const double e_pan = c.predicted_pan - now_pan;
     const double e_tilt = c.predicted_tilt - now_tilt;
-    const bool refractory = last_saccade_ns_ >= 0 &&
-        static_cast<double>(now_ns - last_saccade_ns_) * kNsToS < params_.saccade_refractory_s;
+    const bool refractory =
+        last_saccade_ns_ >= 0 && static_cast<double>(now_ns - last_saccade_ns_) * kNsToS < params_.saccade_refractory_s;
     if (std::hypot(e_pan, e_tilt) > params_.saccade_threshold_rad && !refractory) {
         c.kind = K::Saccade;
         // Land where the target will be when the move ends (about the refractory time).

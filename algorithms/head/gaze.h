@@ -7,18 +7,19 @@
 // neck pan and tilt read from the encoders at that time. The target's direction is then
 // pan - atan((u - cx) / fx) and tilt + atan((cy - v) / fy) (pan and tilt turn left and up, as in
 // kinematics.h; the image's u runs to the right and v down), with u the cyclopean column u_left - d / 2
-// when the disparity d is known. An alpha-beta filter per direction keeps the angle and its rate; the command is decided for the time it takes effect, now + command_latency_s,
-// so the direction is predicted by its rate over (now - t_capture) + command_latency_s. When the
-// predicted error to the current joint position exceeds saccade_threshold_rad, the command is a saccade
-// (a synchronised point-to-point move of pan and tilt to the predicted direction, plus the distance the
-// target covers during the move); otherwise smooth pursuit: velocity = rate + pursuit_gain * error. No new
+// when the disparity d is known. An alpha-beta filter per direction keeps the angle and its rate; the command is
+// decided for the time it takes effect, now + command_latency_s, so the direction is predicted by its rate over (now -
+// t_capture) + command_latency_s. When the predicted error to the current joint position exceeds saccade_threshold_rad,
+// the command is a saccade (a synchronised point-to-point move of pan and tilt to the predicted direction, plus the
+// distance the target covers during the move); otherwise smooth pursuit: velocity = rate + pursuit_gain * error. No new
 // saccade for saccade_refractory_s after one (the move has to land). Vergence: with the cameras verged on
 // the target its disparity is zero; a disparity d px means the vergence (right pan - left pan) should
 // grow by atan(d / fx) (converging when the left image point lies right of the right one). That wanted
 // vergence gets its own alpha-beta filter, and the command is its rate plus vergence_gain times the
-// predicted error, split equally between the eyes, so a target moving in depth is followed without lag. Missing the target for lost_frames frames stops the pursuit.
-// Limits: the direction model ignores the offset of the cameras from the pan and tilt axes (right for
-// targets far compared with the 8 cm / 14 cm offsets); a constant-velocity target model.
+// predicted error, split equally between the eyes, so a target moving in depth is followed without lag. Missing the
+// target for lost_frames frames stops the pursuit. Limits: the direction model ignores the offset of the cameras from
+// the pan and tilt axes (right for targets far compared with the 8 cm / 14 cm offsets); a constant-velocity target
+// model.
 
 #include <cmath>
 #include <cstdint>

@@ -15,20 +15,17 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kMm = 1e-3;
 constexpr int kMaxNode = 127;
 
-constexpr std::array<const char*, kAxisCount> kNames = {"neck_pan", "neck_tilt", "neck_swing", "left_pan",
-    "left_tilt", "right_pan", "right_tilt", "baseline", "left_oca", "right_oca", "left_zoom", "left_focus",
-    "left_iris", "right_zoom", "right_focus", "right_iris"};
+constexpr std::array<const char*, kAxisCount> kNames = {"neck_pan", "neck_tilt", "neck_swing", "left_pan", "left_tilt",
+    "right_pan", "right_tilt", "baseline", "left_oca", "right_oca", "left_zoom", "left_focus", "left_iris",
+    "right_zoom", "right_focus", "right_iris"};
 
 // Unit of the text form per kind: degrees, millimetres, normalised.
 double text_scale(AxisKind k)
 {
     switch (k) {
-    case AxisKind::Rotary:
-        return kDeg;
-    case AxisKind::Linear:
-        return kMm;
-    case AxisKind::Lens:
-        break;
+    case AxisKind::Rotary: return kDeg;
+    case AxisKind::Linear: return kMm;
+    case AxisKind::Lens: break;
     }
     return 1.0;
 }
@@ -67,8 +64,7 @@ std::vector<std::string_view> split(std::string_view s, char sep)
     return out;
 }
 
-JointSpec rotary(double min_deg, double max_deg, double vmax_degps, double amax_degps2, double precision_deg,
-    int node)
+JointSpec rotary(double min_deg, double max_deg, double vmax_degps, double amax_degps2, double precision_deg, int node)
 {
     JointSpec j;
     j.present = true;
@@ -82,8 +78,8 @@ JointSpec rotary(double min_deg, double max_deg, double vmax_degps, double amax_
     return j;
 }
 
-JointSpec linear(double min_mm, double max_mm, double vmax_mmps, double amax_mmps2, double precision_nm,
-    int node, double home_mm)
+JointSpec linear(
+    double min_mm, double max_mm, double vmax_mmps, double amax_mmps2, double precision_nm, int node, double home_mm)
 {
     JointSpec j;
     j.present = true;
@@ -135,17 +131,14 @@ AxisKind kind(Axis axis)
     switch (axis) {
     case Axis::Baseline:
     case Axis::LeftOca:
-    case Axis::RightOca:
-        return AxisKind::Linear;
+    case Axis::RightOca: return AxisKind::Linear;
     case Axis::LeftZoom:
     case Axis::LeftFocus:
     case Axis::LeftIris:
     case Axis::RightZoom:
     case Axis::RightFocus:
-    case Axis::RightIris:
-        return AxisKind::Lens;
-    default:
-        return AxisKind::Rotary;
+    case Axis::RightIris: return AxisKind::Lens;
+    default: return AxisKind::Rotary;
     }
 }
 

@@ -40,7 +40,10 @@ enum class Axis : uint8_t {
     RightIris,
 };
 inline constexpr std::size_t kAxisCount = 16;
-inline constexpr std::size_t index(Axis a) { return static_cast<std::size_t>(a); }
+inline constexpr std::size_t index(Axis a)
+{
+    return static_cast<std::size_t>(a);
+}
 
 enum class AxisKind : uint8_t { Rotary, Linear, Lens };
 

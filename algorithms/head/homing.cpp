@@ -28,20 +28,13 @@ bool HomingParams::valid(std::string* why) const
 const char* to_string(HomingState s)
 {
     switch (s) {
-    case HomingState::Idle:
-        return "idle";
-    case HomingState::Search:
-        return "search";
-    case HomingState::BackOff:
-        return "back-off";
-    case HomingState::Latch:
-        return "latch";
-    case HomingState::DriveHoming:
-        return "drive-homing";
-    case HomingState::Done:
-        return "done";
-    case HomingState::Failed:
-        return "failed";
+    case HomingState::Idle: return "idle";
+    case HomingState::Search: return "search";
+    case HomingState::BackOff: return "back-off";
+    case HomingState::Latch: return "latch";
+    case HomingState::DriveHoming: return "drive-homing";
+    case HomingState::Done: return "done";
+    case HomingState::Failed: return "failed";
     }
     return "?";
 }
@@ -125,8 +118,7 @@ HomingOutput Homing::step(const HomingInputs& in)
             return {A::Stop, 0.0};
         }
         return {A::Velocity, toward * params_.latch_speed};
-    default:
-        return {};
+    default: return {};
     }
 }
 

@@ -48,7 +48,7 @@ struct HomingOutput {
 
 class Homing {
 public:
-    explicit Homing(HomingParams params = {}) : params_(params) {}
+    explicit Homing(HomingParams params = {}) : params_(params) { }
     void start(int64_t t_ns);
     HomingOutput step(const HomingInputs& in);
     HomingState state() const { return state_; }

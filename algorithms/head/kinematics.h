@@ -16,8 +16,8 @@
 // point's bearing, tilt from a cosine equation that accounts for the offset axes, each eye pan from the
 // point in the tilted neck frame); otherwise the closed form seeds a few Gauss-Newton steps on the two
 // cameras' normalised image coordinates of the point (minimum-norm steps: with the eye tilts held the
-// two vertical residuals are one constraint, so the Jacobian has rank 3). Limits: no kinematic calibration (the geometry is
-// nominal), joint limits are not applied here (axis_control clamps).
+// two vertical residuals are one constraint, so the Jacobian has rank 3). Limits: no kinematic calibration (the
+// geometry is nominal), joint limits are not applied here (axis_control clamps).
 
 #include "head/head_model.h"
 
@@ -54,8 +54,8 @@ struct FixateOptions {
 // Writes neck_pan, neck_tilt, left_pan and right_pan of *q_out (other joints copied from q_now) so
 // that p_base_m lies on both optical axes. False with a reason when the point is behind or too close to
 // the eyes or the iteration does not converge.
-bool fixate(const HeadGeometry& geometry, const JointVector& q_now, const Eigen::Vector3d& p_base_m,
-    JointVector* q_out, std::string* why, const FixateOptions& options = {});
+bool fixate(const HeadGeometry& geometry, const JointVector& q_now, const Eigen::Vector3d& p_base_m, JointVector* q_out,
+    std::string* why, const FixateOptions& options = {});
 
 // The baseline in metres for q (the baseline joint when present, else the geometry's default). The
 // forward kinematics uses q[Baseline] when it is positive.

@@ -23,7 +23,7 @@ struct PidGains {
 
 class Pid {
 public:
-    explicit Pid(PidGains gains = {}) : gains_(gains) {}
+    explicit Pid(PidGains gains = {}) : gains_(gains) { }
     void reset(double measurement);
     // One step of dt_s. Returns the clamped output.
     double update(double setpoint, double measurement, double dt_s, double feedforward = 0.0);

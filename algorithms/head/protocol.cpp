@@ -68,19 +68,16 @@ struct VerbName {
     std::string_view name;
     Verb verb;
 };
-constexpr std::array<VerbName, 8> kVerbs = {{{"HOME", Verb::Home}, {"MOVE", Verb::Move},
-    {"MOVEV", Verb::MoveVelocity}, {"STOP", Verb::Stop}, {"STATUS", Verb::Status}, {"GAZE", Verb::Gaze},
-    {"FIXATE", Verb::Fixate}, {"RESET", Verb::Reset}}};
+constexpr std::array<VerbName, 8> kVerbs = {
+    {{"HOME", Verb::Home}, {"MOVE", Verb::Move}, {"MOVEV", Verb::MoveVelocity}, {"STOP", Verb::Stop},
+        {"STATUS", Verb::Status}, {"GAZE", Verb::Gaze}, {"FIXATE", Verb::Fixate}, {"RESET", Verb::Reset}}};
 
 double unit(Axis axis)
 {
     switch (kind(axis)) {
-    case AxisKind::Rotary:
-        return kDeg;
-    case AxisKind::Linear:
-        return kMm;
-    case AxisKind::Lens:
-        break;
+    case AxisKind::Rotary: return kDeg;
+    case AxisKind::Linear: return kMm;
+    case AxisKind::Lens: break;
     }
     return 1.0;
 }
@@ -100,26 +97,16 @@ const char* to_string(Verb v)
 const char* to_string(ProtocolError e)
 {
     switch (e) {
-    case ProtocolError::None:
-        return "none";
-    case ProtocolError::Empty:
-        return "empty";
-    case ProtocolError::TooLong:
-        return "too-long";
-    case ProtocolError::BadCharacter:
-        return "bad-character";
-    case ProtocolError::BadSequence:
-        return "bad-seq";
-    case ProtocolError::UnknownVerb:
-        return "unknown-verb";
-    case ProtocolError::UnknownAxis:
-        return "unknown-axis";
-    case ProtocolError::BadNumber:
-        return "bad-number";
-    case ProtocolError::FieldCount:
-        return "field-count";
-    case ProtocolError::DuplicateAxis:
-        return "duplicate-axis";
+    case ProtocolError::None: return "none";
+    case ProtocolError::Empty: return "empty";
+    case ProtocolError::TooLong: return "too-long";
+    case ProtocolError::BadCharacter: return "bad-character";
+    case ProtocolError::BadSequence: return "bad-seq";
+    case ProtocolError::UnknownVerb: return "unknown-verb";
+    case ProtocolError::UnknownAxis: return "unknown-axis";
+    case ProtocolError::BadNumber: return "bad-number";
+    case ProtocolError::FieldCount: return "field-count";
+    case ProtocolError::DuplicateAxis: return "duplicate-axis";
     }
     return "?";
 }
@@ -232,7 +219,8 @@ ParseResult parse_request(std::string_view d, Request* out)
     case Verb::Fixate: {
         const std::size_t want = q.verb == Verb::Gaze ? 2 : 3;
         if (args != want) {
-            return fail(r, ProtocolError::FieldCount, q.verb == Verb::Gaze ? "GAZE takes <u> <v>" : "FIXATE takes <x> <y> <z>");
+            return fail(
+                r, ProtocolError::FieldCount, q.verb == Verb::Gaze ? "GAZE takes <u> <v>" : "FIXATE takes <x> <y> <z>");
         }
         double* dst[3] = {&q.x, &q.y, &q.z};
         for (std::size_t i = 0; i < want; ++i) {
@@ -282,8 +270,7 @@ std::string format_request(const Request& r)
         num(r.z);
         break;
     case Verb::Stop:
-    case Verb::Reset:
-        break;
+    case Verb::Reset: break;
     }
     return s;
 }

@@ -28,7 +28,8 @@ bool TemplateTrackerParams::valid(std::string* why) const
     }
     const int window = template_px + 2 * search_radius_px;
     if (image_width < window || image_height < window) {
-        *why = "the image must be at least template + 2 x search radius (" + std::to_string(window) + " px) wide and high";
+        *why =
+            "the image must be at least template + 2 x search radius (" + std::to_string(window) + " px) wide and high";
         return false;
     }
     if (!(min_score > -1.0 && min_score < 1.0)) {

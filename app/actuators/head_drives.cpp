@@ -102,8 +102,8 @@ bool HeadDrives::configure(const HeadDrivesOptions& options, int64_t now_ns, std
             so.node = d.node;
             so.max_velocity_counts_s = kSimVelocityHeadroom * j.max_velocity * j.counts_per_unit;
             so.max_acceleration_counts_s2 = options.quick_stop_factor * j.max_acceleration * j.counts_per_unit;
-            so.home_switch_counts = static_cast<int32_t>(
-                std::lround((j.home_position - options.sim_start[i]) * j.counts_per_unit));
+            so.home_switch_counts =
+                static_cast<int32_t>(std::lround((j.home_position - options.sim_start[i]) * j.counts_per_unit));
             so.following_error_window_counts = static_cast<uint32_t>(0.05 * j.counts_per_unit + 100);
             sims_[i] = std::make_unique<canopen::SimulatedDrive>(*sim_buses_[i], so);
         }
@@ -255,7 +255,8 @@ void HeadDrives::control(int64_t now_ns)
         if (sims_[i]) {
             const double truth = sim_true_position(axis_at(i));
             SwitchLevels& s = switches_[i];
-            s.home = !j.home_line.empty() && (j.home_direction < 0 ? truth <= j.home_position : truth >= j.home_position);
+            s.home =
+                !j.home_line.empty() && (j.home_direction < 0 ? truth <= j.home_position : truth >= j.home_position);
             s.limit_positive = truth >= j.max + options_.sim_limit_margin;
             s.limit_negative = truth <= j.min - options_.sim_limit_margin;
         }
@@ -308,11 +309,8 @@ void HeadDrives::apply(Axis axis, const head::AxisCommand& c)
     const uint8_t kind = static_cast<uint8_t>(c.kind);
     int rc = 0;
     switch (c.kind) {
-    case K::None:
-        return;
-    case K::StartDriveHoming:
-        homing_request_[i] = true;
-        return;
+    case K::None: return;
+    case K::StartDriveHoming: homing_request_[i] = true; return;
     case K::Velocity:
     case K::Position: {
         const int32_t counts = d->options().scale.to_counts(c.value);

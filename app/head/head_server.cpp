@@ -2,18 +2,18 @@
 
 #include "head/kinematics.h"
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <poll.h>
 #include <sys/socket.h>
-#include <unistd.h>
+#include <system_error>
 
+#include <arpa/inet.h>
 #include <array>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
+#include <netinet/in.h>
+#include <poll.h>
 #include <span>
+#include <unistd.h>
 
 namespace ocellus {
 
@@ -26,18 +26,12 @@ constexpr int kMaxDatagramsPerPoll = 64;
 const char* result_code(head::CommandResult r)
 {
     switch (r) {
-    case head::CommandResult::Ok:
-        return "ok";
-    case head::CommandResult::NotPresent:
-        return "no-joint";
-    case head::CommandResult::NotHomed:
-        return "not-homed";
-    case head::CommandResult::OutOfRange:
-        return "out-of-range";
-    case head::CommandResult::Faulted:
-        return "faulted";
-    case head::CommandResult::Invalid:
-        return "invalid";
+    case head::CommandResult::Ok: return "ok";
+    case head::CommandResult::NotPresent: return "no-joint";
+    case head::CommandResult::NotHomed: return "not-homed";
+    case head::CommandResult::OutOfRange: return "out-of-range";
+    case head::CommandResult::Faulted: return "faulted";
+    case head::CommandResult::Invalid: return "invalid";
     }
     return "?";
 }
@@ -95,12 +89,13 @@ int HeadServer::open(const std::string& bind_address, int port)
     const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
     if (fd < 0) {
         const int err = errno;
-        last_error_ = std::string("socket: ") + std::strerror(err);
+        last_error_ = "socket: " + std::generic_category().message(err);
         return -err;
     }
     if (::bind(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
         const int err = errno;
-        last_error_ = "bind " + bind_address + ":" + std::to_string(port) + ": " + std::strerror(err);
+        last_error_ = "bind " + bind_address + ":" + std::to_string(port) + ": " +
+            std::generic_category().message(err); // thread-safe, unlike strerror()
         ::close(fd);
         return -err;
     }
@@ -122,11 +117,12 @@ int HeadServer::poll(int timeout_ms, const Execute& execute)
         return errno == EINTR ? 0 : -errno;
     }
     int handled = 0;
-    std::array<char, kReceiveBytes> buf;
+    std::array<char, kReceiveBytes> buf {};
     while (handled < kMaxDatagramsPerPoll) {
         sockaddr_storage from {};
         socklen_t from_len = sizeof from;
-        const ssize_t n = ::recvfrom(fd_, buf.data(), buf.size(), MSG_TRUNC, reinterpret_cast<sockaddr*>(&from), &from_len);
+        const ssize_t n =
+            ::recvfrom(fd_, buf.data(), buf.size(), MSG_TRUNC, reinterpret_cast<sockaddr*>(&from), &from_len);
         if (n < 0) {
             if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) {
                 break;
@@ -153,7 +149,8 @@ int HeadServer::poll(int timeout_ms, const Execute& execute)
             }
         }
         reply += '\n';
-        if (::sendto(fd_, reply.data(), reply.size(), MSG_DONTWAIT, reinterpret_cast<const sockaddr*>(&from), from_len) < 0) {
+        if (::sendto(fd_, reply.data(), reply.size(), MSG_DONTWAIT, reinterpret_cast<const sockaddr*>(&from),
+                from_len) < 0) {
             ++counters_.send_errors;
         } else {
             ++counters_.replies;
@@ -168,8 +165,9 @@ std::string execute_request(const head::Request& r, HeadDrives& drives, const he
     head::HeadMotion& m = drives.motion();
     switch (r.verb) {
     case head::Verb::Home: {
-        const CommandResult res = r.has_axis ? (m.present(r.axis) ? m.axis(r.axis).home(now_ns) : CommandResult::NotPresent)
-                                             : m.home_all(now_ns);
+        const CommandResult res = r.has_axis
+            ? (m.present(r.axis) ? m.axis(r.axis).home(now_ns) : CommandResult::NotPresent)
+            : m.home_all(now_ns);
         return res == CommandResult::Ok ? head::format_ok(r.seq, "homing") : refused(r.seq, res, "HOME");
     }
     case head::Verb::Move: {
@@ -191,9 +189,7 @@ std::string execute_request(const head::Request& r, HeadDrives& drives, const he
         const CommandResult res = m.move_velocity(a, head::to_joint_units(a, r.moves[0].value), now_ns);
         return res == CommandResult::Ok ? head::format_ok(r.seq) : refused(r.seq, res, head::to_string(a));
     }
-    case head::Verb::Stop:
-        m.stop_all(now_ns);
-        return head::format_ok(r.seq);
+    case head::Verb::Stop: m.stop_all(now_ns); return head::format_ok(r.seq);
     case head::Verb::Status:
         if (r.has_axis && !m.present(r.axis)) {
             return refused(r.seq, CommandResult::NotPresent, head::to_string(r.axis));

@@ -14,7 +14,6 @@ namespace ocellus {
 
 namespace {
 using head::Axis;
-using head::index;
 
 constexpr std::size_t kLiveResultCapacity = 10000; // as the other modes: the first minutes live
 constexpr int64_t kStepNs = 1'000'000; // the drives' simulation step
@@ -39,14 +38,10 @@ double ms_since(std::chrono::steady_clock::time_point t0)
 const char* kind_name(head::GazeCommand::Kind k)
 {
     switch (k) {
-    case head::GazeCommand::Kind::None:
-        return "none";
-    case head::GazeCommand::Kind::Hold:
-        return "hold";
-    case head::GazeCommand::Kind::Pursuit:
-        return "pursuit";
-    case head::GazeCommand::Kind::Saccade:
-        return "saccade";
+    case head::GazeCommand::Kind::None: return "none";
+    case head::GazeCommand::Kind::Hold: return "hold";
+    case head::GazeCommand::Kind::Pursuit: return "pursuit";
+    case head::GazeCommand::Kind::Saccade: return "saccade";
     }
     return "?";
 }
@@ -235,8 +230,9 @@ void HeadProcessor::process(int64_t frame_index, const Capture& capture)
     }
     if (!r.tripped) {
         if (c.kind == head::GazeCommand::Kind::Saccade) {
-            const head::JointTarget t[] = {{Axis::NeckPan, std::clamp(c.pan, m.model().joint(Axis::NeckPan).min,
-                                                               m.model().joint(Axis::NeckPan).max)},
+            const head::JointTarget t[] = {
+                {Axis::NeckPan,
+                    std::clamp(c.pan, m.model().joint(Axis::NeckPan).min, m.model().joint(Axis::NeckPan).max)},
                 {Axis::NeckTilt,
                     std::clamp(c.tilt, m.model().joint(Axis::NeckTilt).min, m.model().joint(Axis::NeckTilt).max)}};
             r.refused += m.move(t, now) == head::CommandResult::Ok ? 0 : 1;
@@ -258,7 +254,8 @@ void HeadProcessor::process(int64_t frame_index, const Capture& capture)
         ++error_n_;
     }
     if (!context_.deterministic && server_.fd() >= 0) {
-        (void)server_.poll(0, [&](const head::Request& req) { return execute_request(req, drives_, gaze_params_, head_ns_); });
+        (void)server_.poll(
+            0, [&](const head::Request& req) { return execute_request(req, drives_, gaze_params_, head_ns_); });
     }
     control_ms_.record(ms_since(t0));
     last_ = r;
@@ -289,8 +286,8 @@ nlohmann::json HeadProcessor::results() const
 {
     nlohmann::json frames = nlohmann::json::array();
     for (const HeadFrameResult& r : frames_) {
-        frames.push_back({{"t_ns", r.t_ns}, {"frame", r.frame}, {"found", r.found}, {"u_px", r.u_px},
-            {"v_px", r.v_px}, {"score", r.score}, {"command", kind_name(r.command)},
+        frames.push_back({{"t_ns", r.t_ns}, {"frame", r.frame}, {"found", r.found}, {"u_px", r.u_px}, {"v_px", r.v_px},
+            {"score", r.score}, {"command", kind_name(r.command)},
             {"target_deg", {r.target_pan_rad / kDegToRad, r.target_tilt_rad / kDegToRad}},
             {"head_deg", {r.pan_rad / kDegToRad, r.tilt_rad / kDegToRad}}, {"tripped", r.tripped},
             {"refused", r.refused}});
@@ -300,7 +297,8 @@ nlohmann::json HeadProcessor::results() const
     const nlohmann::json totals = {{"frames_seen", frames_seen_}, {"frames_kept", frames_.size()},
         {"lost_frames", lost_frames_}, {"saccades", saccades_}, {"pursuit", pursuit_}, {"refused", refused_},
         {"homing_s", homing_s_}, {"homing_failed", homing_failed_},
-        {"pursuit_rms_error_deg", error_n_ > 0 ? std::sqrt(error_sum2_ / static_cast<double>(error_n_)) / kDegToRad : -1.0},
+        {"pursuit_rms_error_deg",
+            error_n_ > 0 ? std::sqrt(error_sum2_ / static_cast<double>(error_n_)) / kDegToRad : -1.0},
         {"camera_on_head", camera_on_head_}};
     const HeadDrivesCounters& k = drives_.counters();
     const HeadServerCounters& s = server_.counters();
@@ -309,8 +307,8 @@ nlohmann::json HeadProcessor::results() const
                     {"cy_px", gaze_params_.cy_px}}},
         {"totals", totals}, {"digest", digest_text}, {"frames", frames},
         {"drives",
-            {{"status", drives_.status_text()}, {"control_cycles", k.control_cycles}, {"drive_commands", k.drive_commands},
-                {"command_errors", k.command_errors}, {"faults", k.faults}}},
+            {{"status", drives_.status_text()}, {"control_cycles", k.control_cycles},
+                {"drive_commands", k.drive_commands}, {"command_errors", k.command_errors}, {"faults", k.faults}}},
         {"server",
             {{"datagrams", s.datagrams}, {"malformed", s.malformed}, {"refused", s.refused}, {"replies", s.replies}}},
         {"last_error", last_error_}};

@@ -100,8 +100,8 @@ TEST_CASE("a step move: overshoot and settling time on the simulated drive")
     const Step s = step_move(rig, Axis::NeckPan, 0.5, 1e-3, 600);
     const double t_profile = TrapezoidProfile::min_duration_s(0.5, 2 * M_PI, 2000 * M_PI / 180);
     MESSAGE("neck_pan 0 -> 0.5 rad: profile " << t_profile << " s, overshoot " << s.overshoot * 1e3
-                                                << " mrad, settled within 1 mrad after " << s.settle_s
-                                                << " s, final error " << s.final_error * 1e3 << " mrad");
+                                              << " mrad, settled within 1 mrad after " << s.settle_s
+                                              << " s, final error " << s.final_error * 1e3 << " mrad");
     CHECK(s.overshoot < 5e-3);
     CHECK(s.settle_s < t_profile + 0.15);
     CHECK(std::abs(s.final_error) < 3e-4);
@@ -116,8 +116,8 @@ TEST_CASE("a joint on a profile-position drive follows the streamed set-points")
     REQUIRE(home(rig));
     rig.run(50);
     const Step s = step_move(rig, Axis::RightPan, -0.4, 1e-3, 500);
-    MESSAGE("right_pan in profile position mode 0 -> -0.4 rad: overshoot " << s.overshoot * 1e3
-                                                                         << " mrad, settled after " << s.settle_s << " s");
+    MESSAGE("right_pan in profile position mode 0 -> -0.4 rad: overshoot "
+        << s.overshoot * 1e3 << " mrad, settled after " << s.settle_s << " s");
     CHECK(s.overshoot < 1e-3);
     CHECK(std::abs(s.final_error) < 2e-4);
     CHECK(rig.head.drive(Axis::RightPan)->mode() == canopen::OperationMode::ProfilePosition);
@@ -140,7 +140,8 @@ TEST_CASE("a synchronised move of three joints finishes together")
             }
         }
     }
-    MESSAGE("arrival within 2 mrad: pan " << arrive[0] << " s, tilt " << arrive[1] << " s, left eye " << arrive[2] << " s");
+    MESSAGE(
+        "arrival within 2 mrad: pan " << arrive[0] << " s, tilt " << arrive[1] << " s, left eye " << arrive[2] << " s");
     for (double a : arrive) {
         CHECK(a > 0);
         CHECK(std::abs(a - arrive[0]) < 0.03);
@@ -281,8 +282,8 @@ TEST_CASE("smooth pursuit of a moving target through the gaze controller")
             pending.push_back(o);
         }
         if (!pending.empty() && rig.t_ns - pending.front().t_capture_ns >= kLatencyMs * 1'000'000LL) {
-            const GazeCommand c = gc.update(pending.front(), rig.t_ns, m.axis(Axis::NeckPan).position(),
-                m.axis(Axis::NeckTilt).position());
+            const GazeCommand c = gc.update(
+                pending.front(), rig.t_ns, m.axis(Axis::NeckPan).position(), m.axis(Axis::NeckTilt).position());
             pending.pop_front();
             if (c.kind == GazeCommand::Kind::Saccade) {
                 const JointTarget jt[] = {{Axis::NeckPan, c.pan}, {Axis::NeckTilt, c.tilt}};
@@ -370,10 +371,9 @@ TEST_CASE("vergence from stereo disparity fixates a target approaching in depth"
     const HeadPoses h = forward_kinematics(g, q);
     const Eigen::Vector3d p = target(rig.seconds() - t0);
     const Eigen::Vector3d l = to_camera(h.left, p), r = to_camera(h.right, p);
-    MESSAGE("vergence on a target approaching from 1.5 to 0.6 m: disparity " << first_disparity << " px -> "
-                                                                            << last_disparity << " px; offsets left "
-                                                                            << gp.fx_px * l.x() / l.z() << " px, right "
-                                                                            << gp.fx_px * r.x() / r.z() << " px");
+    MESSAGE("vergence on a target approaching from 1.5 to 0.6 m: disparity "
+        << first_disparity << " px -> " << last_disparity << " px; offsets left " << gp.fx_px * l.x() / l.z()
+        << " px, right " << gp.fx_px * r.x() / r.z() << " px");
     CHECK(std::abs(first_disparity) > 30);
     CHECK(std::abs(last_disparity) < 5);
     CHECK(std::abs(gp.fx_px * l.x() / l.z()) < 5);

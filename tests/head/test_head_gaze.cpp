@@ -76,7 +76,7 @@ TEST_CASE("a far target starts with a saccade, then pursuit tracks it")
     const Result with = simulate(true, 0.5, 0.4, 0.05);
     const Result without = simulate(false, 0.5, 0.4, 0.05);
     MESSAGE("pursuit at 0.5 rad/s, 50 ms latency: rms error " << with.rms_error_rad << " rad compensated, "
-                                                            << without.rms_error_rad << " rad not");
+                                                              << without.rms_error_rad << " rad not");
     CHECK(with.saccades >= 1);
     CHECK(with.rms_error_rad < 0.002);
     CHECK(without.rms_error_rad > 2 * with.rms_error_rad);

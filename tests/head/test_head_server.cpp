@@ -3,14 +3,14 @@
 #include "head/head_server.h"
 #include "head_rig.h"
 
+#include <sys/socket.h>
+
 #include <arpa/inet.h>
+#include <cmath>
 #include <netinet/in.h>
 #include <poll.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
-#include <cmath>
 #include <string>
+#include <unistd.h>
 
 using namespace head_rig;
 
@@ -58,7 +58,8 @@ struct Fixture {
     std::string ask(Client& c, const std::string& request)
     {
         c.send(request);
-        const int n = server.poll(2000, [&](const Request& r) { return execute_request(r, rig.head, camera, rig.t_ns); });
+        const int n =
+            server.poll(2000, [&](const Request& r) { return execute_request(r, rig.head, camera, rig.t_ns); });
         REQUIRE(n == 1);
         return c.receive();
     }

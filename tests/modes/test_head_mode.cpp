@@ -119,9 +119,9 @@ TEST_CASE("head replay matches the committed expected output, twice bit-identica
     const auto& last = a.results["frames"].back();
     CHECK(std::abs(last["target_deg"][0].get<double>() - last["head_deg"][0].get<double>()) < 1.0);
     CHECK(std::abs(last["target_deg"][1].get<double>() - last["head_deg"][1].get<double>()) < 1.0);
-    MESSAGE("head mode on the default recording: homing " << totals["homing_s"] << " s, saccades "
-                                                           << totals["saccades"] << ", pursuit rms error "
-                                                           << totals["pursuit_rms_error_deg"] << " deg");
+    MESSAGE("head mode on the default recording: homing " << totals["homing_s"] << " s, saccades " << totals["saccades"]
+                                                          << ", pursuit rms error " << totals["pursuit_rms_error_deg"]
+                                                          << " deg");
 }
 
 TEST_CASE("head mode: a simulated e-stop quick-stops the head and gaze commands stop")
