@@ -15,6 +15,7 @@ add_library(ocellus_app_runtime STATIC
     modes/monitor.cpp
     modes/agv.cpp
     modes/mot.cpp
+    modes/head.cpp
     actuators/wheel_drives.cpp
     actuators/gpio_estop.cpp
     modes/modes.cpp
@@ -23,12 +24,17 @@ add_library(ocellus_app_runtime STATIC
 target_include_directories(ocellus_app_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                                                       ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(ocellus_app_runtime
-    PUBLIC ocellus_app_config ocellus_algorithms ocellus_drivers nlohmann_json::nlohmann_json Threads::Threads
+    PUBLIC ocellus_app_config ocellus_app_head ocellus_algorithms ocellus_drivers nlohmann_json::nlohmann_json Threads::Threads
     PRIVATE ocellus_options)
 if(OCELLUS_WITH_SYSTEMD)
     target_link_libraries(ocellus_app_runtime PRIVATE PkgConfig::SYSTEMD)
     target_compile_definitions(ocellus_app_runtime PRIVATE OCELLUS_WITH_SYSTEMD=1)
 endif()
+
+# The active head: joints on CiA 402 drives and the UDP command server.
+add_library(ocellus_app_head STATIC actuators/head_drives.cpp head/head_server.cpp)
+target_include_directories(ocellus_app_head PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(ocellus_app_head PUBLIC ocellus_algorithms_head ocellus_drivers_canopen PRIVATE ocellus_options)
 
 add_subdirectory(http)
 

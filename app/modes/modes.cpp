@@ -1,6 +1,7 @@
 #include "modes/modes.h"
 
 #include "modes/agv.h"
+#include "modes/head.h"
 #include "modes/monitor.h"
 #include "modes/mot.h"
 
@@ -14,6 +15,9 @@ std::unique_ptr<ModeProcessor> make_processor(const std::string& mode, std::stri
     if (mode == "agv") {
         return std::make_unique<AgvProcessor>();
     }
+    if (mode == "head") {
+        return std::make_unique<HeadProcessor>();
+    }
     if (mode == "mot") {
         return std::make_unique<MotProcessor>();
     }
@@ -24,7 +28,7 @@ std::unique_ptr<ModeProcessor> make_processor(const std::string& mode, std::stri
 
 const char* available_modes()
 {
-    return "monitor agv mot";
+    return "monitor agv head mot";
 }
 
 } // namespace ocellus
