@@ -1,0 +1,338 @@
+// The stereo EKF SLAM filter: analytic Jacobians against central differences, the covariance kept
+// symmetric and positive definite through many Joseph-form updates, the feature validation of section IV.B
+// rejecting injected gross mismatches that innovation gating lets through, and the loop-closure test of
+// section V (unique KLT match accepted, ambiguous or dissimilar hypotheses refused).
+
+#include "slam/ekf_slam.h"
+#include "slam/stereo_slam.h"
+
+#include <Eigen/Eigenvalues>
+#include <doctest/doctest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <random>
+#include <string>
+#include <vector>
+
+using namespace ocellus::slam;
+
+namespace {
+
+constexpr double kStep = 1e-6;
+
+// Central-difference Jacobian of f: R^n -> R^3 at x.
+template <int N>
+Eigen::Matrix<double, 3, N> numeric(const std::function<Vec3(const Eigen::Matrix<double, N, 1>&)>& f,
+    const Eigen::Matrix<double, N, 1>& x)
+{
+    Eigen::Matrix<double, 3, N> J;
+    for (int i = 0; i < N; ++i) {
+        Eigen::Matrix<double, N, 1> a = x;
+        Eigen::Matrix<double, N, 1> b = x;
+        a(i) += kStep;
+        b(i) -= kStep;
+        Vec3 d = f(a) - f(b);
+        d(2) = d(2); // no angle in the outputs compared here except motion (handled by small steps)
+        J.col(i) = d / (2 * kStep);
+    }
+    return J;
+}
+
+double max_abs(const Eigen::MatrixXd& m)
+{
+    return m.cwiseAbs().maxCoeff();
+}
+
+struct Pose3 {
+    double x, y, phi;
+};
+
+} // namespace
+
+TEST_CASE("analytic Jacobians match numeric ones")
+{
+    const Pose3 poses[] = {{0, 0, 0}, {1.5, -2.0, 0.7}, {-3.0, 4.0, -2.9}, {0.2, 0.1, 3.1}};
+    const Vec3 points[] = {{3, 1, 0.5}, {-1, 2, 1.8}, {0.5, -4, 0.1}};
+    for (const Pose3& ps : poses) {
+        const Vec3 pose(ps.x, ps.y, ps.phi);
+        for (const Vec3& l : points) {
+            CAPTURE(pose.transpose());
+            CAPTURE(l.transpose());
+            Mat3 Hp;
+            Mat3 Hl;
+            observe(pose, l, &Hp, &Hl);
+            CHECK(max_abs(Hp - numeric<3>([&](const Vec3& p) { return observe(p, l); }, pose)) < 1e-6);
+            CHECK(max_abs(Hl - numeric<3>([&](const Vec3& q) { return observe(pose, q); }, l)) < 1e-6);
+            Mat3 Gx;
+            Mat3 Gz;
+            const Vec3 z = observe(pose, l);
+            const Vec3 back = landmark_from(pose, z, &Gx, &Gz);
+            CHECK(max_abs(back - l) < 1e-12);
+            CHECK(max_abs(Gx - numeric<3>([&](const Vec3& p) { return landmark_from(p, z); }, pose)) < 1e-6);
+            CHECK(max_abs(Gz - numeric<3>([&](const Vec3& q) { return landmark_from(pose, q); }, z)) < 1e-6);
+        }
+        Mat3 F;
+        Eigen::Matrix<double, 3, 2> W;
+        motion(pose, 0.4, 0.3, 0.2, &F, &W);
+        // Away from the +-pi wrap the angle output is smooth.
+        const Vec3 safe(pose.x(), pose.y(), std::clamp(pose.z(), -2.5, 2.5));
+        motion(safe, 0.4, 0.3, 0.2, &F, &W);
+        CHECK(max_abs(F - numeric<3>([&](const Vec3& p) { return motion(p, 0.4, 0.3, 0.2); }, safe)) < 1e-6);
+        CHECK(max_abs(W - numeric<2>([&](const Eigen::Vector2d& u) { return motion(safe, u(0), u(1), 0.2); },
+                              Eigen::Vector2d(0.4, 0.3))) < 1e-6);
+    }
+    StereoCamera cam;
+    const Vec3 uvds[] = {{100, 80, 5}, {250, 200, 1.5}, {160, 120, 20}};
+    for (const Vec3& uvd : uvds) {
+        Mat3 J;
+        const Vec3 p = point_from_uvd(cam, uvd(0), uvd(1), uvd(2), &J);
+        CHECK(max_abs(J - numeric<3>([&](const Vec3& q) { return point_from_uvd(cam, q(0), q(1), q(2)); }, uvd)) < 1e-5);
+        CHECK(max_abs(uvd_from_point(cam, p) - uvd) < 1e-9);
+    }
+}
+
+TEST_CASE("eq. 5 covariance grows with depth squared")
+{
+    StereoCamera cam;
+    StereoNoise noise;
+    Vec3 z_near;
+    Vec3 z_far;
+    Mat3 R_near;
+    Mat3 R_far;
+    robot_point(cam, noise, cam.cx_px, cam.cy_px, 8.0, &z_near, &R_near);
+    robot_point(cam, noise, cam.cx_px, cam.cy_px, 4.0, &z_far, &R_far);
+    // Forward (robot x) is the camera's depth: sigma_Z = Z^2 sigma_d / (f B), so 4x the variance... 16x.
+    CHECK(std::sqrt(R_far(0, 0) / R_near(0, 0)) == doctest::Approx(4.0).epsilon(1e-9));
+    CHECK(z_far(0) - cam.t_robot_cam_m(0) == doctest::Approx(2 * (z_near(0) - cam.t_robot_cam_m(0))));
+}
+
+namespace {
+
+struct World {
+    std::vector<Vec3> landmarks;
+};
+
+World random_world(std::mt19937& rng, int n)
+{
+    std::uniform_real_distribution<double> ux(-5, 5);
+    std::uniform_real_distribution<double> uz(0.2, 2.0);
+    World w;
+    for (int i = 0; i < n; ++i) {
+        w.landmarks.emplace_back(ux(rng), ux(rng), uz(rng));
+    }
+    return w;
+}
+
+// A noisy robot-frame observation of landmark l from the true pose, with its model covariance.
+LandmarkObservation observation_of(const Vec3& pose, const Vec3& l, int index, double sigma, std::mt19937& rng)
+{
+    std::normal_distribution<double> n(0, sigma);
+    LandmarkObservation o;
+    o.landmark = index;
+    o.z_robot_m = observe(pose, l) + Vec3(n(rng), n(rng), n(rng));
+    o.R_robot_m2 = Mat3::Identity() * sigma * sigma;
+    return o;
+}
+
+bool symmetric_pd(const Eigen::MatrixXd& P)
+{
+    if (!(P - P.transpose()).isZero(0.0)) {
+        return false;
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(P, Eigen::EigenvaluesOnly);
+    return es.eigenvalues().minCoeff() > 0;
+}
+
+} // namespace
+
+TEST_CASE("covariance stays symmetric and positive definite through many updates")
+{
+    for (const bool validated : {false, true}) {
+        CAPTURE(validated);
+        std::mt19937 rng(7);
+        const World w = random_world(rng, 30);
+        EkfSlamParams p;
+        p.max_landmarks = 50;
+        EkfSlam ekf;
+        std::string why;
+        REQUIRE_MESSAGE(ekf.configure(p, &why), why);
+        Vec3 truth(0, 0, 0);
+        ekf.reset(truth, Mat3::Identity() * 1e-4);
+        constexpr double kSigma = 0.05;
+        for (int i = 0; i < 30; ++i) {
+            const LandmarkObservation o = observation_of(truth, w.landmarks[i], i, kSigma, rng);
+            REQUIRE(ekf.add_landmark(o.z_robot_m, o.R_robot_m2) == i);
+        }
+        REQUIRE(symmetric_pd(ekf.covariance()));
+        std::vector<LandmarkObservation> obs;
+        for (int step = 0; step < 120; ++step) {
+            const double v = 0.3;
+            const double om = 0.2 * std::sin(step * 0.05);
+            truth = motion(truth, v, om, 0.1);
+            ekf.predict(v, om, 0.1);
+            obs.clear();
+            for (int i = step % 4; i < 30; i += 4) {
+                obs.push_back(observation_of(truth, w.landmarks[i], i, kSigma, rng));
+            }
+            if (validated) {
+                ekf.update_validated(obs.data(), static_cast<int>(obs.size()));
+            } else {
+                ekf.update_gated(obs.data(), static_cast<int>(obs.size()));
+            }
+        }
+        CHECK(symmetric_pd(ekf.covariance()));
+        const Vec3 e = ekf.pose() - truth;
+        CHECK(e.head<2>().norm() < 0.1);
+    }
+}
+
+TEST_CASE("feature validation rejects gross mismatches that the innovation gate accepts")
+{
+    std::mt19937 rng(11);
+    const World w = random_world(rng, 20);
+    EkfSlamParams p;
+    p.max_landmarks = 30;
+    p.seed = 5;
+    EkfSlam gated;
+    EkfSlam validated;
+    std::string why;
+    p.sigma_v_mps = 0.3;
+    p.sigma_omega_radps = 0.05;
+    REQUIRE(gated.configure(p, &why));
+    REQUIRE(validated.configure(p, &why));
+    const Vec3 pose0(0, 0, 0);
+    for (EkfSlam* e : {&gated, &validated}) {
+        // Landmarks mapped (2 cm) from a well-known pose, then the pose made uncertain (0.3 m along x,
+        // 0.05 rad) by a prediction standing still, so the ordinary gate is wide.
+        e->reset(pose0, Mat3::Identity() * 1e-8);
+        for (int i = 0; i < 20; ++i) {
+            const Vec3 z = observe(pose0, w.landmarks[i]);
+            e->add_landmark(z, Mat3::Identity() * 4e-4);
+        }
+        e->predict(0.0, 0.0, 1.0);
+    }
+    // The truth is off the prior; observations are accurate (1 cm) except three gross ones that are
+    // displaced by 0.35 m, inside the gate of the uncertain pose, outside the updated prior's.
+    const Vec3 truth(0.25, 0.0, 0.04);
+    std::vector<LandmarkObservation> obs;
+    for (int i = 0; i < 20; ++i) {
+        obs.push_back(observation_of(truth, w.landmarks[i], i, 0.01, rng));
+        obs.back().R_robot_m2 = Mat3::Identity() * 1e-4;
+    }
+    const int gross[] = {3, 9, 14};
+    for (int g : gross) {
+        obs[g].z_robot_m += Vec3(0.3, -0.2, 0.0);
+    }
+    std::vector<uint8_t> acc_g(obs.size());
+    std::vector<uint8_t> acc_v(obs.size());
+    const int used_g = gated.update_gated(obs.data(), static_cast<int>(obs.size()), acc_g.data());
+    const int used_v = validated.update_validated(obs.data(), static_cast<int>(obs.size()), acc_v.data());
+    int gross_in_gate = 0;
+    for (int g : gross) {
+        gross_in_gate += acc_g[g];
+        CHECK(acc_v[g] == 0);
+    }
+    CHECK(gross_in_gate >= 2); // the ordinary gate lets them through
+    CHECK(used_v >= 15);
+    CHECK(used_g > used_v);
+    const double err_g = (gated.pose() - truth).head<2>().norm();
+    const double err_v = (validated.pose() - truth).head<2>().norm();
+    CHECK(err_v < 0.03);
+    CHECK(err_v < err_g);
+}
+
+namespace {
+
+// A textured test image; loop-closure patches are cut from it.
+cv::Mat texture_image(uint32_t seed)
+{
+    cv::Mat img(240, 320, CV_8UC1);
+    cv::RNG r(seed);
+    r.fill(img, cv::RNG::UNIFORM, 0, 255);
+    cv::GaussianBlur(img, img, cv::Size(7, 7), 1.5);
+    return img;
+}
+
+StereoSlamParams loop_params()
+{
+    StereoSlamParams p;
+    p.ekf.max_landmarks = 20;
+    p.ekf.max_observations = 16;
+    p.init_frames = 1;
+    p.loop.enabled = true;
+    p.loop.min_unseen_frames = 3;
+    return p;
+}
+
+StereoFeature feature_at(const StereoCamera& cam, const Vec3& pose, const Vec3& l, int64_t id)
+{
+    const Vec3 z = observe(pose, l);
+    const Vec3 p_cam = cam.R_robot_from_cam.transpose() * (z - cam.t_robot_cam_m);
+    const Vec3 uvd = uvd_from_point(cam, p_cam);
+    StereoFeature f;
+    f.track_id = id;
+    f.u_px = static_cast<float>(uvd(0));
+    f.v_px = static_cast<float>(uvd(1));
+    f.d_px = static_cast<float>(uvd(2));
+    f.depth_std_m = 0.01f;
+    return f;
+}
+
+} // namespace
+
+TEST_CASE("loop closure: a unique KLT match re-associates, dissimilar or ambiguous ones do not")
+{
+    const cv::Mat tex = texture_image(3);
+    const cv::Mat other = texture_image(4);
+    const Vec3 pose(0, 0, 0);
+    const Vec3 l(3.0, 0.2, 0.6);
+    struct Case {
+        const char* name;
+        const cv::Mat* second_view;
+        double shift_px; // of the content between the views
+        bool twin; // a second old landmark with the same patch near the first
+        int expected_closures;
+    };
+    const Case cases[] = {
+        {"same view", &tex, 0.0, false, 1},
+        {"shifted by a pixel", &tex, 1.0, false, 1},
+        {"different texture", &other, 0.0, false, 0},
+        {"two hypotheses match", &tex, 0.0, true, 0},
+    };
+    for (const Case& c : cases) {
+        CAPTURE(c.name);
+        StereoSlam slam;
+        std::string why;
+        REQUIRE_MESSAGE(slam.configure(loop_params(), &why), why);
+        slam.reset(pose, Mat3::Identity() * 1e-4);
+        const StereoCamera& cam = slam.params().camera;
+        MatWindows first(tex);
+        StereoFeature f = feature_at(cam, pose, l, 1);
+        slam.update(&f, 1, &first);
+        REQUIRE(slam.ekf().num_landmarks() == 1);
+        if (c.twin) {
+            StereoFeature g = feature_at(cam, pose, l + Vec3(0, 0.05, 0.02), 2);
+            g.u_px = f.u_px; // same image content: a repeated texture
+            g.v_px = f.v_px;
+            slam.update(&g, 1, &first);
+            REQUIRE(slam.ekf().num_landmarks() == 2);
+        }
+        for (int i = 0; i < 5; ++i) {
+            slam.update(nullptr, 0, nullptr); // time passes, the landmark becomes old
+        }
+        cv::Mat second;
+        const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, c.shift_px, 0, 1, 0);
+        cv::warpAffine(*c.second_view, second, shift, c.second_view->size());
+        MatWindows windows(second);
+        StereoFeature again = feature_at(cam, pose, l, 10);
+        again.u_px += static_cast<float>(c.shift_px);
+        const int before = slam.ekf().num_landmarks();
+        slam.update(&again, 1, &windows);
+        CHECK(slam.loop_closures() == c.expected_closures);
+        CHECK(slam.ekf().num_landmarks() == before + (c.expected_closures ? 0 : 1));
+    }
+}
