@@ -403,6 +403,13 @@ int EkfSlam::update_validated(const LandmarkObservation* obs, int count, uint8_t
     }
     chosen_.clear();
     for (int j = 0; j < n_obs; ++j) {
+        if (best_flags[static_cast<std::size_t>(j)] && params_.validation_also_gate) {
+            Vec3 nu;
+            Mat3 S;
+            innovation(obs[j], &nu, &S);
+            const Eigen::LLT<Mat3> llt(S);
+            best_flags[static_cast<std::size_t>(j)] = llt.info() == Eigen::Success && nu.dot(llt.solve(nu)) <= params_.gate_chi2;
+        }
         if (best_flags[static_cast<std::size_t>(j)]) {
             chosen_.push_back(&obs[j]);
             if (accepted) {

@@ -81,6 +81,9 @@ struct EkfSlamParams {
     double gate_chi2 = 7.815; // innovation gate of the batch update (chi-square, 3 dof, 95 %)
     double validation_gate_sigma = 0.8; // section IV.B: per-axis gate against the updated prior
     double validation_conform_fraction = 0.8; // t: the share of features that must conform
+    // The chosen set must also pass the innovation gate of the prior (so validation is never looser than
+    // the batch gate: a feature that only fits after a primary update that it pulled along is dropped).
+    bool validation_also_gate = true;
     uint32_t seed = 1; // of the random choice of primary features
 
     bool valid(std::string* why) const;
@@ -116,7 +119,8 @@ public:
     // covariance only where the test needs it); the other observations' innovations against that updated
     // prior must lie within validation_gate_sigma on every axis. The first set in which at least
     // validation_conform_fraction conform is taken; when no set does, the largest. The chosen set then
-    // makes one batch update from the original prior. accepted[i] (optional, size n) tells which were used.
+    // makes one batch update from the original prior (its members also gated against the prior when
+    // validation_also_gate). accepted[i] (optional, size n) tells which were used.
     int update_validated(const LandmarkObservation* obs, int n, uint8_t* accepted = nullptr);
 
     int num_landmarks() const { return n_landmarks_; }

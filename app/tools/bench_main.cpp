@@ -172,11 +172,19 @@ int bench_stereo(int repeat, const std::string& only, const std::string& json_pa
 
 } // namespace
 
+namespace ocellus {
+int bench_slam(const std::vector<std::string>& args); // bench_slam.cpp
+}
+
 int main(int argc, char** argv)
 {
     std::vector<std::string> args(argv + 1, argv + argc);
+    if (!args.empty() && args[0] == "slam") {
+        return ocellus::bench_slam(args);
+    }
     const char* usage = "usage: ocellus-bench monitor [--input PATH] [--repeat N] --json FILE\n"
-                        "       ocellus-bench stereo [--repeat N] [--only METHOD] --json FILE\n";
+                        "       ocellus-bench stereo [--repeat N] [--only METHOD] --json FILE\n"
+                        "       ocellus-bench slam [--repeat N] [--observations M] --json FILE\n";
     if (args.empty() || (args[0] != "monitor" && args[0] != "stereo")) {
         std::fputs(usage, stderr);
         return kExitUsage;

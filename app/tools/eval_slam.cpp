@@ -1,6 +1,6 @@
 // ocellus-eval slam: the stereo EKF SLAM (algorithms/slam/) against ground truth.
 //
-//   ocellus-eval slam --sim CONFIG|default [--frames image|features] [--plot PNG] --json FILE
+//   ocellus-eval slam --sim CONFIG|default [--frames image|features] [--max-landmarks N] [--plot PNG] --json FILE
 //       the simulated office of tests/slam/slam_sim.h described by a TOML file (default:
 //       tests/slam/default_world.toml). --frames features (the default) feeds the simulated front end's
 //       measurements; --frames image renders every stereo pair and runs the real front end (census SGM +
@@ -18,6 +18,7 @@
 // pose), final_err_m, nees_in_bound (share of frames whose pose NEES is inside the 95 % chi-square bound,
 // 3 dof), loop_closures, update_ms_p50, landmarks. The PNG plots the x, y and heading errors of every method
 // with their 2-sigma bounds (the paper's Figs. 5, 6 and 8), next to the JSON file unless --plot says where.
+// --max-landmarks (default 400) bounds the map, and so the EKF's cost; past it no landmark is added.
 
 #include "../../tests/slam/slam_sim.h"
 #include "recording/asl.h"
@@ -35,6 +36,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -73,13 +75,14 @@ struct MethodRun {
 };
 
 // The filter settings of the evaluation (the paper's Table I noise, odometry noise as simulated).
-slam::StereoSlamParams slam_params(const slam::StereoCamera& cam, int method_index, double sigma_v, double sigma_omega)
+slam::StereoSlamParams slam_params(
+    const slam::StereoCamera& cam, int method_index, double sigma_v, double sigma_omega, int max_landmarks)
 {
     slam::StereoSlamParams p;
     p.camera = cam;
     p.ekf.sigma_v_mps = sigma_v;
     p.ekf.sigma_omega_radps = sigma_omega;
-    p.ekf.max_landmarks = 400;
+    p.ekf.max_landmarks = max_landmarks;
     p.ekf.max_observations = 64;
     p.method = method_index == 0 ? slam::SlamMethod::Odometry
         : method_index == 1      ? slam::SlamMethod::Batch
@@ -243,7 +246,7 @@ private:
 };
 
 int run_sim(const std::string& config, const std::string& frames, const std::string& write_asl,
-    const std::string& json, const std::string& plot_opt)
+    const std::string& json, const std::string& plot_opt, int max_landmarks)
 {
     using namespace slam::sim;
     SimParams sp;
@@ -333,7 +336,7 @@ int run_sim(const std::string& config, const std::string& frames, const std::str
     cv::Mat left;
     cv::Mat right;
     for (int mi = 0; mi < 4; ++mi) {
-        const slam::StereoSlamParams p = slam_params(sim.camera(), mi, sp.odo_sigma_v_mps, sp.odo_sigma_omega_radps);
+        const slam::StereoSlamParams p = slam_params(sim.camera(), mi, sp.odo_sigma_v_mps, sp.odo_sigma_omega_radps, max_landmarks);
         slam::StereoSlam filter;
         ImagePipeline images;
         if (!filter.configure(p, &why) ||
@@ -454,7 +457,7 @@ bool load_sensor(const std::string& dir, const char* cam, asl::SensorInfo* info,
 }
 
 int run_asl(const std::string& dir, const std::string& gt_path, const std::string& matcher, const std::string& json,
-    const std::string& plot_opt)
+    const std::string& plot_opt, int max_landmarks)
 {
     std::string why;
     asl::SensorInfo s0;
@@ -500,7 +503,7 @@ int run_asl(const std::string& dir, const std::string& gt_path, const std::strin
     std::vector<slam::StereoFeature> feats;
     for (int mi = 0; mi < 4; ++mi) {
         // Odometry noise model: the evaluation's defaults (the recording does not say).
-        const slam::StereoSlamParams p = slam_params(cam, mi, 0.03, 0.03);
+        const slam::StereoSlamParams p = slam_params(cam, mi, 0.03, 0.03, max_landmarks);
         slam::StereoSlam filter;
         ImagePipeline images;
         cv::Mat probe = cv::imread(dir + "/cam0/data/" + i0.entries.front().filename, cv::IMREAD_GRAYSCALE);
@@ -577,6 +580,7 @@ int eval_slam(const std::vector<std::string>& args)
     std::string frames = "features";
     std::string write_asl;
     std::string matcher = "census";
+    std::string max_landmarks = "400";
     for (std::size_t i = 1; i < args.size(); ++i) {
         const bool has = i + 1 < args.size();
         std::string* field = nullptr;
@@ -596,6 +600,8 @@ int eval_slam(const std::vector<std::string>& args)
             field = &write_asl;
         } else if (args[i] == "--matcher") {
             field = &matcher;
+        } else if (args[i] == "--max-landmarks") {
+            field = &max_landmarks;
         }
         if (!field || !has) {
             std::fprintf(stderr, "ocellus-eval slam: unknown argument or missing value: %s\n", args[i].c_str());
@@ -604,15 +610,20 @@ int eval_slam(const std::vector<std::string>& args)
         *field = args[++i];
     }
     cv::setNumThreads(1);
+    const int ml = std::atoi(max_landmarks.c_str());
+    if (ml < 1 || ml > 4000) {
+        std::fprintf(stderr, "ocellus-eval slam: --max-landmarks wants 1..4000\n");
+        return kExitUsage;
+    }
     if (!sim.empty() && input.empty()) {
-        return run_sim(sim, frames, write_asl, json, plot_path);
+        return run_sim(sim, frames, write_asl, json, plot_path, ml);
     }
     if (!input.empty() && !gt.empty() && sim.empty()) {
         if (matcher != "census" && matcher != "sgbm") {
             std::fprintf(stderr, "ocellus-eval slam: --matcher wants census or sgbm\n");
             return kExitUsage;
         }
-        return run_asl(input, gt, matcher, json, plot_path);
+        return run_asl(input, gt, matcher, json, plot_path, ml);
     }
     std::fprintf(stderr, "usage: ocellus-eval slam (--sim CONFIG|default [--frames features|image] [--write-asl DIR] | "
                          "--input ASL_DIR --gt TUM [--matcher census|sgbm]) [--plot PNG] --json FILE\n");
