@@ -1,3 +1,8 @@
 # Stereo EKF SLAM: the filter's Jacobians, covariance, validation and loop closure; the simulator and
 # the whole pipeline on simulated worlds.
 ocellus_add_test(test_slam_ekf SOURCES test_slam_ekf.cpp LIBS ocellus_algorithms_slam opencv_imgcodecs LABELS unit)
+ocellus_add_test(test_slam_sim SOURCES test_slam_sim.cpp slam_sim.cpp
+    LIBS ocellus_algorithms_slam opencv_imgcodecs tomlplusplus::tomlplusplus LABELS unit)
+add_test(NAME eval_slam_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/eval_slam_test.sh $<TARGET_FILE:ocellus-eval>
+    ${CMAKE_CURRENT_SOURCE_DIR}/tiny_world.toml)
+set_tests_properties(eval_slam_cli PROPERTIES LABELS system TIMEOUT 120)

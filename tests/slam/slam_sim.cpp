@@ -477,6 +477,23 @@ void SlamSim::render_view(const Vec3& pose, double lateral_m, const cv::Rect& re
     }
 }
 
+double SlamSim::true_depth_m(int k, double u_px, double v_px) const
+{
+    const Vec3& pose = true_pose(k);
+    const Eigen::Vector2d fwd(std::cos(pose.z()), std::sin(pose.z()));
+    const Eigen::Vector2d right(std::sin(pose.z()), -std::cos(pose.z()));
+    const Eigen::Vector2d cpos = pose.head<2>() + params_.camera_forward_m * fwd;
+    const Eigen::Vector2d dir = fwd + ((u_px - (params_.width - 1) / 2.0) / f_px_) * right;
+    double t = 0;
+    int w = 0;
+    double s = 0;
+    if (!cast(cpos, dir, -1, &t, &w, &s)) {
+        return -1;
+    }
+    const double z = params_.camera_height_m - t * (v_px - (params_.height - 1) / 2.0) / f_px_;
+    return z >= 0 && z <= params_.wall_height_m ? t : -1;
+}
+
 void SlamSim::render(int k, cv::Mat* left, cv::Mat* right) const
 {
     const cv::Rect full(0, 0, params_.width, params_.height);

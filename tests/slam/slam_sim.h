@@ -91,6 +91,8 @@ public:
     const SimParams& params() const { return params_; }
     const std::vector<Wall>& walls() const { return walls_; }
 
+    // True depth (camera z, m) of the wall seen at left pixel (u, v) of frame k; -1 for floor or ceiling.
+    double true_depth_m(int k, double u_px, double v_px) const;
     // Renders the rectified grey pair seen at frame k.
     void render(int k, cv::Mat* left, cv::Mat* right) const;
     // Renders the rectangle `rect` of the left image at frame k into *out.

@@ -1,0 +1,191 @@
+// The simulated office (slam_sim.h) and the whole SLAM on it: determinism by seed, config errors naming
+// the key and line, rendered stereo pairs whose census disparity at the tracked features matches the
+// ray-cast depth, and the filter beating dead reckoning on the simulated measurements.
+
+#include "slam_sim.h"
+
+#include "slam/front_end.h"
+#include "slam/stereo_slam.h"
+#include "stereo/stereo_matcher.h"
+
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <vector>
+
+using namespace ocellus;
+using namespace ocellus::slam;
+using namespace ocellus::slam::sim;
+
+namespace {
+
+SimParams short_run(uint32_t seed, double loops)
+{
+    SimParams p;
+    p.seed = seed;
+    p.loops = loops;
+    return p;
+}
+
+bool same_features(const SlamSim& a, const SlamSim& b)
+{
+    if (a.frames() != b.frames()) {
+        return false;
+    }
+    for (int k = 0; k < a.frames(); ++k) {
+        const auto& fa = a.features(k);
+        const auto& fb = b.features(k);
+        if (fa.size() != fb.size() || a.odometry(k).omega_radps != b.odometry(k).omega_radps) {
+            return false;
+        }
+        for (std::size_t i = 0; i < fa.size(); ++i) {
+            if (fa[i].track_id != fb[i].track_id || fa[i].u_px != fb[i].u_px || fa[i].d_px != fb[i].d_px) {
+                return false;
+            }
+        }
+    }
+    return true;
+}
+
+std::string write_temp(const std::string& name, const std::string& text)
+{
+    const std::string path = std::string("/tmp/") + name;
+    std::ofstream(path) << text;
+    return path;
+}
+
+} // namespace
+
+TEST_CASE("the simulator is deterministic for a seed")
+{
+    SlamSim a;
+    SlamSim b;
+    SlamSim c;
+    std::string why;
+    REQUIRE_MESSAGE(a.build(short_run(5, 0.1), &why), why);
+    REQUIRE(b.build(short_run(5, 0.1), &why));
+    REQUIRE(c.build(short_run(6, 0.1), &why));
+    CHECK(a.frames() > 20);
+    CHECK(same_features(a, b));
+    CHECK_FALSE(same_features(a, c));
+    for (int k = 0; k < a.frames(); ++k) {
+        CHECK(static_cast<int>(a.features(k).size()) == a.params().features);
+    }
+}
+
+TEST_CASE("world files: every key optional, bad ones named with their line")
+{
+    struct Case {
+        const char* text;
+        bool ok;
+        const char* mentions;
+    };
+    const Case cases[] = {
+        {"seed = 4\nloops = 0.5\n", true, ""},
+        {"seed = 4\nlopps = 0.5\n", false, ":2: unknown key lopps"},
+        {"features = \"many\"\n", false, ":1: features wants a number"},
+        {"features = 2.5\n", false, "features wants an integer"},
+        {"loops = -1\n", false, "loops"},
+        {"texture_dir = \"/nonexistent\"\n", true, ""}, // valid as parameters; build() reports the texture
+        {"seed = [\n", false, ":1"},
+    };
+    for (const Case& c : cases) {
+        CAPTURE(c.text);
+        SimParams p;
+        std::string why;
+        const bool ok = load_sim_params(write_temp("ocellus_slam_world.toml", c.text), &p, &why);
+        CHECK(ok == c.ok);
+        CHECK_MESSAGE(why.find(c.mentions) != std::string::npos, why);
+    }
+    SimParams p;
+    std::string why;
+    CHECK_FALSE(load_sim_params("/nonexistent/world.toml", &p, &why));
+    p.texture_dir = "/nonexistent";
+    SlamSim s;
+    CHECK_FALSE(s.build(p, &why));
+    CHECK(why.find("/nonexistent/") != std::string::npos);
+}
+
+TEST_CASE("rendered pairs through the real front end: census disparity matches the ray-cast depth")
+{
+    SimParams sp = short_run(2, 0.02);
+    SlamSim sim;
+    std::string why;
+    REQUIRE_MESSAGE(sim.build(sp, &why), why);
+    const StereoCamera cam = sim.camera();
+    StereoParams stp;
+    stp.num_disparities = 64;
+    auto disparity = make_census_disparity(stp, sp.width, sp.height, &why);
+    REQUIRE_MESSAGE(disparity, why);
+    FrontEndParams fp;
+    fp.f_px = cam.f_px;
+    fp.baseline_m = cam.baseline_m;
+    StereoFrontEnd front;
+    REQUIRE_MESSAGE(front.configure(fp, sp.width, sp.height, &why), why);
+    std::vector<StereoFeature> feats;
+    cv::Mat left;
+    cv::Mat right;
+    cv::Mat disp;
+    std::vector<double> errors;
+    int tracked = 0;
+    int64_t last_max_id = 0;
+    const int frames = std::min(sim.frames(), 8);
+    for (int k = 0; k < frames; ++k) {
+        sim.render(k, &left, &right);
+        REQUIRE(disparity->compute(left, right, &disp, &why));
+        REQUIRE_MESSAGE(front.process(left, disp, &feats, &why), why);
+        CHECK(static_cast<int>(feats.size()) == fp.features); // held constant
+        for (const StereoFeature& f : feats) {
+            tracked += f.track_id <= last_max_id;
+            const double z = sim.true_depth_m(k, f.u_px, f.v_px);
+            if (z > 0 && f.d_px > 0 && f.depth_std_m < 0.1f) {
+                errors.push_back(std::abs(f.d_px - cam.f_px * cam.baseline_m / z));
+            }
+        }
+        for (const StereoFeature& f : feats) {
+            last_max_id = std::max(last_max_id, f.track_id);
+        }
+    }
+    REQUIRE(errors.size() > 40);
+    std::nth_element(errors.begin(), errors.begin() + static_cast<std::ptrdiff_t>(errors.size() / 2), errors.end());
+    CHECK(errors[errors.size() / 2] < 0.5); // median disparity error, pixels
+    CHECK(tracked > (frames - 1) * fp.features / 2); // most features carried from frame to frame
+}
+
+TEST_CASE("on simulated measurements the filter beats dead reckoning")
+{
+    SlamSim sim;
+    std::string why;
+    SimParams sp = short_run(4, 0.1);
+    sp.odo_sigma_omega_radps = 0.1;
+    REQUIRE_MESSAGE(sim.build(sp, &why), why);
+    double ate[2] = {0, 0};
+    for (int m = 0; m < 2; ++m) {
+        StereoSlamParams p;
+        p.camera = sim.camera();
+        p.ekf.max_landmarks = 150;
+        p.ekf.max_observations = 32;
+        p.ekf.sigma_v_mps = sp.odo_sigma_v_mps;
+        p.ekf.sigma_omega_radps = sp.odo_sigma_omega_radps;
+        p.method = m == 0 ? SlamMethod::Odometry : SlamMethod::Validated;
+        StereoSlam filter;
+        REQUIRE_MESSAGE(filter.configure(p, &why), why);
+        filter.reset(sim.true_pose(0), Mat3::Identity() * 1e-8);
+        double se = 0;
+        for (int k = 0; k < sim.frames(); ++k) {
+            if (k > 0) {
+                filter.predict(sim.odometry(k).v_mps, sim.odometry(k).omega_radps, sim.dt_s());
+            }
+            const auto& f = sim.features(k);
+            filter.update(f.data(), static_cast<int>(f.size()), nullptr);
+            se += (filter.ekf().pose() - sim.true_pose(k)).head<2>().squaredNorm();
+        }
+        ate[m] = std::sqrt(se / sim.frames());
+    }
+    MESSAGE("ATE odometry " << ate[0] << " m, slam3d " << ate[1] << " m");
+    CHECK(ate[1] < 0.6 * ate[0]);
+}
