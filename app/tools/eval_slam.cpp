@@ -55,6 +55,14 @@ constexpr int kExitUsage = 2;
 constexpr double kChi2Pose95 = 7.815; // 3 dof
 constexpr double kGtMaxSkewS = 0.02;
 constexpr int kStereoDisparities = 64;
+// The filter's noise model. Stereo: the front end's pixel and disparity noise, stated above what the
+// simulated front end has (0.3, 0.3, 0.15 px), as a tuned filter states it; the paper's Table I has 1.0 and
+// 0.5 for its camera. Odometry: the simulated (or, for recordings, assumed) noise inflated by 1.5 against
+// the EKF's linearisation overconfidence in heading. Both chosen on seeds 1-3 of the default world.
+constexpr double kSigmaUvPx = 0.8;
+constexpr double kSigmaDPx = 0.4;
+constexpr double kOdometryNoiseInflation = 1.5;
+constexpr double kRecordingOdometrySigma = 0.03; // V (m/s) and omega (rad/s) when a recording does not say
 
 const char* const kMethods[] = {"odometry", "slam3d_batch", "slam3d", "slam3d_loop"};
 
@@ -74,14 +82,17 @@ struct MethodRun {
     int landmarks = 0;
 };
 
-// The filter settings of the evaluation (the paper's Table I noise, odometry noise as simulated).
+// The filter settings of the evaluation.
 slam::StereoSlamParams slam_params(
     const slam::StereoCamera& cam, int method_index, double sigma_v, double sigma_omega, int max_landmarks)
 {
     slam::StereoSlamParams p;
     p.camera = cam;
-    p.ekf.sigma_v_mps = sigma_v;
-    p.ekf.sigma_omega_radps = sigma_omega;
+    p.noise.sigma_u_px = kSigmaUvPx;
+    p.noise.sigma_v_px = kSigmaUvPx;
+    p.noise.sigma_d_px = kSigmaDPx;
+    p.ekf.sigma_v_mps = sigma_v * kOdometryNoiseInflation;
+    p.ekf.sigma_omega_radps = sigma_omega * kOdometryNoiseInflation;
     p.ekf.max_landmarks = max_landmarks;
     p.ekf.max_observations = 64;
     p.method = method_index == 0 ? slam::SlamMethod::Odometry
@@ -245,6 +256,11 @@ private:
     cv::Mat disp_;
 };
 
+struct ImageFrame {
+    cv::Mat left;
+    std::vector<slam::StereoFeature> features;
+};
+
 int run_sim(const std::string& config, const std::string& frames, const std::string& write_asl,
     const std::string& json, const std::string& plot_opt, int max_landmarks)
 {
@@ -332,15 +348,30 @@ int run_sim(const std::string& config, const std::string& frames, const std::str
         return kExitUsage;
     }
     std::vector<MethodRun> runs;
-    std::vector<slam::StereoFeature> feats;
-    cv::Mat left;
-    cv::Mat right;
+    // The image front end runs once per frame; every method then sees the same features and left image.
+    std::vector<ImageFrame> rendered;
+    if (frames == "image") {
+        ImagePipeline images;
+        const slam::StereoSlamParams p0 = slam_params(sim.camera(), 0, 1, 1, max_landmarks);
+        if (!images.configure(p0, sp.width, sp.height, "census", &why)) {
+            std::fprintf(stderr, "ocellus-eval slam: %s\n", why.c_str());
+            return 1;
+        }
+        cv::Mat right;
+        rendered.resize(static_cast<std::size_t>(sim.frames()));
+        for (int k = 0; k < sim.frames(); ++k) {
+            ImageFrame& fr = rendered[static_cast<std::size_t>(k)];
+            sim.render(k, &fr.left, &right);
+            if (!images.features(fr.left, right, &fr.features, &why)) {
+                std::fprintf(stderr, "ocellus-eval slam: frame %d: %s\n", k, why.c_str());
+                return 1;
+            }
+        }
+    }
     for (int mi = 0; mi < 4; ++mi) {
         const slam::StereoSlamParams p = slam_params(sim.camera(), mi, sp.odo_sigma_v_mps, sp.odo_sigma_omega_radps, max_landmarks);
         slam::StereoSlam filter;
-        ImagePipeline images;
-        if (!filter.configure(p, &why) ||
-            (frames == "image" && !images.configure(p, sp.width, sp.height, "census", &why))) {
+        if (!filter.configure(p, &why)) {
             std::fprintf(stderr, "ocellus-eval slam: %s\n", why.c_str());
             return 1;
         }
@@ -354,13 +385,9 @@ int run_sim(const std::string& config, const std::string& frames, const std::str
             }
             const slam::SlamStepStats* st = nullptr;
             if (frames == "image") {
-                sim.render(k, &left, &right);
-                if (!images.features(left, right, &feats, &why)) {
-                    std::fprintf(stderr, "ocellus-eval slam: frame %d: %s\n", k, why.c_str());
-                    return 1;
-                }
-                slam::MatWindows windows(left);
-                st = &filter.update(feats.data(), static_cast<int>(feats.size()), &windows);
+                const ImageFrame& fr = rendered[static_cast<std::size_t>(k)];
+                slam::MatWindows windows(fr.left);
+                st = &filter.update(fr.features.data(), static_cast<int>(fr.features.size()), &windows);
             } else {
                 SlamSim::Windows windows(sim, k);
                 const std::vector<slam::StereoFeature>& f = sim.features(k);
@@ -500,18 +527,44 @@ int run_asl(const std::string& dir, const std::string& gt_path, const std::strin
     }
     const std::size_t frames = std::min(i0.entries.size(), i1.entries.size());
     std::vector<MethodRun> runs;
-    std::vector<slam::StereoFeature> feats;
-    for (int mi = 0; mi < 4; ++mi) {
-        // Odometry noise model: the evaluation's defaults (the recording does not say).
-        const slam::StereoSlamParams p = slam_params(cam, mi, 0.03, 0.03, max_landmarks);
-        slam::StereoSlam filter;
+    // The front end runs once per frame; every method then sees the same features and left image.
+    std::vector<ImageFrame> loaded(frames);
+    {
+        const slam::StereoSlamParams p0 = slam_params(cam, 0, 1, 1, max_landmarks);
         ImagePipeline images;
         cv::Mat probe = cv::imread(dir + "/cam0/data/" + i0.entries.front().filename, cv::IMREAD_GRAYSCALE);
         if (probe.empty()) {
             std::fprintf(stderr, "ocellus-eval slam: cannot read cam0/data/%s\n", i0.entries.front().filename.c_str());
             return 1;
         }
-        if (!filter.configure(p, &why) || !images.configure(p, probe.cols, probe.rows, matcher, &why)) {
+        if (!images.configure(p0, probe.cols, probe.rows, matcher, &why)) {
+            std::fprintf(stderr, "ocellus-eval slam: %s\n", why.c_str());
+            return 1;
+        }
+        for (std::size_t k = 0; k < frames; ++k) {
+            if (i1.entries[k].t_ns != i0.entries[k].t_ns) {
+                std::fprintf(stderr, "ocellus-eval slam: frame %zu: cam0 and cam1 timestamps differ\n", k);
+                return 1;
+            }
+            loaded[k].left = cv::imread(dir + "/cam0/data/" + i0.entries[k].filename, cv::IMREAD_GRAYSCALE);
+            const cv::Mat right = cv::imread(dir + "/cam1/data/" + i1.entries[k].filename, cv::IMREAD_GRAYSCALE);
+            if (loaded[k].left.empty() || right.empty() || loaded[k].left.size() != probe.size() ||
+                right.size() != probe.size()) {
+                std::fprintf(stderr, "ocellus-eval slam: frame %zu (%s): images missing or of another size\n", k,
+                    i0.entries[k].filename.c_str());
+                return 1;
+            }
+            if (!images.features(loaded[k].left, right, &loaded[k].features, &why)) {
+                std::fprintf(stderr, "ocellus-eval slam: frame %zu: %s\n", k, why.c_str());
+                return 1;
+            }
+        }
+    }
+    for (int mi = 0; mi < 4; ++mi) {
+        // Odometry noise model: the evaluation's defaults (the recording does not say).
+        const slam::StereoSlamParams p = slam_params(cam, mi, kRecordingOdometrySigma, kRecordingOdometrySigma, max_landmarks);
+        slam::StereoSlam filter;
+        if (!filter.configure(p, &why)) {
             std::fprintf(stderr, "ocellus-eval slam: %s\n", why.c_str());
             return 1;
         }
@@ -538,18 +591,8 @@ int run_asl(const std::string& dir, const std::string& gt_path, const std::strin
                 filter.predict(last.v_mps, last.omega_radps, static_cast<double>(t - t_cur) * 1e-9);
                 t_cur = t;
             }
-            const cv::Mat left = cv::imread(dir + "/cam0/data/" + i0.entries[k].filename, cv::IMREAD_GRAYSCALE);
-            const cv::Mat right = cv::imread(dir + "/cam1/data/" + i1.entries[k].filename, cv::IMREAD_GRAYSCALE);
-            if (left.empty() || right.empty() || left.size() != probe.size() || right.size() != probe.size()) {
-                std::fprintf(stderr, "ocellus-eval slam: frame %zu (%s): images missing or of another size\n", k,
-                    i0.entries[k].filename.c_str());
-                return 1;
-            }
-            if (!images.features(left, right, &feats, &why)) {
-                std::fprintf(stderr, "ocellus-eval slam: frame %zu: %s\n", k, why.c_str());
-                return 1;
-            }
-            slam::MatWindows windows(left);
+            slam::MatWindows windows(loaded[k].left);
+            const std::vector<slam::StereoFeature>& feats = loaded[k].features;
             const slam::SlamStepStats& st = filter.update(feats.data(), static_cast<int>(feats.size()), &windows);
             if (st.observed > 0 && mi > 0) {
                 run.update_ms.push_back(st.update_ms);
