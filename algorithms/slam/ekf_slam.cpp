@@ -101,8 +101,8 @@ void robot_point(const StereoCamera& cam, const StereoNoise& noise, double u_px,
 {
     Mat3 J;
     const Vec3 p_cam = point_from_uvd(cam, u_px, v_px, d_px, &J);
-    const Vec3 sigma2(noise.sigma_u_px * noise.sigma_u_px, noise.sigma_v_px * noise.sigma_v_px,
-        noise.sigma_d_px * noise.sigma_d_px);
+    const Vec3 sigma2(
+        noise.sigma_u_px * noise.sigma_u_px, noise.sigma_v_px * noise.sigma_v_px, noise.sigma_d_px * noise.sigma_d_px);
     const Mat3 R_cam = J * sigma2.asDiagonal() * J.transpose(); // eq. (5)
     *p_robot_m = cam.R_robot_from_cam * p_cam + cam.t_robot_cam_m;
     *R_robot_m2 = cam.R_robot_from_cam * R_cam * cam.R_robot_from_cam.transpose();
@@ -196,7 +196,8 @@ void EkfSlam::predict(double v_mps, double omega_radps, double dt_s)
     Mat3 F;
     Eigen::Matrix<double, 3, 2> W;
     x_.head<3>() = motion(x_.head<3>(), v_mps, omega_radps, dt_s, &F, &W);
-    const Eigen::Vector2d q(params_.sigma_v_mps * params_.sigma_v_mps, params_.sigma_omega_radps * params_.sigma_omega_radps);
+    const Eigen::Vector2d q(
+        params_.sigma_v_mps * params_.sigma_v_mps, params_.sigma_omega_radps * params_.sigma_omega_radps);
     const int n = state_size();
     const Mat3 Prr = P_.topLeftCorner<3, 3>();
     P_.topLeftCorner<3, 3>() = F * Prr * F.transpose() + W * q.asDiagonal() * W.transpose();
@@ -335,7 +336,7 @@ int EkfSlam::update_validated(const LandmarkObservation* obs, int count, uint8_t
 {
     const int n_obs = std::min(count, params_.max_observations);
     if (accepted) {
-        std::fill(accepted, accepted + count, uint8_t{0});
+        std::fill(accepted, accepted + count, uint8_t {0});
     }
     if (n_obs <= 0) {
         return 0;
@@ -350,7 +351,7 @@ int EkfSlam::update_validated(const LandmarkObservation* obs, int count, uint8_t
     const double gate2 = params_.validation_gate_sigma * params_.validation_gate_sigma;
     int best_count = 0;
     std::vector<uint8_t>& best_flags = best_flags_;
-    std::fill(best_flags.begin(), best_flags.end(), uint8_t{0});
+    std::fill(best_flags.begin(), best_flags.end(), uint8_t {0});
     auto G = G_.topLeftCorner(n, 3);
     for (const int p : order_) {
         const LandmarkObservation& op = obs[p];
@@ -408,7 +409,8 @@ int EkfSlam::update_validated(const LandmarkObservation* obs, int count, uint8_t
             Mat3 S;
             innovation(obs[j], &nu, &S);
             const Eigen::LLT<Mat3> llt(S);
-            best_flags[static_cast<std::size_t>(j)] = llt.info() == Eigen::Success && nu.dot(llt.solve(nu)) <= params_.gate_chi2;
+            best_flags[static_cast<std::size_t>(j)] =
+                llt.info() == Eigen::Success && nu.dot(llt.solve(nu)) <= params_.gate_chi2;
         }
         if (best_flags[static_cast<std::size_t>(j)]) {
             chosen_.push_back(&obs[j]);

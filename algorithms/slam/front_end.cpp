@@ -49,9 +49,9 @@ private:
 
 class SgbmDisparity final : public DisparitySource {
 public:
-    SgbmDisparity(int num_disparities, int block_size)
-        : sgbm_(cv::StereoSGBM::create(0, num_disparities, block_size, 8 * block_size * block_size,
-              32 * block_size * block_size, 1, 0, 10, 100, 2, cv::StereoSGBM::MODE_SGBM))
+    SgbmDisparity(int num_disparities, int block_size) :
+        sgbm_(cv::StereoSGBM::create(0, num_disparities, block_size, 8 * block_size * block_size,
+            32 * block_size * block_size, 1, 0, 10, 100, 2, cv::StereoSGBM::MODE_SGBM))
     {
     }
     bool compute(const cv::Mat& left, const cv::Mat& right, cv::Mat* disparity_px, std::string* why) override
@@ -72,7 +72,8 @@ private:
 
 } // namespace
 
-std::unique_ptr<DisparitySource> make_census_disparity(const StereoParams& params, int width, int height, std::string* why)
+std::unique_ptr<DisparitySource> make_census_disparity(
+    const StereoParams& params, int width, int height, std::string* why)
 {
     auto d = std::make_unique<CensusDisparity>();
     if (!d->init(params, width, height, why)) {
@@ -189,7 +190,8 @@ void StereoFrontEnd::reset()
     next_id_ = 1;
 }
 
-bool StereoFrontEnd::process(const cv::Mat& left, const cv::Mat& disparity_px, std::vector<StereoFeature>* out, std::string* why)
+bool StereoFrontEnd::process(
+    const cv::Mat& left, const cv::Mat& disparity_px, std::vector<StereoFeature>* out, std::string* why)
 {
     if (left.type() != CV_8UC1 || left.cols != width_ || left.rows != height_) {
         return fail(why, "front end: left image is not grey of the configured size");
@@ -207,8 +209,8 @@ bool StereoFrontEnd::process(const cv::Mat& left, const cv::Mat& disparity_px, s
         const auto b = static_cast<float>(params_.border_px);
         for (std::size_t i = 0; i < points_.size(); ++i) {
             const cv::Point2f& p = next_[i];
-            const bool inside = p.x >= b && p.y >= b && p.x < static_cast<float>(width_) - b &&
-                p.y < static_cast<float>(height_) - b;
+            const bool inside =
+                p.x >= b && p.y >= b && p.x < static_cast<float>(width_) - b && p.y < static_cast<float>(height_) - b;
             const cv::Point2f fb = back_[i] - points_[i];
             if (status_[i] && status_back_[i] && inside &&
                 fb.dot(fb) <= params_.max_fb_error_px * params_.max_fb_error_px) {
@@ -223,15 +225,16 @@ bool StereoFrontEnd::process(const cv::Mat& left, const cv::Mat& disparity_px, s
     const int missing = params_.features - static_cast<int>(points_.size());
     if (missing > 0) {
         mask_.setTo(0);
-        cv::rectangle(mask_, cv::Rect(params_.border_px, params_.border_px, width_ - 2 * params_.border_px,
-                          height_ - 2 * params_.border_px),
+        cv::rectangle(mask_,
+            cv::Rect(
+                params_.border_px, params_.border_px, width_ - 2 * params_.border_px, height_ - 2 * params_.border_px),
             cv::Scalar(255), cv::FILLED);
         const int r = static_cast<int>(std::ceil(params_.min_distance_px));
         for (const cv::Point2f& p : points_) {
             cv::circle(mask_, cv::Point(cvRound(p.x), cvRound(p.y)), r, cv::Scalar(0), cv::FILLED);
         }
-        cv::goodFeaturesToTrack(left, corners_, missing, params_.quality, params_.min_distance_px, mask_,
-            kCornerBlockSize, false);
+        cv::goodFeaturesToTrack(
+            left, corners_, missing, params_.quality, params_.min_distance_px, mask_, kCornerBlockSize, false);
         for (const cv::Point2f& c : corners_) {
             points_.push_back(c);
             ids_.push_back(next_id_++);

@@ -21,7 +21,7 @@
 namespace ocellus {
 class StereoMatcher;
 struct StereoParams;
-}
+} // namespace ocellus
 
 namespace ocellus::slam {
 
@@ -37,12 +37,14 @@ struct StereoFeature {
 class DisparitySource {
 public:
     virtual ~DisparitySource() = default;
-    virtual bool compute(const cv::Mat& left_grey, const cv::Mat& right_grey, cv::Mat* disparity_px, std::string* why) = 0;
+    virtual bool compute(
+        const cv::Mat& left_grey, const cv::Mat& right_grey, cv::Mat* disparity_px, std::string* why) = 0;
     virtual const char* name() const = 0;
 };
 
 // Ocellus's census + SGM matcher (stereo/stereo_matcher.h).
-std::unique_ptr<DisparitySource> make_census_disparity(const StereoParams& params, int width, int height, std::string* why);
+std::unique_ptr<DisparitySource> make_census_disparity(
+    const StereoParams& params, int width, int height, std::string* why);
 // OpenCV's StereoSGBM (num_disparities a multiple of 16).
 std::unique_ptr<DisparitySource> make_sgbm_disparity(int num_disparities, int block_size);
 
@@ -66,7 +68,8 @@ public:
     void reset();
     // Tracks into the new left image, tops up the features, samples the disparity map. `out` is resized to
     // the number of features (capacity reserved in configure()).
-    bool process(const cv::Mat& left_grey, const cv::Mat& disparity_px, std::vector<StereoFeature>* out, std::string* why);
+    bool process(
+        const cv::Mat& left_grey, const cv::Mat& disparity_px, std::vector<StereoFeature>* out, std::string* why);
 
 private:
     FrontEndParams params_;

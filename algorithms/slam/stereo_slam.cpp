@@ -53,7 +53,8 @@ bool LoopClosureParams::valid(std::string* why) const
 {
     if (patch_px < 7 || patch_px % 2 == 0 || lk_window_px < 5 || lk_window_px % 2 == 0 || lk_window_px >= patch_px ||
         search_px % 2 == 0 || search_px <= patch_px) {
-        return fail(why, "loop closure: patch_px, lk_window_px, search_px odd with lk_window_px < patch_px < search_px");
+        return fail(
+            why, "loop closure: patch_px, lk_window_px, search_px odd with lk_window_px < patch_px < search_px");
     }
     if (min_unseen_frames < 1 || !(bound_m > 0) || !(max_dissimilarity > 0) || !(max_shift_px > 0)) {
         return fail(why, "loop closure: min_unseen_frames >= 1, bound_m, max_dissimilarity, max_shift_px > 0");
@@ -111,7 +112,7 @@ void StereoSlam::reset(const Vec3& pose, const Mat3& P_pose)
     frame_ = 0;
     loop_closures_ = 0;
     tracks_.clear();
-    std::fill(has_patch_.begin(), has_patch_.end(), uint8_t{0});
+    std::fill(has_patch_.begin(), has_patch_.end(), uint8_t {0});
 }
 
 void StereoSlam::store_patch(int landmark, const StereoFeature& f, ImageWindows* windows)
@@ -159,8 +160,8 @@ bool StereoSlam::try_loop_closure(const StereoFeature& f, const Vec3& z, const M
         cv::copyMakeBorder(patches_[ui], canvas_, pad, pad, pad, pad, cv::BORDER_REPLICATE);
         lk_in_[0] = cv::Point2f(patch_centre + static_cast<float>(pad), patch_centre + static_cast<float>(pad));
         lk_out_[0] = cv::Point2f(centre, centre);
-        cv::calcOpticalFlowPyrLK(canvas_, search_, lk_in_, lk_out_, lk_status_, lk_err_, win, 0, term,
-            cv::OPTFLOW_USE_INITIAL_FLOW);
+        cv::calcOpticalFlowPyrLK(
+            canvas_, search_, lk_in_, lk_out_, lk_status_, lk_err_, win, 0, term, cv::OPTFLOW_USE_INITIAL_FLOW);
         const cv::Point2f shift = lk_out_[0] - cv::Point2f(centre, centre);
         if (lk_status_[0] && lk_err_[0] <= params_.loop.max_dissimilarity &&
             shift.dot(shift) <= params_.loop.max_shift_px * params_.loop.max_shift_px) {
@@ -189,7 +190,7 @@ bool StereoSlam::try_loop_closure(const StereoFeature& f, const Vec3& z, const M
 const SlamStepStats& StereoSlam::update(const StereoFeature* features, int n, ImageWindows* windows)
 {
     ++frame_;
-    stats_ = SlamStepStats{};
+    stats_ = SlamStepStats {};
     stats_.features = n;
     next_tracks_.clear();
     obs_.clear();

@@ -44,7 +44,7 @@ public:
 // Windows cut from a whole grey image.
 class MatWindows final : public ImageWindows {
 public:
-    explicit MatWindows(const cv::Mat& grey) : grey_(grey) {}
+    explicit MatWindows(const cv::Mat& grey) : grey_(grey) { }
     bool window(float u_px, float v_px, int size, cv::Mat* out) override;
 
 private:

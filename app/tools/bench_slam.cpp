@@ -79,12 +79,15 @@ int bench_slam(const std::vector<std::string>& args)
                 for (int j = 0; j < m_obs; ++j) {
                     LandmarkObservation& o = obs[static_cast<std::size_t>(j)];
                     o.landmark = static_cast<int>((static_cast<long>(j) * 7919 + r * 31) % n);
-                    o.z_robot_m = observe(ekf.pose(), world[static_cast<std::size_t>(o.landmark)]) + Vec3(g(rng), g(rng), g(rng));
-                    o.R_robot_m2 = Mat3::Identity() * 3.6e-3; // (3 sigma of the noise, as the eval models the front end)
+                    o.z_robot_m =
+                        observe(ekf.pose(), world[static_cast<std::size_t>(o.landmark)]) + Vec3(g(rng), g(rng), g(rng));
+                    o.R_robot_m2 =
+                        Mat3::Identity() * 3.6e-3; // (3 sigma of the noise, as the eval models the front end)
                 }
                 // distinct landmarks per update (m_obs <= 50 < 7919, n >= 50)
                 std::sort(obs.begin(), obs.end(), [](const auto& a, const auto& b) { return a.landmark < b.landmark; });
-                obs.erase(std::unique(obs.begin(), obs.end(), [](const auto& a, const auto& b) { return a.landmark == b.landmark; }),
+                obs.erase(std::unique(obs.begin(), obs.end(),
+                              [](const auto& a, const auto& b) { return a.landmark == b.landmark; }),
                     obs.end());
                 const auto t0 = std::chrono::steady_clock::now();
                 const int k = static_cast<int>(obs.size());
@@ -102,7 +105,8 @@ int bench_slam(const std::vector<std::string>& args)
             const std::string key = std::string(method) + "@" + std::to_string(n);
             doc["methods"][key] = {{"landmarks", n}, {"state_size", ekf.state_size()}, {"ms_median", ms[ms.size() / 2]},
                 {"ms_min", ms.front()}};
-            std::fprintf(stderr, "%-10s %4d landmarks  %8.3f ms median  %8.3f ms min\n", method, n, ms[ms.size() / 2], ms.front());
+            std::fprintf(stderr, "%-10s %4d landmarks  %8.3f ms median  %8.3f ms min\n", method, n, ms[ms.size() / 2],
+                ms.front());
         }
     }
     return write_tool_json(json, doc) ? 0 : 1;

@@ -162,8 +162,10 @@ bool plot(const std::vector<MethodRun>& runs, const std::string& path)
             cv::line(img, cv::Point(box.x, mid), cv::Point(box.x + box.width, mid), cv::Scalar(200, 200, 200));
             char label[64];
             std::snprintf(label, sizeof label, "%.2g", ymax);
-            cv::putText(img, label, cv::Point(box.x - 38, box.y + 10), cv::FONT_HERSHEY_PLAIN, 0.8, cv::Scalar(0, 0, 0));
-            cv::putText(img, rows[k], cv::Point(box.x + 4, box.y + 12), cv::FONT_HERSHEY_PLAIN, 0.9, cv::Scalar(0, 0, 0));
+            cv::putText(
+                img, label, cv::Point(box.x - 38, box.y + 10), cv::FONT_HERSHEY_PLAIN, 0.8, cv::Scalar(0, 0, 0));
+            cv::putText(
+                img, rows[k], cv::Point(box.x + 4, box.y + 12), cv::FONT_HERSHEY_PLAIN, 0.9, cv::Scalar(0, 0, 0));
             std::vector<cv::Point> err;
             std::vector<cv::Point> hi;
             std::vector<cv::Point> lo;
@@ -209,7 +211,8 @@ int finish(const std::string& task, const std::string& input, const std::vector<
     for (const MethodRun& r : runs) {
         doc["methods"][r.name] = score(r);
         const nlohmann::json& m = doc["methods"][r.name];
-        std::fprintf(stderr, "%-13s ate %.3f m  final %.3f m  nees_in_bound %.3f  loops %d  update p50 %.2f ms  landmarks %d\n",
+        std::fprintf(stderr,
+            "%-13s ate %.3f m  final %.3f m  nees_in_bound %.3f  loops %d  update p50 %.2f ms  landmarks %d\n",
             r.name.c_str(), m["ate_rmse_m"].get<double>(), m["final_err_m"].get<double>(),
             m["nees_in_bound"].get<double>(), r.loop_closures, m["update_ms_p50"].get<double>(), r.landmarks);
     }
@@ -261,8 +264,8 @@ struct ImageFrame {
     std::vector<slam::StereoFeature> features;
 };
 
-int run_sim(const std::string& config, const std::string& frames, const std::string& write_asl,
-    const std::string& json, const std::string& plot_opt, int max_landmarks)
+int run_sim(const std::string& config, const std::string& frames, const std::string& write_asl, const std::string& json,
+    const std::string& plot_opt, int max_landmarks)
 {
     using namespace slam::sim;
     SimParams sp;
@@ -369,7 +372,8 @@ int run_sim(const std::string& config, const std::string& frames, const std::str
         }
     }
     for (int mi = 0; mi < 4; ++mi) {
-        const slam::StereoSlamParams p = slam_params(sim.camera(), mi, sp.odo_sigma_v_mps, sp.odo_sigma_omega_radps, max_landmarks);
+        const slam::StereoSlamParams p =
+            slam_params(sim.camera(), mi, sp.odo_sigma_v_mps, sp.odo_sigma_omega_radps, max_landmarks);
         slam::StereoSlam filter;
         if (!filter.configure(p, &why)) {
             std::fprintf(stderr, "ocellus-eval slam: %s\n", why.c_str());
@@ -461,7 +465,8 @@ bool nearest_gt(const std::vector<GtPose>& gt, double t_s, Vec3* out)
     return best <= kGtMaxSkewS;
 }
 
-bool load_sensor(const std::string& dir, const char* cam, asl::SensorInfo* info, asl::IndexFile* index, std::string* why)
+bool load_sensor(
+    const std::string& dir, const char* cam, asl::SensorInfo* info, asl::IndexFile* index, std::string* why)
 {
     std::string text;
     if (!asl::read_text_file(dir + "/" + cam + "/sensor.yaml", &text, why) ||
@@ -562,7 +567,8 @@ int run_asl(const std::string& dir, const std::string& gt_path, const std::strin
     }
     for (int mi = 0; mi < 4; ++mi) {
         // Odometry noise model: the evaluation's defaults (the recording does not say).
-        const slam::StereoSlamParams p = slam_params(cam, mi, kRecordingOdometrySigma, kRecordingOdometrySigma, max_landmarks);
+        const slam::StereoSlamParams p =
+            slam_params(cam, mi, kRecordingOdometrySigma, kRecordingOdometrySigma, max_landmarks);
         slam::StereoSlam filter;
         if (!filter.configure(p, &why)) {
             std::fprintf(stderr, "ocellus-eval slam: %s\n", why.c_str());
@@ -575,7 +581,7 @@ int run_asl(const std::string& dir, const std::string& gt_path, const std::strin
         nearest_gt(gt, t_first, &start);
         filter.reset(start, Vec3(1e-6, 1e-6, 1e-8).asDiagonal());
         std::size_t oi = 0;
-        OdometrySample last{};
+        OdometrySample last {};
         int64_t t_cur = i0.entries.front().t_ns;
         while (oi < odo.samples.size() && odo.samples[oi].t_ns <= t_cur) {
             last = odo.samples[oi++];
@@ -668,8 +674,9 @@ int eval_slam(const std::vector<std::string>& args)
         }
         return run_asl(input, gt, matcher, json, plot_path, ml);
     }
-    std::fprintf(stderr, "usage: ocellus-eval slam (--sim CONFIG|default [--frames features|image] [--write-asl DIR] | "
-                         "--input ASL_DIR --gt TUM [--matcher census|sgbm]) [--plot PNG] --json FILE\n");
+    std::fprintf(stderr,
+        "usage: ocellus-eval slam (--sim CONFIG|default [--frames features|image] [--write-asl DIR] | "
+        "--input ASL_DIR --gt TUM [--matcher census|sgbm]) [--plot PNG] --json FILE\n");
     return kExitUsage;
 }
 

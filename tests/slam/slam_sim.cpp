@@ -227,7 +227,7 @@ bool SlamSim::build(const SimParams& params, std::string* why)
         if (t.empty()) {
             return fail(why, "sim: cannot read texture " + path);
         }
-        std::vector<cv::Mat> pyr{t};
+        std::vector<cv::Mat> pyr {t};
         for (int l = 1; l < kPyramidLevels; ++l) {
             cv::Mat d;
             cv::pyrDown(pyr.back(), d);
@@ -255,7 +255,8 @@ bool SlamSim::build(const SimParams& params, std::string* why)
         const int n = static_cast<int>(params.points_per_m2 * e.norm() * params.wall_height_m);
         for (int i = 0; i < n; ++i) {
             const Eigen::Vector2d xy = walls_[w].a + uni(rng) * e;
-            points.push_back({Vec3(xy.x(), xy.y(), 0.1 + uni(rng) * (params.wall_height_m - 0.2)), static_cast<int>(w)});
+            points.push_back(
+                {Vec3(xy.x(), xy.y(), 0.1 + uni(rng) * (params.wall_height_m - 0.2)), static_cast<int>(w)});
         }
     }
     // The path: the corridor's centre line with rounded corners, anticlockwise.
@@ -275,7 +276,7 @@ bool SlamSim::build(const SimParams& params, std::string* why)
     const double step_m = params.speed_mps / params.rate_hz;
     const int steps = static_cast<int>(params.loops * lap_m / step_m);
     truth_.assign(1, Vec3(c / 2 + r, c / 2, 0));
-    odometry_.assign(1, OdometrySample{});
+    odometry_.assign(1, OdometrySample {});
     const double dt = dt_s();
     double along = 0;
     for (int k = 1; k <= steps; ++k) {
@@ -369,7 +370,7 @@ bool SlamSim::build(const SimParams& params, std::string* why)
             if (clash) {
                 continue;
             }
-            Active a{i, next_id++, -1, 0.0, false, 0.0};
+            Active a {i, next_id++, -1, 0.0, false, 0.0};
             if (uni(rng) < params.phantom_fraction) {
                 a.phantom = true;
                 a.phase = uni(rng) * 2 * std::numbers::pi;
@@ -399,14 +400,16 @@ bool SlamSim::build(const SimParams& params, std::string* why)
                 d += a.mismatch_px;
             }
             if (uni(rng) < params.gross_fraction) {
-                d += (uni(rng) < 0.5 ? -1 : 1) * (params.gross_min_px + uni(rng) * (params.gross_max_px - params.gross_min_px));
+                d += (uni(rng) < 0.5 ? -1 : 1) *
+                    (params.gross_min_px + uni(rng) * (params.gross_max_px - params.gross_min_px));
             }
             // The 3x3 patch: nine disparities around d (a discontinuity puts four on the far surface).
             double sum = 0;
             double sum2 = 0;
             bool invalid = false;
             for (int i = 0; i < 9; ++i) {
-                const double di = (discontinuity && i < 4 ? d * kPhantomFarRatio : d) + params.patch_sigma_d_px * gauss(rng);
+                const double di =
+                    (discontinuity && i < 4 ? d * kPhantomFarRatio : d) + params.patch_sigma_d_px * gauss(rng);
                 invalid = invalid || di <= 0;
                 const double z = fb / std::max(di, 1e-3);
                 sum += z;
@@ -441,11 +444,11 @@ void SlamSim::render_view(const Vec3& pose, double lateral_m, const cv::Rect& re
         double s = 0;
         const bool hit = cast(cpos, dir, -1, &t, &w, &s);
         // texels per pixel grows with depth t (and obliquity, ignored): pick the pyramid level.
-        const int level = hit ? std::clamp(static_cast<int>(std::floor(std::log2(std::max(1.0, ppm * t / f_px_)))), 0,
-                                    kPyramidLevels - 1)
-                              : 0;
+        const int level = hit
+            ? std::clamp(static_cast<int>(std::floor(std::log2(std::max(1.0, ppm * t / f_px_)))), 0, kPyramidLevels - 1)
+            : 0;
         const cv::Mat* tex = hit ? &textures_[static_cast<std::size_t>(walls_[static_cast<std::size_t>(w)].texture)]
-                                            [static_cast<std::size_t>(level)]
+                                             [static_cast<std::size_t>(level)]
                                  : nullptr;
         const double scale = ppm / static_cast<double>(1 << level);
         for (int y = 0; y < rect.height; ++y) {
@@ -466,7 +469,8 @@ void SlamSim::render_view(const Vec3& pose, double lateral_m, const cv::Rect& re
                 auto at = [&](int xx, int yy) {
                     xx %= tex->cols;
                     yy %= tex->rows;
-                    return static_cast<double>(tex->at<uint8_t>(yy < 0 ? yy + tex->rows : yy, xx < 0 ? xx + tex->cols : xx));
+                    return static_cast<double>(
+                        tex->at<uint8_t>(yy < 0 ? yy + tex->rows : yy, xx < 0 ? xx + tex->cols : xx));
                 };
                 const double val = (1 - ay) * ((1 - ax) * at(x0, y0) + ax * at(x0 + 1, y0)) +
                     ay * ((1 - ax) * at(x0, y0 + 1) + ax * at(x0 + 1, y0 + 1));

@@ -100,7 +100,7 @@ public:
     // The pixels of frame k as loop-closure windows.
     class Windows final : public ImageWindows {
     public:
-        Windows(const SlamSim& sim, int k) : sim_(sim), k_(k) {}
+        Windows(const SlamSim& sim, int k) : sim_(sim), k_(k) { }
         bool window(float u_px, float v_px, int size, cv::Mat* out) override;
 
     private:
@@ -111,7 +111,8 @@ public:
 private:
     void render_view(const Vec3& pose, double lateral_m, const cv::Rect& rect, cv::Mat* out) const;
     // Nearest wall hit of the horizontal ray from p along dir (unit): distance and wall coordinate.
-    bool cast(const Eigen::Vector2d& p, const Eigen::Vector2d& dir, int skip_wall, double* t, int* wall, double* s) const;
+    bool cast(
+        const Eigen::Vector2d& p, const Eigen::Vector2d& dir, int skip_wall, double* t, int* wall, double* s) const;
 
     SimParams params_;
     double f_px_ = 0;

@@ -26,8 +26,8 @@ constexpr double kStep = 1e-6;
 
 // Central-difference Jacobian of f: R^n -> R^3 at x.
 template <int N>
-Eigen::Matrix<double, 3, N> numeric(const std::function<Vec3(const Eigen::Matrix<double, N, 1>&)>& f,
-    const Eigen::Matrix<double, N, 1>& x)
+Eigen::Matrix<double, 3, N> numeric(
+    const std::function<Vec3(const Eigen::Matrix<double, N, 1>&)>& f, const Eigen::Matrix<double, N, 1>& x)
 {
     Eigen::Matrix<double, 3, N> J;
     for (int i = 0; i < N; ++i) {
@@ -82,15 +82,17 @@ TEST_CASE("analytic Jacobians match numeric ones")
         const Vec3 safe(pose.x(), pose.y(), std::clamp(pose.z(), -2.5, 2.5));
         motion(safe, 0.4, 0.3, 0.2, &F, &W);
         CHECK(max_abs(F - numeric<3>([&](const Vec3& p) { return motion(p, 0.4, 0.3, 0.2); }, safe)) < 1e-6);
-        CHECK(max_abs(W - numeric<2>([&](const Eigen::Vector2d& u) { return motion(safe, u(0), u(1), 0.2); },
-                              Eigen::Vector2d(0.4, 0.3))) < 1e-6);
+        CHECK(max_abs(W -
+                  numeric<2>([&](const Eigen::Vector2d& u) { return motion(safe, u(0), u(1), 0.2); },
+                      Eigen::Vector2d(0.4, 0.3))) < 1e-6);
     }
     StereoCamera cam;
     const Vec3 uvds[] = {{100, 80, 5}, {250, 200, 1.5}, {160, 120, 20}};
     for (const Vec3& uvd : uvds) {
         Mat3 J;
         const Vec3 p = point_from_uvd(cam, uvd(0), uvd(1), uvd(2), &J);
-        CHECK(max_abs(J - numeric<3>([&](const Vec3& q) { return point_from_uvd(cam, q(0), q(1), q(2)); }, uvd)) < 1e-5);
+        CHECK(
+            max_abs(J - numeric<3>([&](const Vec3& q) { return point_from_uvd(cam, q(0), q(1), q(2)); }, uvd)) < 1e-5);
         CHECK(max_abs(uvd_from_point(cam, p) - uvd) < 1e-9);
     }
 }

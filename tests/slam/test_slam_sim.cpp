@@ -2,10 +2,9 @@
 // the key and line, rendered stereo pairs whose census disparity at the tracked features matches the
 // ray-cast depth, and the filter beating dead reckoning on the simulated measurements.
 
-#include "slam_sim.h"
-
 #include "slam/front_end.h"
 #include "slam/stereo_slam.h"
+#include "slam_sim.h"
 #include "stereo/stereo_matcher.h"
 
 #include <doctest/doctest.h>
