@@ -188,3 +188,32 @@ TEST_CASE("on simulated measurements the filter beats dead reckoning")
     MESSAGE("ATE odometry " << ate[0] << " m, slam3d " << ate[1] << " m");
     CHECK(ate[1] < 0.6 * ate[0]);
 }
+
+TEST_CASE("the same run twice gives bit-identical poses (validation's random primaries are seeded)")
+{
+    SlamSim sim;
+    std::string why;
+    REQUIRE_MESSAGE(sim.build(short_run(7, 0.04), &why), why);
+    Vec3 final_pose[2];
+    for (Vec3& out : final_pose) {
+        StereoSlamParams p;
+        p.camera = sim.camera();
+        p.ekf.max_landmarks = 60;
+        p.ekf.max_observations = 32;
+        p.loop.enabled = true;
+        StereoSlam filter;
+        REQUIRE_MESSAGE(filter.configure(p, &why), why);
+        filter.reset(sim.true_pose(0), Mat3::Identity() * 1e-8);
+        for (int k = 0; k < sim.frames(); ++k) {
+            if (k > 0) {
+                filter.predict(sim.odometry(k).v_mps, sim.odometry(k).omega_radps, sim.dt_s());
+            }
+            SlamSim::Windows windows(sim, k);
+            const auto& f = sim.features(k);
+            filter.update(f.data(), static_cast<int>(f.size()), &windows);
+        }
+        REQUIRE(filter.ekf().num_landmarks() > 10);
+        out = filter.ekf().pose();
+    }
+    CHECK(final_pose[0] == final_pose[1]);
+}
