@@ -403,7 +403,7 @@ std::string WheelDrives::status_text() const
         s.tripped ? canopen::to_string(s.reason) : "", s.awaiting_reset ? " (awaiting reset)" : "",
         static_cast<unsigned long long>(s.can.tx_frames), static_cast<unsigned long long>(s.can.rx_frames),
         static_cast<unsigned long long>(s.can.bus_off),
-        static_cast<unsigned long long>(s.left.sdo_timeouts + s.right.sdo_timeouts));
+        static_cast<unsigned long long>(s.left.sdo_timeouts) + static_cast<unsigned long long>(s.right.sdo_timeouts));
     return text;
 }
 

@@ -160,17 +160,17 @@ int eval_synth(int seeds, const std::string& json, const std::string& plot_dir)
 {
     struct Method {
         const char* name;
-        bool meanshift;
         mot::Association association;
+        bool meanshift;
         bool sort; // the SORT-like baseline instead of the particle filters
     };
-    const Method methods[] = {{"ocellus", true, mot::Association::NearestGated, false},
-        {"ocellus_hungarian", true, mot::Association::Hungarian, false},
-        {"bpf_no_meanshift", false, mot::Association::NearestGated, false},
-        {"sort_like", false, mot::Association::Hungarian, true}};
+    const Method methods[] = {{"ocellus", mot::Association::NearestGated, true, false},
+        {"ocellus_hungarian", mot::Association::Hungarian, true, false},
+        {"bpf_no_meanshift", mot::Association::NearestGated, false, false},
+        {"sort_like", mot::Association::Hungarian, false, true}};
     nlohmann::json doc = tool_document("mot", "synthetic crossing sequences, seeds 1.." + std::to_string(seeds));
     struct Scene {
-        const char* suffix;
+        const char* suffix = "";
         mot::synth::SynthParams params;
     };
     const Scene scenes[] = {{"", mot::synth::crossing_pair()}, {"@crowd", mot::synth::crowd_scene()}};
@@ -246,8 +246,13 @@ int eval_synth(int seeds, const std::string& json, const std::string& plot_dir)
                 if (!plot_dir.empty() && k == 0) {
                     const std::string scene_name = scene.suffix[0] != '\0' ? scene.suffix + 1 : "crossing";
                     const std::string title = std::string(m.name) + " on " + scene_name + ", seed 1";
-                    if (!write_identity_timeline(
-                            matches, title, plot_dir + "/mot_" + m.name + "_" + scene_name + ".png", &why)) {
+                    std::string path = plot_dir;
+                    path += "/mot_";
+                    path += m.name;
+                    path += "_";
+                    path += scene_name;
+                    path += ".png";
+                    if (!write_identity_timeline(matches, title, path, &why)) {
                         std::fprintf(stderr, "ocellus-eval mot: --plot: %s\n", why.c_str());
                         return 1;
                     }
