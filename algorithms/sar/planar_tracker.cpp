@@ -1,0 +1,350 @@
+// Tracking step of Lee and Jang's planar-object tracker (ETRI Journal 40(2), 2018, Table 1); see
+// planar_tracker.h.
+
+#include "sar/planar_tracker.h"
+
+#include "sar/outlier_filter.h"
+
+#include <opencv2/video/tracking.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+namespace ocellus::sar {
+
+namespace {
+
+constexpr int kMinPoints = 4;
+constexpr int kMaxSide = 8192;
+constexpr int kMaxFeatures = 1 << 16;
+
+double ms_since(std::chrono::steady_clock::time_point t0)
+{
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+double diagonal_px(const std::array<cv::Point2f, 4>& c)
+{
+    const double d0 = std::hypot(c[2].x - c[0].x, c[2].y - c[0].y);
+    const double d1 = std::hypot(c[3].x - c[1].x, c[3].y - c[1].y);
+    return 0.5 * (d0 + d1);
+}
+
+} // namespace
+
+bool PlanarTrackerParams::valid(std::string* why) const
+{
+    if (image_width < 16 || image_height < 16 || image_width > kMaxSide || image_height > kMaxSide) {
+        *why = "tracker image size must be 16..8192 px on each side";
+        return false;
+    }
+    if (max_features < kMinPoints || max_features > kMaxFeatures || max_new_features < 1) {
+        *why = "tracker max_features must be 4..65536 and max_new_features at least 1";
+        return false;
+    }
+    if (min_tracked < kMinPoints || min_tracked > max_features) {
+        *why = "tracker min_tracked must be between 4 and max_features";
+        return false;
+    }
+    if (detect_interval_frames < 0) {
+        *why = "detection interval must not be negative";
+        return false;
+    }
+    if (lk_window_px < 3 || lk_window_px % 2 == 0 || lk_levels < 0 || lk_levels > 8 || lk_iterations < 1 ||
+        !(lk_epsilon > 0)) {
+        *why = "LK needs an odd window >= 3, levels 0..8, iterations >= 1 and epsilon > 0";
+        return false;
+    }
+    if (!(duplicate_px >= 0) || !(no_filter_ransac_px > 0)) {
+        *why = "duplicate distance must be >= 0 and the no-filter RANSAC threshold > 0";
+        return false;
+    }
+    if (threshold.max_features < max_features) {
+        *why = "threshold max_features must be at least the tracker's max_features";
+        return false;
+    }
+    if (!threshold.valid(why)) {
+        return false;
+    }
+    return !estimate_pose || pose.valid(why);
+}
+
+bool PlanarTracker::configure(const PlanarTrackerParams& params, const ObjectModel* model, std::string* why)
+{
+    if (!params.valid(why)) {
+        return false;
+    }
+    if (model == nullptr || model->p_w.empty()) {
+        *why = "tracker needs a built object model";
+        return false;
+    }
+    if (!threshold_.configure(params.threshold, why)) {
+        return false;
+    }
+    if (params.estimate_pose && !pose_.configure(params.pose, params.max_features, why)) {
+        return false;
+    }
+    params_ = params;
+    model_ = model;
+    const std::vector<cv::Point2f> corners = model->corners();
+    std::copy(corners.begin(), corners.end(), obj_corners_.begin());
+    const auto n = static_cast<std::size_t>(params.max_features);
+    for (auto* v : {&pts_, &next_, &objp_, &snap_pts_, &scratch_l_, &scratch_k_}) {
+        v->reserve(n);
+    }
+    id_.reserve(n);
+    snap_id_.reserve(n);
+    slot_.reserve(n);
+    status_.reserve(n);
+    err_.reserve(n);
+    dist_.assign(n, 0.0f);
+    keep_.assign(n, 0);
+    free_slots_.reserve(n);
+    new_k_.assign(static_cast<std::size_t>(params.max_new_features), {});
+    new_keep_.assign(static_cast<std::size_t>(params.max_new_features), 0);
+    grey_.create(params.image_height, params.image_width, CV_8UC1);
+    ransac_mask_.create(params.max_features, 1, CV_8UC1);
+    reset();
+    return true;
+}
+
+void PlanarTracker::reset()
+{
+    pts_.clear();
+    next_.clear();
+    objp_.clear();
+    id_.clear();
+    slot_.clear();
+    free_slots_.clear();
+    for (int s = params_.max_features - 1; s >= 0; --s) {
+        free_slots_.push_back(s);
+    }
+    threshold_.reset();
+    pending_ = false;
+    snap_frame_ = -1;
+    have_prev_ = false;
+    next_id_ = 1;
+    frame_index_ = -1;
+    last_detection_frame_ = -1;
+    s_px_ = 0;
+    rejected_results_ = 0;
+    result_ = {};
+}
+
+int PlanarTracker::take_slot()
+{
+    const int s = free_slots_.back();
+    free_slots_.pop_back();
+    threshold_.forget(s);
+    return s;
+}
+
+void PlanarTracker::compact(std::span<const uint8_t> keep)
+{
+    std::size_t w = 0;
+    for (std::size_t i = 0; i < pts_.size(); ++i) {
+        if (keep[i] != 0) {
+            pts_[w] = pts_[i];
+            objp_[w] = objp_[i];
+            id_[w] = id_[i];
+            slot_[w] = slot_[i];
+            dist_[w] = dist_[i];
+            ++w;
+        } else {
+            free_slots_.push_back(slot_[i]);
+        }
+    }
+    pts_.resize(w);
+    objp_.resize(w);
+    id_.resize(w);
+    slot_.resize(w);
+}
+
+bool PlanarTracker::detection_due() const
+{
+    if (pending_) {
+        return false;
+    }
+    if (static_cast<int>(pts_.size()) < params_.min_tracked || !result_.tracking) {
+        return true;
+    }
+    return params_.detect_interval_frames > 0 &&
+        frame_index_ - last_detection_frame_ >= params_.detect_interval_frames;
+}
+
+void PlanarTracker::detection_started()
+{
+    pending_ = true;
+    snap_frame_ = frame_index_;
+    last_detection_frame_ = frame_index_;
+    snap_id_.assign(id_.begin(), id_.end());
+    snap_pts_.assign(pts_.begin(), pts_.end());
+}
+
+std::span<const cv::Point2f> PlanarTracker::predicted_quad() const
+{
+    if (!result_.tracking) {
+        return {};
+    }
+    return quad_;
+}
+
+void PlanarTracker::add_detection(const DetectionResult& det)
+{
+    const std::size_t n = std::min(det.points_px.size(), new_k_.size());
+    const std::span<cv::Point2f> new_k(new_k_.data(), n);
+    transfer_to_frame(snap_id_, snap_pts_, id_, pts_, std::span<const cv::Point2f>(det.points_px.data(), n),
+        new_k, scratch_l_, scratch_k_, nullptr);
+    const cv::Rect2f bounds(0.0f, 0.0f, static_cast<float>(params_.image_width - 1),
+        static_cast<float>(params_.image_height - 1));
+    const std::span<uint8_t> keep(new_keep_.data(), n);
+    reject_duplicates(new_k, pts_, params_.duplicate_px, bounds, keep);
+    for (std::size_t i = 0; i < n; ++i) {
+        if (keep[i] == 0) {
+            ++result_.duplicates;
+            continue;
+        }
+        if (free_slots_.empty()) {
+            break;
+        }
+        const int j = det.object_index[i];
+        if (j < 0 || j >= static_cast<int>(model_->p_w.size())) {
+            continue;
+        }
+        pts_.push_back(new_k[i]);
+        objp_.push_back(model_->p_w[static_cast<std::size_t>(j)]);
+        id_.push_back(next_id_++);
+        slot_.push_back(take_slot());
+        ++result_.added;
+    }
+}
+
+const TrackResult& PlanarTracker::track(const ImageView& frame, const DetectionResult* arrived)
+{
+    using clock = std::chrono::steady_clock;
+    const bool was_tracking = result_.tracking;
+    result_.frame_index = ++frame_index_;
+    result_.lk_lost = 0;
+    result_.outliers = 0;
+    result_.added = 0;
+    result_.duplicates = 0;
+    result_.pose_ok = false;
+    result_.times = {};
+    if (frame.empty() || frame.width != params_.image_width || frame.height != params_.image_height) {
+        result_.tracking = false;
+        return result_;
+    }
+
+    // 1. Pyramidal LK from the previous frame.
+    auto t0 = clock::now();
+    to_grey(frame, grey_);
+    const cv::Size win(params_.lk_window_px, params_.lk_window_px);
+    cv::buildOpticalFlowPyramid(grey_, pyr_cur_, win, params_.lk_levels, true, cv::BORDER_REFLECT_101,
+        cv::BORDER_CONSTANT, true);
+    if (have_prev_ && !pts_.empty()) {
+        const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, params_.lk_iterations,
+            params_.lk_epsilon);
+        cv::calcOpticalFlowPyrLK(pyr_prev_, pyr_cur_, pts_, next_, status_, err_, win, params_.lk_levels, criteria);
+        const float w = static_cast<float>(params_.image_width - 1);
+        const float h = static_cast<float>(params_.image_height - 1);
+        for (std::size_t i = 0; i < pts_.size(); ++i) {
+            const cv::Point2f& p = next_[i];
+            keep_[i] = status_[i] != 0 && p.x >= 0 && p.y >= 0 && p.x <= w && p.y <= h;
+            pts_[i] = p;
+            result_.lk_lost += keep_[i] == 0;
+        }
+        compact(keep_);
+    }
+    std::swap(pyr_prev_, pyr_cur_);
+    have_prev_ = true;
+    result_.times.lk_ms = ms_since(t0);
+
+    // 2. New features from a finished detection step (eq. 9-10).
+    t0 = clock::now();
+    if (arrived != nullptr && arrived->ok()) {
+        if (pending_ && arrived->frame_index == snap_frame_ && arrived->object_index.size() == arrived->points_px.size()) {
+            add_detection(*arrived);
+        } else {
+            ++rejected_results_;
+        }
+    }
+    if (arrived != nullptr && arrived->frame_index == snap_frame_) {
+        pending_ = false;
+    }
+    result_.times.transfer_ms = ms_since(t0);
+
+    // 3. Outlier filter (Table 2) with the current threshold.
+    t0 = clock::now();
+    if (!(s_px_ > 0) && !pts_.empty()) {
+        // First fit: the tracked points' bounding box stands in for the object's diagonal.
+        const cv::Rect2f box = cv::boundingRect(pts_);
+        s_px_ = std::hypot(box.width, box.height);
+    }
+    double thr = 0;
+    switch (params_.filter) {
+    case FilterMode::Adaptive:
+        thr = threshold_.threshold_px(s_px_);
+        break;
+    case FilterMode::Fixed:
+        thr = params_.threshold.initial_fraction * s_px_;
+        break;
+    case FilterMode::None:
+        thr = params_.no_filter_ransac_px;
+        break;
+    }
+    thr = std::max(thr, params_.threshold.min_threshold_px);
+    result_.threshold_px = thr;
+    result_.t_nor = params_.filter == FilterMode::Adaptive ? threshold_.t_nor() : (s_px_ > 0 ? thr / s_px_ : 0);
+    const std::size_t n = pts_.size();
+    double threshold_ms = 0;
+    const OutlierFilterResult fr = filter_outliers(objp_, pts_, thr, std::span<float>(dist_.data(), n),
+        std::span<uint8_t>(keep_.data(), n), ransac_mask_);
+    result_.tracking = fr.ok;
+    if (fr.ok) {
+        result_.H_cam_from_obj = fr.H_cam_from_obj;
+        for (std::size_t i = 0; i < 4; ++i) {
+            result_.corners_px[i] = apply_homography(fr.H_cam_from_obj, obj_corners_[i]);
+            quad_[i] = result_.corners_px[i];
+        }
+        s_px_ = diagonal_px(result_.corners_px);
+        result_.object_diagonal_px = s_px_;
+        // Table 3 step 2: every feature's distance of this frame, outliers included.
+        const auto t_add = clock::now();
+        if (params_.filter == FilterMode::Adaptive) {
+            for (std::size_t i = 0; i < n; ++i) {
+                threshold_.add(slot_[i], dist_[i]);
+            }
+        }
+        threshold_ms = ms_since(t_add);
+        if (params_.filter != FilterMode::None) {
+            result_.outliers = static_cast<int>(n) - fr.inliers;
+            compact(keep_);
+        }
+    } else if (n < static_cast<std::size_t>(params_.min_tracked) || !was_tracking) {
+        // Lost: start over from the next detection.
+        std::fill(keep_.begin(), keep_.begin() + static_cast<std::ptrdiff_t>(n), 0);
+        result_.outliers = static_cast<int>(n);
+        compact(keep_);
+        s_px_ = 0;
+    }
+    result_.times.filter_ms = ms_since(t0) - threshold_ms;
+
+    // 4. Adaptive threshold decision (Table 3): a new t_nor every n frames.
+    t0 = clock::now();
+    if (params_.filter == FilterMode::Adaptive && fr.ok) {
+        threshold_.end_frame(s_px_);
+    }
+    result_.times.threshold_ms = threshold_ms + ms_since(t0);
+
+    // 5. PnP on the planar object.
+    t0 = clock::now();
+    if (params_.estimate_pose && fr.ok) {
+        result_.pose_ok = pose_.estimate(objp_, pts_, &result_.T_cam_from_world);
+    }
+    result_.times.pnp_ms = ms_since(t0);
+    result_.features = static_cast<int>(pts_.size());
+    return result_;
+}
+
+} // namespace ocellus::sar

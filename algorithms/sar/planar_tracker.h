@@ -1,0 +1,142 @@
+#pragma once
+// Tracking step of Lee and Jang's multithreaded planar-object tracker (ETRI Journal 40(2), 2018,
+// Table 1): per frame, pyramidal Lucas-Kanade tracking of the scene features (OpenCV's
+// calcOpticalFlowPyrLK on pyramids built once per frame), the new features of a finished detection step
+// moved into this frame (eq. 9-10, detection.h) with duplicates dropped, the outlier filter (Table 2,
+// outlier_filter.h) with the adaptive threshold (Table 3, adaptive_threshold.h), and PnP for the camera
+// pose (pose.h). Each scene feature keeps the index of the object feature p_w it was matched to, an id
+// (ascending, never reused) and a threshold slot. The detection step itself is not called here: the
+// caller asks detection_due(), runs Detector::detect on a copy of grey() (now or on another thread),
+// calls detection_started() on the frame it copied, and hands the result to a later track() call.
+// Filter modes: Adaptive (the paper), Fixed (t_nor stays at t0 / s, never updated), None (no feature
+// is removed by distance; the object homography is still a RANSAC fit, as HFT does without the
+// paper's filter). All buffers are sized at configure(); OpenCV's LK, RANSAC and PnP allocate small
+// internal buffers per call (a known limit). Not thread-safe; one tracker per camera.
+
+#include "core/image.h"
+#include "sar/adaptive_threshold.h"
+#include "sar/detection.h"
+#include "sar/pose.h"
+
+#include <opencv2/core/mat.hpp>
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace ocellus::sar {
+
+enum class FilterMode : uint8_t { Adaptive, Fixed, None };
+
+struct PlanarTrackerParams {
+    int image_width = 0;
+    int image_height = 0;
+    int max_features = 600;
+    int max_new_features = 2000; // largest detection result accepted
+    int min_tracked = 100; // fewer tracked features: detection is due
+    int detect_interval_frames = 30; // detection is due at least this often (0: only on low count)
+    int lk_window_px = 15;
+    int lk_levels = 3;
+    int lk_iterations = 20;
+    double lk_epsilon = 0.03;
+    double duplicate_px = 4.0; // a new feature this close to a tracked one is a duplicate
+    FilterMode filter = FilterMode::Adaptive;
+    AdaptiveThresholdParams threshold;
+    double no_filter_ransac_px = 3.0; // FilterMode::None: the object homography's RANSAC threshold
+    bool estimate_pose = true;
+    PoseParams pose;
+    bool valid(std::string* why) const;
+};
+
+struct TrackTimes {
+    double lk_ms = 0;
+    double transfer_ms = 0;
+    double filter_ms = 0;
+    double threshold_ms = 0;
+    double pnp_ms = 0;
+};
+
+struct TrackResult {
+    int64_t frame_index = -1;
+    bool tracking = false; // the object homography is valid this frame
+    int features = 0; // tracked after the filter
+    int lk_lost = 0; // dropped by LK this frame
+    int outliers = 0; // dropped by the filter this frame
+    int added = 0; // new features from a detection result this frame
+    int duplicates = 0;
+    double threshold_px = 0;
+    double t_nor = 0;
+    double object_diagonal_px = 0;
+    cv::Matx33d H_cam_from_obj = cv::Matx33d::eye();
+    std::array<cv::Point2f, 4> corners_px{}; // TL, TR, BR, BL
+    bool pose_ok = false;
+    RigidTransform T_cam_from_world;
+    TrackTimes times;
+};
+
+class PlanarTracker {
+public:
+    bool configure(const PlanarTrackerParams& params, const ObjectModel* model, std::string* why);
+    void reset();
+    // One frame. `arrived` is a detection result that finished for this frame (or nullptr).
+    const TrackResult& track(const ImageView& frame, const DetectionResult* arrived);
+    // True when a detection step should start on the current frame (and none is pending).
+    bool detection_due() const;
+    // The caller copied grey() of the current frame for a detection; remembers the tracked points.
+    void detection_started();
+    // The caller gave up on the started detection (a live worker was busy).
+    void detection_cancelled() { pending_ = false; }
+    bool detection_pending() const { return pending_; }
+    const cv::Mat& grey() const { return grey_; }
+    // The object outline of the current frame when tracking (for the detector's mask), else empty.
+    std::span<const cv::Point2f> predicted_quad() const;
+    std::span<const cv::Point2f> points() const { return pts_; }
+    const TrackResult& last() const { return result_; }
+    int rejected_results() const { return rejected_results_; }
+
+private:
+    void add_detection(const DetectionResult& det);
+    void compact(std::span<const uint8_t> keep);
+    int take_slot();
+
+    PlanarTrackerParams params_;
+    const ObjectModel* model_ = nullptr;
+    AdaptiveThreshold threshold_;
+    PoseEstimator pose_;
+    cv::Mat grey_;
+    std::vector<cv::Mat> pyr_prev_;
+    std::vector<cv::Mat> pyr_cur_;
+    bool have_prev_ = false;
+    std::vector<cv::Point2f> pts_;
+    std::vector<cv::Point2f> next_;
+    std::vector<cv::Point2f> objp_;
+    std::vector<uint64_t> id_;
+    std::vector<int> slot_;
+    std::vector<uint8_t> status_;
+    std::vector<float> err_;
+    std::vector<float> dist_;
+    std::vector<uint8_t> keep_;
+    std::vector<int> free_slots_;
+    cv::Mat ransac_mask_;
+    // Detection bookkeeping (eq. 9-10).
+    bool pending_ = false;
+    int64_t snap_frame_ = -1;
+    std::vector<uint64_t> snap_id_;
+    std::vector<cv::Point2f> snap_pts_;
+    std::vector<cv::Point2f> new_k_;
+    std::vector<uint8_t> new_keep_;
+    std::vector<cv::Point2f> scratch_l_;
+    std::vector<cv::Point2f> scratch_k_;
+    std::array<cv::Point2f, 4> quad_{};
+    std::array<cv::Point2f, 4> obj_corners_{};
+    uint64_t next_id_ = 1;
+    int64_t frame_index_ = -1;
+    int64_t last_detection_frame_ = -1;
+    double s_px_ = 0;
+    int rejected_results_ = 0;
+    TrackResult result_;
+};
+
+} // namespace ocellus::sar

@@ -1,0 +1,4 @@
+# Planar-object tracking for SAR (Lee and Jang 2018): threshold methods on known histograms, the outlier
+# filter, the transfer of new features, duplicate rejection, pose; the tracker on generated sequences.
+ocellus_add_test(test_sar_threshold SOURCES test_sar_threshold.cpp LIBS ocellus_algorithms_sar LABELS unit)
+ocellus_add_test(test_sar_geometry SOURCES test_sar_geometry.cpp LIBS ocellus_algorithms_sar LABELS unit)
