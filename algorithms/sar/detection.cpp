@@ -131,6 +131,7 @@ void Detector::detect(const cv::Mat& grey, int64_t frame_index, std::span<const 
     if (keypoints_.size() < static_cast<std::size_t>(params_.min_matches)) {
         return;
     }
+    knn_.clear(); // knnMatch appends
     matcher_.knnMatch(descriptors_, model_->descriptors, knn_, 2);
     obj_pts_.clear();
     scene_pts_.clear();

@@ -9,7 +9,8 @@
 // with the homography between the features tracked at both l and k (eq. 9: p_k = H p_l, eq. 10:
 // p'_new = H p_new), and reject_duplicates() drops new points closer than a threshold to a tracked one.
 // When fewer than 4 features are common to l and k, the transfer assumes no motion (identity), which is
-// exact for l = k and the best guess after a total loss. Limits: ORB's own allocations happen inside
+// exact for l = k; the tracker (planar_tracker.h) then tracks the new points from frame l's pyramid
+// to frame k's instead (start-up, after a loss). Limits: ORB's own allocations happen inside
 // detect(); the detector is not for the frame path.
 
 #include <opencv2/core/mat.hpp>

@@ -18,10 +18,33 @@ namespace {
 constexpr int kMinPoints = 4;
 constexpr int kMaxSide = 8192;
 constexpr int kMaxFeatures = 1 << 16;
+constexpr double kMeanLevel = 110.0; // grey level normalize_brightness scales to
+constexpr int kMinCommon = 8;
+constexpr int kMinInliers = 8; // fewer filter inliers: not tracking
+constexpr double kMaxAreaRatio = 1.5; // features common to l and k for eq. 9's homography
 
 double ms_since(std::chrono::steady_clock::time_point t0)
 {
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// The object's outline must stay a convex quadrilateral whose area changes by less than a factor
+// kMaxAreaRatio from one frame to the next; anything else is a wrong homography (too few or biased
+// features), reported as not tracking.
+bool plausible(const std::array<cv::Point2f, 4>& c, double previous_area)
+{
+    double sign = 0;
+    for (std::size_t i = 0; i < 4; ++i) {
+        const cv::Point2f a = c[(i + 1) % 4] - c[i];
+        const cv::Point2f b = c[(i + 2) % 4] - c[(i + 1) % 4];
+        const double z = static_cast<double>(a.x) * b.y - static_cast<double>(a.y) * b.x;
+        if (!std::isfinite(z) || z == 0 || (sign != 0 && (z > 0) != (sign > 0))) {
+            return false;
+        }
+        sign = z;
+    }
+    const double area = std::abs(cv::contourArea(std::vector<cv::Point2f>(c.begin(), c.end())));
+    return previous_area <= 0 || (area < kMaxAreaRatio * previous_area && area * kMaxAreaRatio > previous_area);
 }
 
 double diagonal_px(const std::array<cv::Point2f, 4>& c)
@@ -103,7 +126,13 @@ bool PlanarTracker::configure(const PlanarTrackerParams& params, const ObjectMod
     free_slots_.reserve(n);
     new_k_.assign(static_cast<std::size_t>(params.max_new_features), {});
     new_keep_.assign(static_cast<std::size_t>(params.max_new_features), 0);
+    for (auto* v : {&lk_from_, &lk_to_}) {
+        v->reserve(static_cast<std::size_t>(params.max_new_features));
+    }
+    lk_status_.reserve(static_cast<std::size_t>(params.max_new_features));
+    lk_err_.reserve(static_cast<std::size_t>(params.max_new_features));
     grey_.create(params.image_height, params.image_width, CV_8UC1);
+    snap_grey_.create(params.image_height, params.image_width, CV_8UC1);
     ransac_mask_.create(params.max_features, 1, CV_8UC1);
     reset();
     return true;
@@ -128,6 +157,7 @@ void PlanarTracker::reset()
     frame_index_ = -1;
     last_detection_frame_ = -1;
     s_px_ = 0;
+    area_px2_ = 0;
     rejected_results_ = 0;
     result_ = {};
 }
@@ -175,6 +205,8 @@ bool PlanarTracker::detection_due() const
 
 void PlanarTracker::detection_started()
 {
+    // Frame l itself, for the transfer when too few features survive from l to k.
+    grey_.copyTo(snap_grey_);
     pending_ = true;
     snap_frame_ = frame_index_;
     last_detection_frame_ = frame_index_;
@@ -194,12 +226,38 @@ void PlanarTracker::add_detection(const DetectionResult& det)
 {
     const std::size_t n = std::min(det.points_px.size(), new_k_.size());
     const std::span<cv::Point2f> new_k(new_k_.data(), n);
-    transfer_to_frame(snap_id_, snap_pts_, id_, pts_, std::span<const cv::Point2f>(det.points_px.data(), n),
-        new_k, scratch_l_, scratch_k_, nullptr);
+    const std::span<const cv::Point2f> new_l(det.points_px.data(), n);
+    const int common = transfer_to_frame(snap_id_, snap_pts_, id_, pts_, new_l, new_k, scratch_l_, scratch_k_, nullptr);
     const cv::Rect2f bounds(0.0f, 0.0f, static_cast<float>(params_.image_width - 1),
         static_cast<float>(params_.image_height - 1));
     const std::span<uint8_t> keep(new_keep_.data(), n);
     reject_duplicates(new_k, pts_, params_.duplicate_px, bounds, keep);
+    if (snap_frame_ != frame_index_ && !snap_grey_.empty() && n > 0) {
+        // Refine: track the new points themselves from frame l's image to this frame, starting from
+        // eq. 10's positions (from where they were at l when too few features were common to l and k
+        // for eq. 9: start-up, after a loss). This keeps a homography biased by features dragged along
+        // by an occluder from placing the new features wrongly.
+        const cv::Size win(params_.lk_window_px, params_.lk_window_px);
+        const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, params_.lk_iterations,
+            params_.lk_epsilon);
+        cv::buildOpticalFlowPyramid(snap_grey_, snap_pyr_, win, params_.lk_levels, true, cv::BORDER_REFLECT_101,
+            cv::BORDER_CONSTANT, true);
+        lk_from_.assign(new_l.begin(), new_l.end());
+        if (common >= kMinCommon) {
+            lk_to_.assign(new_k.begin(), new_k.end());
+        } else {
+            lk_to_.assign(new_l.begin(), new_l.end());
+        }
+        cv::calcOpticalFlowPyrLK(snap_pyr_, pyr_prev_, lk_from_, lk_to_, lk_status_, lk_err_, win,
+            params_.lk_levels, criteria, cv::OPTFLOW_USE_INITIAL_FLOW);
+        for (std::size_t i = 0; i < n; ++i) {
+            new_k[i] = lk_to_[i];
+        }
+        reject_duplicates(new_k, pts_, params_.duplicate_px, bounds, keep);
+        for (std::size_t i = 0; i < n; ++i) {
+            keep[i] = keep[i] != 0 && lk_status_[i] != 0;
+        }
+    }
     for (std::size_t i = 0; i < n; ++i) {
         if (keep[i] == 0) {
             ++result_.duplicates;
@@ -239,6 +297,12 @@ const TrackResult& PlanarTracker::track(const ImageView& frame, const DetectionR
     // 1. Pyramidal LK from the previous frame.
     auto t0 = clock::now();
     to_grey(frame, grey_);
+    if (params_.normalize_brightness) {
+        const double mean = cv::mean(grey_)[0];
+        if (mean > 1.0) {
+            grey_.convertTo(grey_, CV_8UC1, kMeanLevel / mean);
+        }
+    }
     const cv::Size win(params_.lk_window_px, params_.lk_window_px);
     cv::buildOpticalFlowPyramid(grey_, pyr_cur_, win, params_.lk_levels, true, cv::BORDER_REFLECT_101,
         cv::BORDER_CONSTANT, true);
@@ -300,13 +364,20 @@ const TrackResult& PlanarTracker::track(const ImageView& frame, const DetectionR
     double threshold_ms = 0;
     const OutlierFilterResult fr = filter_outliers(objp_, pts_, thr, std::span<float>(dist_.data(), n),
         std::span<uint8_t>(keep_.data(), n), ransac_mask_);
-    result_.tracking = fr.ok;
-    if (fr.ok) {
-        result_.H_cam_from_obj = fr.H_cam_from_obj;
+    std::array<cv::Point2f, 4> corners{};
+    bool fit_ok = fr.ok && fr.inliers >= kMinInliers;
+    if (fit_ok) {
         for (std::size_t i = 0; i < 4; ++i) {
-            result_.corners_px[i] = apply_homography(fr.H_cam_from_obj, obj_corners_[i]);
-            quad_[i] = result_.corners_px[i];
+            corners[i] = apply_homography(fr.H_cam_from_obj, obj_corners_[i]);
         }
+        fit_ok = plausible(corners, was_tracking ? area_px2_ : 0.0);
+    }
+    result_.tracking = fit_ok;
+    if (fit_ok) {
+        result_.H_cam_from_obj = fr.H_cam_from_obj;
+        result_.corners_px = corners;
+        quad_ = corners;
+        area_px2_ = std::abs(cv::contourArea(std::vector<cv::Point2f>(corners.begin(), corners.end())));
         s_px_ = diagonal_px(result_.corners_px);
         result_.object_diagonal_px = s_px_;
         // Table 3 step 2: every feature's distance of this frame, outliers included.
@@ -332,14 +403,14 @@ const TrackResult& PlanarTracker::track(const ImageView& frame, const DetectionR
 
     // 4. Adaptive threshold decision (Table 3): a new t_nor every n frames.
     t0 = clock::now();
-    if (params_.filter == FilterMode::Adaptive && fr.ok) {
+    if (params_.filter == FilterMode::Adaptive && fit_ok) {
         threshold_.end_frame(s_px_);
     }
     result_.times.threshold_ms = threshold_ms + ms_since(t0);
 
     // 5. PnP on the planar object.
     t0 = clock::now();
-    if (params_.estimate_pose && fr.ok) {
+    if (params_.estimate_pose && fit_ok) {
         result_.pose_ok = pose_.estimate(objp_, pts_, &result_.T_cam_from_world);
     }
     result_.times.pnp_ms = ms_since(t0);

@@ -8,7 +8,10 @@
 // (ascending, never reused) and a threshold slot. The detection step itself is not called here: the
 // caller asks detection_due(), runs Detector::detect on a copy of grey() (now or on another thread),
 // calls detection_started() on the frame it copied, and hands the result to a later track() call.
-// Filter modes: Adaptive (the paper), Fixed (t_nor stays at t0 / s, never updated), None (no feature
+// A fit with fewer than 8 inliers, or whose object outline is not convex or changed its area by 1.5x
+// or more since the previous frame, is reported as not tracking (the caller holds the last outline).
+// Before LK each grey frame is scaled to a fixed mean level (normalize_brightness), an addition to the
+// paper against its sudden lighting changes. Filter modes: Adaptive (the paper), Fixed (t_nor stays at t0 / s, never updated), None (no feature
 // is removed by distance; the object homography is still a RANSAC fit, as HFT does without the
 // paper's filter). All buffers are sized at configure(); OpenCV's LK, RANSAC and PnP allocate small
 // internal buffers per call (a known limit). Not thread-safe; one tracker per camera.
@@ -37,11 +40,14 @@ struct PlanarTrackerParams {
     int max_new_features = 2000; // largest detection result accepted
     int min_tracked = 100; // fewer tracked features: detection is due
     int detect_interval_frames = 30; // detection is due at least this often (0: only on low count)
-    int lk_window_px = 15;
+    int lk_window_px = 21;
     int lk_levels = 3;
     int lk_iterations = 20;
     double lk_epsilon = 0.03;
     double duplicate_px = 4.0; // a new feature this close to a tracked one is a duplicate
+    // Scale each grey frame to a fixed mean level before LK (LK assumes constant brightness; a sudden
+    // global lighting change otherwise moves every feature).
+    bool normalize_brightness = true;
     FilterMode filter = FilterMode::Adaptive;
     AdaptiveThresholdParams threshold;
     double no_filter_ransac_px = 3.0; // FilterMode::None: the object homography's RANSAC threshold
@@ -129,12 +135,19 @@ private:
     std::vector<uint8_t> new_keep_;
     std::vector<cv::Point2f> scratch_l_;
     std::vector<cv::Point2f> scratch_k_;
+    cv::Mat snap_grey_; // frame l
+    std::vector<cv::Mat> snap_pyr_; // frame l's pyramid, built when needed
+    std::vector<cv::Point2f> lk_from_;
+    std::vector<cv::Point2f> lk_to_;
+    std::vector<uint8_t> lk_status_;
+    std::vector<float> lk_err_;
     std::array<cv::Point2f, 4> quad_{};
     std::array<cv::Point2f, 4> obj_corners_{};
     uint64_t next_id_ = 1;
     int64_t frame_index_ = -1;
     int64_t last_detection_frame_ = -1;
     double s_px_ = 0;
+    double area_px2_ = 0; // the object's image area at the last tracked frame
     int rejected_results_ = 0;
     TrackResult result_;
 };

@@ -35,6 +35,8 @@ tasks:
          [--repeat N] --json FILE     stereo matchers against Middlebury-style ground truth
   agv-scene --json FILE              AGV obstacles, landmarks and path correction on synthetic scenes
   mot (--gt F --res F [--name N] [--iou T] | --synth [--seeds N]) --json FILE   MOT scores (CLEAR-MOT, IDF1)
+  planar (--seq DIR ... | --synth [--frames N]) [--delay N] [--only M] --json FILE   SAR planar tracking
+  planar --synth [--frames N] --write DIR                        write the generated POT sequences
 )";
 
 const char* const kStereoMethods[] = {"ocellus_wta", "ocellus_sgm4", "ocellus_sgm8", "ocellus_sgm4_nolr",
@@ -209,6 +211,7 @@ bool parse_size(const std::string& s, cv::Size* out)
 namespace ocellus {
 int eval_agv_scene(const std::string& json_path); // eval_agv.cpp
 int eval_mot(const std::vector<std::string>& args); // eval_mot.cpp
+int eval_planar(const std::vector<std::string>& args); // eval_planar.cpp
 }
 
 int main(int argc, char** argv)
@@ -220,6 +223,9 @@ int main(int argc, char** argv)
     }
     if (args[0] == "mot") {
         return ocellus::eval_mot(args);
+    }
+    if (args[0] == "planar") {
+        return ocellus::eval_planar(args);
     }
     std::string input;
     std::string json = "-";

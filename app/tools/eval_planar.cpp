@@ -1,0 +1,159 @@
+// ocellus-eval planar: the SAR planar-object tracker (Lee and Jang, ETRI Journal 40(2), 2018) against
+// ground truth in the POT format, next to its own variants and ORB on every frame.
+//
+//   ocellus-eval planar --seq DIR [--seq DIR ...] [--delay N] [--only METHOD] --json FILE
+//       DIR holds img/*.png|*.jpg, groundtruth.txt (x1 y1 ... x4 y4 per frame), optional object.png,
+//       K.yaml (K, object_width_m) and occlusion.txt.
+//   ocellus-eval planar --synth [--frames N] [--delay N] [--only METHOD] --json FILE
+//       the generated sequences (tests/sar/planar_sequence.h), rendered in memory.
+//   ocellus-eval planar --synth [--frames N] --write DIR
+//       writes the generated sequences as POT folders DIR/<name>/.
+// JSON: methods.<name> pooled over all sequences, sequences.<seq>.<name> per sequence, and goals.
+
+#include "../../tests/sar/planar_sequence.h"
+#include "tools/json_out.h"
+#include "tools/planar_runner.h"
+
+#include <opencv2/core/utility.hpp>
+
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace ocellus {
+
+namespace {
+
+constexpr int kExitUsage = 2;
+constexpr double kGoalP99Ms = 8.0;
+constexpr double kGoalSpeedup = 10.0;
+
+bool parse_int(const std::string& s, int lo, int hi, int* out)
+{
+    char* end = nullptr;
+    const long v = std::strtol(s.c_str(), &end, 10);
+    if (end == s.c_str() || *end != '\0' || v < lo || v > hi) {
+        return false;
+    }
+    *out = static_cast<int>(v);
+    return true;
+}
+
+} // namespace
+
+int eval_planar(const std::vector<std::string>& args)
+{
+    std::vector<std::string> seqs;
+    std::string json = "-";
+    std::string write_dir;
+    std::string only;
+    bool synth = false;
+    int frames = 300;
+    tools::PlanarRunOptions opt;
+    for (std::size_t i = 1; i < args.size(); ++i) {
+        const bool has_value = i + 1 < args.size();
+        if (has_value && args[i] == "--seq") {
+            seqs.push_back(args[++i]);
+        } else if (args[i] == "--synth") {
+            synth = true;
+        } else if (has_value && args[i] == "--write") {
+            write_dir = args[++i];
+        } else if (has_value && args[i] == "--json") {
+            json = args[++i];
+        } else if (has_value && args[i] == "--only") {
+            only = args[++i];
+        } else if (has_value && args[i] == "--frames") {
+            if (!parse_int(args[++i], 2, 100000, &frames)) {
+                std::fprintf(stderr, "ocellus-eval planar: --frames wants 2..100000, not %s\n", args[i].c_str());
+                return kExitUsage;
+            }
+        } else if (has_value && args[i] == "--delay") {
+            if (!parse_int(args[++i], 1, 1000, &opt.detection_delay_frames)) {
+                std::fprintf(stderr, "ocellus-eval planar: --delay wants 1..1000 frames, not %s\n", args[i].c_str());
+                return kExitUsage;
+            }
+        } else {
+            std::fprintf(stderr, "ocellus-eval planar: unknown argument %s\n", args[i].c_str());
+            return kExitUsage;
+        }
+    }
+    if (synth == !seqs.empty()) {
+        std::fprintf(stderr, "ocellus-eval planar: needs either --synth or --seq DIR\n");
+        return kExitUsage;
+    }
+    std::string why;
+    if (!write_dir.empty()) {
+        if (!synth) {
+            std::fprintf(stderr, "ocellus-eval planar: --write goes with --synth\n");
+            return kExitUsage;
+        }
+        for (const sar::synth::PlanarSequenceSpec& s : sar::synth::default_specs(frames)) {
+            if (!sar::synth::write_pot_folder(s, write_dir + "/" + s.name, &why)) {
+                std::fprintf(stderr, "ocellus-eval planar: %s\n", why.c_str());
+                return 1;
+            }
+            std::fprintf(stderr, "wrote %s/%s (%d frames)\n", write_dir.c_str(), s.name.c_str(), frames);
+        }
+        return 0;
+    }
+    std::vector<std::string> methods;
+    for (const std::string& m : tools::planar_methods()) {
+        if (only.empty() || m == only) {
+            methods.push_back(m);
+        }
+    }
+    if (methods.empty()) {
+        std::fprintf(stderr, "ocellus-eval planar: unknown method %s\n", only.c_str());
+        return kExitUsage;
+    }
+    cv::setNumThreads(1);
+    const int count = synth ? tools::synth_count() : static_cast<int>(seqs.size());
+    std::map<std::string, tools::MethodRecord> pooled;
+    nlohmann::json doc = tool_document("planar", synth ? "generated planar sequences, " + std::to_string(frames) +
+            " frames each" : seqs.front() + (seqs.size() > 1 ? " and more" : ""));
+    bool all_K = true;
+    for (int s = 0; s < count; ++s) {
+        tools::PlanarInput in;
+        const bool ok = synth ? tools::make_synth_input(s, frames, &in, &why)
+                              : tools::read_pot_folder(seqs[static_cast<std::size_t>(s)], &in, &why);
+        if (!ok) {
+            std::fprintf(stderr, "ocellus-eval planar: %s\n", why.c_str());
+            return 1;
+        }
+        all_K = all_K && in.have_K;
+        for (const std::string& m : methods) {
+            tools::MethodRecord rec;
+            if (!tools::run_planar_method(in, m, opt, &rec, &why)) {
+                std::fprintf(stderr, "ocellus-eval planar: %s\n", why.c_str());
+                return 1;
+            }
+            doc["sequences"][in.name][m] = tools::score_record(rec, in.have_K);
+            tools::append_record(&pooled[m], rec);
+            std::fprintf(stderr, "%s %s: corner rmse %.2f px, p99 %.2f ms\n", in.name.c_str(), m.c_str(),
+                doc["sequences"][in.name][m]["corner_rmse_px"].get<double>(),
+                doc["sequences"][in.name][m]["track_p99_ms"].get<double>());
+        }
+    }
+    for (const std::string& m : methods) {
+        doc["methods"][m] = tools::score_record(pooled[m], all_K);
+    }
+    doc["detection_delay_frames"] = opt.detection_delay_frames;
+    if (doc["methods"].contains("ocellus") && doc["methods"].contains("orb_every_frame") &&
+        doc["methods"].contains("no_filter")) {
+        const nlohmann::json& o = doc["methods"]["ocellus"];
+        const nlohmann::json& b = doc["methods"]["orb_every_frame"];
+        const nlohmann::json& n = doc["methods"]["no_filter"];
+        const double speedup = b["track_p50_ms"].get<double>() / std::max(1e-9, o["track_p50_ms"].get<double>());
+        doc["goals"] = {{"track_p99_ms", o["track_p99_ms"]}, {"track_p99_le_8ms", o["track_p99_ms"].get<double>() <= kGoalP99Ms},
+            {"speedup_vs_orb_every_frame", speedup}, {"speedup_ge_10x", speedup >= kGoalSpeedup},
+            {"occluded_rmse_below_no_filter",
+                o["corner_rmse_occluded_px"].get<double>() < n["corner_rmse_occluded_px"].get<double>()},
+            {"occluded_rmse_below_orb_every_frame",
+                o["corner_rmse_occluded_px"].get<double>() < b["corner_rmse_occluded_px"].get<double>()}};
+    }
+    return write_tool_json(json, doc) ? 0 : 1;
+}
+
+} // namespace ocellus
