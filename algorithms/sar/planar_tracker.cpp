@@ -21,7 +21,10 @@ constexpr int kMaxFeatures = 1 << 16;
 constexpr double kMeanLevel = 110.0; // grey level normalize_brightness scales to
 constexpr int kMinCommon = 8;
 constexpr int kMinInliers = 8; // fewer filter inliers: not tracking
-constexpr double kMaxAreaRatio = 1.5; // features common to l and k for eq. 9's homography
+constexpr double kMaxAreaRatio = 1.5;
+constexpr double kMinAreaFraction = 0.002;
+constexpr double kMaxAreaImages = 4.0;
+constexpr int kMaxFailedFrames = 3; // consecutive failed fits before the features are dropped // features common to l and k for eq. 9's homography
 
 double ms_since(std::chrono::steady_clock::time_point t0)
 {
@@ -31,8 +34,17 @@ double ms_since(std::chrono::steady_clock::time_point t0)
 // The object's outline must stay a convex quadrilateral whose area changes by less than a factor
 // kMaxAreaRatio from one frame to the next; anything else is a wrong homography (too few or biased
 // features), reported as not tracking.
-bool plausible(const std::array<cv::Point2f, 4>& c, double previous_area)
+} // namespace
+
+bool plausible_outline(const std::array<cv::Point2f, 4>& c, double previous_area, cv::Size image)
 {
+    // Corners within one image size around the image; area between kMinAreaFraction of the image and
+    // kMaxAreaImages images.
+    for (const cv::Point2f& p : c) {
+        if (!(p.x > -image.width && p.x < 2.0f * image.width && p.y > -image.height && p.y < 2.0f * image.height)) {
+            return false;
+        }
+    }
     double sign = 0;
     for (std::size_t i = 0; i < 4; ++i) {
         const cv::Point2f a = c[(i + 1) % 4] - c[i];
@@ -44,8 +56,14 @@ bool plausible(const std::array<cv::Point2f, 4>& c, double previous_area)
         sign = z;
     }
     const double area = std::abs(cv::contourArea(std::vector<cv::Point2f>(c.begin(), c.end())));
+    const double image_area = static_cast<double>(image.area());
+    if (area < kMinAreaFraction * image_area || area > kMaxAreaImages * image_area) {
+        return false;
+    }
     return previous_area <= 0 || (area < kMaxAreaRatio * previous_area && area * kMaxAreaRatio > previous_area);
 }
+
+namespace {
 
 double diagonal_px(const std::array<cv::Point2f, 4>& c)
 {
@@ -79,8 +97,8 @@ bool PlanarTrackerParams::valid(std::string* why) const
         *why = "LK needs an odd window >= 3, levels 0..8, iterations >= 1 and epsilon > 0";
         return false;
     }
-    if (!(duplicate_px >= 0) || !(no_filter_ransac_px > 0)) {
-        *why = "duplicate distance must be >= 0 and the no-filter RANSAC threshold > 0";
+    if (!(duplicate_px >= 0) || !(no_filter_ransac_px > 0) || !(lk_forward_backward_px >= 0)) {
+        *why = "duplicate distance and forward-backward limit must be >= 0, the no-filter RANSAC threshold > 0";
         return false;
     }
     if (threshold.max_features < max_features) {
@@ -120,6 +138,8 @@ bool PlanarTracker::configure(const PlanarTrackerParams& params, const ObjectMod
     snap_id_.reserve(n);
     slot_.reserve(n);
     status_.reserve(n);
+    back_.reserve(n);
+    back_status_.reserve(n);
     err_.reserve(n);
     dist_.assign(n, 0.0f);
     keep_.assign(n, 0);
@@ -158,6 +178,7 @@ void PlanarTracker::reset()
     last_detection_frame_ = -1;
     s_px_ = 0;
     area_px2_ = 0;
+    failed_frames_ = 0;
     rejected_results_ = 0;
     result_ = {};
 }
@@ -310,11 +331,25 @@ const TrackResult& PlanarTracker::track(const ImageView& frame, const DetectionR
         const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, params_.lk_iterations,
             params_.lk_epsilon);
         cv::calcOpticalFlowPyrLK(pyr_prev_, pyr_cur_, pts_, next_, status_, err_, win, params_.lk_levels, criteria);
+        const bool fb = params_.lk_forward_backward_px > 0;
+        if (fb) {
+            // Forward-backward check: a feature that does not track back to where it came from was
+            // covered, uncovered or dragged by an occluder's edge.
+            back_.assign(pts_.begin(), pts_.end());
+            cv::calcOpticalFlowPyrLK(pyr_cur_, pyr_prev_, next_, back_, back_status_, err_, win, params_.lk_levels,
+                criteria, cv::OPTFLOW_USE_INITIAL_FLOW);
+        }
         const float w = static_cast<float>(params_.image_width - 1);
         const float h = static_cast<float>(params_.image_height - 1);
+        const double fb2 = params_.lk_forward_backward_px * params_.lk_forward_backward_px;
         for (std::size_t i = 0; i < pts_.size(); ++i) {
             const cv::Point2f& p = next_[i];
-            keep_[i] = status_[i] != 0 && p.x >= 0 && p.y >= 0 && p.x <= w && p.y <= h;
+            bool ok = status_[i] != 0 && p.x >= 0 && p.y >= 0 && p.x <= w && p.y <= h;
+            if (ok && fb) {
+                const cv::Point2f d = back_[i] - pts_[i];
+                ok = back_status_[i] != 0 && static_cast<double>(d.x) * d.x + static_cast<double>(d.y) * d.y <= fb2;
+            }
+            keep_[i] = ok;
             pts_[i] = p;
             result_.lk_lost += keep_[i] == 0;
         }
@@ -370,7 +405,7 @@ const TrackResult& PlanarTracker::track(const ImageView& frame, const DetectionR
         for (std::size_t i = 0; i < 4; ++i) {
             corners[i] = apply_homography(fr.H_cam_from_obj, obj_corners_[i]);
         }
-        fit_ok = plausible(corners, was_tracking ? area_px2_ : 0.0);
+        fit_ok = plausible_outline(corners, was_tracking ? area_px2_ : 0.0, cv::Size(params_.image_width, params_.image_height));
     }
     result_.tracking = fit_ok;
     if (fit_ok) {
@@ -380,6 +415,7 @@ const TrackResult& PlanarTracker::track(const ImageView& frame, const DetectionR
         area_px2_ = std::abs(cv::contourArea(std::vector<cv::Point2f>(corners.begin(), corners.end())));
         s_px_ = diagonal_px(result_.corners_px);
         result_.object_diagonal_px = s_px_;
+        failed_frames_ = 0;
         // Table 3 step 2: every feature's distance of this frame, outliers included.
         const auto t_add = clock::now();
         if (params_.filter == FilterMode::Adaptive) {
@@ -392,8 +428,9 @@ const TrackResult& PlanarTracker::track(const ImageView& frame, const DetectionR
             result_.outliers = static_cast<int>(n) - fr.inliers;
             compact(keep_);
         }
-    } else if (n < static_cast<std::size_t>(params_.min_tracked) || !was_tracking) {
+    } else if (n < static_cast<std::size_t>(kMinInliers) || ++failed_frames_ >= kMaxFailedFrames) {
         // Lost: start over from the next detection.
+        failed_frames_ = 0;
         std::fill(keep_.begin(), keep_.begin() + static_cast<std::ptrdiff_t>(n), 0);
         result_.outliers = static_cast<int>(n);
         compact(keep_);

@@ -8,8 +8,12 @@
 // (ascending, never reused) and a threshold slot. The detection step itself is not called here: the
 // caller asks detection_due(), runs Detector::detect on a copy of grey() (now or on another thread),
 // calls detection_started() on the frame it copied, and hands the result to a later track() call.
-// A fit with fewer than 8 inliers, or whose object outline is not convex or changed its area by 1.5x
-// or more since the previous frame, is reported as not tracking (the caller holds the last outline).
+// A fit with fewer than 8 inliers, or whose object outline is not convex, leaves the image by more than
+// an image size, covers less than 0.2 % or more than 4 images, or changed its area by 1.5x or more since
+// the previous frame, is reported as not tracking (the caller holds the last outline); after 3 such frames in a row the
+// features are dropped and tracking restarts from the next detection.
+// LK results are checked forward-backward (Kalal et al.'s median-flow test, an addition to the paper):
+// a feature tracked back to more than lk_forward_backward_px from where it started is dropped.
 // Before LK each grey frame is scaled to a fixed mean level (normalize_brightness), an addition to the
 // paper against its sudden lighting changes. Filter modes: Adaptive (the paper), Fixed (t_nor stays at t0 / s, never updated), None (no feature
 // is removed by distance; the object homography is still a RANSAC fit, as HFT does without the
@@ -40,10 +44,11 @@ struct PlanarTrackerParams {
     int max_new_features = 2000; // largest detection result accepted
     int min_tracked = 100; // fewer tracked features: detection is due
     int detect_interval_frames = 30; // detection is due at least this often (0: only on low count)
-    int lk_window_px = 21;
+    int lk_window_px = 15;
     int lk_levels = 3;
     int lk_iterations = 20;
     double lk_epsilon = 0.03;
+    double lk_forward_backward_px = 1.0; // drop features that do not track back within this (0: off)
     double duplicate_px = 4.0; // a new feature this close to a tracked one is a duplicate
     // Scale each grey frame to a fixed mean level before LK (LK assumes constant brightness; a sudden
     // global lighting change otherwise moves every feature).
@@ -81,6 +86,10 @@ struct TrackResult {
     RigidTransform T_cam_from_world;
     TrackTimes times;
 };
+
+// The outline test above (convex, near the image, sane area, area ratio to `previous_area_px2` when
+// that is positive); exposed for the evaluation's baselines.
+bool plausible_outline(const std::array<cv::Point2f, 4>& corners_px, double previous_area_px2, cv::Size image);
 
 class PlanarTracker {
 public:
@@ -121,6 +130,8 @@ private:
     std::vector<uint64_t> id_;
     std::vector<int> slot_;
     std::vector<uint8_t> status_;
+    std::vector<cv::Point2f> back_;
+    std::vector<uint8_t> back_status_;
     std::vector<float> err_;
     std::vector<float> dist_;
     std::vector<uint8_t> keep_;
@@ -147,6 +158,7 @@ private:
     int64_t frame_index_ = -1;
     int64_t last_detection_frame_ = -1;
     double s_px_ = 0;
+    int failed_frames_ = 0;
     double area_px2_ = 0; // the object's image area at the last tracked frame
     int rejected_results_ = 0;
     TrackResult result_;

@@ -14,6 +14,7 @@
 #include "camera/replay_camera.h"
 #include "core/frame_stats.h"
 #include "tools/json_out.h"
+#include "tools/planar_runner.h"
 #include "tools/stereo_tools.h"
 
 #include <opencv2/core/utility.hpp>
@@ -172,11 +173,47 @@ int bench_stereo(int repeat, const std::string& only, const std::string& json_pa
 
 } // namespace
 
+// The SAR tracking step against ORB detection and matching on every frame, one core, on the
+// generated graf sequence at 640 x 480 without disturbances, topped up to at least 300 features.
+int bench_planar(const std::string& json_path)
+{
+    using namespace ocellus;
+    constexpr int kFrames = 300;
+    constexpr int kGraf = 1;
+    cv::setNumThreads(1);
+    tools::PlanarInput in;
+    std::string why;
+    if (!tools::make_synth_input(kGraf, kFrames, &in, &why, false)) {
+        std::fprintf(stderr, "ocellus-bench planar: %s\n", why.c_str());
+        return 1;
+    }
+    tools::PlanarRunOptions opt;
+    opt.max_features = 600;
+    opt.min_tracked = 300;
+    nlohmann::json doc = tool_document("planar", in.name + " generated, 640x480, " + std::to_string(kFrames) + " frames");
+    for (const char* m : {"ocellus", "orb_every_frame"}) {
+        tools::MethodRecord rec;
+        if (!tools::run_planar_method(in, m, opt, &rec, &why)) {
+            std::fprintf(stderr, "ocellus-bench planar: %s\n", why.c_str());
+            return 1;
+        }
+        doc["methods"][m] = tools::score_record(rec, in.have_K);
+    }
+    const double ours = doc["methods"]["ocellus"]["track_p50_ms"].get<double>();
+    const double theirs = doc["methods"]["orb_every_frame"]["track_p50_ms"].get<double>();
+    doc["speedup_p50"] = ours > 0 ? theirs / ours : 0.0;
+    return write_tool_json(json_path, doc) ? 0 : 1;
+}
+
 int main(int argc, char** argv)
 {
     std::vector<std::string> args(argv + 1, argv + argc);
     const char* usage = "usage: ocellus-bench monitor [--input PATH] [--repeat N] --json FILE\n"
-                        "       ocellus-bench stereo [--repeat N] [--only METHOD] --json FILE\n";
+                        "       ocellus-bench stereo [--repeat N] [--only METHOD] --json FILE\n"
+                        "       ocellus-bench planar --json FILE\n";
+    if (args.size() == 3 && args[0] == "planar" && args[1] == "--json") {
+        return bench_planar(args[2]);
+    }
     if (args.empty() || (args[0] != "monitor" && args[0] != "stereo")) {
         std::fputs(usage, stderr);
         return kExitUsage;

@@ -26,6 +26,7 @@ constexpr double kFailurePx = 10.0;
 constexpr double kOccludedFraction = 0.2; // frames at least this occluded count as occlusion frames
 constexpr double kProjectorBaseline = 0.4; // projector beside the camera, in object widths
 constexpr double kRadToDeg = 57.29577951308232;
+constexpr std::size_t kMinOrbInliers = 8; // as the tracker's minimum
 
 double cpu_ms()
 {
@@ -239,9 +240,12 @@ int synth_count()
     return static_cast<int>(sar::synth::default_specs().size());
 }
 
-bool make_synth_input(int index, int frames, PlanarInput* out, std::string* why)
+bool make_synth_input(int index, int frames, PlanarInput* out, std::string* why, bool disturbances)
 {
-    const std::vector<sar::synth::PlanarSequenceSpec> specs = sar::synth::default_specs(frames);
+    std::vector<sar::synth::PlanarSequenceSpec> specs = sar::synth::default_specs(frames);
+    for (sar::synth::PlanarSequenceSpec& s : specs) {
+        s.occluders = s.overlay = s.lighting = s.blur = disturbances;
+    }
     if (index < 0 || index >= static_cast<int>(specs.size())) {
         *why = "no generated sequence " + std::to_string(index);
         return false;
@@ -318,6 +322,7 @@ bool run_planar_method(const PlanarInput& in, const std::string& method, const P
     tp.image_width = size.width;
     tp.image_height = size.height;
     tp.max_features = opt.max_features;
+    tp.min_tracked = std::min(opt.min_tracked, opt.max_features);
     tp.threshold.max_features = std::max(tp.threshold.max_features, opt.max_features);
     tp.max_new_features = dp.scene_features;
     tp.pose = pp;
@@ -350,10 +355,13 @@ bool run_planar_method(const PlanarInput& in, const std::string& method, const P
             detector.detect(in.grey[k], static_cast<int64_t>(k), {}, &det);
             const auto t1 = clock::now();
             rec->detect_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
-            if (det.ok()) {
-                for (std::size_t i = 0; i < 4; ++i) {
-                    last[i] = sar::apply_homography(det.H_cam_from_obj, obj_corners[i]);
-                }
+            std::array<cv::Point2f, 4> c{};
+            for (std::size_t i = 0; i < 4; ++i) {
+                c[i] = sar::apply_homography(det.H_cam_from_obj, obj_corners[i]);
+            }
+            // The same outline test as the tracker's, without its frame-to-frame area ratio.
+            if (det.ok() && det.points_px.size() >= kMinOrbInliers && sar::plausible_outline(c, 0.0, size)) {
+                last = c;
                 have_last = true;
                 det_obj.clear();
                 for (int j : det.object_index) {

@@ -34,13 +34,15 @@ struct PlanarInput {
 // the first frame rectified by its ground-truth quad) and K.yaml (node K, optional object_width_m).
 bool read_pot_folder(const std::string& dir, PlanarInput* out, std::string* why);
 
-// Renders the generated sequence `index` of the default specs into memory.
-bool make_synth_input(int index, int frames, PlanarInput* out, std::string* why);
+// Renders the generated sequence `index` of the default specs into memory; `disturbances` false
+// switches the occluders, overlay, lighting steps and blur off (the benchmark's steady state).
+bool make_synth_input(int index, int frames, PlanarInput* out, std::string* why, bool disturbances = true);
 int synth_count();
 
 struct PlanarRunOptions {
     int detection_delay_frames = 5;
     int max_features = 600;
+    int min_tracked = 100; // detection is due below this many tracked features
     bool render = true;
 };
 

@@ -2,3 +2,5 @@
 # filter, the transfer of new features, duplicate rejection, pose; the tracker on generated sequences.
 ocellus_add_test(test_sar_threshold SOURCES test_sar_threshold.cpp LIBS ocellus_algorithms_sar LABELS unit)
 ocellus_add_test(test_sar_geometry SOURCES test_sar_geometry.cpp LIBS ocellus_algorithms_sar LABELS unit)
+ocellus_add_test(test_sar_tracker SOURCES test_sar_tracker.cpp planar_sequence.cpp
+    LIBS ocellus_algorithms_sar opencv_imgcodecs opencv_calib3d LABELS unit)
