@@ -174,7 +174,8 @@ int bench_stereo(int repeat, const std::string& only, const std::string& json_pa
 } // namespace
 
 // The SAR tracking step against ORB detection and matching on every frame, one core, on the
-// generated graf sequence at 640 x 480 without disturbances, topped up to at least 300 features.
+// generated graf sequence at 640 x 480 without disturbances; detection (3000 ORB features) whenever
+// fewer than 300 features are tracked.
 int bench_planar(const std::string& json_path)
 {
     using namespace ocellus;
@@ -190,6 +191,7 @@ int bench_planar(const std::string& json_path)
     tools::PlanarRunOptions opt;
     opt.max_features = 600;
     opt.min_tracked = 300;
+    opt.scene_features = 3000;
     nlohmann::json doc = tool_document("planar", in.name + " generated, 640x480, " + std::to_string(kFrames) + " frames");
     for (const char* m : {"ocellus", "orb_every_frame"}) {
         tools::MethodRecord rec;

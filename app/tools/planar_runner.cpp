@@ -286,6 +286,7 @@ bool run_planar_method(const PlanarInput& in, const std::string& method, const P
     }
     const cv::Size size = in.grey.front().size();
     sar::DetectorParams dp;
+    dp.scene_features = opt.scene_features;
     sar::ObjectModel model;
     if (!sar::build_object_model(in.object, dp, &model, why)) {
         *why = in.name + ": " + *why;

@@ -43,6 +43,7 @@ struct PlanarRunOptions {
     int detection_delay_frames = 5;
     int max_features = 600;
     int min_tracked = 100; // detection is due below this many tracked features
+    int scene_features = 1500; // ORB features per detection frame
     bool render = true;
 };
 
