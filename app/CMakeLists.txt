@@ -54,5 +54,7 @@ target_link_libraries(ocellus-eval PRIVATE tomlplusplus::tomlplusplus)
 target_sources(ocellus-bench PRIVATE tools/bench_slam.cpp)
 target_compile_definitions(ocellus-eval PRIVATE
     OCELLUS_SLAM_DEFAULT_WORLD="${PROJECT_SOURCE_DIR}/tests/slam/default_world.toml")
+target_sources(ocellus-eval PRIVATE tools/eval_planar.cpp tools/planar_runner.cpp ${PROJECT_SOURCE_DIR}/tests/sar/planar_sequence.cpp)
+target_sources(ocellus-bench PRIVATE tools/planar_runner.cpp ${PROJECT_SOURCE_DIR}/tests/sar/planar_sequence.cpp)
 target_compile_definitions(ocellus-bench PRIVATE
     OCELLUS_DEFAULT_RECORDING="${CMAKE_SOURCE_DIR}/tests/data/recordings/default")

@@ -37,8 +37,10 @@ tasks:
   stereo [--left L --right R --gt GT [--gt-scale S] [--max-disp N] [--mask M]] [--size WxH ...]
          [--repeat N] [--plot DIR] --json FILE   stereo matchers against Middlebury-style ground truth
   agv-scene --json FILE              AGV obstacles, landmarks and path correction on synthetic scenes
-  mot (--gt F --res F [--name N] [--iou T] | --synth [--seeds N]) --json FILE   MOT scores (CLEAR-MOT, IDF1)
+  mot (--gt F --res F [--name N] [--iou T] | --synth [--seeds N]) [--plot DIR] --json FILE   MOT scores
   slam (--sim CONFIG|default | --input ASL_DIR --gt TUM) --json FILE   stereo EKF SLAM against ground truth
+  planar (--seq DIR ... | --synth [--frames N]) [--delay N] [--only M] --json FILE   SAR planar tracking
+  planar --synth [--frames N] --write DIR                        write the generated POT sequences
 )";
 
 const char* const kStereoMethods[] = {"ocellus_wta", "ocellus_sgm4", "ocellus_sgm8", "ocellus_sgm4_nolr",
@@ -225,6 +227,7 @@ namespace ocellus {
 int eval_agv_scene(const std::string& json_path); // eval_agv.cpp
 int eval_mot(const std::vector<std::string>& args); // eval_mot.cpp
 int eval_slam(const std::vector<std::string>& args); // eval_slam.cpp
+int eval_planar(const std::vector<std::string>& args); // eval_planar.cpp
 }
 
 namespace {
@@ -241,6 +244,9 @@ int run(int argc, char** argv)
     }
     if (args[0] == "slam") {
         return ocellus::eval_slam(args);
+    }
+    if (args[0] == "planar") {
+        return ocellus::eval_planar(args);
     }
     std::string input;
     std::string json = "-";
