@@ -1,0 +1,803 @@
+#include "calib/rotation_calib.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+#include <opencv2/calib3d.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <map>
+#include <utility>
+
+namespace ocellus::calib {
+
+namespace {
+
+constexpr int kNewtonIterations = 8; // r_u from r_d = r_u (1 + k1 r_u^2); converges to rounding in ~4
+constexpr double kMinDepth = 1e-6; // normalised z below which a rotated ray is clamped
+constexpr int kIntrinsicParams = 5; // fx, fy, cx, cy, k1
+constexpr double kLambdaStart = 1e-3;
+constexpr double kLambdaUp = 10.0;
+constexpr double kLambdaDown = 0.1;
+constexpr double kLambdaMax = 1e12;
+constexpr int kMaxRejectedSteps = 12;
+constexpr double kDiffStepRel = 1e-6; // central-difference step, relative to max(|x|, 1)
+constexpr double kMadToSigma = 1.4826;
+constexpr double kMinOutlierPx = 1.0; // never call a residual below this an outlier (noise-free data)
+constexpr double kMinTranslationDir = 1e-6; // |t| per unit offset below which a pair is skipped
+constexpr double kGolden = 0.6180339887498949; // (sqrt(5) - 1) / 2
+
+Eigen::Matrix3d skew_exp(const Eigen::Vector3d& w)
+{
+    const double angle = w.norm();
+    if (angle < 1e-300) {
+        return Eigen::Matrix3d::Identity();
+    }
+    return Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
+}
+
+Eigen::Vector3d ray_of(const Intrinsics& in, cv::Point2d px)
+{
+    const cv::Point2d n = normalise_undistort(in, px);
+    return {n.x, n.y, 1.0};
+}
+
+cv::Point2d project_ray(const Intrinsics& in, const Eigen::Vector3d& ray)
+{
+    const double z = std::max(ray.z(), kMinDepth);
+    return distort_project(in, {ray.x() / z, ray.y() / z});
+}
+
+Intrinsics intrinsics_of(const Eigen::VectorXd& x)
+{
+    return {x[0], x[1], x[2], x[3], x[4]};
+}
+
+using Rot = std::array<double, 9>; // row-major 3x3
+
+// The parameter vector: fx, fy, cx, cy, k1, then one rotation vector per image 1..N-1 (unknown mode),
+// each a right perturbation of the initial R_world_from_camera.
+struct Problem {
+    const RotationSet* set = nullptr;
+    bool rotations_free = false;
+    std::vector<Eigen::Matrix3d> R_wc0; // initial (or given) rotations
+    std::vector<char> keep; // per residual pair (observation), 1 if in the cost
+    std::vector<std::pair<int, int>> index; // observation -> (track, obs index)
+
+    void rotations(const Eigen::VectorXd& x, std::vector<Eigen::Matrix3d>* R) const
+    {
+        R->resize(R_wc0.size());
+        for (std::size_t i = 0; i < R_wc0.size(); ++i) {
+            if (rotations_free && i > 0) {
+                const Eigen::Vector3d w = x.segment<3>(kIntrinsicParams + 3 * static_cast<int>(i - 1));
+                (*R)[i] = R_wc0[i] * skew_exp(w);
+            } else {
+                (*R)[i] = R_wc0[i];
+            }
+        }
+    }
+
+    std::vector<std::vector<int>> obs_of_image; // observations whose residual depends on each image's rotation
+
+    void build_image_index()
+    {
+        obs_of_image.assign(R_wc0.size(), {});
+        for (std::size_t k = 0; k < index.size(); ++k) {
+            const PointTrack& t = set->tracks[static_cast<std::size_t>(index[k].first)];
+            const int a = t.obs.front().image;
+            const int b = t.obs[static_cast<std::size_t>(index[k].second)].image;
+            obs_of_image[static_cast<std::size_t>(a)].push_back(static_cast<int>(k));
+            if (b != a) {
+                obs_of_image[static_cast<std::size_t>(b)].push_back(static_cast<int>(k));
+            }
+        }
+    }
+
+    int image_a(std::size_t k) const { return set->tracks[static_cast<std::size_t>(index[k].first)].obs.front().image; }
+    int image_b(std::size_t k) const
+    {
+        return set->tracks[static_cast<std::size_t>(index[k].first)].obs[static_cast<std::size_t>(index[k].second)].image;
+    }
+
+    // Scalar on purpose: this is the inner loop of the numeric Jacobian and must stay quick unoptimised.
+    void residual_of(const Intrinsics& in, const Rot& R_ba, std::size_t k, double* r2) const
+    {
+        if (!keep[k]) {
+            r2[0] = r2[1] = 0;
+            return;
+        }
+        const PointTrack& t = set->tracks[static_cast<std::size_t>(index[k].first)];
+        const TrackObservation& b = t.obs[static_cast<std::size_t>(index[k].second)];
+        const cv::Point2d n = normalise_undistort(in, t.obs.front().px);
+        const double X = R_ba[0] * n.x + R_ba[1] * n.y + R_ba[2];
+        const double Y = R_ba[3] * n.x + R_ba[4] * n.y + R_ba[5];
+        const double Z = std::max(R_ba[6] * n.x + R_ba[7] * n.y + R_ba[8], kMinDepth);
+        const cv::Point2d p = distort_project(in, {X / Z, Y / Z});
+        r2[0] = p.x - b.px.x;
+        r2[1] = p.y - b.px.y;
+    }
+
+    static Rot relative(const Eigen::Matrix3d& R_wb, const Eigen::Matrix3d& R_wa)
+    {
+        Rot out{};
+        for (int r = 0; r < 3; ++r) {
+            for (int c = 0; c < 3; ++c) {
+                out[static_cast<std::size_t>(3 * r + c)] =
+                    R_wb(0, r) * R_wa(0, c) + R_wb(1, r) * R_wa(1, c) + R_wb(2, r) * R_wa(2, c);
+            }
+        }
+        return out;
+    }
+
+    void relative_table(const std::vector<Eigen::Matrix3d>& R, std::vector<Rot>* table) const
+    {
+        const std::size_t n = R.size();
+        table->resize(n * n);
+        for (std::size_t b = 0; b < n; ++b) {
+            for (std::size_t a = 0; a < n; ++a) {
+                (*table)[b * n + a] = relative(R[b], R[a]);
+            }
+        }
+    }
+
+    void residuals(const Eigen::VectorXd& x, Eigen::VectorXd* r) const
+    {
+        const Intrinsics in = intrinsics_of(x);
+        std::vector<Eigen::Matrix3d> R;
+        rotations(x, &R);
+        std::vector<Rot> table;
+        relative_table(R, &table);
+        const std::size_t n = R.size();
+        r->resize(2 * static_cast<Eigen::Index>(index.size()));
+        for (std::size_t k = 0; k < index.size(); ++k) {
+            const auto ia = static_cast<std::size_t>(image_a(k));
+            const auto ib = static_cast<std::size_t>(image_b(k));
+            residual_of(in, table[ib * n + ia], k, r->data() + 2 * k);
+        }
+    }
+
+    // Central differences; a rotation parameter of image i only touches the observations of image i.
+    void jacobian(const Eigen::VectorXd& x, const std::vector<Eigen::Index>& cols, Eigen::MatrixXd* J) const
+    {
+        const auto rows = 2 * static_cast<Eigen::Index>(index.size());
+        J->setZero(rows, static_cast<Eigen::Index>(cols.size()));
+        std::vector<Eigen::Matrix3d> R;
+        rotations(x, &R);
+        std::vector<Rot> table;
+        relative_table(R, &table);
+        const std::size_t n = R.size();
+        double rp[2];
+        double rm[2];
+        for (std::size_t c = 0; c < cols.size(); ++c) {
+            const Eigen::Index p = cols[c];
+            const double h = kDiffStepRel * std::max(std::abs(x[p]), 1.0);
+            const auto col = static_cast<Eigen::Index>(c);
+            double* jc = J->col(col).data();
+            if (p < kIntrinsicParams) {
+                Eigen::VectorXd xp = x;
+                Eigen::VectorXd xm = x;
+                xp[p] += h;
+                xm[p] -= h;
+                const Intrinsics ip = intrinsics_of(xp);
+                const Intrinsics im = intrinsics_of(xm);
+                for (std::size_t k = 0; k < index.size(); ++k) {
+                    const Rot& Rba = table[static_cast<std::size_t>(image_b(k)) * n + static_cast<std::size_t>(image_a(k))];
+                    residual_of(ip, Rba, k, rp);
+                    residual_of(im, Rba, k, rm);
+                    jc[2 * k] = (rp[0] - rm[0]) / (2 * h);
+                    jc[2 * k + 1] = (rp[1] - rm[1]) / (2 * h);
+                }
+                continue;
+            }
+            const int image = 1 + static_cast<int>((p - kIntrinsicParams) / 3);
+            const auto axis = static_cast<int>((p - kIntrinsicParams) % 3);
+            const auto ii = static_cast<std::size_t>(image);
+            Eigen::Vector3d w = x.segment<3>(kIntrinsicParams + 3 * (image - 1));
+            const Intrinsics in = intrinsics_of(x);
+            w[axis] += h;
+            const Eigen::Matrix3d Rp = R_wc0[ii] * skew_exp(w);
+            w[axis] -= 2 * h;
+            const Eigen::Matrix3d Rm = R_wc0[ii] * skew_exp(w);
+            for (const int k : obs_of_image[ii]) {
+                const auto ku = static_cast<std::size_t>(k);
+                const auto ia = static_cast<std::size_t>(image_a(ku));
+                const auto ib = static_cast<std::size_t>(image_b(ku));
+                const Rot Rba_p = relative(ib == ii ? Rp : R[ib], ia == ii ? Rp : R[ia]);
+                const Rot Rba_m = relative(ib == ii ? Rm : R[ib], ia == ii ? Rm : R[ia]);
+                residual_of(in, Rba_p, ku, rp);
+                residual_of(in, Rba_m, ku, rm);
+                jc[2 * k] = (rp[0] - rm[0]) / (2 * h);
+                jc[2 * k + 1] = (rp[1] - rm[1]) / (2 * h);
+            }
+        }
+    }
+};
+
+// Levenberg-Marquardt with Marquardt's diagonal scaling; `free` marks the parameters that move.
+int levenberg_marquardt(const Problem& p, const std::vector<char>& free, int max_iterations, double tolerance,
+    Eigen::VectorXd* x)
+{
+    const Eigen::Index n = x->size();
+    std::vector<Eigen::Index> cols;
+    for (Eigen::Index c = 0; c < n; ++c) {
+        if (free[static_cast<std::size_t>(c)]) {
+            cols.push_back(c);
+        }
+    }
+    const Eigen::Index m = static_cast<Eigen::Index>(cols.size());
+    Eigen::VectorXd r;
+    p.residuals(*x, &r);
+    double cost = r.squaredNorm();
+    double lambda = kLambdaStart;
+    Eigen::MatrixXd J;
+    int it = 0;
+    for (; it < max_iterations; ++it) {
+        p.jacobian(*x, cols, &J);
+        Eigen::MatrixXd A = Eigen::MatrixXd::Zero(m, m);
+        A.selfadjointView<Eigen::Lower>().rankUpdate(J.transpose());
+        A = A.selfadjointView<Eigen::Lower>();
+        const Eigen::VectorXd g = J.transpose() * r;
+        bool accepted = false;
+        double new_cost = cost;
+        for (int tries = 0; tries < kMaxRejectedSteps && lambda < kLambdaMax; ++tries) {
+            Eigen::MatrixXd Ad = A;
+            for (Eigen::Index c = 0; c < m; ++c) {
+                Ad(c, c) += lambda * std::max(A(c, c), 1e-12);
+            }
+            const Eigen::VectorXd step = Ad.ldlt().solve(-g);
+            Eigen::VectorXd xn = *x;
+            for (Eigen::Index c = 0; c < m; ++c) {
+                xn[cols[static_cast<std::size_t>(c)]] += step[c];
+            }
+            Eigen::VectorXd rn;
+            p.residuals(xn, &rn);
+            new_cost = rn.squaredNorm();
+            if (std::isfinite(new_cost) && new_cost < cost) {
+                *x = xn;
+                r = rn;
+                lambda = std::max(lambda * kLambdaDown, 1e-15);
+                accepted = true;
+                break;
+            }
+            lambda *= kLambdaUp;
+        }
+        if (!accepted) {
+            break;
+        }
+        const double decrease = cost - new_cost;
+        cost = new_cost;
+        if (decrease <= tolerance * std::max(cost, 1e-300)) {
+            ++it;
+            break;
+        }
+    }
+    return it;
+}
+
+Eigen::Matrix3d to_eigen(const cv::Matx33d& m)
+{
+    Eigen::Matrix3d e;
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) {
+            e(r, c) = m(r, c);
+        }
+    }
+    return e;
+}
+
+Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& M)
+{
+    Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
+    if (R.determinant() < 0) {
+        Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+        D(2, 2) = -1;
+        R = svd.matrixU() * D * svd.matrixV().transpose();
+    }
+    return R;
+}
+
+// Initial rotations from the homographies: a maximum spanning tree (by shared points) from image 0.
+bool chain_rotations(int images, const std::vector<PairHomography>& hs, const Intrinsics& in,
+    std::vector<Eigen::Matrix3d>* R_wc, std::string* why)
+{
+    const Eigen::Matrix3d K = to_eigen(in.K());
+    const Eigen::Matrix3d Kinv = K.inverse();
+    R_wc->assign(static_cast<std::size_t>(images), Eigen::Matrix3d::Identity());
+    std::vector<char> done(static_cast<std::size_t>(images), 0);
+    done[0] = 1;
+    for (int added = 1; added < images; ++added) {
+        const PairHomography* best = nullptr;
+        for (const PairHomography& h : hs) {
+            const bool ci = done[static_cast<std::size_t>(h.i)] != 0;
+            const bool cj = done[static_cast<std::size_t>(h.j)] != 0;
+            if (ci != cj && (!best || h.points > best->points)) {
+                best = &h;
+            }
+        }
+        if (!best) {
+            for (int i = 0; i < images; ++i) {
+                if (!done[static_cast<std::size_t>(i)]) {
+                    *why = "image " + std::to_string(i) + " shares too few tracks with the others to estimate its rotation";
+                    return false;
+                }
+            }
+        }
+        Eigen::Matrix3d M = Kinv * to_eigen(best->H_j_from_i) * K;
+        M /= std::cbrt(M.determinant());
+        const Eigen::Matrix3d R_ji = nearest_rotation(M); // R_cj_from_ci
+        const auto i = static_cast<std::size_t>(best->i);
+        const auto j = static_cast<std::size_t>(best->j);
+        if (done[i]) {
+            (*R_wc)[j] = (*R_wc)[i] * R_ji.transpose();
+            done[j] = 1;
+        } else {
+            (*R_wc)[i] = (*R_wc)[j] * R_ji;
+            done[i] = 1;
+        }
+    }
+    return true;
+}
+
+} // namespace
+
+bool Intrinsics::valid(std::string* why) const
+{
+    if (!(fx_px > 0) || !(fy_px > 0) || !std::isfinite(fx_px) || !std::isfinite(fy_px)) {
+        *why = "focal lengths must be positive and finite";
+        return false;
+    }
+    if (!std::isfinite(cx_px) || !std::isfinite(cy_px) || !std::isfinite(k1)) {
+        *why = "principal point and k1 must be finite";
+        return false;
+    }
+    return true;
+}
+
+cv::Matx33d Intrinsics::K() const
+{
+    return {fx_px, 0, cx_px, 0, fy_px, cy_px, 0, 0, 1};
+}
+
+cv::Point2d normalise_undistort(const Intrinsics& in, cv::Point2d px)
+{
+    const double xd = (px.x - in.cx_px) / in.fx_px;
+    const double yd = (px.y - in.cy_px) / in.fy_px;
+    const double rd = std::sqrt(xd * xd + yd * yd);
+    if (in.k1 == 0 || rd == 0) {
+        return {xd, yd};
+    }
+    double ru = rd;
+    for (int i = 0; i < kNewtonIterations; ++i) {
+        const double f = ru + in.k1 * ru * ru * ru - rd;
+        const double df = 1 + 3 * in.k1 * ru * ru;
+        if (!(std::abs(df) > 1e-9)) {
+            break;
+        }
+        ru -= f / df;
+    }
+    const double s = ru / rd;
+    return {xd * s, yd * s};
+}
+
+cv::Point2d distort_project(const Intrinsics& in, cv::Point2d xy)
+{
+    const double s = 1 + in.k1 * (xy.x * xy.x + xy.y * xy.y);
+    return {in.fx_px * xy.x * s + in.cx_px, in.fy_px * xy.y * s + in.cy_px};
+}
+
+bool RotationSet::valid(std::string* why) const
+{
+    if (image_width <= 0 || image_height <= 0) {
+        *why = "image size must be positive";
+        return false;
+    }
+    if (images < 2) {
+        *why = "a rotation set needs at least 2 images, has " + std::to_string(images);
+        return false;
+    }
+    if (!q_world_from_camera.empty() && static_cast<int>(q_world_from_camera.size()) != images) {
+        *why = "rotations given for " + std::to_string(q_world_from_camera.size()) + " images, set has " +
+            std::to_string(images);
+        return false;
+    }
+    for (std::size_t i = 0; i < q_world_from_camera.size(); ++i) {
+        const double n = q_world_from_camera[i].norm();
+        if (!(std::abs(n - 1) < 1e-3)) {
+            *why = "rotation of image " + std::to_string(i) + " is not a unit quaternion (norm " + std::to_string(n) + ")";
+            return false;
+        }
+    }
+    if (tracks.empty()) {
+        *why = "no tracks";
+        return false;
+    }
+    for (std::size_t t = 0; t < tracks.size(); ++t) {
+        int last = -1;
+        for (const TrackObservation& o : tracks[t].obs) {
+            if (o.image <= last || o.image >= images || !std::isfinite(o.px.x) || !std::isfinite(o.px.y)) {
+                *why = "track " + std::to_string(t) + ": observations must have ascending image indices below " +
+                    std::to_string(images) + " and finite positions";
+                return false;
+            }
+            last = o.image;
+        }
+    }
+    return true;
+}
+
+bool RotationCalibParams::valid(std::string* why) const
+{
+    if (min_pair_points < 4) {
+        *why = "min_pair_points must be at least 4 (a homography)";
+        return false;
+    }
+    if (!(ransac_px > 0) || max_iterations < 1 || !(outlier_sigma >= 0) || !(tolerance >= 0)) {
+        *why = "init_central_fraction and ransac_px must be > 0, max_iterations >= 1, outlier_sigma and tolerance >= 0";
+        return false;
+    }
+    return true;
+}
+
+bool ParallaxParams::valid(std::string* why) const
+{
+    if (min_pair_points < 4 || !(z_threshold > 0) || !(min_parallax_px >= 0)) {
+        *why = "parallax check wants min_pair_points >= 4, z_threshold > 0, min_parallax_px >= 0";
+        return false;
+    }
+    return true;
+}
+
+std::vector<PairHomography> pair_homographies(
+    const RotationSet& set, int min_points, double ransac_px, double central_fraction)
+{
+    const double cx = (set.image_width - 1) / 2.0;
+    const double cy = (set.image_height - 1) / 2.0;
+    const double r2_max = central_fraction * central_fraction * (cx * cx + cy * cy);
+    const auto central = [&](const cv::Point2d& q) { return (q.x - cx) * (q.x - cx) + (q.y - cy) * (q.y - cy) <= r2_max; };
+    std::vector<PairHomography> out;
+    // Per image, the track positions, for the pairwise intersection.
+    std::vector<std::vector<cv::Point2d>> at(static_cast<std::size_t>(set.images),
+        std::vector<cv::Point2d>(set.tracks.size(), cv::Point2d(NAN, NAN)));
+    for (std::size_t t = 0; t < set.tracks.size(); ++t) {
+        for (const TrackObservation& o : set.tracks[t].obs) {
+            at[static_cast<std::size_t>(o.image)][t] = o.px;
+        }
+    }
+    std::vector<cv::Point2f> a;
+    std::vector<cv::Point2f> b;
+    for (int i = 0; i < set.images; ++i) {
+        for (int j = i + 1; j < set.images; ++j) {
+            a.clear();
+            b.clear();
+            for (std::size_t t = 0; t < set.tracks.size(); ++t) {
+                const cv::Point2d& pa = at[static_cast<std::size_t>(i)][t];
+                const cv::Point2d& pb = at[static_cast<std::size_t>(j)][t];
+                if (!std::isnan(pa.x) && !std::isnan(pb.x) && central(pa) && central(pb)) {
+                    a.emplace_back(pa);
+                    b.emplace_back(pb);
+                }
+            }
+            if (static_cast<int>(a.size()) < min_points) {
+                continue;
+            }
+            std::vector<unsigned char> inl;
+            cv::Mat H = cv::findHomography(a, b, cv::RANSAC, ransac_px, inl);
+            if (H.empty()) {
+                continue;
+            }
+            std::vector<cv::Point2f> ai;
+            std::vector<cv::Point2f> bi;
+            for (std::size_t k = 0; k < a.size(); ++k) {
+                if (inl[k]) {
+                    ai.push_back(a[k]);
+                    bi.push_back(b[k]);
+                }
+            }
+            if (static_cast<int>(ai.size()) < min_points) {
+                continue;
+            }
+            cv::Mat Hr = cv::findHomography(ai, bi, 0);
+            if (!Hr.empty()) {
+                H = Hr;
+            }
+            PairHomography ph;
+            ph.i = i;
+            ph.j = j;
+            ph.H_j_from_i = cv::Matx33d(H);
+            ph.points = static_cast<int>(ai.size());
+            out.push_back(ph);
+        }
+    }
+    return out;
+}
+
+bool hartley_linear(const std::vector<PairHomography>& hs, int image_width, int image_height, Intrinsics* out,
+    std::string* why)
+{
+    if (hs.size() < 2) {
+        *why = "Hartley's method needs at least 2 homographies, have " + std::to_string(hs.size());
+        return false;
+    }
+    // Condition: pixel coordinates centred and scaled to about unit range.
+    const double s = 2.0 / (image_width + image_height);
+    Eigen::Matrix3d T;
+    T << s, 0, -s * image_width / 2.0, 0, s, -s * image_height / 2.0, 0, 0, 1;
+    const Eigen::Matrix3d Tinv = T.inverse();
+    static constexpr int kSym[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
+    Eigen::MatrixXd A(6 * static_cast<Eigen::Index>(hs.size()), 6);
+    for (std::size_t h = 0; h < hs.size(); ++h) {
+        Eigen::Matrix3d H = T * to_eigen(hs[h].H_j_from_i) * Tinv;
+        const double det = H.determinant();
+        if (!(std::abs(det) > 1e-300) || !std::isfinite(det)) {
+            *why = "homography of images " + std::to_string(hs[h].i) + "-" + std::to_string(hs[h].j) + " is singular";
+            return false;
+        }
+        H /= std::cbrt(det);
+        for (int k = 0; k < 6; ++k) {
+            Eigen::Matrix3d E = Eigen::Matrix3d::Zero();
+            E(kSym[k][0], kSym[k][1]) = 1;
+            E(kSym[k][1], kSym[k][0]) = 1;
+            const Eigen::Matrix3d M = H * E * H.transpose() - E;
+            for (int e = 0; e < 6; ++e) {
+                A(6 * static_cast<Eigen::Index>(h) + e, k) = M(kSym[e][0], kSym[e][1]);
+            }
+        }
+    }
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
+    const Eigen::VectorXd c = svd.matrixV().col(5);
+    Eigen::Matrix3d C;
+    C << c[0], c[1], c[2], c[1], c[3], c[4], c[2], c[4], c[5];
+    if (!(std::abs(C(2, 2)) > 1e-12)) {
+        *why = "Hartley's method: degenerate solution (rotations about a single axis?)";
+        return false;
+    }
+    C /= C(2, 2);
+    const double u = C(0, 2);
+    const double v = C(1, 2);
+    const double b2 = C(1, 1) - v * v;
+    if (!(b2 > 0)) {
+        *why = "Hartley's method: the conic is not positive definite (noise, translation or a single rotation axis)";
+        return false;
+    }
+    const double b = std::sqrt(b2);
+    const double sk = (C(0, 1) - u * v) / b;
+    const double a2 = C(0, 0) - sk * sk - u * u;
+    if (!(a2 > 0)) {
+        *why = "Hartley's method: the conic is not positive definite (noise, translation or a single rotation axis)";
+        return false;
+    }
+    Eigen::Matrix3d Kn;
+    Kn << std::sqrt(a2), 0, u, 0, b, v, 0, 0, 1; // skew dropped
+    const Eigen::Matrix3d K = Tinv * Kn;
+    out->fx_px = K(0, 0);
+    out->fy_px = K(1, 1);
+    out->cx_px = K(0, 2);
+    out->cy_px = K(1, 2);
+    out->k1 = 0;
+    return out->valid(why);
+}
+
+std::vector<cv::Point2d> rotation_residuals(
+    const RotationSet& set, const Intrinsics& in, const std::vector<Eigen::Quaterniond>& q_world_from_camera)
+{
+    std::vector<cv::Point2d> out;
+    for (const PointTrack& t : set.tracks) {
+        if (t.obs.size() < 2) {
+            continue;
+        }
+        const Eigen::Vector3d ray = ray_of(in, t.obs.front().px);
+        const Eigen::Matrix3d R_wa = q_world_from_camera[static_cast<std::size_t>(t.obs.front().image)].toRotationMatrix();
+        for (std::size_t k = 1; k < t.obs.size(); ++k) {
+            const Eigen::Matrix3d R_wb = q_world_from_camera[static_cast<std::size_t>(t.obs[k].image)].toRotationMatrix();
+            const cv::Point2d p = project_ray(in, R_wb.transpose() * R_wa * ray);
+            out.push_back(p - t.obs[k].px);
+        }
+    }
+    return out;
+}
+
+bool calibrate_rotation(
+    const RotationSet& set, const RotationCalibParams& params, RotationCalibResult* out, std::string* why)
+{
+    if (!set.valid(why) || !params.valid(why)) {
+        return false;
+    }
+    if (params.rotations_known && set.q_world_from_camera.empty()) {
+        *why = "rotations_known is set but the set has no rotations";
+        return false;
+    }
+    const std::vector<PairHomography> hs = pair_homographies(set, params.min_pair_points, params.ransac_px, params.init_central_fraction);
+    Intrinsics init;
+    if (!hartley_linear(hs, set.image_width, set.image_height, &init, why)) {
+        return false;
+    }
+    out->initial = init;
+
+    Problem p;
+    p.set = &set;
+    p.rotations_free = !params.rotations_known;
+    if (params.rotations_known) {
+        for (const Eigen::Quaterniond& q : set.q_world_from_camera) {
+            p.R_wc0.push_back(q.normalized().toRotationMatrix());
+        }
+    } else if (!chain_rotations(set.images, hs, init, &p.R_wc0, why)) {
+        return false;
+    }
+    for (std::size_t t = 0; t < set.tracks.size(); ++t) {
+        for (std::size_t k = 1; k < set.tracks[t].obs.size(); ++k) {
+            p.index.emplace_back(static_cast<int>(t), static_cast<int>(k));
+        }
+    }
+    const int n_params = kIntrinsicParams + (p.rotations_free ? 3 * (set.images - 1) : 0);
+    if (static_cast<int>(p.index.size()) * 2 < 2 * n_params) {
+        *why = "too few track observations (" + std::to_string(p.index.size()) + ") for " + std::to_string(n_params) +
+            " parameters";
+        return false;
+    }
+    p.keep.assign(p.index.size(), 1);
+    p.build_image_index();
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(n_params);
+    x[0] = init.fx_px;
+    x[1] = init.fy_px;
+    x[2] = init.cx_px;
+    x[3] = init.cy_px;
+    x[4] = 0;
+    std::vector<char> free(static_cast<std::size_t>(n_params), 1);
+    free[4] = params.estimate_k1 ? 1 : 0;
+
+    out->iterations = levenberg_marquardt(p, free, params.max_iterations, params.tolerance, &x);
+    out->outliers = 0;
+    if (params.outlier_sigma > 0) {
+        Eigen::VectorXd r;
+        p.residuals(x, &r);
+        std::vector<double> comp(static_cast<std::size_t>(r.size()));
+        for (Eigen::Index k = 0; k < r.size(); ++k) {
+            comp[static_cast<std::size_t>(k)] = std::abs(r[k]);
+        }
+        std::nth_element(comp.begin(), comp.begin() + static_cast<std::ptrdiff_t>(comp.size() / 2), comp.end());
+        const double sigma = kMadToSigma * comp[comp.size() / 2];
+        const double limit = std::max(params.outlier_sigma * sigma, kMinOutlierPx);
+        for (std::size_t k = 0; k < p.index.size(); ++k) {
+            const double e = std::hypot(r[2 * static_cast<Eigen::Index>(k)], r[2 * static_cast<Eigen::Index>(k) + 1]);
+            if (e > limit) {
+                p.keep[k] = 0;
+                ++out->outliers;
+            }
+        }
+        if (out->outliers > 0) {
+            out->iterations += levenberg_marquardt(p, free, params.max_iterations, params.tolerance, &x);
+        }
+    }
+    out->K = intrinsics_of(x);
+    std::vector<Eigen::Matrix3d> R;
+    p.rotations(x, &R);
+    out->q_world_from_camera.clear();
+    for (const Eigen::Matrix3d& m : R) {
+        out->q_world_from_camera.emplace_back(m);
+    }
+    Eigen::VectorXd r;
+    p.residuals(x, &r);
+    out->observations = static_cast<int>(p.index.size()) - out->outliers;
+    out->rms_px = out->observations > 0 ? std::sqrt(r.squaredNorm() / out->observations) : 0.0;
+    return out->K.valid(why);
+}
+
+bool check_parallax(const RotationSet& set, const Intrinsics& in,
+    const std::vector<Eigen::Quaterniond>& q_world_from_camera, const ParallaxParams& params, ParallaxResult* out,
+    std::string* why)
+{
+    if (!set.valid(why) || !in.valid(why) || !params.valid(why)) {
+        return false;
+    }
+    if (static_cast<int>(q_world_from_camera.size()) != set.images) {
+        *why = "parallax check needs one rotation per image";
+        return false;
+    }
+    // Each track once: its first against its last observation.
+    std::map<std::pair<int, int>, std::vector<std::size_t>> groups;
+    for (std::size_t t = 0; t < set.tracks.size(); ++t) {
+        const PointTrack& tr = set.tracks[t];
+        if (tr.obs.size() >= 2) {
+            groups[{tr.obs.front().image, tr.obs.back().image}].push_back(t);
+        }
+    }
+    *out = {};
+    double sum_along = 0;
+    double sum_across = 0;
+    std::vector<Eigen::Vector3d> ra;
+    std::vector<Eigen::Vector3d> rb;
+    for (const auto& [pair, members] : groups) {
+        if (static_cast<int>(members.size()) < params.min_pair_points) {
+            continue;
+        }
+        const Eigen::Matrix3d R_ba = q_world_from_camera[static_cast<std::size_t>(pair.second)].toRotationMatrix().transpose() *
+            q_world_from_camera[static_cast<std::size_t>(pair.first)].toRotationMatrix();
+        // The translation of the centre of projection for an offset along the optical axis:
+        // C_i = R_w_ci (0, 0, d), so in camera b, t = d R_w_cb^T (R_w_ca - R_w_cb) e_z.
+        const Eigen::Matrix3d R_wa = q_world_from_camera[static_cast<std::size_t>(pair.first)].toRotationMatrix();
+        const Eigen::Matrix3d R_wb = q_world_from_camera[static_cast<std::size_t>(pair.second)].toRotationMatrix();
+        const Eigen::Vector3d tdir = R_wb.transpose() * (R_wa - R_wb) * Eigen::Vector3d::UnitZ();
+        if (!(tdir.norm() > kMinTranslationDir)) {
+            continue; // a roll about the optical axis only: no parallax from an axial offset
+        }
+        ra.clear();
+        rb.clear();
+        for (const std::size_t t : members) {
+            const Eigen::Vector3d a = R_ba * ray_of(in, set.tracks[t].obs.front().px);
+            ra.push_back(a / std::max(a.z(), kMinDepth));
+            rb.push_back(ray_of(in, set.tracks[t].obs.back().px));
+        }
+        int used = 0;
+        for (std::size_t k = 0; k < ra.size(); ++k) {
+            const Eigen::Vector2d res(in.fx_px * (rb[k].x() - ra[k].x()), in.fy_px * (rb[k].y() - ra[k].y()));
+            Eigen::Vector2d d(in.fx_px * (tdir.x() - ra[k].x() * tdir.z()), in.fy_px * (tdir.y() - ra[k].y() * tdir.z()));
+            const double dn = d.norm();
+            if (!(dn > 1e-12)) {
+                continue;
+            }
+            d /= dn;
+            const double along = res.dot(d);
+            const double across = res.x() * -d.y() + res.y() * d.x();
+            sum_along += along * along;
+            sum_across += across * across;
+            ++used;
+        }
+        if (used > 2) {
+            out->points += used;
+            ++out->pairs;
+        }
+    }
+    const int dof_across = out->points;
+    if (out->pairs == 0 || dof_across < 2) {
+        *why = "parallax check: no image pair shares " + std::to_string(params.min_pair_points) + " tracks";
+        return false;
+    }
+    out->ms_along_px2 = sum_along / out->points;
+    out->ms_across_px2 = sum_across / dof_across;
+    out->log_f = std::log(std::max(out->ms_along_px2, 1e-300) / std::max(out->ms_across_px2, 1e-300));
+    out->z = out->log_f / std::sqrt(2.0 / out->points + 2.0 / dof_across);
+    out->parallax_rms_px = std::sqrt(std::max(0.0, out->ms_along_px2 - out->ms_across_px2));
+    out->flag = out->z > params.z_threshold && out->parallax_rms_px >= params.min_parallax_px;
+    return true;
+}
+
+bool adjust_optical_centre(const std::function<double(double)>& parallax, double lo_mm, double hi_mm,
+    double tolerance_mm, int max_evaluations, OcaSearchResult* out, std::string* why)
+{
+    if (!parallax || !(hi_mm > lo_mm) || !(tolerance_mm > 0) || max_evaluations < 3) {
+        *why = "optical-centre search wants a function, lo_mm < hi_mm, tolerance_mm > 0, max_evaluations >= 3";
+        return false;
+    }
+    double a = lo_mm;
+    double b = hi_mm;
+    double x1 = b - kGolden * (b - a);
+    double x2 = a + kGolden * (b - a);
+    double f1 = parallax(x1);
+    double f2 = parallax(x2);
+    int evals = 2;
+    while (b - a > tolerance_mm && evals < max_evaluations) {
+        if (f1 <= f2) {
+            b = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = b - kGolden * (b - a);
+            f1 = parallax(x1);
+        } else {
+            a = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = a + kGolden * (b - a);
+            f2 = parallax(x2);
+        }
+        ++evals;
+    }
+    out->position_mm = f1 <= f2 ? x1 : x2;
+    out->score = std::min(f1, f2);
+    out->evaluations = evals;
+    return true;
+}
+
+} // namespace ocellus::calib

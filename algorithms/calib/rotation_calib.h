@@ -1,0 +1,165 @@
+#pragma once
+// Pure-rotation self-calibration of a camera on an active head, after Batista, Dias, Araujo and
+// Almeida, "The ISR Multi-Degrees-of-Freedom Active Vision Robot Head", section 3.
+//
+// A camera that only rotates about its centre of projection maps image i to image j through
+// x_j ~ K R_ji K^-1 x_i (eqs. 4-5): the 3D points are not needed. Given feature tracks across images
+// and the rotations (from the head's encoders, or unknown), calibrate_rotation() minimises the eq. (8)
+// cost: the sum of squared pixel distances between each tracked point and the point predicted by
+// transferring the track's first observation through the rotation model, over fx, fy, cx, cy and one
+// radial distortion coefficient k1 (OpenCV's model, x_d = x_u (1 + k1 r_u^2) on normalised
+// coordinates), by Levenberg-Marquardt with central-difference Jacobians. The initial K comes from the
+// linear method of Hartley ("Self-calibration from multiple views with a rotating camera", ECCV 1994):
+// inter-image homographies H_ij = K R_ij K^-1 (det 1) leave the dual image of the absolute conic
+// C = K K^T unchanged, H C H^T = C, which is linear in C; K follows by a Cholesky-like factorisation
+// (skew dropped). With rotations_known false the rotations are estimated jointly with K (image 0 fixed
+// at the identity; initial rotations R_ij = K^-1 H_ij K chained over a spanning tree of image pairs),
+// so a hand-held rotation set can be calibrated. A second LM pass drops observations whose residual is
+// beyond outlier_sigma robust standard deviations (KLT mismatches).
+//
+// check_parallax() is the section 3.3 pure-rotation test done numerically instead of with the
+// paper's acrylic sheet: if the centre of projection translates by t during the rotation, a point at
+// depth Z moves off its rotation-predicted position by ~ f |t| / Z along the line towards the epipole
+// (eqs. 6-7), while with pure rotation the residual is isotropic noise. The translation is modelled as
+// the OCA degree of freedom sees it: the centre of projection sits d ahead of the rotation centre on
+// the optical axis, C_i = R_i (0, 0, d), so each pair's translation direction (and epipole) follows from
+// the rotations alone. Each track's residual is split into its component along its epipolar line and
+// across it; with pure rotation the two mean squares agree, with parallax the along component is larger
+// by the depth-dependent parallax (a depth-independent part is absorbed by K, hence the need for depth
+// variation). The flag is a one-sided test on log(F), F = ms_along / ms_across (each track used once,
+// first to its last observation). A lateral offset is seen only through its component along these
+// directions. adjust_optical_centre() is the OCA loop: a golden-section search of the lens position
+// that minimises a measured parallax score.
+//
+// Limits: one distortion coefficient (k1) as in the paper; no skew; the encoder-to-camera rotation
+// (hand-eye) is assumed identity in the known-rotation mode; tracks must be short enough that KLT drift
+// stays below the noise; the parallax test needs depth variation in the scene (a single plane at any
+// depth is a homography and shows no parallax in the unknown-rotation mode).
+// Errors follow the algorithms/ convention: bool with a message in *why.
+
+#include <Eigen/Geometry>
+#include <opencv2/core/matx.hpp>
+#include <opencv2/core/types.hpp>
+
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace ocellus::calib {
+
+struct Intrinsics {
+    double fx_px = 0;
+    double fy_px = 0;
+    double cx_px = 0;
+    double cy_px = 0;
+    double k1 = 0; // radial, on normalised coordinates (OpenCV's first distortion coefficient)
+    bool valid(std::string* why) const;
+    cv::Matx33d K() const;
+};
+
+// Pixel <-> normalised undistorted coordinates under `in`.
+cv::Point2d normalise_undistort(const Intrinsics& in, cv::Point2d px);
+cv::Point2d distort_project(const Intrinsics& in, cv::Point2d xy_normalised);
+
+struct TrackObservation {
+    int image = 0;
+    cv::Point2d px; // distorted pixel position as tracked
+};
+
+struct PointTrack {
+    std::vector<TrackObservation> obs; // ascending image index, at most one per image
+};
+
+// Tracks across `images` images taken by one rotating camera. q_world_from_camera has one entry per
+// image when the rotations are known (the camera's orientation in a fixed frame) and is empty
+// otherwise.
+struct RotationSet {
+    int image_width = 0;
+    int image_height = 0;
+    int images = 0;
+    std::vector<PointTrack> tracks;
+    std::vector<Eigen::Quaterniond> q_world_from_camera;
+    bool valid(std::string* why) const;
+};
+
+// Homography of image j from image i (x_j ~ H_j_from_i x_i), estimated from the tracks they share.
+struct PairHomography {
+    int i = 0;
+    int j = 0;
+    cv::Matx33d H_j_from_i = cv::Matx33d::eye();
+    int points = 0;
+};
+
+// Homographies of every image pair with at least min_points common tracks (RANSAC, then a least-squares
+// refit on the inliers), from the tracks that lie within central_fraction of the half-diagonal of the
+// image centre in both images (where the unknown radial distortion bends the homography least).
+std::vector<PairHomography> pair_homographies(
+    const RotationSet& set, int min_points, double ransac_px, double central_fraction = 1.0);
+
+// Hartley's linear method. Needs at least two homographies of rotations about different axes.
+bool hartley_linear(const std::vector<PairHomography>& hs, int image_width, int image_height, Intrinsics* out,
+    std::string* why);
+
+struct RotationCalibParams {
+    bool rotations_known = true; // false: estimate them jointly with K
+    bool estimate_k1 = true;
+    int min_pair_points = 12; // common tracks for a homography in the initialisation
+    double ransac_px = 3.0;
+    double init_central_fraction = 0.7; // tracks used for the initial homographies, see pair_homographies()
+    int max_iterations = 100;
+    double outlier_sigma = 4.0; // second pass drops residuals beyond this many robust sigmas; 0: no pass
+    double tolerance = 1e-10; // relative cost decrease that ends the LM
+    bool valid(std::string* why) const;
+};
+
+struct RotationCalibResult {
+    Intrinsics initial; // Hartley's linear estimate
+    Intrinsics K;
+    std::vector<Eigen::Quaterniond> q_world_from_camera; // the rotations used (estimated or given)
+    double rms_px = 0; // eq. (8) over the kept observations, sqrt(E / n), per point as OpenCV reports it
+    int observations = 0; // pair observations (track, image) in the cost
+    int outliers = 0; // dropped by the second pass
+    int iterations = 0;
+};
+
+bool calibrate_rotation(
+    const RotationSet& set, const RotationCalibParams& params, RotationCalibResult* out, std::string* why);
+
+// The eq. (8) residuals (predicted minus tracked, pixels) of every non-first observation of every track.
+std::vector<cv::Point2d> rotation_residuals(
+    const RotationSet& set, const Intrinsics& in, const std::vector<Eigen::Quaterniond>& q_world_from_camera);
+
+struct ParallaxParams {
+    int min_pair_points = 12;
+    double z_threshold = 5.0; // flag when log(F) exceeds this many standard deviations
+    double min_parallax_px = 0.1; // and the estimated parallax rms is at least this
+    bool valid(std::string* why) const;
+};
+
+struct ParallaxResult {
+    double ms_along_px2 = 0; // mean square residual along the epipolar lines
+    double ms_across_px2 = 0; // and across them
+    double log_f = 0; // log(ms_along / ms_across)
+    double z = 0; // log_f in standard deviations under pure rotation
+    double parallax_rms_px = 0; // sqrt(max(0, ms_along - ms_across))
+    int pairs = 0;
+    int points = 0;
+    bool flag = false; // the centre of projection translates: not a pure rotation
+};
+
+bool check_parallax(const RotationSet& set, const Intrinsics& in,
+    const std::vector<Eigen::Quaterniond>& q_world_from_camera, const ParallaxParams& params, ParallaxResult* out,
+    std::string* why);
+
+// Optical-centre adjustment (section 3.3): golden-section search of the lens position in
+// [lo_mm, hi_mm] that minimises parallax(position_mm) (e.g. ms_along - ms_across measured after moving the
+// lens there and rotating). Stops when the bracket is narrower than tolerance_mm or after max_evaluations.
+struct OcaSearchResult {
+    double position_mm = 0;
+    double score = 0;
+    int evaluations = 0;
+};
+bool adjust_optical_centre(const std::function<double(double)>& parallax, double lo_mm, double hi_mm,
+    double tolerance_mm, int max_evaluations, OcaSearchResult* out, std::string* why);
+
+} // namespace ocellus::calib
