@@ -42,5 +42,7 @@ add_executable(ocellus-bench tools/bench_main.cpp tools/stereo_tools.cpp)
 target_link_libraries(ocellus-bench PRIVATE ocellus_app_runtime ocellus_options opencv_imgcodecs opencv_calib3d opencv_stereo)
 target_sources(ocellus-eval PRIVATE tools/eval_mot.cpp ${PROJECT_SOURCE_DIR}/tests/mot/synth_sequence.cpp)
 target_sources(ocellus-eval PRIVATE tools/eval_agv.cpp ${PROJECT_SOURCE_DIR}/tests/agv/scene_renderer.cpp)
+target_sources(ocellus-eval PRIVATE tools/eval_calib.cpp ${PROJECT_SOURCE_DIR}/tests/calib/rotation_set.cpp)
+target_link_libraries(ocellus-eval PRIVATE ocellus_algorithms_calib opencv_stitching)
 target_compile_definitions(ocellus-bench PRIVATE
     OCELLUS_DEFAULT_RECORDING="${CMAKE_SOURCE_DIR}/tests/data/recordings/default")

@@ -27,6 +27,7 @@ constexpr double kDiffStepRel = 1e-6; // central-difference step, relative to ma
 constexpr double kMadToSigma = 1.4826;
 constexpr double kMinOutlierPx = 1.0; // never call a residual below this an outlier (noise-free data)
 constexpr double kMinTranslationDir = 1e-6; // |t| per unit offset below which a pair is skipped
+constexpr double kParallaxOutlierSigma = 6.0;
 constexpr double kGolden = 0.6180339887498949; // (sqrt(5) - 1) / 2
 
 Eigen::Matrix3d skew_exp(const Eigen::Vector3d& w)
@@ -299,10 +300,14 @@ Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& M)
     return R;
 }
 
+} // namespace
+
 // Initial rotations from the homographies: a maximum spanning tree (by shared points) from image 0.
 bool chain_rotations(int images, const std::vector<PairHomography>& hs, const Intrinsics& in,
-    std::vector<Eigen::Matrix3d>* R_wc, std::string* why)
+    std::vector<Eigen::Quaterniond>* q_world_from_camera, std::string* why)
 {
+    std::vector<Eigen::Matrix3d> Rv;
+    std::vector<Eigen::Matrix3d>* R_wc = &Rv;
     const Eigen::Matrix3d K = to_eigen(in.K());
     const Eigen::Matrix3d Kinv = K.inverse();
     R_wc->assign(static_cast<std::size_t>(images), Eigen::Matrix3d::Identity());
@@ -338,10 +343,12 @@ bool chain_rotations(int images, const std::vector<PairHomography>& hs, const In
             done[i] = 1;
         }
     }
+    q_world_from_camera->clear();
+    for (const Eigen::Matrix3d& R : Rv) {
+        q_world_from_camera->emplace_back(R);
+    }
     return true;
 }
-
-} // namespace
 
 bool Intrinsics::valid(std::string* why) const
 {
@@ -478,6 +485,19 @@ std::vector<PairHomography> pair_homographies(
                 if (!std::isnan(pa.x) && !std::isnan(pb.x) && central(pa) && central(pb)) {
                     a.emplace_back(pa);
                     b.emplace_back(pb);
+                }
+            }
+            if (static_cast<int>(a.size()) < min_points && central_fraction < 1.0) {
+                // Too few central tracks: this pair uses all it shares.
+                a.clear();
+                b.clear();
+                for (std::size_t t = 0; t < set.tracks.size(); ++t) {
+                    const cv::Point2d& pa = at[static_cast<std::size_t>(i)][t];
+                    const cv::Point2d& pb = at[static_cast<std::size_t>(j)][t];
+                    if (!std::isnan(pa.x) && !std::isnan(pb.x)) {
+                        a.emplace_back(pa);
+                        b.emplace_back(pb);
+                    }
                 }
             }
             if (static_cast<int>(a.size()) < min_points) {
@@ -623,8 +643,14 @@ bool calibrate_rotation(
         for (const Eigen::Quaterniond& q : set.q_world_from_camera) {
             p.R_wc0.push_back(q.normalized().toRotationMatrix());
         }
-    } else if (!chain_rotations(set.images, hs, init, &p.R_wc0, why)) {
-        return false;
+    } else {
+        std::vector<Eigen::Quaterniond> q;
+        if (!chain_rotations(set.images, hs, init, &q, why)) {
+            return false;
+        }
+        for (const Eigen::Quaterniond& qi : q) {
+            p.R_wc0.push_back(qi.toRotationMatrix());
+        }
     }
     for (std::size_t t = 0; t < set.tracks.size(); ++t) {
         for (std::size_t k = 1; k < set.tracks[t].obs.size(); ++k) {
@@ -705,8 +731,8 @@ bool check_parallax(const RotationSet& set, const Intrinsics& in,
         }
     }
     *out = {};
-    double sum_along = 0;
-    double sum_across = 0;
+    std::vector<double> along_px;
+    std::vector<double> across_px;
     std::vector<Eigen::Vector3d> ra;
     std::vector<Eigen::Vector3d> rb;
     for (const auto& [pair, members] : groups) {
@@ -741,14 +767,36 @@ bool check_parallax(const RotationSet& set, const Intrinsics& in,
             d /= dn;
             const double along = res.dot(d);
             const double across = res.x() * -d.y() + res.y() * d.x();
-            sum_along += along * along;
-            sum_across += across * across;
+            along_px.push_back(along);
+            across_px.push_back(across);
             ++used;
         }
-        if (used > 2) {
-            out->points += used;
+        if (used > 0) {
             ++out->pairs;
         }
+    }
+    // Robust scale from the across components (noise only), then drop tracking failures: residuals beyond
+    // kParallaxOutlierSigma of it (far above any parallax the test is meant for).
+    std::vector<double> abs_across(across_px.size());
+    for (std::size_t k = 0; k < across_px.size(); ++k) {
+        abs_across[k] = std::abs(across_px[k]);
+    }
+    double sigma = 0;
+    if (!abs_across.empty()) {
+        std::nth_element(abs_across.begin(), abs_across.begin() + static_cast<std::ptrdiff_t>(abs_across.size() / 2), abs_across.end());
+        sigma = kMadToSigma * abs_across[abs_across.size() / 2];
+    }
+    const double limit = std::max(kParallaxOutlierSigma * sigma, kMinOutlierPx);
+    double sum_along = 0;
+    double sum_across = 0;
+    for (std::size_t k = 0; k < along_px.size(); ++k) {
+        if (std::hypot(along_px[k], across_px[k]) > limit) {
+            ++out->outliers;
+            continue;
+        }
+        sum_along += along_px[k] * along_px[k];
+        sum_across += across_px[k] * across_px[k];
+        ++out->points;
     }
     const int dof_across = out->points;
     if (out->pairs == 0 || dof_across < 2) {

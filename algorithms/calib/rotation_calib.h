@@ -92,13 +92,19 @@ struct PairHomography {
 
 // Homographies of every image pair with at least min_points common tracks (RANSAC, then a least-squares
 // refit on the inliers), from the tracks that lie within central_fraction of the half-diagonal of the
-// image centre in both images (where the unknown radial distortion bends the homography least).
+// image centre in both images (where the unknown radial distortion bends the homography least; a pair
+// with fewer central tracks than min_points uses all its tracks).
 std::vector<PairHomography> pair_homographies(
     const RotationSet& set, int min_points, double ransac_px, double central_fraction = 1.0);
 
 // Hartley's linear method. Needs at least two homographies of rotations about different axes.
 bool hartley_linear(const std::vector<PairHomography>& hs, int image_width, int image_height, Intrinsics* out,
     std::string* why);
+
+// Rotations of all images relative to image 0 from the homographies, R_ji = K^-1 H_ji K projected onto
+// SO(3), chained over a maximum spanning tree of the image pairs (by shared points).
+bool chain_rotations(int images, const std::vector<PairHomography>& hs, const Intrinsics& in,
+    std::vector<Eigen::Quaterniond>* q_world_from_camera, std::string* why);
 
 struct RotationCalibParams {
     bool rotations_known = true; // false: estimate them jointly with K
@@ -144,6 +150,7 @@ struct ParallaxResult {
     double parallax_rms_px = 0; // sqrt(max(0, ms_along - ms_across))
     int pairs = 0;
     int points = 0;
+    int outliers = 0; // tracks left out as tracking failures (beyond 6 robust sigmas)
     bool flag = false; // the centre of projection translates: not a pure rotation
 };
 

@@ -28,7 +28,8 @@ std::vector<Eigen::Quaterniond> make_rotation_schedule(const ScheduleParams& p)
         for (int c = 0; c < p.pan_steps; ++c) {
             const int cc = (r % 2 == 0) ? c : p.pan_steps - 1 - c; // serpentine
             const double pan = p.pan_steps > 1 ? -p.pan_max_deg + 2 * p.pan_max_deg * cc / (p.pan_steps - 1) : 0.0;
-            const double roll = (out.size() % 2 == 0 ? 1 : -1) * p.roll_deg;
+            // Roll follows pan (no roll change between rows, so the row change stays trackable).
+            const double roll = p.pan_max_deg > 0 ? p.roll_deg * pan / p.pan_max_deg : 0.0;
             // Pan about the camera's y (down) axis, then tilt about the panned x axis, then roll about z.
             const Eigen::Quaterniond q = Eigen::AngleAxisd(pan * kDegToRad, Eigen::Vector3d::UnitY()) *
                 Eigen::AngleAxisd(tilt * kDegToRad, Eigen::Vector3d::UnitX()) *

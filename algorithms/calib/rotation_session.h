@@ -4,8 +4,8 @@
 // encoders) -> KLT tracks in schedule order -> calibrate_rotation() -> check_parallax() -> the
 // calibration written as OpenCV FileStorage YAML (and, if asked, ROS camera_info). The capture callback
 // is where the app room plugs in the head's motion control; this file never touches a device.
-// make_rotation_schedule() gives a serpentine pan/tilt sweep with a small alternating roll, so the
-// rotations span three axes (Hartley's method needs at least two) and neighbouring views overlap.
+// make_rotation_schedule() gives a serpentine pan/tilt sweep with a small roll that follows the pan, so
+// the rotations span three axes (Hartley's method needs at least two) and neighbouring views overlap.
 // Errors follow the algorithms/ convention: bool with a message in *why.
 
 #include "calib/calib_io.h"
@@ -24,8 +24,8 @@ struct ScheduleParams {
     double pan_max_deg = 20;
     double tilt_max_deg = 15;
     int pan_steps = 5; // views per row, pan from -max to +max
-    int tilt_steps = 3; // rows
-    double roll_deg = 4; // alternating sign per view
+    int tilt_steps = 4; // rows
+    double roll_deg = 4; // roll from -roll_deg to +roll_deg along with pan
     bool valid(std::string* why) const;
 };
 // Orientations of the camera in the head's fixed frame (camera x right, y down, z forward at rest).

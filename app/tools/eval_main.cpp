@@ -35,6 +35,9 @@ tasks:
          [--repeat N] --json FILE     stereo matchers against Middlebury-style ground truth
   agv-scene --json FILE              AGV obstacles, landmarks and path correction on synthetic scenes
   mot (--gt F --res F [--name N] [--iou T] | --synth [--seeds N]) --json FILE   MOT scores (CLEAR-MOT, IDF1)
+  calib-rotation (--images DIR [--rotations FILE] [--K-true FILE] | --synth [--write DIR]) --json FILE
+                                     pure-rotation self-calibration against OpenCV calibrateRotatingCamera
+  calib-chessboard --images 'DIR/left*.jpg' [--board 9x6] --json FILE   chessboard calibration against OpenCV
 )";
 
 const char* const kStereoMethods[] = {"ocellus_wta", "ocellus_sgm4", "ocellus_sgm8", "ocellus_sgm4_nolr",
@@ -209,6 +212,7 @@ bool parse_size(const std::string& s, cv::Size* out)
 namespace ocellus {
 int eval_agv_scene(const std::string& json_path); // eval_agv.cpp
 int eval_mot(const std::vector<std::string>& args); // eval_mot.cpp
+int eval_calib(const std::vector<std::string>& args); // eval_calib.cpp
 }
 
 int main(int argc, char** argv)
@@ -220,6 +224,9 @@ int main(int argc, char** argv)
     }
     if (args[0] == "mot") {
         return ocellus::eval_mot(args);
+    }
+    if (args[0] == "calib-rotation" || args[0] == "calib-chessboard") {
+        return ocellus::eval_calib(args);
     }
     std::string input;
     std::string json = "-";
