@@ -332,7 +332,34 @@ int calib_chessboard(const std::string& pattern, cv::Size board, const std::stri
         std::fprintf(stderr, "ocellus-eval calib-chessboard: no images match %s\n", pattern.c_str());
         return 1;
     }
+    // A pattern may catch an unrelated image (opencv-doc's left*.jpg includes left.jpg): keep the views
+    // of the most common size and list the others.
+    std::vector<cv::Size> sizes;
+    for (const cv::Mat& g : greys) {
+        sizes.push_back(g.size());
+    }
+    cv::Size common = sizes[0];
+    std::size_t best = 0;
+    for (const cv::Size& sz : sizes) {
+        const auto n = static_cast<std::size_t>(std::count(sizes.begin(), sizes.end(), sz));
+        if (n > best) {
+            best = n;
+            common = sz;
+        }
+    }
     nlohmann::json doc = tool_document("calib-chessboard", pattern);
+    doc["skipped"] = nlohmann::json::array();
+    std::vector<cv::Mat> kept;
+    for (std::size_t i = 0; i < greys.size(); ++i) {
+        if (greys[i].size() == common) {
+            kept.push_back(greys[i]);
+        } else {
+            doc["skipped"].push_back(files[i]);
+            std::fprintf(stderr, "skipped %s: %dx%d, not %dx%d\n", files[i].c_str(), greys[i].cols, greys[i].rows,
+                common.width, common.height);
+        }
+    }
+    greys.swap(kept);
     const Truth none;
     // Ocellus.
     calib::ChessboardParams cp;
