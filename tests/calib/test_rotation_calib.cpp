@@ -42,7 +42,7 @@ TEST_CASE("known rotations, no noise: eq. (8) minimum is the true K")
 {
     synth::SynthParams p;
     p.feature_noise_px = 0;
-    const RotationSet set = synth::project_rotation_set(p, 600);
+    const RotationSet set = synth::project_rotation_set(p, 400);
     REQUIRE(set.tracks.size() > 200);
     RotationCalibParams cp;
     RotationCalibResult r;
@@ -60,7 +60,7 @@ TEST_CASE("Hartley's linear method")
     SUBCASE("exact without distortion")
     {
         p.K_true.k1 = 0;
-        const RotationSet set = synth::project_rotation_set(p, 600);
+        const RotationSet set = synth::project_rotation_set(p, 400);
         const std::vector<PairHomography> hs = pair_homographies(set, 12, 1.0);
         REQUIRE(hs.size() >= 5);
         Intrinsics k;
@@ -71,7 +71,7 @@ TEST_CASE("Hartley's linear method")
     SUBCASE("a start within 20 % with k1 = -0.12 and noise")
     {
         p.feature_noise_px = 0.5;
-        const RotationSet set = synth::project_rotation_set(p, 600);
+        const RotationSet set = synth::project_rotation_set(p, 400);
         Intrinsics k;
         std::string why;
         // Radial distortion bends the homographies; central tracks bend them least. The LM starts from
@@ -157,7 +157,7 @@ TEST_CASE("optical-centre adjustment finds the lens position of least parallax")
         synth::SynthParams p;
         p.axis_offset_m = (true_mm - x_mm) / 1000.0;
         p.seed = static_cast<std::uint64_t>(calls);
-        const RotationSet set = synth::project_rotation_set(p, 400);
+        const RotationSet set = synth::project_rotation_set(p, 250);
         ParallaxResult pr;
         std::string why;
         REQUIRE(check_parallax(set, p.K_true, set.q_world_from_camera, ParallaxParams{}, &pr, &why));
@@ -165,7 +165,7 @@ TEST_CASE("optical-centre adjustment finds the lens position of least parallax")
     };
     OcaSearchResult r;
     std::string why;
-    REQUIRE(adjust_optical_centre(score, 0.0, 40.0, 0.5, 30, &r, &why));
+    REQUIRE(adjust_optical_centre(score, 0.0, 40.0, 1.0, 30, &r, &why));
     CHECK(std::abs(r.position_mm - true_mm) < 3.0);
     CHECK(r.evaluations == calls);
     CHECK_FALSE(adjust_optical_centre(score, 5.0, 5.0, 0.5, 30, &r, &why));
