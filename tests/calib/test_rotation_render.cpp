@@ -1,13 +1,17 @@
 // The rotation calibration end to end on rendered images: opencv-doc textures, KLT tracks, LM. Half
 // size (320x240) and six views to stay quick under the sanitizers; ocellus-eval calib-rotation --synth
 // runs the full 640x480 sets.
+#include "calib/calib_io.h"
 #include "calib/rotation_calib.h"
+#include "calib/rotation_session.h"
 #include "calib/rotation_set.h"
 
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <unistd.h>
 
 using namespace ocellus::calib;
 
@@ -49,4 +53,28 @@ TEST_CASE("rendered pure-rotation set: KLT tracks calibrate K within the goals")
         CHECK(std::abs(r.K.cy_px - p.K_true.cy_px) < pp_px);
         CHECK(std::abs(r.K.k1 - p.K_true.k1) < 0.02);
     }
+
+    // The same views through the session a head command drives: schedule -> capture -> YAML.
+    std::size_t next = 0;
+    const CaptureAt capture = [&](const Eigen::Quaterniond& target, CapturedView* v, std::string* w) {
+        if (next >= s.images.size() || target.angularDistance(s.set.q_world_from_camera[next]) > 1e-9) {
+            *w = "unexpected target";
+            return false;
+        }
+        v->grey = s.images[next];
+        v->q_world_from_camera = s.set.q_world_from_camera[next];
+        ++next;
+        return true;
+    };
+    RotationSessionParams sp;
+    sp.yaml_path = "/tmp/ocellus_calib_session_" + std::to_string(getpid()) + ".yml";
+    RotationSessionResult sr;
+    REQUIRE_MESSAGE(run_rotation_session(s.set.q_world_from_camera, capture, sp, &sr, &why), why);
+    CHECK(sr.views == 6);
+    CHECK_FALSE(sr.parallax.flag);
+    CameraCalibration written;
+    REQUIRE_MESSAGE(read_calibration_yaml(sp.yaml_path, &written, &why), why);
+    CHECK(std::abs(written.camera_matrix(0, 0) - p.K_true.fx_px) / p.K_true.fx_px < 0.01);
+    CHECK(written.image_width == 320);
+    std::remove(sp.yaml_path.c_str());
 }
