@@ -56,5 +56,7 @@ target_compile_definitions(ocellus-eval PRIVATE
     OCELLUS_SLAM_DEFAULT_WORLD="${PROJECT_SOURCE_DIR}/tests/slam/default_world.toml")
 target_sources(ocellus-eval PRIVATE tools/eval_planar.cpp tools/planar_runner.cpp ${PROJECT_SOURCE_DIR}/tests/sar/planar_sequence.cpp)
 target_sources(ocellus-bench PRIVATE tools/planar_runner.cpp ${PROJECT_SOURCE_DIR}/tests/sar/planar_sequence.cpp)
+target_sources(ocellus-eval PRIVATE tools/eval_calib.cpp ${PROJECT_SOURCE_DIR}/tests/calib/rotation_set.cpp)
+target_link_libraries(ocellus-eval PRIVATE ocellus_algorithms_calib opencv_stitching)
 target_compile_definitions(ocellus-bench PRIVATE
     OCELLUS_DEFAULT_RECORDING="${CMAKE_SOURCE_DIR}/tests/data/recordings/default")

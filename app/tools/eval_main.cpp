@@ -41,6 +41,9 @@ tasks:
   slam (--sim CONFIG|default | --input ASL_DIR --gt TUM) --json FILE   stereo EKF SLAM against ground truth
   planar (--seq DIR ... | --synth [--frames N]) [--delay N] [--only M] --json FILE   SAR planar tracking
   planar --synth [--frames N] --write DIR                        write the generated POT sequences
+  calib-rotation (--images DIR [--rotations FILE] [--K-true FILE] | --synth [--write DIR]) --json FILE
+                                     pure-rotation self-calibration against OpenCV calibrateRotatingCamera
+  calib-chessboard --images 'DIR/left*.jpg' [--board 9x6] --json FILE   chessboard calibration against OpenCV
 )";
 
 const char* const kStereoMethods[] = {"ocellus_wta", "ocellus_sgm4", "ocellus_sgm8", "ocellus_sgm4_nolr",
@@ -228,6 +231,7 @@ int eval_agv_scene(const std::string& json_path); // eval_agv.cpp
 int eval_mot(const std::vector<std::string>& args); // eval_mot.cpp
 int eval_slam(const std::vector<std::string>& args); // eval_slam.cpp
 int eval_planar(const std::vector<std::string>& args); // eval_planar.cpp
+int eval_calib(const std::vector<std::string>& args); // eval_calib.cpp
 }
 
 namespace {
@@ -247,6 +251,9 @@ int run(int argc, char** argv)
     }
     if (args[0] == "planar") {
         return ocellus::eval_planar(args);
+    }
+    if (args[0] == "calib-rotation" || args[0] == "calib-chessboard") {
+        return ocellus::eval_calib(args);
     }
     std::string input;
     std::string json = "-";
