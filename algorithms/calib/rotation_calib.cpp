@@ -125,7 +125,7 @@ struct Problem {
         Rot out{};
         for (int r = 0; r < 3; ++r) {
             for (int c = 0; c < 3; ++c) {
-                out[static_cast<std::size_t>(3 * r + c)] =
+                out[3 * static_cast<std::size_t>(r) + static_cast<std::size_t>(c)] =
                     R_wb(0, r) * R_wa(0, c) + R_wb(1, r) * R_wa(1, c) + R_wb(2, r) * R_wa(2, c);
             }
         }
@@ -209,8 +209,8 @@ struct Problem {
                 const Rot Rba_m = relative(ib == ii ? Rm : R[ib], ia == ii ? Rm : R[ia]);
                 residual_of(in, Rba_p, ku, rp);
                 residual_of(in, Rba_m, ku, rm);
-                jc[2 * k] = (rp[0] - rm[0]) / (2 * h);
-                jc[2 * k + 1] = (rp[1] - rm[1]) / (2 * h);
+                jc[2 * static_cast<std::ptrdiff_t>(k)] = (rp[0] - rm[0]) / (2 * h);
+                jc[2 * static_cast<std::ptrdiff_t>(k) + 1] = (rp[1] - rm[1]) / (2 * h);
             }
         }
     }

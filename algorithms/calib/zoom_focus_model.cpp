@@ -206,7 +206,7 @@ bool ZoomFocusLut::configure(const ZoomFocusModel& m, int zoom_steps, int focus_
         for (int jf = 0; jf < nf_; ++jf) {
             const double z = m.zoom_min + (m.zoom_max - m.zoom_min) * iz / (nz_ - 1);
             const double f = m.focus_min + (m.focus_max - m.focus_min) * jf / (nf_ - 1);
-            table_[static_cast<std::size_t>(iz * nf_ + jf)] = fields(m.evaluate(z, f));
+            table_[cell(iz, jf)] = fields(m.evaluate(z, f));
         }
     }
     return true;
@@ -226,10 +226,10 @@ Intrinsics ZoomFocusLut::lookup(double zoom, double focus) const
     const double az = gz - iz;
     const double af = gf - jf;
     std::array<double, kZoomFocusFields> v{};
-    const auto& t00 = table_[static_cast<std::size_t>(iz * nf_ + jf)];
-    const auto& t01 = table_[static_cast<std::size_t>(iz * nf_ + jf + 1)];
-    const auto& t10 = table_[static_cast<std::size_t>((iz + 1) * nf_ + jf)];
-    const auto& t11 = table_[static_cast<std::size_t>((iz + 1) * nf_ + jf + 1)];
+    const auto& t00 = table_[cell(iz, jf)];
+    const auto& t01 = table_[cell(iz, jf + 1)];
+    const auto& t10 = table_[cell(iz + 1, jf)];
+    const auto& t11 = table_[cell(iz + 1, jf + 1)];
     for (std::size_t k = 0; k < v.size(); ++k) {
         v[k] = (1 - az) * ((1 - af) * t00[k] + af * t01[k]) + az * ((1 - af) * t10[k] + af * t11[k]);
     }

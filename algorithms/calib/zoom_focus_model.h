@@ -50,6 +50,11 @@ public:
 
 private:
     ZoomFocusModel model_;
+    // Index of grid cell (zoom step iz, focus step jf) in table_.
+    std::size_t cell(int iz, int jf) const
+    {
+        return static_cast<std::size_t>(iz) * static_cast<std::size_t>(nf_) + static_cast<std::size_t>(jf);
+    }
     int nz_ = 0;
     int nf_ = 0;
     std::vector<std::array<double, kZoomFocusFields>> table_; // nz_ x nf_, zoom-major

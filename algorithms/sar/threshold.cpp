@@ -61,7 +61,7 @@ int count_maxima(std::span<const double> h, int* first, int* second)
     int found = 0;
     for (int i = 1; i < n - 1; ++i) {
         const double v = h[static_cast<std::size_t>(i)];
-        if (v > h[static_cast<std::size_t>(i - 1)] && v >= h[static_cast<std::size_t>(i + 1)]) {
+        if (v > h[static_cast<std::size_t>(i) - 1] && v >= h[static_cast<std::size_t>(i) + 1]) {
             if (found == 0) {
                 *first = i;
             } else if (found == 1) {
@@ -79,7 +79,7 @@ int intermodes(std::span<const double> h, std::span<double> s, int max_passes)
     const int n = static_cast<int>(h.size());
     std::fill(s.begin(), s.end(), 0.0);
     std::copy(h.begin(), h.end(), s.begin() + 1);
-    const std::span<double> padded = s.subspan(0, static_cast<std::size_t>(n + 2));
+    const std::span<double> padded = s.subspan(0, static_cast<std::size_t>(n) + 2);
     for (int pass = 0; pass <= max_passes; ++pass) {
         int a = -1;
         int b = -1;
@@ -93,7 +93,7 @@ int intermodes(std::span<const double> h, std::span<double> s, int max_passes)
         double prev = padded[0];
         for (int i = 1; i <= n; ++i) {
             const double cur = padded[static_cast<std::size_t>(i)];
-            padded[static_cast<std::size_t>(i)] = (prev + cur + padded[static_cast<std::size_t>(i + 1)]) / 3.0;
+            padded[static_cast<std::size_t>(i)] = (prev + cur + padded[static_cast<std::size_t>(i) + 1]) / 3.0;
             prev = cur;
         }
     }

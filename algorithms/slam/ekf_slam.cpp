@@ -165,8 +165,8 @@ bool EkfSlam::configure(const EkfSlamParams& params, std::string* why)
     G_.setZero(n, 3);
     Gb_.setZero(n, m);
     Kb_.setZero(n, m);
-    Ab_.setZero(n, 2 * m);
-    Bb_.setZero(n, 2 * m);
+    Ab_.setZero(n, 2 * Eigen::Index{m});
+    Bb_.setZero(n, 2 * Eigen::Index{m});
     Sb_.setZero(m, m);
     nub_.setZero(m);
     chosen_.reserve(static_cast<std::size_t>(params.max_observations));
@@ -269,16 +269,16 @@ void EkfSlam::joseph_update(const LandmarkObservation* const* obs, int count)
     for (int j = 0; j < m_obs; ++j) {
         Vec3 nu_j;
         linearise(x_, *obs[j], &nu_j, &Hp_all[j], &Hl_all[j]);
-        nu.segment<3>(3 * j) = nu_j;
-        gain_columns(obs[j]->landmark, Hp_all[j], Hl_all[j], G.middleCols(3 * j, 3));
+        nu.segment<3>(3 * Eigen::Index{j}) = nu_j;
+        gain_columns(obs[j]->landmark, Hp_all[j], Hl_all[j], G.middleCols(3 * Eigen::Index{j}, 3));
     }
     for (int i = 0; i < m_obs; ++i) {
         const int li = kPose + 3 * obs[i]->landmark;
         for (int j = 0; j < m_obs; ++j) {
-            S.block<3, 3>(3 * i, 3 * j).noalias() =
-                Hp_all[i] * G.block<3, 3>(0, 3 * j) + Hl_all[i] * G.block<3, 3>(li, 3 * j);
+            S.block<3, 3>(3 * Eigen::Index{i}, 3 * Eigen::Index{j}).noalias() =
+                Hp_all[i] * G.block<3, 3>(0, 3 * Eigen::Index{j}) + Hl_all[i] * G.block<3, 3>(li, 3 * Eigen::Index{j});
         }
-        S.block<3, 3>(3 * i, 3 * i) += obs[i]->R_robot_m2;
+        S.block<3, 3>(3 * Eigen::Index{i}, 3 * Eigen::Index{i}) += obs[i]->R_robot_m2;
     }
     S = 0.5 * (S + S.transpose()).eval();
     const Eigen::LLT<Eigen::MatrixXd> llt(S);

@@ -137,8 +137,10 @@ bool StereoSlam::try_loop_closure(const StereoFeature& f, const Vec3& z, const M
     const Vec3 pose = ekf_.pose();
     const Vec3 l_new = landmark_from(pose, z, &Gx, &Gz);
     const Mat3 P_new = Gx * ekf_.pose_covariance() * Gx.transpose() + Gz * R * Gz.transpose();
-    const float centre = static_cast<float>(params_.loop.search_px / 2);
-    const float patch_centre = static_cast<float>(params_.loop.patch_px / 2);
+    const int centre_px = params_.loop.search_px / 2; // the middle pixel of the (odd) window
+    const int patch_centre_px = params_.loop.patch_px / 2;
+    const auto centre = static_cast<float>(centre_px);
+    const auto patch_centre = static_cast<float>(patch_centre_px);
     const cv::Size win(params_.loop.lk_window_px, params_.loop.lk_window_px);
     const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, kLkIterations, kLkEpsilon);
     int match = -1;
