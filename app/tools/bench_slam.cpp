@@ -78,7 +78,7 @@ int bench_slam(const std::vector<std::string>& args)
                 ekf.predict(0.1, 0.05, 0.1);
                 for (int j = 0; j < m_obs; ++j) {
                     LandmarkObservation& o = obs[static_cast<std::size_t>(j)];
-                    o.landmark = static_cast<int>((static_cast<long>(j) * 7919 + r * 31) % n);
+                    o.landmark = static_cast<int>((static_cast<long>(j) * 7919 + static_cast<long>(r) * 31) % n);
                     o.z_robot_m =
                         observe(ekf.pose(), world[static_cast<std::size_t>(o.landmark)]) + Vec3(g(rng), g(rng), g(rng));
                     o.R_robot_m2 =

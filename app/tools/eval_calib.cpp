@@ -155,6 +155,7 @@ bool run_methods(const calib::RotationSet& set, const Truth& truth, const std::s
     const double half_h = set.image_height / 2.0;
     const cv::Matx33d T(1, 0, -half_w, 0, 1, -half_h, 0, 0, 1);
     std::vector<cv::Mat> Hs;
+    Hs.reserve(hs.size());
     for (const calib::PairHomography& h : hs) {
         Hs.push_back(cv::Mat(T * h.H_j_from_i * T.inv()).clone());
     }
@@ -335,6 +336,7 @@ int calib_chessboard(const std::string& pattern, cv::Size board, const std::stri
     // A pattern may catch an unrelated image (opencv-doc's left*.jpg includes left.jpg): keep the views
     // of the most common size and list the others.
     std::vector<cv::Size> sizes;
+    sizes.reserve(greys.size());
     for (const cv::Mat& g : greys) {
         sizes.push_back(g.size());
     }

@@ -176,7 +176,8 @@ bool plot(const std::vector<MethodRun>& runs, const std::string& path)
                 const int x = box.x + static_cast<int>((s.t_s - t0) / (t1 - t0) * box.width);
                 const double e = k == 2 ? slam::wrap_angle(s.est(2) - s.truth(2)) : s.est(k) - s.truth(k);
                 const double b = 2 * std::sqrt(s.P(k, k));
-                auto y_of = [&](double val) { return mid - static_cast<int>(val / ymax * (box.height / 2)); };
+                const double half_height = 0.5 * box.height;
+                auto y_of = [&](double val) { return mid - static_cast<int>(val / ymax * half_height); };
                 err.emplace_back(x, y_of(e));
                 hi.emplace_back(x, y_of(b));
                 lo.emplace_back(x, y_of(-b));
@@ -379,7 +380,7 @@ int run_sim(const std::string& config, const std::string& frames, const std::str
             std::fprintf(stderr, "ocellus-eval slam: %s\n", why.c_str());
             return 1;
         }
-        const Vec3 p0 = sim.true_pose(0);
+        const Vec3& p0 = sim.true_pose(0);
         filter.reset(p0, Vec3(1e-6, 1e-6, 1e-8).asDiagonal());
         MethodRun run;
         run.name = kMethods[mi];
