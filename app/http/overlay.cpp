@@ -237,6 +237,8 @@ public:
 
     nlohmann::json results() const override
     {
+        // The drives' state as it is now (their own thread publishes it), the rest as of the last frame.
+        const WheelDrivesSnapshot live = agv_.drives().snapshot();
         std::lock_guard lock(mutex_);
         nlohmann::json landmarks = nlohmann::json::array();
         for (std::size_t i = 0; i < landmark_count_; ++i) {
@@ -259,9 +261,9 @@ public:
             {"floor", {{"fitted", floor_.fitted}, {"slope_px_per_row", floor_.slope_px_per_row},
                           {"offset_px", floor_.offset_px}}},
             {"drives",
-                {{"tripped", drives_.tripped}, {"stop_reason", canopen::to_string(drives_.reason)},
-                    {"awaiting_reset", drives_.awaiting_reset}, {"resets", drives_.resets},
-                    {"measured_radps", {drives_.measured.left_radps, drives_.measured.right_radps}}}}};
+                {{"tripped", live.tripped}, {"stop_reason", canopen::to_string(live.reason)},
+                    {"awaiting_reset", live.awaiting_reset}, {"resets", live.resets},
+                    {"measured_radps", {live.measured.left_radps, live.measured.right_radps}}}}};
     }
 
     std::vector<ModeAction> actions() override

@@ -85,6 +85,8 @@ def main():
         code, _, body = o.get("/api/drives/reset", AUTH, "POST", "")
         if code != 409 or b"still pressed" not in body:
             fail(f"reset with the e-stop held: {code} {body!r}")
+        # The drives trip on their own thread: the results show it once their state is published.
+        wait_for("the drives stopped in the results", lambda: o.json("/api/results")["results"]["drives"]["tripped"])
         results = o.json("/api/results")["results"]
         if results["command"] != "stop" or not results["drives"]["tripped"]:
             fail(f"not stopped after a refused reset: {results}")
