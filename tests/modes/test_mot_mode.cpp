@@ -8,6 +8,7 @@
 #include "modes/mot.h"
 #include "runtime/pipeline.h"
 #include "runtime/signals.h"
+#include "mode_replay.h"
 
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
@@ -35,34 +36,11 @@ Config mot_config()
     return config;
 }
 
-struct Run {
-    PipelineResult result;
-    nlohmann::json results;
-    uint64_t digest = 0;
-};
+using Run = test::ModeRun;
 
 Run replay(const Config& config, int64_t max_frames = kFrames)
 {
-    clear_stop_request();
-    ReplayOptions options;
-    options.input = config.camera.input;
-    options.max_frames = max_frames;
-    std::string why;
-    std::unique_ptr<Camera> camera = open_replay_camera(options, &why);
-    REQUIRE_MESSAGE(camera, why);
-    ProcessorContext context;
-    context.deterministic = true;
-    context.expected_frames = max_frames;
-    MotProcessor processor;
-    REQUIRE_MESSAGE(processor.configure(config, camera->info(), context, &why), why);
-    PipelineOptions po;
-    po.deterministic = true;
-    Notifier notifier;
-    Run run;
-    run_pipeline(*camera, processor, po, notifier, &run.result);
-    run.results = processor.results();
-    run.digest = processor.digest();
-    return run;
+    return test::replay_mode<MotProcessor>(config, max_frames);
 }
 
 bool have_video()

@@ -1,0 +1,52 @@
+#pragma once
+// Deterministic replay of a mode's processor over its configured recording, for the mode tests: the
+// pipeline as `ocellus replay` runs it, returning the run's result, the mode's results and its digest.
+
+#include "camera/replay_camera.h"
+#include "config/config.h"
+#include "runtime/pipeline.h"
+#include "runtime/signals.h"
+
+#include <doctest/doctest.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace ocellus::test {
+
+struct ModeRun {
+    PipelineResult result;
+    nlohmann::json results;
+    uint64_t digest = 0;
+};
+
+// Replays config.camera.input (at most max_frames captures, 0: all) through a fresh Processor.
+template <class Processor>
+ModeRun replay_mode(const Config& config, int64_t max_frames = 0)
+{
+    clear_stop_request();
+    ReplayOptions options;
+    options.input = config.camera.input;
+    options.max_frames = max_frames;
+    std::string why;
+    std::unique_ptr<Camera> camera = open_replay_camera(options, &why);
+    REQUIRE_MESSAGE(camera, why);
+    ProcessorContext context;
+    context.deterministic = true;
+    context.expected_frames = max_frames > 0 ? max_frames : std::max<int64_t>(0, replay_capture_count(*camera));
+    Processor processor;
+    REQUIRE_MESSAGE(processor.configure(config, camera->info(), context, &why), why);
+    PipelineOptions po;
+    po.deterministic = true;
+    Notifier notifier;
+    ModeRun run;
+    run_pipeline(*camera, processor, po, notifier, &run.result);
+    run.results = processor.results();
+    run.digest = processor.digest();
+    return run;
+}
+
+} // namespace ocellus::test
