@@ -1,5 +1,7 @@
 #include "can/can_bus.h"
 
+#include "common/counter_text.h"
+
 #include <cerrno>
 #include <charconv>
 #include <cstring>
@@ -161,34 +163,13 @@ int64_t realtime_ns()
 
 std::string format_counters(const CanCounters& c)
 {
-    std::string s;
-    auto add = [&](const char* name, uint64_t v) {
-        if (!s.empty()) {
-            s += ' ';
-        }
-        s += name;
-        s += '=';
-        s += std::to_string(v);
-    };
-    add("tx", c.tx_frames);
-    add("rx", c.rx_frames);
-    add("tx_expired", c.tx_expired);
-    add("tx_overflow", c.tx_overflow);
-    add("tx_errors", c.tx_errors);
-    add("rx_drops", c.rx_drops);
-    add("rx_errors", c.rx_errors);
-    add("error_frames", c.error_frames);
-    add("bus_off", c.bus_off);
-    add("error_passive", c.error_passive);
-    add("error_warning", c.error_warning);
-    add("restarts", c.restarts);
-    add("ack_errors", c.ack_errors);
-    add("controller_problems", c.controller_problems);
-    add("protocol_errors", c.protocol_errors);
-    add("lost_arbitration", c.lost_arbitration);
-    add("bus_errors", c.bus_errors);
-    add("tx_timeouts", c.tx_timeouts);
-    return s;
+    return format_counter_fields({{"tx", c.tx_frames}, {"rx", c.rx_frames}, {"tx_expired", c.tx_expired},
+        {"tx_overflow", c.tx_overflow}, {"tx_errors", c.tx_errors}, {"rx_drops", c.rx_drops},
+        {"rx_errors", c.rx_errors}, {"error_frames", c.error_frames}, {"bus_off", c.bus_off},
+        {"error_passive", c.error_passive}, {"error_warning", c.error_warning}, {"restarts", c.restarts},
+        {"ack_errors", c.ack_errors}, {"controller_problems", c.controller_problems},
+        {"protocol_errors", c.protocol_errors}, {"lost_arbitration", c.lost_arbitration},
+        {"bus_errors", c.bus_errors}, {"tx_timeouts", c.tx_timeouts}});
 }
 
 } // namespace ocellus::can

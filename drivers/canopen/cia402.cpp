@@ -1,5 +1,7 @@
 #include "canopen/cia402.h"
 
+#include "common/counter_text.h"
+
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -597,17 +599,9 @@ int Cia402Drive::quick_stop()
 
 std::string format_counters(const DriveCounters& c)
 {
-    const std::pair<const char*, uint64_t> fields[] = {{"sdo_transfers", c.sdo_transfers}, {"sdo_aborts", c.sdo_aborts},
+    return format_counter_fields({{"sdo_transfers", c.sdo_transfers}, {"sdo_aborts", c.sdo_aborts},
         {"sdo_timeouts", c.sdo_timeouts}, {"emcy", c.emcy}, {"heartbeat_losses", c.heartbeat_losses},
-        {"faults", c.faults}, {"tpdo", c.tpdo}, {"tpdo_bad", c.tpdo_bad}, {"quick_stops", c.quick_stops}};
-    std::string s;
-    for (const auto& [name, value] : fields) {
-        s += s.empty() ? "" : " ";
-        s += name;
-        s += '=';
-        s += std::to_string(value);
-    }
-    return s;
+        {"faults", c.faults}, {"tpdo", c.tpdo}, {"tpdo_bad", c.tpdo_bad}, {"quick_stops", c.quick_stops}});
 }
 
 double Cia402Drive::position() const

@@ -1,5 +1,7 @@
 #include "canopen/supervisor.h"
 
+#include "common/counter_text.h"
+
 #include <sys/eventfd.h>
 
 #include <algorithm>
@@ -73,11 +75,9 @@ const char* to_string(StopReason r)
 
 std::string format_counters(const SupervisorCounters& c)
 {
-    return "estop_edges=" + std::to_string(c.estop_edges) + " estop_trips=" + std::to_string(c.estop_trips) +
-        " command_timeouts=" + std::to_string(c.command_timeouts) +
-        " heartbeat_trips=" + std::to_string(c.heartbeat_trips) +
-        " quick_stop_frames=" + std::to_string(c.quick_stop_frames) +
-        " send_failures=" + std::to_string(c.send_failures);
+    return format_counter_fields({{"estop_edges", c.estop_edges}, {"estop_trips", c.estop_trips},
+        {"command_timeouts", c.command_timeouts}, {"heartbeat_trips", c.heartbeat_trips},
+        {"quick_stop_frames", c.quick_stop_frames}, {"send_failures", c.send_failures}});
 }
 
 SafetySupervisor::SafetySupervisor(std::vector<Cia402Drive*> drives, EstopInput* estop, SupervisorOptions options) :

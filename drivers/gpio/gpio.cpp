@@ -1,5 +1,6 @@
 #include "gpio/gpio.h"
 
+#include "common/counter_text.h"
 #include "gpio/lines_base.h"
 #include "gpio/sim_gpio.h"
 #ifdef OCELLUS_HAVE_GPIOD
@@ -278,23 +279,8 @@ bool DebouncedLines::pop(GpioEvent& out)
 
 std::string format_counters(const GpioCounters& c)
 {
-    std::string s;
-    auto add = [&](const char* name, uint64_t v) {
-        if (!s.empty()) {
-            s += ' ';
-        }
-        s += name;
-        s += '=';
-        s += std::to_string(v);
-    };
-    add("edges", c.edges);
-    add("events", c.events);
-    add("filtered", c.filtered);
-    add("bounces", c.bounces);
-    add("overruns", c.overruns);
-    add("writes", c.writes);
-    add("errors", c.errors);
-    return s;
+    return format_counter_fields({{"edges", c.edges}, {"events", c.events}, {"filtered", c.filtered},
+        {"bounces", c.bounces}, {"overruns", c.overruns}, {"writes", c.writes}, {"errors", c.errors}});
 }
 
 } // namespace ocellus
