@@ -1,6 +1,7 @@
 #pragma once
 // Deterministic replay of a mode's processor over its configured recording, for the mode tests: the
-// pipeline as `ocellus replay` runs it, returning the run's result, the mode's results and its digest.
+// pipeline as `ocellus replay` runs it, returning the run's result, the mode's results and its digest;
+// and the committed expected output those results are compared with.
 
 #include "camera/replay_camera.h"
 #include "config/config.h"
@@ -12,8 +13,11 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstdlib>
+#include <fstream>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace ocellus::test {
 
@@ -22,6 +26,29 @@ struct ModeRun {
     nlohmann::json results;
     uint64_t digest = 0;
 };
+
+// The configuration file at `path`, which the test requires to load.
+inline Config load_mode_config(const std::string& path)
+{
+    Config config;
+    std::vector<ConfigError> errors;
+    const bool ok = load_config(path, &config, &errors);
+    REQUIRE_MESSAGE(ok, path << ": " << (errors.empty() ? std::string("?") : errors.front().to_string()));
+    return config;
+}
+
+// The committed expected output at `path`. With OCELLUS_UPDATE_EXPECTED set in the environment,
+// `results` are written there first (to re-create it after an intended change).
+inline nlohmann::json expected_output(const std::string& path, const nlohmann::json& results)
+{
+    if (std::getenv("OCELLUS_UPDATE_EXPECTED") != nullptr) {
+        std::ofstream(path) << results.dump(1) << '\n';
+        MESSAGE("wrote " << path);
+    }
+    std::ifstream in(path);
+    REQUIRE_MESSAGE(in.good(), "missing " << path << " (run with OCELLUS_UPDATE_EXPECTED=1 to create it)");
+    return nlohmann::json::parse(in);
+}
 
 // Replays config.camera.input (at most max_frames captures, 0: all) through a fresh Processor.
 template <class Processor>

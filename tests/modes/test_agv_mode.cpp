@@ -16,8 +16,6 @@
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
-#include <cstdlib>
-#include <fstream>
 #include <string>
 
 using namespace ocellus;
@@ -29,11 +27,7 @@ const std::string kExpected = std::string(OCELLUS_TEST_DATA) + "/expected/agv_ag
 
 Config agv_config()
 {
-    Config config;
-    std::vector<ConfigError> errors;
-    const bool ok = load_config(kConfig, &config, &errors);
-    REQUIRE_MESSAGE(ok, (errors.empty() ? std::string("?") : errors.front().to_string()));
-    return config;
+    return test::load_mode_config(kConfig);
 }
 
 using Run = test::ModeRun;
@@ -63,13 +57,7 @@ TEST_CASE("agv replay matches the committed expected output, twice bit-identical
     nlohmann::json deterministic = a.results;
     deterministic.erase("drives"); // counters and states depend on thread timing
     deterministic.erase("simd");
-    if (std::getenv("OCELLUS_UPDATE_EXPECTED") != nullptr) {
-        std::ofstream(kExpected) << deterministic.dump(1) << '\n';
-        MESSAGE("wrote " << kExpected);
-    }
-    std::ifstream in(kExpected);
-    REQUIRE_MESSAGE(in.good(), "missing " << kExpected << " (run with OCELLUS_UPDATE_EXPECTED=1 to create it)");
-    const nlohmann::json expected = nlohmann::json::parse(in);
+    const nlohmann::json expected = test::expected_output(kExpected, deterministic);
     CHECK(deterministic["totals"] == expected["totals"]);
     CHECK(deterministic["camera"] == expected["camera"]);
     const auto& got = deterministic["frames"];

@@ -16,8 +16,6 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
-#include <cstdlib>
-#include <fstream>
 #include <string>
 
 using namespace ocellus;
@@ -29,11 +27,7 @@ const std::string kExpected = std::string(OCELLUS_TEST_DATA) + "/expected/head_d
 
 Config head_config()
 {
-    Config config;
-    std::vector<ConfigError> errors;
-    const bool ok = load_config(kConfig, &config, &errors);
-    REQUIRE_MESSAGE(ok, (errors.empty() ? std::string("?") : errors.front().to_string()));
-    return config;
+    return test::load_mode_config(kConfig);
 }
 
 using Run = test::ModeRun;
@@ -55,13 +49,7 @@ TEST_CASE("head replay matches the committed expected output, twice bit-identica
     CHECK(a.results["frames"].dump() == b.results["frames"].dump());
 
     nlohmann::json deterministic = a.results;
-    if (std::getenv("OCELLUS_UPDATE_EXPECTED") != nullptr) {
-        std::ofstream(kExpected) << deterministic.dump(1) << '\n';
-        MESSAGE("wrote " << kExpected);
-    }
-    std::ifstream in(kExpected);
-    REQUIRE_MESSAGE(in.good(), "missing " << kExpected << " (run with OCELLUS_UPDATE_EXPECTED=1 to create it)");
-    const nlohmann::json expected = nlohmann::json::parse(in);
+    const nlohmann::json expected = test::expected_output(kExpected, deterministic);
     CHECK(deterministic["totals"]["saccades"] == expected["totals"]["saccades"]);
     CHECK(deterministic["totals"]["pursuit"] == expected["totals"]["pursuit"]);
     CHECK(deterministic["totals"]["lost_frames"] == expected["totals"]["lost_frames"]);
