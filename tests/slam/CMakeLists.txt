@@ -1,9 +1,6 @@
 # Stereo EKF SLAM: the filter's Jacobians, covariance, validation and loop closure; the simulator and
 # the whole pipeline on simulated worlds.
-# Label host: its validation counts sit on thresholds found on the host build; cross-built for aarch64
-# (other floating-point contraction) one gate count comes out 1 instead of >= 2, so it runs on the host only
-# until the test states a margin that holds on both.
-ocellus_add_test(test_slam_ekf SOURCES test_slam_ekf.cpp LIBS ocellus_algorithms_slam opencv_imgcodecs LABELS host)
+ocellus_add_test(test_slam_ekf SOURCES test_slam_ekf.cpp LIBS ocellus_algorithms_slam opencv_imgcodecs LABELS unit)
 ocellus_add_test(test_slam_sim SOURCES test_slam_sim.cpp slam_sim.cpp
     LIBS ocellus_algorithms_slam opencv_imgcodecs tomlplusplus::tomlplusplus LABELS unit)
 add_test(NAME eval_slam_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/eval_slam_test.sh $<TARGET_FILE:ocellus-eval>

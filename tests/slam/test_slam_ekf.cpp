@@ -218,7 +218,8 @@ TEST_CASE("feature validation rejects gross mismatches that the innovation gate 
         e->predict(0.0, 0.0, 1.0);
     }
     // The truth is off the prior; observations are accurate (1 cm) except three gross ones that are
-    // displaced by 0.35 m, inside the gate of the uncertain pose, outside the updated prior's.
+    // displaced by 0.4 m along the robot's x, where the pose is uncertain: well inside the ordinary gate of
+    // the prior (they pass for displacements from 0.15 to at least 0.7 m), far outside the updated prior's.
     const Vec3 truth(0.25, 0.0, 0.04);
     std::vector<LandmarkObservation> obs;
     for (int i = 0; i < 20; ++i) {
@@ -227,7 +228,7 @@ TEST_CASE("feature validation rejects gross mismatches that the innovation gate 
     }
     const int gross[] = {3, 9, 14};
     for (int g : gross) {
-        obs[g].z_robot_m += Vec3(0.3, -0.2, 0.0);
+        obs[g].z_robot_m += Vec3(0.4, 0.0, 0.0);
     }
     std::vector<uint8_t> acc_g(obs.size());
     std::vector<uint8_t> acc_v(obs.size());
@@ -238,7 +239,7 @@ TEST_CASE("feature validation rejects gross mismatches that the innovation gate 
         gross_in_gate += acc_g[g];
         CHECK(acc_v[g] == 0);
     }
-    CHECK(gross_in_gate >= 2); // the ordinary gate lets them through
+    CHECK(gross_in_gate == 3); // the ordinary gate lets them through
     CHECK(used_v >= 15);
     CHECK(used_g > used_v);
     const double err_g = (gated.pose() - truth).head<2>().norm();
