@@ -81,7 +81,8 @@ def main():
         if code != 409:
             fail(f"a second record/start answered {code}, want 409")
         time.sleep(2.0)
-        code, _, body = o.get("/api/record/stop", auth, "POST", "")
+        # Stopping waits for the frames already queued to be written (PNG in a sanitizer build).
+        code, _, body = o.get("/api/record/stop", auth, "POST", "", timeout=60)
         if code != 200:
             fail(f"record/stop: {code} {body!r}")
         stopped = json.loads(body)

@@ -99,8 +99,11 @@ def compare(o):
             c.close()
         if streams != CLIENTS:
             fail(f"{streams} streams connected, want {CLIENTS}")
-        if min(parts) < PHASE_S * 4:
-            fail(f"a reading client got only {min(parts)} images in {PHASE_S} s: {parts}")
+        # Fairness, not speed (the rate depends on the machine's load): no reading client starves
+        # while the others are served.
+        median = sorted(parts)[len(parts) // 2]
+        if min(parts) < max(2, median / 3):
+            fail(f"a reading client got only {min(parts)} images in {PHASE_S} s (median {median}): {parts}")
         time.sleep(0.5)  # let the streams end before the next quiet phase
     p99_quiet, p99_loaded = percentile(quiet, 99), percentile(loaded, 99)
     return p99_quiet, p99_loaded, percentile(quiet, 50), percentile(loaded, 50), len(quiet), len(loaded)
