@@ -2,6 +2,9 @@
 
 #include "agv/landmarks.h"
 
+// core.hpp (it sorts first) for cv::isAligned: without NEON (Debian armhf's baseline) intrin.hpp falls
+// back to intrin_cpp.hpp, which in OpenCV 4.6 calls it without including its declaration.
+#include <opencv2/core.hpp>
 #include <opencv2/core/hal/intrin.hpp>
 
 #include <algorithm>
