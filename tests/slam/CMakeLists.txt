@@ -9,3 +9,4 @@ ocellus_add_test(test_slam_sim SOURCES test_slam_sim.cpp slam_sim.cpp
 add_test(NAME eval_slam_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/eval_slam_test.sh $<TARGET_FILE:ocellus-eval>
     ${CMAKE_CURRENT_SOURCE_DIR}/tiny_world.toml)
 set_tests_properties(eval_slam_cli PROPERTIES LABELS system TIMEOUT 120)
+ocellus_add_test(test_occupancy_grid SOURCES test_occupancy_grid.cpp LIBS ocellus_algorithms_slam LABELS unit)
