@@ -486,6 +486,67 @@ const std::vector<KeySpec>& schema()
             .field = &field<&Config::slam, &SlamConfig::features>,
             .range = Range {1, 10000},
             .doc = "Features tracked per frame."},
+        {.path = "slam.method",
+            .field = &field<&Config::slam, &SlamConfig::method>,
+            .choices = {"odometry", "slam3d_batch", "slam3d", "slam3d_loop"},
+            .doc = "EKF update: none (dead reckoning), innovation gating + batch update, feature validation (paper "
+                   "IV.B), or feature validation with loop closure (paper V)."},
+        {.path = "slam.matcher",
+            .field = &field<&Config::slam, &SlamConfig::matcher>,
+            .choices = {"census", "sgbm"},
+            .doc = "Dense stereo matcher whose disparity each feature samples: Ocellus census SGM or OpenCV SGBM."},
+        {.path = "slam.max_disparity",
+            .field = &field<&Config::slam, &SlamConfig::max_disparity>,
+            .range = Range {16, 256},
+            .multiple_of = 16,
+            .doc = "Disparity search range of the stereo matcher, in pixels."},
+        {.path = "slam.init_frames",
+            .field = &field<&Config::slam, &SlamConfig::init_frames>,
+            .range = Range {1, 100},
+            .doc = "Delayed initialisation: frames a feature must be tracked with a consistent position before it "
+                   "becomes a landmark."},
+        {.path = "slam.max_landmarks",
+            .field = &field<&Config::slam, &SlamConfig::max_landmarks>,
+            .range = Range {1, 4000},
+            .doc = "Landmarks in the map (the EKF's size, allocated at start); past it no landmark is added."},
+        {.path = "slam.max_depth_m",
+            .field = &field<&Config::slam, &SlamConfig::max_depth_m>,
+            .range = Range {0, 1000, true, false},
+            .doc = "Features farther than this, in metres, are not used; also the longest occupancy-grid ray."},
+        {.path = "slam.odometry_sigma_v_mps",
+            .field = &field<&Config::slam, &SlamConfig::odometry_sigma_v_mps>,
+            .range = Range {0, 10, true, false},
+            .doc = "Odometry noise: standard deviation of the forward speed of each step, in m/s."},
+        {.path = "slam.odometry_sigma_omega_radps",
+            .field = &field<&Config::slam, &SlamConfig::odometry_sigma_omega_radps>,
+            .range = Range {0, 10, true, false},
+            .doc = "Odometry noise: standard deviation of the turn rate of each step, in rad/s."},
+        {.path = "slam.loop_bound_m",
+            .field = &field<&Config::slam, &SlamConfig::loop_bound_m>,
+            .range = Range {0, 100, true, false},
+            .doc = "Loop closure: old landmarks within this distance (plus 3 sigma) of a new feature are "
+                   "hypotheses, in metres."},
+        {.path = "slam.loop_max_dissimilarity",
+            .field = &field<&Config::slam, &SlamConfig::loop_max_dissimilarity>,
+            .range = Range {0, 255, true, false},
+            .doc = "Loop closure: largest KLT dissimilarity (mean absolute grey difference) of an accepted match."},
+        {.path = "slam.loop_min_unseen_frames",
+            .field = &field<&Config::slam, &SlamConfig::loop_min_unseen_frames>,
+            .range = Range {1, 1000000},
+            .doc = "Loop closure: a landmark unseen for this many frames is old (a loop-closure candidate)."},
+        {.path = "slam.output_dir",
+            .field = &field<&Config::slam, &SlamConfig::output_dir>,
+            .is_path = true,
+            .doc = "Folder the trajectory (TUM), landmark map (CSV) and occupancy grid (map_server PGM + YAML) "
+                   "are written to when the mode stops; created if missing."},
+        {.path = "slam.grid_resolution_m",
+            .field = &field<&Config::slam, &SlamConfig::grid_resolution_m>,
+            .range = Range {0.005, 10},
+            .doc = "Cell size of the occupancy grid, in metres."},
+        {.path = "slam.grid_size_m",
+            .field = &field<&Config::slam, &SlamConfig::grid_size_m>,
+            .range = Range {0, 10000, true, false},
+            .doc = "Side of the square occupancy grid, centred on the start pose, in metres."},
 
         {.path = "mot.detector",
             .field = &field<&Config::mot, &MotConfig::detector>,
@@ -582,6 +643,16 @@ const std::vector<Rule>& rules()
                 }
                 return "monitor.dark_level = " + std::to_string(c.monitor.dark_level) +
                     " must be less than monitor.bright_level = " + std::to_string(c.monitor.bright_level);
+            }},
+        {{"slam.grid_resolution_m", "slam.grid_size_m"},
+            "`slam.grid_size_m` / `slam.grid_resolution_m` <= 8192 cells",
+            [](const Config& c) -> std::string {
+                constexpr double kMaxGridCells = 8192;
+                if (c.slam.grid_size_m / c.slam.grid_resolution_m <= kMaxGridCells) {
+                    return {};
+                }
+                return "slam.grid_size_m = " + std::to_string(c.slam.grid_size_m) + " over slam.grid_resolution_m = " +
+                    std::to_string(c.slam.grid_resolution_m) + " is more than 8192 cells a side";
             }},
         {{"sar.min_tracked", "sar.features"}, "`sar.min_tracked` <= `sar.features`",
             [](const Config& c) -> std::string {

@@ -161,6 +161,20 @@ struct SlamConfig {
     double gate_sigma = 0.8;
     double accept_fraction = 0.8;
     int features = 100;
+    std::string method = "slam3d"; // odometry | slam3d_batch | slam3d | slam3d_loop
+    std::string matcher = "census"; // census | sgbm: the dense disparity sampled at each feature
+    int max_disparity = 64; // disparity search range, pixels (a multiple of 16)
+    int init_frames = 3; // delayed initialisation: frames a feature is tracked before it becomes a landmark
+    int max_landmarks = 400;
+    double max_depth_m = 10.0; // farther features are not used
+    double odometry_sigma_v_mps = 0.045; // odometry noise per step: standard deviation of V
+    double odometry_sigma_omega_radps = 0.045; // and of omega
+    double loop_bound_m = 0.75; // loop closure: hypotheses within this (plus 3 sigma) of the new feature
+    double loop_max_dissimilarity = 10.0; // loop closure: KLT dissimilarity (mean absolute grey difference)
+    int loop_min_unseen_frames = 40; // loop closure: a landmark is old after this many frames unseen
+    std::string output_dir = "/var/lib/ocellus/slam"; // trajectory, landmark map and grid are written here at stop
+    double grid_resolution_m = 0.05; // occupancy grid cell size
+    double grid_size_m = 20.0; // occupancy grid side, centred on the start pose
     bool operator==(const SlamConfig&) const = default;
 };
 

@@ -4,6 +4,7 @@ target_include_directories(ocellus_testdata PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ocellus_testdata
     PUBLIC ocellus_drivers_recording ocellus_drivers_camera
     PRIVATE ocellus_agv_scene
+    PRIVATE ocellus_slam_sim
     PRIVATE ocellus_options opencv_imgcodecs opencv_imgproc)
 
 add_executable(ocellus-make-recordings make_recordings_main.cpp)

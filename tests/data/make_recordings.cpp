@@ -3,6 +3,7 @@
 #include "camera/frame.h"
 #include "recording/writer.h"
 #include "scene_renderer.h"
+#include "slam_sim.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -281,6 +282,107 @@ agv::sim::Scene agv_scene()
     return scene;
 }
 
+// The slam recording: one lap of a small simulated office (tests/slam/slam_sim.h) rendered through the
+// simulator's ray-cast stereo camera, with the simulator's noisy wheel odometry and its true path.
+slam::sim::SimParams slam_world(const std::string& data)
+{
+    // The robot advances kStep per frame; the corner arcs and the straights are whole numbers of steps, so
+    // the simulator's per-step curvature is exact and the true path is the corridor's centre line.
+    constexpr double kSpeedMps = 0.5;
+    constexpr double kRateHz = 2.0;
+    constexpr double kStepM = kSpeedMps / kRateHz;
+    constexpr double kCornerSteps = 4;
+    constexpr double kStraightXSteps = 11;
+    constexpr double kStraightYSteps = 6;
+    slam::sim::SimParams p;
+    p.seed = 11;
+    p.corridor_m = 1.6;
+    p.corner_radius_m = kCornerSteps * kStepM / (std::numbers::pi / 2);
+    p.room_x_m = p.corridor_m + 2 * p.corner_radius_m + kStraightXSteps * kStepM;
+    p.room_y_m = p.corridor_m + 2 * p.corner_radius_m + kStraightYSteps * kStepM;
+    p.texture_px_per_m = 50.0;
+    p.speed_mps = kSpeedMps;
+    p.rate_hz = kRateHz;
+    p.loops = 1.1;
+    p.odo_sigma_v_mps = 0.03;
+    p.odo_sigma_omega_radps = 0.03;
+    p.image_noise_grey = 0.0;
+    p.texture_dir = data;
+    return p;
+}
+
+bool make_slam(const std::string& data, const std::string& dir, std::string* why)
+{
+    slam::sim::SlamSim sim;
+    if (!sim.build(slam_world(data), why)) {
+        return false;
+    }
+    const slam::StereoCamera cam = sim.camera();
+    CameraInfo info;
+    info.name = "simulated office lap";
+    info.cameras = 2;
+    info.width = sim.params().width;
+    info.height = sim.params().height;
+    info.format = PixelFormat::Grey8;
+    info.rate_hz = sim.params().rate_hz;
+    // T_BS: the camera in the robot frame (rear-axle centre, x forward, y left, z up); cam1 one baseline
+    // along the camera's x axis (the robot's -y).
+    for (int c = 0; c < 2; ++c) {
+        CameraCalibration& k = info.calibration[c];
+        k.known = true;
+        k.fx = cam.f_px;
+        k.fy = cam.f_px;
+        k.cx = cam.cx_px;
+        k.cy = cam.cy_px;
+        const slam::Vec3 t = cam.t_robot_cam_m + cam.R_robot_from_cam * slam::Vec3(c * cam.baseline_m, 0, 0);
+        for (int r = 0; r < 3; ++r) {
+            for (int col = 0; col < 3; ++col) {
+                k.T_BS[r * 4 + col] = cam.R_robot_from_cam(r, col);
+            }
+            k.T_BS[r * 4 + 3] = t(r);
+        }
+    }
+    auto writer = RecordingWriter::create(dir, info, false, why);
+    if (!writer) {
+        return false;
+    }
+    FramePool pool(2, info.width, info.height, PixelFormat::Grey8);
+    cv::Mat left;
+    cv::Mat right;
+    std::string gt = "# timestamp[s] tx ty tz qx qy qz qw: the robot's true pose (rear-axle centre)\n";
+    for (int k = 0; k < sim.frames(); ++k) {
+        const int64_t t_ns = sim.t_ns(k);
+        sim.render(k, &left, &right);
+        Capture capture;
+        capture.frames[0] = frame_of(pool, left, static_cast<uint64_t>(k), t_ns);
+        capture.frames[1] = frame_of(pool, right, static_cast<uint64_t>(k), t_ns);
+        capture.cameras = 2;
+        capture.sequence = static_cast<uint64_t>(k);
+        capture.t_ns = t_ns;
+        if (writer->write(capture) != 0) {
+            *why = writer->last_error();
+            return false;
+        }
+        // The (V, omega) measured from this frame to the next, stamped at this frame.
+        if (k + 1 < sim.frames()) {
+            OdometrySample o = sim.odometry(k + 1);
+            o.t_ns = t_ns;
+            o.v_mps = std::round(o.v_mps * 1e6) / 1e6;
+            o.omega_radps = std::round(o.omega_radps * 1e6) / 1e6;
+            if (writer->write_odometry(o) != 0) {
+                *why = writer->last_error();
+                return false;
+            }
+        }
+        const slam::Vec3& p = sim.true_pose(k);
+        char line[160];
+        (void)std::snprintf(line, sizeof line, "%.9f %.6f %.6f 0 0 0 %.9f %.9f\n",
+            static_cast<double>(t_ns) / kNsPerSecond, p.x(), p.y(), std::sin(p.z() / 2), std::cos(p.z() / 2));
+        gt += line;
+    }
+    return write_text(dir + "/gt.tum", gt, why);
+}
+
 } // namespace
 
 bool make_agv_recording(const std::string& dir, int width, int height, std::string* why)
@@ -359,7 +461,7 @@ bool make_agv_recording(const std::string& dir, int width, int height, std::stri
 bool make_recordings(const std::string& opencv_data, const std::string& out, std::string* why)
 {
     return make_default(opencv_data, out + "/default", why) && make_stereo(opencv_data, out + "/stereo", why) &&
-        make_agv_recording(out + "/agv", kAgvWidth, kAgvHeight, why);
+        make_agv_recording(out + "/agv", kAgvWidth, kAgvHeight, why) && make_slam(opencv_data, out + "/slam", why);
 }
 
 } // namespace ocellus::testdata

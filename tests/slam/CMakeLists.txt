@@ -10,3 +10,8 @@ add_test(NAME eval_slam_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/eval_slam_tes
     ${CMAKE_CURRENT_SOURCE_DIR}/tiny_world.toml)
 set_tests_properties(eval_slam_cli PROPERTIES LABELS system TIMEOUT 120)
 ocellus_add_test(test_occupancy_grid SOURCES test_occupancy_grid.cpp LIBS ocellus_algorithms_slam LABELS unit)
+# The simulator as a library, for the bundled slam recording (tests/data/make_recordings.cpp).
+add_library(ocellus_slam_sim STATIC slam_sim.cpp)
+target_include_directories(ocellus_slam_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(ocellus_slam_sim PUBLIC ocellus_algorithms_slam
+    PRIVATE ocellus_options opencv_imgcodecs opencv_imgproc tomlplusplus::tomlplusplus)

@@ -24,7 +24,6 @@ constexpr int kBorderPx = 8;
 constexpr double kMinFeatureDistancePx = 12.0;
 constexpr uint8_t kFloorGrey = 60;
 constexpr uint8_t kCeilingGrey = 190;
-constexpr double kImageNoiseGrey = 1.5;
 constexpr double kPhantomVisibleFraction = 0.1; // frames in which a phantom's patch looks uniform
 constexpr double kPhantomFarRatio = 0.4; // disparity of the far surface behind a phantom corner
 
@@ -64,7 +63,7 @@ bool SimParams::valid(std::string* why) const
         return fail(why, "sim: speed_mps, rate_hz > 0, loops in (0, 10]");
     }
     if (!(odo_sigma_v_mps >= 0) || !(odo_sigma_omega_radps >= 0) || !(sigma_u_px >= 0) || !(sigma_v_px >= 0) ||
-        !(sigma_d_px >= 0) || !(patch_sigma_d_px >= 0)) {
+        !(sigma_d_px >= 0) || !(patch_sigma_d_px >= 0) || !(image_noise_grey >= 0)) {
         return fail(why, "sim: noise sigmas must be >= 0");
     }
     if (features < 1 || features > 500 || !(points_per_m2 > 0) || !(max_range_m > 1) || !(texture_px_per_m > 1)) {
@@ -116,7 +115,8 @@ bool load_sim_params(const std::string& path, SimParams* out, std::string* why)
         {"patch_sigma_d_px", &p.patch_sigma_d_px, nullptr}, {"mismatch_fraction", &p.mismatch_fraction, nullptr},
         {"mismatch_min_px", &p.mismatch_min_px, nullptr}, {"mismatch_max_px", &p.mismatch_max_px, nullptr},
         {"gross_fraction", &p.gross_fraction, nullptr}, {"gross_min_px", &p.gross_min_px, nullptr},
-        {"gross_max_px", &p.gross_max_px, nullptr}, {"phantom_fraction", &p.phantom_fraction, nullptr}};
+        {"gross_max_px", &p.gross_max_px, nullptr}, {"phantom_fraction", &p.phantom_fraction, nullptr},
+        {"image_noise_grey", &p.image_noise_grey, nullptr}};
     for (const auto& [key, node] : root) {
         const std::string k(key.str());
         const int line = static_cast<int>(node.source().begin.line);
@@ -506,7 +506,7 @@ void SlamSim::render(int k, cv::Mat* left, cv::Mat* right) const
     cv::RNG rng(params_.seed * 7919u + static_cast<uint32_t>(k));
     cv::Mat noise(left->size(), CV_16SC1);
     for (cv::Mat* m : {left, right}) {
-        rng.fill(noise, cv::RNG::NORMAL, 0, kImageNoiseGrey);
+        rng.fill(noise, cv::RNG::NORMAL, 0, params_.image_noise_grey);
         cv::Mat s;
         m->convertTo(s, CV_16SC1);
         s += noise;

@@ -61,6 +61,7 @@ struct SimParams {
     double gross_min_px = 1.0;
     double gross_max_px = 3.0;
     double phantom_fraction = 0.1; // corners on depth discontinuities
+    double image_noise_grey = 1.5; // rendered images: standard deviation of the pixel noise
     std::string texture_dir = "/usr/share/doc/opencv-doc/examples/data";
 
     bool valid(std::string* why) const;
