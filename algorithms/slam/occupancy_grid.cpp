@@ -89,8 +89,12 @@ void OccupancyGrid::integrate_ray(double x0_m, double y0_m, double x1_m, double 
         return;
     }
     // Cell coordinates, possibly outside the grid (Bresenham runs on them; add() skips what is outside).
-    const auto cx = [&](double x) { return static_cast<int64_t>(std::floor((x - params_.origin_x_m) / params_.resolution_m)); };
-    const auto cy = [&](double y) { return static_cast<int64_t>(std::floor((y - params_.origin_y_m) / params_.resolution_m)); };
+    const auto cx = [&](double x) {
+        return static_cast<int64_t>(std::floor((x - params_.origin_x_m) / params_.resolution_m));
+    };
+    const auto cy = [&](double y) {
+        return static_cast<int64_t>(std::floor((y - params_.origin_y_m) / params_.resolution_m));
+    };
     int64_t x = cx(x0_m);
     int64_t y = cy(y0_m);
     const int64_t xe = cx(x1_m);
@@ -156,7 +160,9 @@ std::string OccupancyGrid::pgm() const
         const int iy = height_ - 1 - row;
         for (int ix = 0; ix < width_; ++ix) {
             const double p = probability(ix, iy);
-            const uint8_t v = p > params_.occupied_thresh ? kPgmOccupied : p < params_.free_thresh ? kPgmFree : kPgmUnknown;
+            const uint8_t v = p > params_.occupied_thresh ? kPgmOccupied
+                : p < params_.free_thresh                 ? kPgmFree
+                                                          : kPgmUnknown;
             out[i++] = static_cast<char>(v);
         }
     }

@@ -644,15 +644,15 @@ const std::vector<Rule>& rules()
                 return "monitor.dark_level = " + std::to_string(c.monitor.dark_level) +
                     " must be less than monitor.bright_level = " + std::to_string(c.monitor.bright_level);
             }},
-        {{"slam.grid_resolution_m", "slam.grid_size_m"},
-            "`slam.grid_size_m` / `slam.grid_resolution_m` <= 8192 cells",
+        {{"slam.grid_resolution_m", "slam.grid_size_m"}, "`slam.grid_size_m` / `slam.grid_resolution_m` <= 8192 cells",
             [](const Config& c) -> std::string {
                 constexpr double kMaxGridCells = 8192;
                 if (c.slam.grid_size_m / c.slam.grid_resolution_m <= kMaxGridCells) {
                     return {};
                 }
-                return "slam.grid_size_m = " + std::to_string(c.slam.grid_size_m) + " over slam.grid_resolution_m = " +
-                    std::to_string(c.slam.grid_resolution_m) + " is more than 8192 cells a side";
+                return "slam.grid_size_m = " + std::to_string(c.slam.grid_size_m) +
+                    " over slam.grid_resolution_m = " + std::to_string(c.slam.grid_resolution_m) +
+                    " is more than 8192 cells a side";
             }},
         {{"sar.min_tracked", "sar.features"}, "`sar.min_tracked` <= `sar.features`",
             [](const Config& c) -> std::string {

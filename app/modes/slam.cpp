@@ -45,7 +45,7 @@ double ms_since(std::chrono::steady_clock::time_point t0)
 
 slam::SlamMethod method_of(const std::string& name)
 {
-    return name == "odometry" ? slam::SlamMethod::Odometry
+    return name == "odometry"    ? slam::SlamMethod::Odometry
         : name == "slam3d_batch" ? slam::SlamMethod::Batch
                                  : slam::SlamMethod::Validated;
 }
@@ -218,8 +218,8 @@ bool SlamProcessor::configure(
 void SlamProcessor::start()
 {
     slam_.reset(slam::Vec3::Zero(),
-        slam::Vec3(kStartSigmaXyM * kStartSigmaXyM, kStartSigmaXyM * kStartSigmaXyM,
-            kStartSigmaPhiRad * kStartSigmaPhiRad)
+        slam::Vec3(
+            kStartSigmaXyM * kStartSigmaXyM, kStartSigmaXyM * kStartSigmaXyM, kStartSigmaPhiRad * kStartSigmaPhiRad)
             .asDiagonal());
     front_end_.reset();
     grid_.clear();
@@ -279,8 +279,7 @@ int SlamProcessor::integrate_grid(const cv::Mat& disparity_px)
             if (!(d >= min_d)) {
                 continue;
             }
-            const slam::Vec3 p_robot =
-                cam.R_robot_from_cam * slam::point_from_uvd(cam, u, v, d) + cam.t_robot_cam_m;
+            const slam::Vec3 p_robot = cam.R_robot_from_cam * slam::point_from_uvd(cam, u, v, d) + cam.t_robot_cam_m;
             if (p_robot.z() < kGridMinHeightM || p_robot.z() > kGridMaxHeightM) {
                 continue;
             }
@@ -353,11 +352,13 @@ bool SlamProcessor::write_outputs(std::string* why)
 {
     const std::string& dir = config_.slam.output_dir;
     std::string tum = "# timestamp[s] tx ty tz qx qy qz qw: robot pose (rear-axle centre) in the start frame\n";
-    std::string cov = "#timestamp [ns],P_xx [m^2],P_xy [m^2],P_xphi [m rad],P_yy [m^2],P_yphi [m rad],P_phiphi [rad^2]\n";
+    std::string cov =
+        "#timestamp [ns],P_xx [m^2],P_xy [m^2],P_xphi [m rad],P_yy [m^2],P_yphi [m rad],P_phiphi [rad^2]\n";
     char line[256];
     for (const SlamFrameResult& r : frames_) {
-        (void)std::snprintf(line, sizeof line, "%.9f %.6f %.6f 0 0 0 %.9f %.9f\n", static_cast<double>(r.t_ns) / kNsPerS,
-            r.pose.x(), r.pose.y(), std::sin(r.pose.z() / 2), std::cos(r.pose.z() / 2));
+        (void)std::snprintf(line, sizeof line, "%.9f %.6f %.6f 0 0 0 %.9f %.9f\n",
+            static_cast<double>(r.t_ns) / kNsPerS, r.pose.x(), r.pose.y(), std::sin(r.pose.z() / 2),
+            std::cos(r.pose.z() / 2));
         tum += line;
         (void)std::snprintf(line, sizeof line, "%lld,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", static_cast<long long>(r.t_ns),
             r.P(0, 0), r.P(0, 1), r.P(0, 2), r.P(1, 1), r.P(1, 2), r.P(2, 2));
@@ -376,7 +377,9 @@ bool SlamProcessor::write_outputs(std::string* why)
     const std::pair<std::string, std::string> files[] = {{"trajectory.tum", tum}, {"covariance.csv", cov},
         {"landmarks.csv", map}, {"grid.pgm", grid_.pgm()}, {"grid.yaml", grid_.yaml("grid.pgm")}};
     for (const auto& [name, text] : files) {
-        const std::string path = dir + "/" + name;
+        std::string path = dir;
+        path += '/';
+        path += name;
         if (!write_file(path, text, why)) {
             return false;
         }
@@ -434,17 +437,16 @@ nlohmann::json SlamProcessor::results() const
     std::snprintf(digest_text, sizeof digest_text, "%016llx", static_cast<unsigned long long>(digest()));
     const slam::StereoCamera& cam = params_.camera;
     const nlohmann::json totals = {{"frames_seen", frames_seen_}, {"frames_kept", frames_.size()},
-        {"mono_frames", mono_frames_}, {"failed_frames", failed_frames_},
-        {"landmarks", slam_.ekf().num_landmarks()}, {"loop_closures", loop_closures_},
-        {"grid_occupied_cells", grid_.occupied_cells()}, {"grid_free_cells", grid_.free_cells()}};
+        {"mono_frames", mono_frames_}, {"failed_frames", failed_frames_}, {"landmarks", slam_.ekf().num_landmarks()},
+        {"loop_closures", loop_closures_}, {"grid_occupied_cells", grid_.occupied_cells()},
+        {"grid_free_cells", grid_.free_cells()}};
     return {{"camera",
                 {{"f_px", cam.f_px}, {"cx_px", cam.cx_px}, {"cy_px", cam.cy_px}, {"baseline_m", cam.baseline_m},
                     {"t_robot_cam_m", {cam.t_robot_cam_m.x(), cam.t_robot_cam_m.y(), cam.t_robot_cam_m.z()}}}},
         {"method", config_.slam.method}, {"matcher", disparity_ ? disparity_->name() : ""},
         {"pose", {last_.pose.x(), last_.pose.y(), last_.pose.z()}},
-        {"covariance_diag", {last_.P(0, 0), last_.P(1, 1), last_.P(2, 2)}}, {"totals", totals},
-        {"digest", digest_text}, {"frames", frames}, {"outputs", outputs_}, {"output_error", output_error_},
-        {"last_error", last_error_}};
+        {"covariance_diag", {last_.P(0, 0), last_.P(1, 1), last_.P(2, 2)}}, {"totals", totals}, {"digest", digest_text},
+        {"frames", frames}, {"outputs", outputs_}, {"output_error", output_error_}, {"last_error", last_error_}};
 }
 
 std::string SlamProcessor::status_text() const

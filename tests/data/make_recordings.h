@@ -12,6 +12,9 @@
 //             driving straight at 0.75 m/s towards a box obstacle (2.0 m to 0.55 m ahead), floor lines
 //             and wall landmarks; sensor.yaml per camera whose T_BS is the camera mounting in the
 //             vehicle frame (height, tilt, baseline), odometry.csv (16 Hz)
+//   slam/     stereo ASL, 56 pairs 320x240 grey at 2 Hz rendered by tests/slam/slam_sim: 1.1 laps of a
+//             simulated office's corridor; sensor.yaml per camera (T_BS: camera in the robot frame),
+//             odometry.csv (the simulated wheels, with noise) and gt.tum (the true pose per frame)
 
 #include <string>
 
@@ -19,7 +22,8 @@ namespace ocellus::testdata {
 
 inline constexpr const char* kOpenCvDocData = "/usr/share/doc/opencv-doc/examples/data";
 
-// Writes <out>/default, <out>/stereo and <out>/agv (none may exist yet). false with the reason on failure.
+// Writes <out>/default, <out>/stereo, <out>/agv and <out>/slam (none may exist yet). false with the reason
+// on failure.
 bool make_recordings(const std::string& opencv_data, const std::string& out, std::string* why);
 
 // The agv recording alone into `dir` (which may not exist yet), at any size (the bundled one is

@@ -214,8 +214,8 @@ TEST_CASE("the trajectory beats odometry alone against the ground truth, and sto
             pose = slam::motion(pose, odo[i - 1][1], odo[i - 1][2], gt[i].t_s - gt[i - 1].t_s);
         }
         odo_poses.push_back(pose);
-        slam_poses.emplace_back(frames[i]["pose"][0].get<double>(), frames[i]["pose"][1].get<double>(),
-            frames[i]["pose"][2].get<double>());
+        slam_poses.emplace_back(
+            frames[i]["pose"][0].get<double>(), frames[i]["pose"][1].get<double>(), frames[i]["pose"][2].get<double>());
     }
     const double ate_slam = ate_m(slam_poses, gt, gt.front().pose);
     const double ate_odometry = ate_m(odo_poses, gt, gt.front().pose);
@@ -224,8 +224,8 @@ TEST_CASE("the trajectory beats odometry alone against the ground truth, and sto
     CHECK(ate_slam < 0.3);
     // The final pose: the loop closures pull it back near the truth, odometry alone does not.
     const auto final_err = [&](const slam::Vec3& est) { return ate_m({est}, {gt.back()}, gt.front().pose); };
-    MESSAGE("final error: slam " << final_err(slam_poses.back()) << " m, odometry alone "
-                                 << final_err(odo_poses.back()) << " m");
+    MESSAGE("final error: slam " << final_err(slam_poses.back()) << " m, odometry alone " << final_err(odo_poses.back())
+                                 << " m");
     CHECK(final_err(slam_poses.back()) < final_err(odo_poses.back()));
 
     // The files of stop().
@@ -236,8 +236,8 @@ TEST_CASE("the trajectory beats odometry alone against the ground truth, and sto
         CHECK(tum[i].pose.x() == doctest::Approx(slam_poses[i].x()).epsilon(1e-5));
     }
     const std::string yaml = read_text(dir + "/grid.yaml");
-    for (const char* key : {"image: grid.pgm", "resolution: 0.05", "origin: [-10.", "negate: 0", "occupied_thresh: ",
-             "free_thresh: "}) {
+    for (const char* key :
+        {"image: grid.pgm", "resolution: 0.05", "origin: [-10.", "negate: 0", "occupied_thresh: ", "free_thresh: "}) {
         CAPTURE(key);
         CHECK(yaml.find(key) != std::string::npos);
     }
