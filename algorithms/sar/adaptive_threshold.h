@@ -26,7 +26,7 @@ struct AdaptiveThresholdParams {
     int interval_frames = 100; // n
     double impulse_factor = 2.0;
     double initial_fraction = 0.01; // t0 = s * initial_fraction (s / 100)
-    double min_threshold_px = 1.0;
+    double min_threshold_px = 2.0; // LK's error under blur and noise: a tighter one drops good features
     double max_factor = 3.0; // t1 <= max_factor * t0
     int min_features = 8; // fewer usable means at the end of an interval: keep the old threshold
     int max_features = 1024;

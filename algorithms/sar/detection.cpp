@@ -7,6 +7,7 @@
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -20,6 +21,45 @@ constexpr double kRoiMarginPx = 16.0;
 constexpr double kTransferRansacPx = 3.0;
 constexpr int kOrbEdgeThreshold = 15;
 constexpr int kOrbPatchSize = 31;
+constexpr double kCornerQuality = 0.01; // Shi-Tomasi quality level of the object's corners
+constexpr double kCornerSpacingPx = 5.0;
+constexpr int kVerifyWindowPx = 15;
+constexpr int kVerifyLevels = 2;
+constexpr int kVerifyIterations = 20;
+constexpr double kVerifyEpsilon = 0.03;
+constexpr double kVerifyBackPx = 1.0; // forward-backward limit of a verified corner
+constexpr int kNccHalfPx = 4; // 9 x 9 patches
+constexpr int kVerifyMarginPx = kVerifyWindowPx;
+
+// Normalised cross-correlation of the (2h+1)^2 patches of a at pa and b at pb (integer centres).
+double patch_ncc(const cv::Mat& a, cv::Point pa, const cv::Mat& b, cv::Point pb, int h)
+{
+    double sa = 0;
+    double sb = 0;
+    double saa = 0;
+    double sbb = 0;
+    double sab = 0;
+    for (int dy = -h; dy <= h; ++dy) {
+        const uint8_t* ra = a.ptr<uint8_t>(pa.y + dy) + pa.x;
+        const uint8_t* rb = b.ptr<uint8_t>(pb.y + dy) + pb.x;
+        for (int dx = -h; dx <= h; ++dx) {
+            const double x = ra[dx];
+            const double y = rb[dx];
+            sa += x;
+            sb += y;
+            saa += x * x;
+            sbb += y * y;
+            sab += x * y;
+        }
+    }
+    const double n = (2.0 * h + 1) * (2.0 * h + 1);
+    const double va = saa - sa * sa / n;
+    const double vb = sbb - sb * sb / n;
+    if (!(va > 1e-6 && vb > 1e-6)) {
+        return 0;
+    }
+    return (sab - sa * sb / n) / std::sqrt(va * vb);
+}
 } // namespace
 
 bool DetectorParams::valid(std::string* why) const
@@ -34,6 +74,10 @@ bool DetectorParams::valid(std::string* why) const
     }
     if (fast_threshold < 1 || !(ratio > 0 && ratio <= 1) || !(verify_px > 0) || min_matches < kMinPoints) {
         *why = "detector needs fast threshold >= 1, ratio in (0, 1], verify_px > 0, min_matches >= 4";
+        return false;
+    }
+    if (object_corners < 0 || verified_points < 0 || !(min_ncc > -1 && min_ncc <= 1)) {
+        *why = "detector object_corners and verified_points must be >= 0, min_ncc in (-1, 1]";
         return false;
     }
     return true;
@@ -77,6 +121,15 @@ bool build_object_model(const cv::Mat& object_image, const DetectorParams& param
     for (const cv::KeyPoint& k : kp) {
         model->p_w.emplace_back(k.pt.x - cx, k.pt.y - cy);
     }
+    model->orb_features = static_cast<int>(kp.size());
+    model->grey = grey.clone();
+    if (params.object_corners > 0) {
+        std::vector<cv::Point2f> corners;
+        cv::goodFeaturesToTrack(grey, corners, params.object_corners, kCornerQuality, kCornerSpacingPx);
+        for (const cv::Point2f& c : corners) {
+            model->p_w.emplace_back(c.x - cx, c.y - cy);
+        }
+    }
     return true;
 }
 
@@ -85,8 +138,14 @@ bool Detector::configure(const DetectorParams& params, const ObjectModel* model,
     if (!params.valid(why)) {
         return false;
     }
-    if (model == nullptr || model->p_w.empty() || model->descriptors.rows != static_cast<int>(model->p_w.size())) {
+    const int orb = model == nullptr ? 0 : (model->orb_features > 0 ? model->orb_features : static_cast<int>(model->p_w.size()));
+    if (model == nullptr || model->p_w.empty() || model->descriptors.rows != orb ||
+        orb > static_cast<int>(model->p_w.size())) {
         *why = "detector needs a built object model";
+        return false;
+    }
+    if (params.verified_points > 0 && (model->grey.empty() || model->grey.size() != model->size_px)) {
+        *why = "corner verification needs the object image in the model (build_object_model keeps it)";
         return false;
     }
     params_ = params;
@@ -164,6 +223,67 @@ void Detector::detect(const cv::Mat& grey, int64_t frame_index, std::span<const 
             out->points_px.push_back(scene_pts_[i]);
             out->object_index.push_back(obj_idx_[i]);
         }
+    }
+    if (params_.verified_points > 0 && model_->orb_features > 0 &&
+        static_cast<int>(model_->p_w.size()) > model_->orb_features) {
+        verify_corners(grey, out);
+    }
+}
+
+void Detector::verify_corners(const cv::Mat& grey, DetectionResult* out)
+{
+    // The object image as the ORB fit says it appears in frame l.
+    const double cx = 0.5 * model_->size_px.width;
+    const double cy = 0.5 * model_->size_px.height;
+    const cv::Matx33d H = out->H_cam_from_obj * cv::Matx33d(1, 0, -cx, 0, 1, -cy, 0, 0, 1);
+    cv::warpPerspective(model_->grey, warped_, cv::Mat(H), grey.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+    guess_.clear();
+    corner_idx_.clear();
+    const float lo = static_cast<float>(kVerifyMarginPx);
+    const float hi_x = static_cast<float>(grey.cols - 1 - kVerifyMarginPx);
+    const float hi_y = static_cast<float>(grey.rows - 1 - kVerifyMarginPx);
+    for (int j = model_->orb_features; j < static_cast<int>(model_->p_w.size()); ++j) {
+        const cv::Point2f q = apply_homography(out->H_cam_from_obj, model_->p_w[static_cast<std::size_t>(j)]);
+        if (q.x >= lo && q.y >= lo && q.x <= hi_x && q.y <= hi_y) {
+            guess_.push_back(q);
+            corner_idx_.push_back(j);
+        }
+    }
+    if (guess_.empty()) {
+        return;
+    }
+    const cv::Size win(kVerifyWindowPx, kVerifyWindowPx);
+    const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, kVerifyIterations, kVerifyEpsilon);
+    aligned_.assign(guess_.begin(), guess_.end());
+    cv::calcOpticalFlowPyrLK(warped_, grey, guess_, aligned_, status_, err_, win, kVerifyLevels, crit,
+        cv::OPTFLOW_USE_INITIAL_FLOW);
+    back_.assign(guess_.begin(), guess_.end());
+    cv::calcOpticalFlowPyrLK(grey, warped_, aligned_, back_, back_status_, err_, win, kVerifyLevels, crit,
+        cv::OPTFLOW_USE_INITIAL_FLOW);
+    const double v2 = params_.verify_px * params_.verify_px;
+    const double b2 = kVerifyBackPx * kVerifyBackPx;
+    int added = 0;
+    for (std::size_t i = 0; i < guess_.size() && added < params_.verified_points; ++i) {
+        if (status_[i] == 0 || back_status_[i] == 0) {
+            continue;
+        }
+        const cv::Point2f d = aligned_[i] - guess_[i];
+        const cv::Point2f e = back_[i] - guess_[i];
+        if (static_cast<double>(d.x) * d.x + static_cast<double>(d.y) * d.y > v2 ||
+            static_cast<double>(e.x) * e.x + static_cast<double>(e.y) * e.y > b2) {
+            continue;
+        }
+        const cv::Point pa(cvRound(guess_[i].x), cvRound(guess_[i].y));
+        const cv::Point pb(cvRound(aligned_[i].x), cvRound(aligned_[i].y));
+        if (pb.x < kNccHalfPx || pb.y < kNccHalfPx || pb.x >= grey.cols - kNccHalfPx || pb.y >= grey.rows - kNccHalfPx) {
+            continue;
+        }
+        if (patch_ncc(warped_, pa, grey, pb, kNccHalfPx) < params_.min_ncc) {
+            continue;
+        }
+        out->points_px.push_back(aligned_[i]);
+        out->object_index.push_back(corner_idx_[i]);
+        ++added;
     }
 }
 

@@ -10,8 +10,16 @@
 // p'_new = H p_new), and reject_duplicates() drops new points closer than a threshold to a tracked one.
 // When fewer than 4 features are common to l and k, the transfer assumes no motion (identity), which is
 // exact for l = k; the tracker (planar_tracker.h) then tracks the new points from frame l's pyramid
-// to frame k's instead (start-up, after a loss). Limits: ORB's own allocations happen inside
-// detect(); the detector is not for the frame path.
+// to frame k's instead (start-up, after a loss).
+// Addition to the paper, against its few features under occlusion: ORB alone gives a few dozen inliers
+// on a partly covered object, too few to carry the tracker through the next occlusion. The object model
+// also holds up to `object_corners` Shi-Tomasi corners of the object image (after the ORB features in
+// p_w, without descriptors). With `verified_points` > 0, detect() projects them into frame l by the
+// ORB fit, aligns each one by Lucas-Kanade between the object image warped by that fit and frame l,
+// and keeps the ones that converge within verify_px, track back (forward-backward) and whose patch
+// correlates with the object's (normalised cross-correlation >= min_ncc: a hand or a projected pattern
+// over the point does not). The fit itself (H_cam_from_obj) stays the ORB one. Limits: ORB's own
+// allocations happen inside detect(); the detector is not for the frame path.
 
 #include <opencv2/core/mat.hpp>
 #include <opencv2/core/matx.hpp>
@@ -34,13 +42,18 @@ struct DetectorParams {
     double ratio = 0.8; // Lowe's ratio test
     double verify_px = 6.0; // RANSAC threshold of the geometric check
     int min_matches = 8;
+    int object_corners = 1500; // Shi-Tomasi corners of the object image added to the model (0: none)
+    int verified_points = 0; // at most this many model corners verified into a result (0: ORB only)
+    double min_ncc = 0.7; // a verified corner's patch correlation with the warped object
     bool valid(std::string* why) const;
 };
 
 struct ObjectModel {
     cv::Size size_px; // object image size
     std::vector<cv::Point2f> p_w; // object pixels, origin at the image centre
-    cv::Mat descriptors; // one ORB row per p_w
+    cv::Mat descriptors; // one ORB row per ORB feature, the first orb_features entries of p_w
+    int orb_features = 0; // p_w[0..orb_features) are ORB features (0: all are), the rest corners
+    cv::Mat grey; // the object image, for the verification of corners
     // The object's corners TL, TR, BR, BL in p_w's frame.
     std::vector<cv::Point2f> corners() const;
 };
@@ -81,6 +94,16 @@ private:
     std::vector<cv::Point2f> scene_pts_;
     std::vector<int> obj_idx_;
     cv::Mat inlier_mask_;
+    // Corner verification scratch.
+    cv::Mat warped_;
+    std::vector<cv::Point2f> guess_;
+    std::vector<cv::Point2f> aligned_;
+    std::vector<cv::Point2f> back_;
+    std::vector<uint8_t> status_;
+    std::vector<uint8_t> back_status_;
+    std::vector<float> err_;
+    std::vector<int> corner_idx_;
+    void verify_corners(const cv::Mat& grey, DetectionResult* out);
 };
 
 // Eq. 9-10: H_k_from_l from the features tracked at both frames (matched by id; both id lists

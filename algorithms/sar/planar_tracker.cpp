@@ -24,7 +24,9 @@ constexpr int kMinInliers = 8; // fewer filter inliers: not tracking
 constexpr double kMaxAreaRatio = 1.5;
 constexpr double kMinAreaFraction = 0.002;
 constexpr double kMaxAreaImages = 4.0;
-constexpr int kMaxFailedFrames = 3; // consecutive failed fits before the features are dropped // features common to l and k for eq. 9's homography
+constexpr int kRefineLevels = 1; // pyramid levels above the finest for the refinement from eq. 10
+constexpr int kMaxFailedFrames = 3;
+constexpr int kJumpCheckFrames = 10; // the corner-jump test looks this far back for a reference outline // consecutive failed fits before the features are dropped // features common to l and k for eq. 9's homography
 
 double ms_since(std::chrono::steady_clock::time_point t0)
 {
@@ -95,6 +97,10 @@ bool PlanarTrackerParams::valid(std::string* why) const
     if (lk_window_px < 3 || lk_window_px % 2 == 0 || lk_levels < 0 || lk_levels > 8 || lk_iterations < 1 ||
         !(lk_epsilon > 0)) {
         *why = "LK needs an odd window >= 3, levels 0..8, iterations >= 1 and epsilon > 0";
+        return false;
+    }
+    if (search_frames < 0 || !(search_grow >= 1.0) || !(max_corner_jump >= 0)) {
+        *why = "tracker search_frames and max_corner_jump must be >= 0, search_grow >= 1";
         return false;
     }
     if (!(duplicate_px >= 0) || !(no_filter_ransac_px > 0) || !(lk_forward_backward_px >= 0)) {
@@ -178,6 +184,8 @@ void PlanarTracker::reset()
     last_detection_frame_ = -1;
     s_px_ = 0;
     area_px2_ = 0;
+    have_quad_ = false;
+    last_tracked_frame_ = -1;
     failed_frames_ = 0;
     rejected_results_ = 0;
     result_ = {};
@@ -226,13 +234,37 @@ bool PlanarTracker::detection_due() const
 
 void PlanarTracker::detection_started()
 {
-    // Frame l itself, for the transfer when too few features survive from l to k.
+    // Frame l itself, for the transfer when too few features survive from l to k, and its pyramid
+    // (with the borders LK reads), copied into buffers kept from one detection to the next.
     grey_.copyTo(snap_grey_);
+    snap_pyr_.resize(pyr_prev_.size());
+    snap_full_.resize(pyr_prev_.size());
+    for (std::size_t i = 0; i < pyr_prev_.size(); ++i) {
+        const cv::Mat& m = pyr_prev_[i];
+        cv::Size whole;
+        cv::Point ofs;
+        m.locateROI(whole, ofs);
+        cv::Mat full = m;
+        full.adjustROI(ofs.y, whole.height - m.rows - ofs.y, ofs.x, whole.width - m.cols - ofs.x);
+        full.copyTo(snap_full_[i]);
+        snap_pyr_[i] = snap_full_[i](cv::Rect(ofs.x, ofs.y, m.cols, m.rows));
+    }
     pending_ = true;
     snap_frame_ = frame_index_;
     last_detection_frame_ = frame_index_;
     snap_id_.assign(id_.begin(), id_.end());
     snap_pts_.assign(pts_.begin(), pts_.end());
+}
+
+std::span<const cv::Point2f> PlanarTracker::detection_quad() const
+{
+    if (result_.tracking) {
+        return quad_;
+    }
+    if (!have_quad_ || frame_index_ - last_tracked_frame_ > params_.search_frames) {
+        return {};
+    }
+    return search_;
 }
 
 std::span<const cv::Point2f> PlanarTracker::predicted_quad() const
@@ -252,29 +284,32 @@ void PlanarTracker::add_detection(const DetectionResult& det)
     const cv::Rect2f bounds(0.0f, 0.0f, static_cast<float>(params_.image_width - 1),
         static_cast<float>(params_.image_height - 1));
     const std::span<uint8_t> keep(new_keep_.data(), n);
-    reject_duplicates(new_k, pts_, params_.duplicate_px, bounds, keep);
-    if (snap_frame_ != frame_index_ && !snap_grey_.empty() && n > 0) {
+    const bool refine = snap_frame_ != frame_index_ && !snap_pyr_.empty() && n > 0;
+    if (refine) {
         // Refine: track the new points themselves from frame l's image to this frame, starting from
         // eq. 10's positions (from where they were at l when too few features were common to l and k
         // for eq. 9: start-up, after a loss). This keeps a homography biased by features dragged along
-        // by an occluder from placing the new features wrongly.
+        // by an occluder from placing the new features wrongly. From eq. 10's positions the residual
+        // is small and the finest pyramid level (or two) is enough; from frame l's all levels are used.
+        const bool from_eq10 = common >= kMinCommon;
+        const int levels = from_eq10 ? std::min(params_.lk_levels, kRefineLevels) : params_.lk_levels;
         const cv::Size win(params_.lk_window_px, params_.lk_window_px);
         const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, params_.lk_iterations,
             params_.lk_epsilon);
-        cv::buildOpticalFlowPyramid(snap_grey_, snap_pyr_, win, params_.lk_levels, true, cv::BORDER_REFLECT_101,
-            cv::BORDER_CONSTANT, true);
         lk_from_.assign(new_l.begin(), new_l.end());
-        if (common >= kMinCommon) {
+        if (from_eq10) {
             lk_to_.assign(new_k.begin(), new_k.end());
         } else {
             lk_to_.assign(new_l.begin(), new_l.end());
         }
-        cv::calcOpticalFlowPyrLK(snap_pyr_, pyr_prev_, lk_from_, lk_to_, lk_status_, lk_err_, win,
-            params_.lk_levels, criteria, cv::OPTFLOW_USE_INITIAL_FLOW);
+        cv::calcOpticalFlowPyrLK(snap_pyr_, pyr_prev_, lk_from_, lk_to_, lk_status_, lk_err_, win, levels, criteria,
+            cv::OPTFLOW_USE_INITIAL_FLOW);
         for (std::size_t i = 0; i < n; ++i) {
             new_k[i] = lk_to_[i];
         }
-        reject_duplicates(new_k, pts_, params_.duplicate_px, bounds, keep);
+    }
+    reject_duplicates(new_k, pts_, params_.duplicate_px, bounds, keep);
+    if (refine) {
         for (std::size_t i = 0; i < n; ++i) {
             keep[i] = keep[i] != 0 && lk_status_[i] != 0;
         }
@@ -363,6 +398,20 @@ const TrackResult& PlanarTracker::track(const ImageView& frame, const DetectionR
     t0 = clock::now();
     if (arrived != nullptr && arrived->ok()) {
         if (pending_ && arrived->frame_index == snap_frame_ && arrived->object_index.size() == arrived->points_px.size()) {
+            if (!was_tracking && frame_index_ - last_tracked_frame_ > kJumpCheckFrames) {
+                // Lost: the detection's own fit at frame l is the reference outline for the
+                // corner-jump test of the first fits (a fit to a handful of new features can be wild).
+                std::array<cv::Point2f, 4> c{};
+                for (std::size_t i = 0; i < 4; ++i) {
+                    c[i] = apply_homography(arrived->H_cam_from_obj, obj_corners_[i]);
+                }
+                if (plausible_outline(c, 0.0, cv::Size(params_.image_width, params_.image_height))) {
+                    quad_ = c;
+                    have_quad_ = true;
+                    last_tracked_frame_ = snap_frame_;
+                    s_px_ = diagonal_px(c);
+                }
+            }
             add_detection(*arrived);
         } else {
             ++rejected_results_;
@@ -407,11 +456,30 @@ const TrackResult& PlanarTracker::track(const ImageView& frame, const DetectionR
         }
         fit_ok = plausible_outline(corners, was_tracking ? area_px2_ : 0.0, cv::Size(params_.image_width, params_.image_height));
     }
+    const int64_t gap = frame_index_ - last_tracked_frame_;
+    if (fit_ok && have_quad_ && gap <= kJumpCheckFrames && params_.max_corner_jump > 0) {
+        // The object moves smoothly: a corner that jumped by more than max_corner_jump object
+        // diagonals per frame since the last tracked frame is a fit to features dragged by an occluder.
+        const double jump = params_.max_corner_jump * s_px_ * static_cast<double>(gap);
+        for (std::size_t i = 0; i < 4 && fit_ok; ++i) {
+            const cv::Point2f d = corners[i] - quad_[i];
+            fit_ok = std::hypot(d.x, d.y) <= jump;
+        }
+    }
     result_.tracking = fit_ok;
     if (fit_ok) {
         result_.H_cam_from_obj = fr.H_cam_from_obj;
         result_.corners_px = corners;
         quad_ = corners;
+        have_quad_ = true;
+        last_tracked_frame_ = frame_index_;
+        cv::Point2f c(0, 0);
+        for (const cv::Point2f& q : corners) {
+            c += 0.25f * q;
+        }
+        for (std::size_t i = 0; i < 4; ++i) {
+            search_[i] = c + static_cast<float>(params_.search_grow) * (corners[i] - c);
+        }
         area_px2_ = std::abs(cv::contourArea(std::vector<cv::Point2f>(corners.begin(), corners.end())));
         s_px_ = diagonal_px(result_.corners_px);
         result_.object_diagonal_px = s_px_;

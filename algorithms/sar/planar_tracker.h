@@ -10,7 +10,7 @@
 // calls detection_started() on the frame it copied, and hands the result to a later track() call.
 // A fit with fewer than 8 inliers, or whose object outline is not convex, leaves the image by more than
 // an image size, covers less than 0.2 % or more than 4 images, or changed its area by 1.5x or more since
-// the previous frame, is reported as not tracking (the caller holds the last outline); after 3 such frames in a row the
+// the previous frame, or moved a corner by more than max_corner_jump object diagonals, is reported as not tracking (the caller holds the last outline); after 3 such frames in a row the
 // features are dropped and tracking restarts from the next detection.
 // LK results are checked forward-backward (Kalal et al.'s median-flow test, an addition to the paper):
 // a feature tracked back to more than lk_forward_backward_px from where it started is dropped.
@@ -50,6 +50,11 @@ struct PlanarTrackerParams {
     double lk_epsilon = 0.03;
     double lk_forward_backward_px = 1.0; // drop features that do not track back within this (0: off)
     double duplicate_px = 4.0; // a new feature this close to a tracked one is a duplicate
+    // A fit whose corner moved more than this many object diagonals since the previous frame is not
+    // tracking (0: off).
+    double max_corner_jump = 0.15;
+    int search_frames = 30; // detection_quad(): frames after a loss the last outline is searched
+    double search_grow = 1.6; // detection_quad(): its growth about the centre after a loss
     // Scale each grey frame to a fixed mean level before LK (LK assumes constant brightness; a sudden
     // global lighting change otherwise moves every feature).
     bool normalize_brightness = true;
@@ -107,6 +112,11 @@ public:
     const cv::Mat& grey() const { return grey_; }
     // The object outline of the current frame when tracking (for the detector's mask), else empty.
     std::span<const cv::Point2f> predicted_quad() const;
+    // Where a detection should look: the predicted outline when tracking; after a loss, for
+    // search_frames frames, the last outline grown by search_grow about its centre (an occluded or
+    // blurred object is found more often among ORB features of its own region than of the whole
+    // frame); else empty (the whole frame).
+    std::span<const cv::Point2f> detection_quad() const;
     std::span<const cv::Point2f> points() const { return pts_; }
     const TrackResult& last() const { return result_; }
     int rejected_results() const { return rejected_results_; }
@@ -147,12 +157,16 @@ private:
     std::vector<cv::Point2f> scratch_l_;
     std::vector<cv::Point2f> scratch_k_;
     cv::Mat snap_grey_; // frame l
-    std::vector<cv::Mat> snap_pyr_; // frame l's pyramid, built when needed
+    std::vector<cv::Mat> snap_pyr_; // frame l's pyramid, copied at detection_started()
+    std::vector<cv::Mat> snap_full_; // its buffers with borders
     std::vector<cv::Point2f> lk_from_;
     std::vector<cv::Point2f> lk_to_;
     std::vector<uint8_t> lk_status_;
     std::vector<float> lk_err_;
     std::array<cv::Point2f, 4> quad_{};
+    std::array<cv::Point2f, 4> search_{};
+    bool have_quad_ = false;
+    int64_t last_tracked_frame_ = -1;
     std::array<cv::Point2f, 4> obj_corners_{};
     uint64_t next_id_ = 1;
     int64_t frame_index_ = -1;

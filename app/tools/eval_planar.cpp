@@ -4,8 +4,12 @@
 //   ocellus-eval planar --seq DIR [--seq DIR ...] [--delay N] [--only METHOD] --json FILE
 //       DIR holds img/*.png|*.jpg, groundtruth.txt (x1 y1 ... x4 y4 per frame), optional object.png,
 //       K.yaml (K, object_width_m) and occlusion.txt.
-//   ocellus-eval planar --synth [--frames N] [--delay N] [--only METHOD] --json FILE
-//       the generated sequences (tests/sar/planar_sequence.h), rendered in memory.
+//   ocellus-eval planar --synth [--frames N] [--delay N] [--only METHOD] [--sequence NAME ...] --json FILE
+//       the generated sequences (tests/sar/planar_sequence.h), rendered in memory; --sequence keeps only
+//       the named ones.
+//   --trace FILE (either form) writes one CSV line per sequence, method and frame: corner error,
+//       occluded fraction, tracking, features, LK losses, outliers, added, duplicates, threshold and
+//       whether a detection started on that frame.
 //   ocellus-eval planar --synth [--frames N] --write DIR
 //       writes the generated sequences as POT folders DIR/<name>/.
 // JSON: methods.<name> pooled over all sequences, sequences.<seq>.<name> per sequence, and goals.
@@ -16,8 +20,10 @@
 
 #include <opencv2/core/utility.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <map>
 #include <string>
 #include <vector>
@@ -41,6 +47,17 @@ bool parse_int(const std::string& s, int lo, int hi, int* out)
     return true;
 }
 
+void write_trace(std::ofstream& out, const std::string& seq, const std::string& method, const tools::MethodRecord& r)
+{
+    const auto at = [](const auto& v, std::size_t i) { return i < v.size() ? v[i] : 0; };
+    for (std::size_t i = 0; i < r.corner_err_px.size(); ++i) {
+        out << seq << ',' << method << ',' << i << ',' << r.corner_err_px[i] << ',' << at(r.occluded, i) << ','
+            << at(r.tracking, i) << ',' << at(r.features, i) << ',' << at(r.lk_lost, i) << ',' << at(r.outliers, i)
+            << ',' << at(r.added, i) << ',' << at(r.duplicates, i) << ',' << at(r.threshold_px, i) << ','
+            << at(r.detection_started, i) << '\n';
+    }
+}
+
 } // namespace
 
 int eval_planar(const std::vector<std::string>& args)
@@ -49,6 +66,8 @@ int eval_planar(const std::vector<std::string>& args)
     std::string json = "-";
     std::string write_dir;
     std::string only;
+    std::string trace_path;
+    std::vector<std::string> names;
     bool synth = false;
     int frames = 300;
     tools::PlanarRunOptions opt;
@@ -62,6 +81,10 @@ int eval_planar(const std::vector<std::string>& args)
             write_dir = args[++i];
         } else if (has_value && args[i] == "--json") {
             json = args[++i];
+        } else if (has_value && args[i] == "--sequence") {
+            names.push_back(args[++i]);
+        } else if (has_value && args[i] == "--trace") {
+            trace_path = args[++i];
         } else if (has_value && args[i] == "--only") {
             only = args[++i];
         } else if (has_value && args[i] == "--frames") {
@@ -113,8 +136,35 @@ int eval_planar(const std::vector<std::string>& args)
     std::map<std::string, tools::MethodRecord> pooled;
     nlohmann::json doc = tool_document("planar", synth ? "generated planar sequences, " + std::to_string(frames) +
             " frames each" : seqs.front() + (seqs.size() > 1 ? " and more" : ""));
+    std::ofstream trace;
+    if (!trace_path.empty()) {
+        trace.open(trace_path);
+        if (!trace) {
+            std::fprintf(stderr, "ocellus-eval planar: cannot write %s\n", trace_path.c_str());
+            return 1;
+        }
+        trace << "sequence,method,frame,corner_err_px,occluded,tracking,features,lk_lost,outliers,added,duplicates,"
+                 "threshold_px,detection_started\n";
+    }
+    if (!names.empty() && !synth) {
+        std::fprintf(stderr, "ocellus-eval planar: --sequence goes with --synth\n");
+        return kExitUsage;
+    }
+    for (const std::string& n : names) {
+        const std::vector<sar::synth::PlanarSequenceSpec> specs = sar::synth::default_specs(frames);
+        if (std::none_of(specs.begin(), specs.end(), [&n](const auto& sp) { return sp.name == n; })) {
+            std::fprintf(stderr, "ocellus-eval planar: no generated sequence named %s\n", n.c_str());
+            return kExitUsage;
+        }
+    }
     bool all_K = true;
     for (int s = 0; s < count; ++s) {
+        if (synth && !names.empty()) {
+            const std::string& n = sar::synth::default_specs(frames)[static_cast<std::size_t>(s)].name;
+            if (std::find(names.begin(), names.end(), n) == names.end()) {
+                continue;
+            }
+        }
         tools::PlanarInput in;
         const bool ok = synth ? tools::make_synth_input(s, frames, &in, &why)
                               : tools::read_pot_folder(seqs[static_cast<std::size_t>(s)], &in, &why);
@@ -131,6 +181,9 @@ int eval_planar(const std::vector<std::string>& args)
             }
             doc["sequences"][in.name][m] = tools::score_record(rec, in.have_K);
             tools::append_record(&pooled[m], rec);
+            if (trace.is_open()) {
+                write_trace(trace, in.name, m, rec);
+            }
             std::fprintf(stderr, "%s %s: corner rmse %.2f px, p99 %.2f ms\n", in.name.c_str(), m.c_str(),
                 doc["sequences"][in.name][m]["corner_rmse_px"].get<double>(),
                 doc["sequences"][in.name][m]["track_p99_ms"].get<double>());

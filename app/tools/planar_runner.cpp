@@ -292,6 +292,10 @@ bool run_planar_method(const PlanarInput& in, const std::string& method, const P
         *why = in.name + ": " + *why;
         return false;
     }
+    const bool orb = method == "orb_every_frame";
+    // The tracker's detection step verifies model corners by the ORB fit (detection.h); ORB on every
+    // frame stays the paper's baseline, ORB detection and matching alone.
+    dp.verified_points = orb ? 0 : opt.verified_points;
     sar::Detector detector;
     if (!detector.configure(dp, &model, why)) {
         return false;
@@ -318,14 +322,13 @@ bool run_planar_method(const PlanarInput& in, const std::string& method, const P
     } else {
         cv::cvtColor(in.object, content, cv::COLOR_GRAY2BGR);
     }
-    const bool orb = method == "orb_every_frame";
     sar::PlanarTrackerParams tp;
     tp.image_width = size.width;
     tp.image_height = size.height;
     tp.max_features = opt.max_features;
     tp.min_tracked = std::min(opt.min_tracked, opt.max_features);
     tp.threshold.max_features = std::max(tp.threshold.max_features, opt.max_features);
-    tp.max_new_features = dp.scene_features;
+    tp.max_new_features = dp.scene_features + dp.verified_points;
     tp.pose = pp;
     if (!orb && !parse_tracker_method(method, &tp)) {
         *why = "unknown planar method " + method;
@@ -387,6 +390,12 @@ bool run_planar_method(const PlanarInput& in, const std::string& method, const P
             rec->pnp_ms.push_back(r.times.pnp_ms);
             rec->features.push_back(r.features);
             rec->t_nor.push_back(r.t_nor);
+            rec->tracking.push_back(r.tracking ? 1 : 0);
+            rec->lk_lost.push_back(r.lk_lost);
+            rec->outliers.push_back(r.outliers);
+            rec->added.push_back(r.added);
+            rec->duplicates.push_back(r.duplicates);
+            rec->threshold_px.push_back(r.threshold_px);
         }
         double render_ms = 0;
         if (opt.render && pose_ok) {
@@ -397,11 +406,15 @@ bool run_planar_method(const PlanarInput& in, const std::string& method, const P
         rec->render_ms.push_back(render_ms);
         rec->track_ms.push_back(std::chrono::duration<double, std::milli>(clock::now() - t0).count());
         rec->track_cpu_ms.push_back(cpu_ms() - c0);
-        if (!orb && tracker.detection_due()) {
+        const bool start_detection = !orb && tracker.detection_due();
+        if (!orb) {
+            rec->detection_started.push_back(start_detection ? 1 : 0);
+        }
+        if (start_detection) {
             // The detection step: computed now, handed over `delay` frames later (a worker thread's
             // latency, made reproducible). Not part of the tracking step's time.
             const auto td = clock::now();
-            detector.detect(tracker.grey(), static_cast<int64_t>(k), tracker.predicted_quad(), &pending);
+            detector.detect(tracker.grey(), static_cast<int64_t>(k), tracker.detection_quad(), &pending);
             rec->detect_ms.push_back(std::chrono::duration<double, std::milli>(clock::now() - td).count());
             tracker.detection_started();
             deliver_at = static_cast<int64_t>(k) + std::max(1, opt.detection_delay_frames);
@@ -439,6 +452,14 @@ void append_record(MethodRecord* into, const MethodRecord& from)
     cat(into->features, from.features);
     cat(into->t_nor, from.t_nor);
     cat(into->occluded, from.occluded);
+    const auto cati = [](std::vector<int>& a, const std::vector<int>& b) { a.insert(a.end(), b.begin(), b.end()); };
+    cati(into->tracking, from.tracking);
+    cati(into->lk_lost, from.lk_lost);
+    cati(into->outliers, from.outliers);
+    cati(into->added, from.added);
+    cati(into->duplicates, from.duplicates);
+    cati(into->detection_started, from.detection_started);
+    cat(into->threshold_px, from.threshold_px);
 }
 
 nlohmann::json score_record(const MethodRecord& rec, bool have_K)

@@ -44,6 +44,7 @@ struct PlanarRunOptions {
     int max_features = 600;
     int min_tracked = 100; // detection is due below this many tracked features
     int scene_features = 1500; // ORB features per detection frame
+    int verified_points = 600; // the tracker's detections: model corners verified into a result (0: ORB only)
     bool render = true;
 };
 
@@ -60,6 +61,9 @@ struct MethodRecord {
     std::vector<double> features;
     std::vector<double> t_nor;
     std::vector<double> occluded;
+    // Per-frame tracker state (empty for orb_every_frame), for --trace.
+    std::vector<int> tracking, lk_lost, outliers, added, duplicates, detection_started;
+    std::vector<double> threshold_px;
 };
 
 // Runs `method` on `in`; false with a reason when it cannot be set up.

@@ -162,6 +162,7 @@ TEST_CASE("adaptive threshold keeps the old value when too few features, and cla
     p.interval_frames = 2;
     p.max_features = 64;
     p.min_features = 8;
+    p.min_threshold_px = 1.0;
     AdaptiveThreshold t;
     std::string why;
     REQUIRE(t.configure(p, &why));
