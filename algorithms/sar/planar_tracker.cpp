@@ -156,6 +156,8 @@ bool PlanarTracker::configure(const PlanarTrackerParams& params, const ObjectMod
         v->reserve(static_cast<std::size_t>(params.max_new_features));
     }
     lk_status_.reserve(static_cast<std::size_t>(params.max_new_features));
+    refine_idx_.reserve(static_cast<std::size_t>(params.max_new_features));
+    refine_keep_.reserve(static_cast<std::size_t>(params.max_new_features));
     lk_err_.reserve(static_cast<std::size_t>(params.max_new_features));
     grey_.create(params.image_height, params.image_width, CV_8UC1);
     snap_grey_.create(params.image_height, params.image_width, CV_8UC1);
@@ -285,33 +287,48 @@ void PlanarTracker::add_detection(const DetectionResult& det)
         static_cast<float>(params_.image_height - 1));
     const std::span<uint8_t> keep(new_keep_.data(), n);
     const bool refine = snap_frame_ != frame_index_ && !snap_pyr_.empty() && n > 0;
+    const bool from_eq10 = common >= kMinCommon;
+    // Duplicates first, at eq. 10's positions, so that only the new points are refined (most of a
+    // detection's points are features already tracked).
+    reject_duplicates(new_k, pts_, params_.duplicate_px, bounds, keep);
     if (refine) {
         // Refine: track the new points themselves from frame l's image to this frame, starting from
         // eq. 10's positions (from where they were at l when too few features were common to l and k
         // for eq. 9: start-up, after a loss). This keeps a homography biased by features dragged along
         // by an occluder from placing the new features wrongly. From eq. 10's positions the residual
-        // is small and the finest pyramid level (or two) is enough; from frame l's all levels are used.
-        const bool from_eq10 = common >= kMinCommon;
+        // is small and the finest pyramid levels are enough; from frame l's all levels are used.
         const int levels = from_eq10 ? std::min(params_.lk_levels, kRefineLevels) : params_.lk_levels;
         const cv::Size win(params_.lk_window_px, params_.lk_window_px);
         const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, params_.lk_iterations,
             params_.lk_epsilon);
-        lk_from_.assign(new_l.begin(), new_l.end());
-        if (from_eq10) {
-            lk_to_.assign(new_k.begin(), new_k.end());
-        } else {
-            lk_to_.assign(new_l.begin(), new_l.end());
+        lk_from_.clear();
+        lk_to_.clear();
+        refine_idx_.clear();
+        // No more than can be added: the free slots (all of them from frame l, where duplicates are
+        // only known after the refinement).
+        const std::size_t cap = from_eq10 ? free_slots_.size() : static_cast<std::size_t>(params_.max_features);
+        for (std::size_t i = 0; i < n && refine_idx_.size() < cap; ++i) {
+            if (keep[i] != 0 || !from_eq10) {
+                lk_from_.push_back(new_l[i]);
+                lk_to_.push_back(from_eq10 ? new_k[i] : new_l[i]);
+                refine_idx_.push_back(static_cast<int>(i));
+            }
         }
-        cv::calcOpticalFlowPyrLK(snap_pyr_, pyr_prev_, lk_from_, lk_to_, lk_status_, lk_err_, win, levels, criteria,
-            cv::OPTFLOW_USE_INITIAL_FLOW);
-        for (std::size_t i = 0; i < n; ++i) {
-            new_k[i] = lk_to_[i];
+        if (!lk_from_.empty()) {
+            cv::calcOpticalFlowPyrLK(snap_pyr_, pyr_prev_, lk_from_, lk_to_, lk_status_, lk_err_, win, levels,
+                criteria, cv::OPTFLOW_USE_INITIAL_FLOW);
         }
-    }
-    reject_duplicates(new_k, pts_, params_.duplicate_px, bounds, keep);
-    if (refine) {
-        for (std::size_t i = 0; i < n; ++i) {
-            keep[i] = keep[i] != 0 && lk_status_[i] != 0;
+        for (std::size_t r = 0; r < refine_idx_.size(); ++r) {
+            new_k[static_cast<std::size_t>(refine_idx_[r])] = lk_to_[r];
+        }
+        // The refined points against the tracked ones and each other again.
+        const std::span<uint8_t> rkeep(lk_status_.data(), lk_status_.size());
+        refine_keep_.resize(refine_idx_.size());
+        reject_duplicates(std::span<const cv::Point2f>(lk_to_.data(), refine_idx_.size()), pts_, params_.duplicate_px,
+            bounds, std::span<uint8_t>(refine_keep_.data(), refine_keep_.size()));
+        std::fill(keep.begin(), keep.end(), 0);
+        for (std::size_t r = 0; r < refine_idx_.size(); ++r) {
+            keep[static_cast<std::size_t>(refine_idx_[r])] = refine_keep_[r] != 0 && rkeep[r] != 0;
         }
     }
     for (std::size_t i = 0; i < n; ++i) {

@@ -44,7 +44,7 @@ struct PlanarTrackerParams {
     int max_new_features = 2000; // largest detection result accepted
     int min_tracked = 100; // fewer tracked features: detection is due
     int detect_interval_frames = 30; // detection is due at least this often (0: only on low count)
-    int lk_window_px = 15;
+    int lk_window_px = 11;
     int lk_levels = 3;
     int lk_iterations = 20;
     double lk_epsilon = 0.03;
@@ -163,6 +163,8 @@ private:
     std::vector<cv::Point2f> lk_to_;
     std::vector<uint8_t> lk_status_;
     std::vector<float> lk_err_;
+    std::vector<int> refine_idx_;
+    std::vector<uint8_t> refine_keep_;
     std::array<cv::Point2f, 4> quad_{};
     std::array<cv::Point2f, 4> search_{};
     bool have_quad_ = false;
