@@ -15,7 +15,11 @@
 // LK results are checked forward-backward (Kalal et al.'s median-flow test, an addition to the paper):
 // a feature tracked back to more than lk_forward_backward_px from where it started is dropped.
 // Before LK each grey frame is scaled to a fixed mean level (normalize_brightness), an addition to the
-// paper against its sudden lighting changes. Filter modes: Adaptive (the paper), Fixed (t_nor stays at t0 / s, never updated), None (no feature
+// paper against its sudden lighting changes. New features of a detection are first checked for
+// duplicates at eq. 10's positions, and only the remaining ones are refined by LK from frame l's
+// pyramid (copied at detection_started(), not rebuilt) to this frame. After a loss the detection's own
+// fit at frame l is the reference outline of the corner-jump test, and detection_quad() offers the last
+// outline, grown, as the detector's search region. Filter modes: Adaptive (the paper), Fixed (t_nor stays at t0 / s, never updated), None (no feature
 // is removed by distance; the object homography is still a RANSAC fit, as HFT does without the
 // paper's filter). All buffers are sized at configure(); OpenCV's LK, RANSAC and PnP allocate small
 // internal buffers per call (a known limit). Not thread-safe; one tracker per camera.

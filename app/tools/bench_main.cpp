@@ -181,8 +181,9 @@ int bench_slam(const std::vector<std::string>& args); // bench_slam.cpp
 namespace {
 
 // The SAR tracking step against ORB detection and matching on every frame, one core, on the
-// generated graf sequence at 640 x 480 without disturbances; detection (3000 ORB features) whenever
-// fewer than 300 features are tracked.
+// generated graf sequence at 640 x 480 without disturbances; detection (3000 ORB features, plus up to
+// 600 model corners verified by the ORB fit for the tracker) whenever fewer than 300 features are
+// tracked. ORB on every frame is the plain ORB detector.
 int bench_planar(const std::string& json_path)
 {
     using namespace ocellus;

@@ -5,7 +5,9 @@
 // threshold, and ORB detection on every frame), and their scores. The detection step runs in the same
 // thread and its result is handed to the tracker `detection_delay_frames` later, which is what the
 // live worker thread does, made reproducible; its time is reported apart (detect_ms), never inside
-// the tracking step's time.
+// the tracking step's time. The trackers' detector verifies up to `verified_points` model corners by
+// the ORB fit (detection.h) and searches detection_quad(); orb_every_frame is ORB alone on the whole
+// frame, the paper's baseline. Tracker methods also record per-frame state for --trace.
 
 #include "sar/planar_tracker.h"
 

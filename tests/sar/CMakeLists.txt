@@ -6,3 +6,5 @@ ocellus_add_test(test_sar_tracker SOURCES test_sar_tracker.cpp planar_sequence.c
     LIBS ocellus_algorithms_sar opencv_imgcodecs opencv_calib3d LABELS unit)
 add_test(NAME eval_planar_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/eval_planar_test.sh $<TARGET_FILE:ocellus-eval>)
 set_tests_properties(eval_planar_cli PROPERTIES LABELS system TIMEOUT 120 SKIP_RETURN_CODE 77)
+ocellus_add_test(test_sar_detection SOURCES test_sar_detection.cpp planar_sequence.cpp
+    LIBS ocellus_algorithms_sar opencv_imgcodecs opencv_calib3d LABELS unit)
