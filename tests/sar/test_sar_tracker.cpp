@@ -34,6 +34,7 @@ Run run(const synth::PlanarSequenceSpec& spec, FilterMode filter)
     std::string why;
     REQUIRE_MESSAGE(r.configure(spec, &why), why);
     DetectorParams dp;
+    dp.verified_points = 600; // as the evaluation's trackers (planar_runner.h)
     ObjectModel model;
     REQUIRE_MESSAGE(build_object_model(r.object(), dp, &model, &why), why);
     Detector det;
@@ -41,7 +42,7 @@ Run run(const synth::PlanarSequenceSpec& spec, FilterMode filter)
     PlanarTrackerParams tp;
     tp.image_width = spec.width;
     tp.image_height = spec.height;
-    tp.max_new_features = dp.scene_features;
+    tp.max_new_features = dp.scene_features + dp.verified_points;
     tp.min_tracked = 60;
     tp.filter = filter;
     tp.pose.K_cam = r.K();
@@ -72,7 +73,7 @@ Run run(const synth::PlanarSequenceSpec& spec, FilterMode filter)
         out.corners.push_back(last);
         out.occluded.push_back(truth.occluded_fraction);
         if (tracker.detection_due()) {
-            det.detect(tracker.grey(), i, tracker.predicted_quad(), &pending);
+            det.detect(tracker.grey(), i, tracker.detection_quad(), &pending);
             tracker.detection_started();
             deliver_at = i + kDelay;
         }
