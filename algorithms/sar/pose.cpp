@@ -5,12 +5,17 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
 namespace ocellus::sar {
 
 namespace {
 constexpr int kMinPoints = 4;
 constexpr double kPnpConfidence = 0.99;
 constexpr int kMaxProjectorSide = 8192;
+constexpr double kMinDepthW = 1e-9; // content corners at or behind the projector: warp the whole image
 } // namespace
 
 bool PoseParams::valid(std::string* why) const
@@ -130,11 +135,50 @@ cv::Matx33d ProjectionRenderer::H_proj_from_content(const RigidTransform& T_cam_
 cv::Matx33d ProjectionRenderer::render(const cv::Mat& content, const RigidTransform& T_cam_from_world)
 {
     const cv::Matx33d H = H_proj_from_content(T_cam_from_world, content.size());
-    if (content.type() == CV_8UC3) {
-        cv::warpPerspective(content, image_, cv::Mat(H), image_.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
-    } else {
+    const cv::Rect whole(0, 0, image_.cols, image_.rows);
+    if (content.type() != CV_8UC3) {
         image_.setTo(cv::Scalar::all(0));
+        drawn_ = cv::Rect();
+        return H;
     }
+    // Only the box the content lands in is warped (the rest of the projector image stays black): the
+    // content grown by one pixel (what bilinear sampling reaches) mapped by H, plus a pixel.
+    bool in_front = true;
+    double x0 = std::numeric_limits<double>::max();
+    double y0 = x0;
+    double x1 = -x0;
+    double y1 = -x0;
+    const double cw = content.cols + 1.0;
+    const double ch = content.rows + 1.0;
+    for (const cv::Point2d c : {cv::Point2d(-1, -1), cv::Point2d(cw, -1), cv::Point2d(cw, ch), cv::Point2d(-1, ch)}) {
+        const double w = H(2, 0) * c.x + H(2, 1) * c.y + H(2, 2);
+        if (!(w > kMinDepthW)) {
+            in_front = false;
+            break;
+        }
+        const double x = (H(0, 0) * c.x + H(0, 1) * c.y + H(0, 2)) / w;
+        const double y = (H(1, 0) * c.x + H(1, 1) * c.y + H(1, 2)) / w;
+        x0 = std::min(x0, x);
+        y0 = std::min(y0, y);
+        x1 = std::max(x1, x);
+        y1 = std::max(y1, y);
+    }
+    cv::Rect box = whole;
+    if (in_front) {
+        const auto clampi = [](double v) { return static_cast<int>(std::clamp(v, -1e6, 1e6)); };
+        box = cv::Rect(cv::Point(clampi(std::floor(x0)) - 1, clampi(std::floor(y0)) - 1),
+                  cv::Point(clampi(std::ceil(x1)) + 2, clampi(std::ceil(y1)) + 2)) &
+            whole;
+    }
+    if (drawn_.area() > 0) {
+        image_(drawn_).setTo(cv::Scalar::all(0));
+    }
+    if (box.area() > 0) {
+        const cv::Matx33d shifted = cv::Matx33d(1, 0, -box.x, 0, 1, -box.y, 0, 0, 1) * H;
+        cv::Mat dst = image_(box);
+        cv::warpPerspective(content, dst, cv::Mat(shifted), box.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+    }
+    drawn_ = box;
     return H;
 }
 

@@ -67,13 +67,15 @@ public:
     bool configure(const RendererParams& params, std::string* why);
     // The homography from content pixels (content of size `content`) to projector pixels.
     cv::Matx33d H_proj_from_content(const RigidTransform& T_cam_from_world, cv::Size content) const;
-    // Renders `content` (BGR or grey) for the pose into image(); returns the homography used.
+    // Renders `content` (BGR or grey) for the pose into image(); returns the homography used. Only the
+    // box the content lands in is warped and the previous one cleared: the same image as a full warp.
     cv::Matx33d render(const cv::Mat& content, const RigidTransform& T_cam_from_world);
     const cv::Mat& image() const { return image_; }
 
 private:
     RendererParams params_;
     cv::Mat image_;
+    cv::Rect drawn_; // where the last content was warped (cleared before the next)
 };
 
 } // namespace ocellus::sar

@@ -7,6 +7,7 @@
 
 #include <doctest/doctest.h>
 #include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <cmath>
 #include <cstdint>
@@ -192,4 +193,46 @@ TEST_CASE("PnP on the plane recovers the pose; the projector homography maps the
     bad.projector_width = 0;
     CHECK_FALSE(renderer.configure(bad, &why));
     CHECK(why.find("projector size") != std::string::npos);
+}
+
+TEST_CASE("the renderer warps only the content's box: the same image as a full warp, the old one cleared")
+{
+    const cv::Matx33d K(500, 0, 320, 0, 500, 240, 0, 0, 1);
+    RendererParams rp;
+    rp.projector_width = 640;
+    rp.projector_height = 480;
+    rp.K_proj = K;
+    rp.object_px = cv::Size(200, 150);
+    rp.world_per_object_px = 0.002;
+    ProjectionRenderer renderer;
+    std::string why;
+    REQUIRE(renderer.configure(rp, &why));
+    cv::Mat content(75, 100, CV_8UC3);
+    cv::randu(content, cv::Scalar::all(0), cv::Scalar::all(255));
+    struct Case {
+        const char* name;
+        cv::Vec3d rvec;
+        cv::Vec3d t;
+    };
+    const Case cases[] = {
+        {"centred", {0.2, -0.3, 0.1}, {0.05, -0.02, 1.5}},
+        {"near, turned", {0.5, 0.2, 1.0}, {-0.1, 0.05, 0.6}},
+        {"half outside the image", {0.0, 0.1, -0.2}, {0.45, 0.1, 1.2}},
+        {"far", {-0.2, 0.0, 0.3}, {0.0, 0.0, 4.0}},
+    };
+    for (const Case& c : cases) {
+        CAPTURE(c.name);
+        RigidTransform T;
+        cv::Rodrigues(c.rvec, T.R);
+        T.t = c.t;
+        const cv::Matx33d H = renderer.render(content, T);
+        cv::Mat full;
+        cv::warpPerspective(content, full, cv::Mat(H), cv::Size(640, 480), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+        cv::Mat diff;
+        cv::absdiff(renderer.image(), full, diff);
+        double worst = 0;
+        cv::minMaxLoc(diff.reshape(1), nullptr, &worst);
+        CHECK(worst <= 1.0); // rounding of the shifted homography at most
+        CHECK(cv::countNonZero(diff.reshape(1) > 1) == 0);
+    }
 }
