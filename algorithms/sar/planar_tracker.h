@@ -10,12 +10,16 @@
 // calls detection_started() on the frame it copied, and hands the result to a later track() call.
 // A fit with fewer than 8 inliers, or whose object outline is not convex, leaves the image by more than
 // an image size, covers less than 0.2 % or more than 4 images, or changed its area by 1.5x or more since
-// the previous frame, is reported as not tracking (the caller holds the last outline); after 3 such frames in a row the
+// the previous frame, or moved a corner by more than max_corner_jump object diagonals, is reported as not tracking (the caller holds the last outline); after 3 such frames in a row the
 // features are dropped and tracking restarts from the next detection.
 // LK results are checked forward-backward (Kalal et al.'s median-flow test, an addition to the paper):
 // a feature tracked back to more than lk_forward_backward_px from where it started is dropped.
 // Before LK each grey frame is scaled to a fixed mean level (normalize_brightness), an addition to the
-// paper against its sudden lighting changes. Filter modes: Adaptive (the paper), Fixed (t_nor stays at t0 / s, never updated), None (no feature
+// paper against its sudden lighting changes. New features of a detection are first checked for
+// duplicates at eq. 10's positions, and only the remaining ones are refined by LK from frame l's
+// pyramid (copied at detection_started(), not rebuilt) to this frame. After a loss the detection's own
+// fit at frame l is the reference outline of the corner-jump test, and detection_quad() offers the last
+// outline, grown, as the detector's search region. Filter modes: Adaptive (the paper), Fixed (t_nor stays at t0 / s, never updated), None (no feature
 // is removed by distance; the object homography is still a RANSAC fit, as HFT does without the
 // paper's filter). All buffers are sized at configure(); OpenCV's LK, RANSAC and PnP allocate small
 // internal buffers per call (a known limit). Not thread-safe; one tracker per camera.
@@ -44,12 +48,17 @@ struct PlanarTrackerParams {
     int max_new_features = 2000; // largest detection result accepted
     int min_tracked = 100; // fewer tracked features: detection is due
     int detect_interval_frames = 30; // detection is due at least this often (0: only on low count)
-    int lk_window_px = 15;
+    int lk_window_px = 11;
     int lk_levels = 3;
     int lk_iterations = 20;
     double lk_epsilon = 0.03;
     double lk_forward_backward_px = 1.0; // drop features that do not track back within this (0: off)
     double duplicate_px = 4.0; // a new feature this close to a tracked one is a duplicate
+    // A fit whose corner moved more than this many object diagonals since the previous frame is not
+    // tracking (0: off).
+    double max_corner_jump = 0.15;
+    int search_frames = 30; // detection_quad(): frames after a loss the last outline is searched
+    double search_grow = 1.6; // detection_quad(): its growth about the centre after a loss
     // Scale each grey frame to a fixed mean level before LK (LK assumes constant brightness; a sudden
     // global lighting change otherwise moves every feature).
     bool normalize_brightness = true;
@@ -107,6 +116,11 @@ public:
     const cv::Mat& grey() const { return grey_; }
     // The object outline of the current frame when tracking (for the detector's mask), else empty.
     std::span<const cv::Point2f> predicted_quad() const;
+    // Where a detection should look: the predicted outline when tracking; after a loss, for
+    // search_frames frames, the last outline grown by search_grow about its centre (an occluded or
+    // blurred object is found more often among ORB features of its own region than of the whole
+    // frame); else empty (the whole frame).
+    std::span<const cv::Point2f> detection_quad() const;
     std::span<const cv::Point2f> points() const { return pts_; }
     const TrackResult& last() const { return result_; }
     int rejected_results() const { return rejected_results_; }
@@ -147,12 +161,18 @@ private:
     std::vector<cv::Point2f> scratch_l_;
     std::vector<cv::Point2f> scratch_k_;
     cv::Mat snap_grey_; // frame l
-    std::vector<cv::Mat> snap_pyr_; // frame l's pyramid, built when needed
+    std::vector<cv::Mat> snap_pyr_; // frame l's pyramid, copied at detection_started()
+    std::vector<cv::Mat> snap_full_; // its buffers with borders
     std::vector<cv::Point2f> lk_from_;
     std::vector<cv::Point2f> lk_to_;
     std::vector<uint8_t> lk_status_;
     std::vector<float> lk_err_;
+    std::vector<int> refine_idx_;
+    std::vector<uint8_t> refine_keep_;
     std::array<cv::Point2f, 4> quad_{};
+    std::array<cv::Point2f, 4> search_{};
+    bool have_quad_ = false;
+    int64_t last_tracked_frame_ = -1;
     std::array<cv::Point2f, 4> obj_corners_{};
     uint64_t next_id_ = 1;
     int64_t frame_index_ = -1;

@@ -5,7 +5,9 @@
 // threshold, and ORB detection on every frame), and their scores. The detection step runs in the same
 // thread and its result is handed to the tracker `detection_delay_frames` later, which is what the
 // live worker thread does, made reproducible; its time is reported apart (detect_ms), never inside
-// the tracking step's time.
+// the tracking step's time. The trackers' detector verifies up to `verified_points` model corners by
+// the ORB fit (detection.h) and searches detection_quad(); orb_every_frame is ORB alone on the whole
+// frame, the paper's baseline. Tracker methods also record per-frame state for --trace.
 
 #include "sar/planar_tracker.h"
 
@@ -44,6 +46,7 @@ struct PlanarRunOptions {
     int max_features = 600;
     int min_tracked = 100; // detection is due below this many tracked features
     int scene_features = 1500; // ORB features per detection frame
+    int verified_points = 600; // the tracker's detections: model corners verified into a result (0: ORB only)
     bool render = true;
 };
 
@@ -60,6 +63,9 @@ struct MethodRecord {
     std::vector<double> features;
     std::vector<double> t_nor;
     std::vector<double> occluded;
+    // Per-frame tracker state (empty for orb_every_frame), for --trace.
+    std::vector<int> tracking, lk_lost, outliers, added, duplicates, detection_started;
+    std::vector<double> threshold_px;
 };
 
 // Runs `method` on `in`; false with a reason when it cannot be set up.
