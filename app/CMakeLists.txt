@@ -16,6 +16,7 @@ add_library(ocellus_app_runtime STATIC
     modes/agv.cpp
     modes/mot.cpp
     modes/head.cpp
+    modes/sar.cpp
     actuators/wheel_drives.cpp
     actuators/gpio_estop.cpp
     modes/modes.cpp

@@ -270,6 +270,13 @@ const std::vector<KeySpec>& schema()
         {.path = "gpio.reset_active_low",
             .field = &field<&Config::gpio, &GpioConfig::reset_active_low>,
             .doc = "The reset button reads low when pressed."},
+        {.path = "gpio.projector_line",
+            .field = &field<&Config::gpio, &GpioConfig::projector_line>,
+            .doc = "Name or offset of the projector-enable output of the sar mode: active while the object is "
+                   "tracked and the projection is on the display, inactive when it is lost and at stop; empty: none."},
+        {.path = "gpio.projector_active_low",
+            .field = &field<&Config::gpio, &GpioConfig::projector_active_low>,
+            .doc = "The projector-enable line is driven low to enable the projector."},
 
         {.path = "sar.object",
             .field = &field<&Config::sar, &SarConfig::object>,
@@ -296,6 +303,47 @@ const std::vector<KeySpec>& schema()
             .field = &field<&Config::sar, &SarConfig::threshold_method>,
             .choices = {"otsu", "intermodes", "isodata", "moments", "percentile"},
             .doc = "Histogram method that picks the adaptive threshold."},
+        {.path = "sar.object_width_m",
+            .field = &field<&Config::sar, &SarConfig::object_width_m>,
+            .range = Range {0, 100, true, false},
+            .doc = "Width of the physical object (the printed object image), in metres: the unit of the poses."},
+        {.path = "sar.content",
+            .field = &field<&Config::sar, &SarConfig::content>,
+            .is_path = true,
+            .doc = "Image projected onto the object, stretched over it; empty: the object image itself."},
+        {.path = "sar.camera_calibration",
+            .field = &field<&Config::sar, &SarConfig::camera_calibration>,
+            .is_path = true,
+            .doc = "Camera intrinsics, an OpenCV YAML with camera_matrix and distortion_coefficients (as "
+                   "`ocellus calibrate` writes); empty: the camera's own (a recording's cam0/sensor.yaml)."},
+        {.path = "sar.projector_calibration",
+            .field = &field<&Config::sar, &SarConfig::projector_calibration>,
+            .is_path = true,
+            .doc = "Projector calibration, an OpenCV YAML with projector_width, projector_height, projector_matrix "
+                   "(3x3) and T_proj_from_cam (4x4, metres: the camera-to-projector transform X); empty: a "
+                   "projector at the camera with the camera's intrinsics and resolution (replay)."},
+        {.path = "sar.max_features",
+            .field = &field<&Config::sar, &SarConfig::max_features>,
+            .range = Range {4, 65536},
+            .doc = "Scene features tracked at most; detected features beyond it are dropped."},
+        {.path = "sar.lk_window_px",
+            .field = &field<&Config::sar, &SarConfig::lk_window_px>,
+            .range = Range {3, 63},
+            .odd = true,
+            .doc = "Window of the pyramidal Lucas-Kanade tracking, in pixels."},
+        {.path = "sar.lk_levels",
+            .field = &field<&Config::sar, &SarConfig::lk_levels>,
+            .range = Range {0, 8},
+            .doc = "Pyramid levels of the Lucas-Kanade tracking above the full-resolution image."},
+        {.path = "sar.duplicate_px",
+            .field = &field<&Config::sar, &SarConfig::duplicate_px>,
+            .range = Range {0, 100},
+            .doc = "A detected feature closer than this to a tracked one, in pixels, is a duplicate and dropped."},
+        {.path = "sar.detect_delay_frames",
+            .field = &field<&Config::sar, &SarConfig::detect_delay_frames>,
+            .range = Range {1, 100},
+            .doc = "Deterministic replay: a detection result reaches the tracker exactly this many frames after the "
+                   "frame it ran on (live: as soon as the worker finishes)."},
 
         {.path = "agv.max_disparity",
             .field = &field<&Config::agv, &AgvConfig::max_disparity>,
@@ -560,6 +608,27 @@ const std::vector<KeySpec>& schema()
             .field = &field<&Config::http, &HttpConfig::record_dir>,
             .is_path = true,
             .doc = "Folder under which POST /api/record/start creates one ASL recording per request."},
+
+        {.path = "display.backend",
+            .field = &field<&Config::display, &DisplayConfig::backend>,
+            .choices = {"auto", "file", "drm", "none"},
+            .doc = "Projector output of the sar mode: PNG files, DRM/KMS, or none; auto: file with the replay "
+                   "camera, drm otherwise."},
+        {.path = "display.file",
+            .field = &field<&Config::display, &DisplayConfig::file>,
+            .is_path = true,
+            .doc = "File display: the PNG each projector frame is written to (replacing the last); \"{n}\" in the "
+                   "name numbers the frames."},
+        {.path = "display.device",
+            .field = &field<&Config::display, &DisplayConfig::device>,
+            .doc = "DRM display: the card (\"/dev/dri/card0\"); empty: the first card with a connected connector."},
+        {.path = "display.connector",
+            .field = &field<&Config::display, &DisplayConfig::connector>,
+            .doc = "DRM display: the connector (\"HDMI-A-1\"); empty: the first connected one."},
+        {.path = "display.mode",
+            .field = &field<&Config::display, &DisplayConfig::mode>,
+            .doc = "DRM display: \"WxH\" or \"WxH@Hz\"; empty: the connector's preferred mode. It must hold the "
+                   "projector resolution."},
     };
     return kSchema;
 }
@@ -590,6 +659,23 @@ const std::vector<Rule>& rules()
                 }
                 return "sar.min_tracked = " + std::to_string(c.sar.min_tracked) +
                     " must not exceed sar.features = " + std::to_string(c.sar.features);
+            }},
+        {{"sar.min_tracked", "sar.max_features"}, "`sar.min_tracked` <= `sar.max_features`",
+            [](const Config& c) -> std::string {
+                if (c.sar.min_tracked <= c.sar.max_features) {
+                    return {};
+                }
+                return "sar.min_tracked = " + std::to_string(c.sar.min_tracked) +
+                    " must not exceed sar.max_features = " + std::to_string(c.sar.max_features);
+            }},
+        {{"gpio.projector_line", "gpio.estop_line", "gpio.reset_line"},
+            "`gpio.projector_line` is not `gpio.estop_line` or `gpio.reset_line`",
+            [](const Config& c) -> std::string {
+                const std::string& p = c.gpio.projector_line;
+                if (!p.empty() && (p == c.gpio.estop_line || p == c.gpio.reset_line)) {
+                    return "gpio.projector_line = \"" + p + "\" is already an input (gpio.estop_line or gpio.reset_line)";
+                }
+                return {};
             }},
         {{"gpio.reset_line", "gpio.estop_line"}, "`gpio.reset_line` needs `gpio.estop_line`, on another line",
             [](const Config& c) -> std::string {

@@ -92,6 +92,8 @@ struct GpioConfig {
     bool estop_active_low = true;
     std::string reset_line; // name or offset of the operator's reset button, empty: none
     bool reset_active_low = true;
+    std::string projector_line; // name or offset of the projector-enable output (sar mode), empty: none
+    bool projector_active_low = false;
     bool operator==(const GpioConfig&) const = default;
 };
 
@@ -102,7 +104,25 @@ struct SarConfig {
     int detect_every = 10;
     int interval_frames = 100; // adaptive threshold update interval
     std::string threshold_method = "otsu"; // otsu | intermodes | isodata | moments | percentile
+    double object_width_m = 0.3; // printed width of the object image
+    std::string content; // image projected onto the object; empty: the object image
+    std::string camera_calibration; // camera_matrix + distortion_coefficients YAML; empty: the camera's own
+    std::string projector_calibration; // projector_matrix, size and T_proj_from_cam YAML; empty: at the camera
+    int max_features = 600; // scene features tracked at most
+    int lk_window_px = 15;
+    int lk_levels = 3;
+    double duplicate_px = 4.0; // a detected feature this close to a tracked one is a duplicate
+    int detect_delay_frames = 2; // deterministic replay: detection results arrive this many frames late
     bool operator==(const SarConfig&) const = default;
+};
+
+struct DisplayConfig {
+    std::string backend = "auto"; // auto | file | drm | none (auto: file in replay, drm otherwise)
+    std::string file = "/tmp/ocellus-projector.png"; // file display: PNG path, "{n}" numbers the frames
+    std::string device; // drm: "/dev/dri/card0"; empty: the first card with a connected connector
+    std::string connector; // drm: connector name; empty: the first connected one
+    std::string mode; // drm: "WxH" or "WxH@Hz"; empty: the preferred mode
+    bool operator==(const DisplayConfig&) const = default;
 };
 
 struct AgvConfig {
@@ -206,6 +226,7 @@ struct Config {
     SlamConfig slam;
     MotConfig mot;
     HttpConfig http;
+    DisplayConfig display;
     bool operator==(const Config&) const = default;
 };
 

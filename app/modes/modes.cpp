@@ -4,6 +4,7 @@
 #include "modes/head.h"
 #include "modes/monitor.h"
 #include "modes/mot.h"
+#include "modes/sar.h"
 
 namespace ocellus {
 
@@ -21,6 +22,9 @@ std::unique_ptr<ModeProcessor> make_processor(const std::string& mode, std::stri
     if (mode == "mot") {
         return std::make_unique<MotProcessor>();
     }
+    if (mode == "sar") {
+        return std::make_unique<SarProcessor>();
+    }
     *why =
         "general.mode: the \"" + mode + "\" mode is not part of this build yet (available: " + available_modes() + ")";
     return nullptr;
@@ -28,7 +32,7 @@ std::unique_ptr<ModeProcessor> make_processor(const std::string& mode, std::stri
 
 const char* available_modes()
 {
-    return "monitor agv head mot";
+    return "monitor agv head mot sar";
 }
 
 } // namespace ocellus

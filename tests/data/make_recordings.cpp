@@ -1,6 +1,7 @@
 #include "make_recordings.h"
 
 #include "camera/frame.h"
+#include "planar_sequence.h"
 #include "recording/writer.h"
 #include "scene_renderer.h"
 
@@ -281,6 +282,79 @@ agv::sim::Scene agv_scene()
     return scene;
 }
 
+// The sar recording: graf1.png as the planar object over stuff.jpg, the generated SAR sequence's motion
+// and hand (tests/sar/planar_sequence) from its frame kSarFirstFrame on, without the projected overlay,
+// lighting steps and blur, and with little sensor noise (PNG size). Plus the object image, the POT
+// ground truth (corners TL TR BR BL per frame) and the hidden fraction of the object per frame.
+constexpr int kSarFrames = 30;
+constexpr int kSarFirstFrame = 8; // the hand enters at about frame 12 of the recording
+constexpr double kSarRateHz = 30.0;
+constexpr double kSarNoiseSigma = 0.5;
+
+bool make_sar(const std::string& data, const std::string& dir, std::string* why)
+{
+    sar::synth::PlanarSequenceSpec spec = sar::synth::default_specs()[1]; // graf1
+    spec.name = "graf_stuff";
+    spec.object_path = data + "/graf1.png";
+    spec.background_path = data + "/stuff.jpg";
+    spec.overlay = false;
+    spec.lighting = false;
+    spec.blur = false;
+    spec.noise_sigma = kSarNoiseSigma;
+    sar::synth::PlanarSequenceRenderer renderer;
+    if (!renderer.configure(spec, why)) {
+        return false;
+    }
+    CameraInfo info;
+    info.name = "graf1.png on a desk, a hand sweeping over it";
+    info.width = spec.width;
+    info.height = spec.height;
+    info.format = PixelFormat::Grey8;
+    info.rate_hz = kSarRateHz;
+    const cv::Matx33d& K = renderer.K();
+    info.calibration[0].known = true;
+    info.calibration[0].fx = K(0, 0);
+    info.calibration[0].fy = K(1, 1);
+    info.calibration[0].cx = K(0, 2);
+    info.calibration[0].cy = K(1, 2);
+    auto writer = RecordingWriter::create(dir, info, false, why);
+    if (!writer) {
+        return false;
+    }
+    FramePool pool(1, spec.width, spec.height, PixelFormat::Grey8);
+    std::string truth;
+    std::string occlusion;
+    cv::Mat bgr;
+    cv::Mat grey;
+    sar::synth::PlanarFrameTruth t;
+    for (int i = 0; i < kSarFrames; ++i) {
+        const int64_t t_ns = frame_t_ns(i, kSarRateHz);
+        renderer.render(kSarFirstFrame + i, bgr, &t);
+        cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+        Capture capture;
+        capture.frames[0] = frame_of(pool, grey, static_cast<uint64_t>(i), t_ns);
+        capture.cameras = 1;
+        capture.sequence = static_cast<uint64_t>(i);
+        capture.t_ns = t_ns;
+        if (writer->write(capture) != 0) {
+            *why = writer->last_error();
+            return false;
+        }
+        char line[160];
+        (void)std::snprintf(line, sizeof line, "%.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f\n", t.corners_px[0].x,
+            t.corners_px[0].y, t.corners_px[1].x, t.corners_px[1].y, t.corners_px[2].x, t.corners_px[2].y,
+            t.corners_px[3].x, t.corners_px[3].y);
+        truth += line;
+        (void)std::snprintf(line, sizeof line, "%.4f\n", t.occluded_fraction);
+        occlusion += line;
+    }
+    if (!cv::imwrite(dir + "/object.png", renderer.object())) {
+        *why = dir + "/object.png: cannot write";
+        return false;
+    }
+    return write_text(dir + "/groundtruth.txt", truth, why) && write_text(dir + "/occlusion.txt", occlusion, why);
+}
+
 } // namespace
 
 bool make_agv_recording(const std::string& dir, int width, int height, std::string* why)
@@ -359,7 +433,7 @@ bool make_agv_recording(const std::string& dir, int width, int height, std::stri
 bool make_recordings(const std::string& opencv_data, const std::string& out, std::string* why)
 {
     return make_default(opencv_data, out + "/default", why) && make_stereo(opencv_data, out + "/stereo", why) &&
-        make_agv_recording(out + "/agv", kAgvWidth, kAgvHeight, why);
+        make_agv_recording(out + "/agv", kAgvWidth, kAgvHeight, why) && make_sar(opencv_data, out + "/sar", why);
 }
 
 } // namespace ocellus::testdata

@@ -12,6 +12,9 @@
 //             driving straight at 0.75 m/s towards a box obstacle (2.0 m to 0.55 m ahead), floor lines
 //             and wall landmarks; sensor.yaml per camera whose T_BS is the camera mounting in the
 //             vehicle frame (height, tilt, baseline), odometry.csv (16 Hz)
+//   sar/      mono ASL, 30 frames 640x480 grey at 30 Hz from tests/sar/planar_sequence: graf1.png moving
+//             in 3D over stuff.jpg while a hand sweeps over up to 56 % of it; sensor.yaml (f = 600),
+//             object.png, groundtruth.txt (POT corners per frame) and occlusion.txt
 
 #include <string>
 
@@ -19,7 +22,7 @@ namespace ocellus::testdata {
 
 inline constexpr const char* kOpenCvDocData = "/usr/share/doc/opencv-doc/examples/data";
 
-// Writes <out>/default, <out>/stereo and <out>/agv (none may exist yet). false with the reason on failure.
+// Writes <out>/default, <out>/stereo, <out>/agv and <out>/sar (none may exist yet). false with the reason on failure.
 bool make_recordings(const std::string& opencv_data, const std::string& out, std::string* why);
 
 // The agv recording alone into `dir` (which may not exist yet), at any size (the bundled one is

@@ -1,7 +1,7 @@
 // ocellus-make-recordings [out-dir [opencv-doc-data-dir]]: re-creates the bundled recordings.
 // Default out-dir is the current folder; run it as
 //   ocellus-make-recordings tests/data/recordings
-// after removing tests/data/recordings/default, .../stereo and .../agv, then commit the result.
+// after removing tests/data/recordings/default, .../stereo, .../agv and .../sar, then commit the result.
 //
 // ocellus-make-recordings --agv WIDTHxHEIGHT DIR: the agv recording alone at another size (e.g. 640x480
 // for frame-rate measurements), into DIR (which may not exist yet).
