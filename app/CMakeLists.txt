@@ -17,6 +17,7 @@ add_library(ocellus_app_runtime STATIC
     modes/mot.cpp
     modes/head.cpp
     modes/slam.cpp
+    modes/sar.cpp
     actuators/wheel_drives.cpp
     actuators/gpio_estop.cpp
     modes/modes.cpp

@@ -4,6 +4,7 @@
 #include "modes/head.h"
 #include "modes/monitor.h"
 #include "modes/mot.h"
+#include "modes/sar.h"
 #include "modes/slam.h"
 
 namespace ocellus {
@@ -25,6 +26,9 @@ std::unique_ptr<ModeProcessor> make_processor(const std::string& mode, std::stri
     if (mode == "slam") {
         return std::make_unique<SlamProcessor>();
     }
+    if (mode == "sar") {
+        return std::make_unique<SarProcessor>();
+    }
     *why =
         "general.mode: the \"" + mode + "\" mode is not part of this build yet (available: " + available_modes() + ")";
     return nullptr;
@@ -32,7 +36,7 @@ std::unique_ptr<ModeProcessor> make_processor(const std::string& mode, std::stri
 
 const char* available_modes()
 {
-    return "monitor agv head mot slam";
+    return "monitor agv head mot sar slam";
 }
 
 } // namespace ocellus

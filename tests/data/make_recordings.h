@@ -15,6 +15,9 @@
 //   slam/     stereo ASL, 56 pairs 320x240 grey at 2 Hz rendered by tests/slam/slam_sim: 1.1 laps of a
 //             simulated office's corridor; sensor.yaml per camera (T_BS: camera in the robot frame),
 //             odometry.csv (the simulated wheels, with noise) and gt.tum (the true pose per frame)
+//   sar/      mono ASL, 30 frames 640x480 grey at 30 Hz from tests/sar/planar_sequence: graf1.png moving
+//             in 3D over stuff.jpg while a hand sweeps over up to 56 % of it; sensor.yaml (f = 600),
+//             object.png, groundtruth.txt (POT corners per frame) and occlusion.txt
 
 #include <string>
 
@@ -22,8 +25,8 @@ namespace ocellus::testdata {
 
 inline constexpr const char* kOpenCvDocData = "/usr/share/doc/opencv-doc/examples/data";
 
-// Writes <out>/default, <out>/stereo, <out>/agv and <out>/slam (none may exist yet). false with the reason
-// on failure.
+// Writes <out>/default, <out>/stereo, <out>/agv, <out>/slam and <out>/sar (none may exist yet). false with
+// the reason on failure.
 bool make_recordings(const std::string& opencv_data, const std::string& out, std::string* why);
 
 // The agv recording alone into `dir` (which may not exist yet), at any size (the bundled one is
