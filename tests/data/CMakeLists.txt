@@ -6,7 +6,6 @@ target_link_libraries(ocellus_testdata
     PUBLIC ocellus_drivers_recording ocellus_drivers_camera
     PRIVATE ocellus_agv_scene
     PRIVATE ocellus_slam_sim
-    PRIVATE ocellus_options opencv_imgcodecs opencv_imgproc)
     PRIVATE ocellus_options opencv_imgcodecs opencv_imgproc opencv_calib3d)
 
 add_executable(ocellus-make-recordings make_recordings_main.cpp)
