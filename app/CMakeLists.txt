@@ -52,6 +52,7 @@ target_sources(ocellus-eval PRIVATE tools/eval_agv.cpp ${PROJECT_SOURCE_DIR}/tes
 target_sources(ocellus-eval PRIVATE tools/eval_slam.cpp ${PROJECT_SOURCE_DIR}/tests/slam/slam_sim.cpp)
 target_link_libraries(ocellus-eval PRIVATE tomlplusplus::tomlplusplus)
 target_sources(ocellus-bench PRIVATE tools/bench_slam.cpp)
+target_sources(ocellus-bench PRIVATE tools/bench_mot.cpp ${PROJECT_SOURCE_DIR}/tests/mot/synth_sequence.cpp)
 target_compile_definitions(ocellus-eval PRIVATE
     OCELLUS_SLAM_DEFAULT_WORLD="${PROJECT_SOURCE_DIR}/tests/slam/default_world.toml")
 target_sources(ocellus-eval PRIVATE tools/eval_planar.cpp tools/planar_runner.cpp ${PROJECT_SOURCE_DIR}/tests/sar/planar_sequence.cpp)

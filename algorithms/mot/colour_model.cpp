@@ -2,6 +2,8 @@
 
 #include "mot/colour_model.h"
 
+#include "mot/colour_simd.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -11,6 +13,7 @@ namespace ocellus::mot {
 namespace {
 
 constexpr int kHueRange = 180; // OpenCV's 8-bit hue
+constexpr int kChunk = 256; // pixels per SIMD call (stack buffers, no allocation)
 
 bool fail(std::string* why, const char* msg)
 {
@@ -35,7 +38,62 @@ Span clip(const Box2& b, int w, int h)
     return s;
 }
 
+// The sampled pixels of row offset ry (normalised squared vertical distance, < 1) where the kernel is
+// positive: x = first, first + step, ..., count of them. The grid is the one the scalar loop walks
+// (s.x0 + k step).
+void kernel_span(const Box2& b, const Span& s, int step, double ry, int* first, int* count)
+{
+    const double ext = b.half_w_px * std::sqrt(1.0 - ry);
+    int lo = std::max(s.x0, static_cast<int>(std::ceil(b.cx_px - ext)));
+    const int hi = std::min(s.x1, static_cast<int>(std::floor(b.cx_px + ext)));
+    lo = s.x0 + (lo - s.x0 + step - 1) / step * step;
+    *first = lo;
+    *count = hi >= lo ? (hi - lo) / step + 1 : 0;
+}
+
+bool histogram_simd(const cv::Mat& bins, const ColourModelParams& p, const Box2& box, const Span& s, float* hist,
+    double* sum_top, double* sum_bottom)
+{
+    const int half = p.bins_per_half();
+    const int step = p.pixel_step;
+    const double inv_h2 = 1.0 / (box.half_h_px * box.half_h_px);
+    const auto inv_w2 = static_cast<float>(1.0 / (box.half_w_px * box.half_w_px));
+    alignas(64) float k[kChunk];
+    for (int y = s.y0; y <= s.y1; y += step) {
+        const double dy = y - box.cy_px;
+        const double ry = dy * dy * inv_h2;
+        if (ry >= 1.0) {
+            continue;
+        }
+        const uint16_t* row = bins.ptr<uint16_t>(y);
+        float* h = hist + (dy < 0 ? 0 : half);
+        double& sum = dy < 0 ? *sum_top : *sum_bottom;
+        int first = 0;
+        int count = 0;
+        kernel_span(box, s, step, ry, &first, &count);
+        for (int c0 = 0; c0 < count; c0 += kChunk) {
+            const int n = std::min(kChunk, count - c0);
+            const int x0 = first + c0 * step;
+            colour_simd::epanechnikov_row(static_cast<float>(x0 - box.cx_px), static_cast<float>(step), inv_w2,
+                static_cast<float>(ry), n, k);
+            float part = 0;
+            const uint16_t* px = row + x0;
+            for (int i = 0; i < n; ++i) {
+                h[px[static_cast<std::ptrdiff_t>(i) * step]] += k[i];
+                part += k[i];
+            }
+            sum += part;
+        }
+    }
+    return true;
+}
+
 } // namespace
+
+const char* colour_simd_target()
+{
+    return colour_simd::target_name();
+}
 
 bool ColourModelParams::valid(std::string* why) const
 {
@@ -88,7 +146,7 @@ bool region_histogram(const cv::Mat& bins, const ColourModelParams& p, const Box
     const double inv_h2 = 1.0 / (box.half_h_px * box.half_h_px);
     double sum_top = 0;
     double sum_bottom = 0;
-    for (int y = s.y0; y <= s.y1; y += p.pixel_step) {
+    for (int y = s.y0; y <= s.y1 && !p.simd; y += p.pixel_step) {
         const uint16_t* row = bins.ptr<uint16_t>(y);
         const double dy = y - box.cy_px;
         const double ry = dy * dy * inv_h2;
@@ -104,6 +162,9 @@ bool region_histogram(const cv::Mat& bins, const ColourModelParams& p, const Box
                 sum += k;
             }
         }
+    }
+    if (p.simd) {
+        histogram_simd(bins, p, box, s, hist, &sum_top, &sum_bottom);
     }
     if (sum_top <= 0 || sum_bottom <= 0) {
         return false;
@@ -126,6 +187,11 @@ double bhattacharyya_coefficient(const float* a, const float* b, int n)
     return s;
 }
 
+double bhattacharyya_coefficient(const float* a, const float* b, int n, bool simd)
+{
+    return simd ? colour_simd::bhattacharyya(a, b, n) : bhattacharyya_coefficient(a, b, n);
+}
+
 bool mean_shift_step(const cv::Mat& bins, const ColourModelParams& p, const float* ref, const float* cur, Box2* box)
 {
     const int half = p.bins_per_half();
@@ -135,7 +201,41 @@ bool mean_shift_step(const cv::Mat& bins, const ColourModelParams& p, const floa
     double sw = 0;
     double sx = 0;
     double sy = 0;
-    for (int y = s.y0; y <= s.y1; y += p.pixel_step) {
+    if (p.simd) {
+        const int step = p.pixel_step;
+        alignas(64) int32_t idx[kChunk];
+        for (int y = s.y0; y <= s.y1; y += step) {
+            const double dy = y - box->cy_px;
+            const double ry = dy * dy * inv_h2;
+            if (ry >= 1.0) {
+                continue;
+            }
+            const uint16_t* row = bins.ptr<uint16_t>(y);
+            const int offset = dy < 0 ? 0 : half;
+            int first = 0;
+            int count = 0;
+            kernel_span(*box, s, step, ry, &first, &count);
+            double row_w = 0;
+            double row_wdx = 0;
+            for (int c0 = 0; c0 < count; c0 += kChunk) {
+                const int n = std::min(kChunk, count - c0);
+                const int x0 = first + c0 * step;
+                for (int i = 0; i < n; ++i) {
+                    idx[i] = offset + row[x0 + i * step];
+                }
+                double w = 0;
+                double wdx = 0;
+                colour_simd::meanshift_row(
+                    idx, ref, cur, static_cast<float>(x0 - box->cx_px), static_cast<float>(step), n, &w, &wdx);
+                row_w += w;
+                row_wdx += wdx;
+            }
+            sw += row_w;
+            sx += row_w * box->cx_px + row_wdx;
+            sy += row_w * y;
+        }
+    }
+    for (int y = s.y0; y <= s.y1 && !p.simd; y += p.pixel_step) {
         const uint16_t* row = bins.ptr<uint16_t>(y);
         const double dy = y - box->cy_px;
         const double ry = dy * dy * inv_h2;

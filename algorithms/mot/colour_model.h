@@ -12,7 +12,10 @@
 // histogram of a candidate box only counts bin indices. Mean-shift (section 5.2) moves a box centre to
 // the weighted mean of its pixel positions with the weights of eq. 13, w = sqrt(q_ref(b) / q(b)); with
 // the Epanechnikov profile the shadow kernel is constant and drops out.
-// Limits: scalar code (no SIMD yet); `pixel_step` subsamples rows and columns for speed.
+// With `simd` (the default) the kernel weights, the mean-shift weights and the Bhattacharyya sums run on
+// Highway vectors in single precision (colour_simd.h), and each row of a box is first cut to the span where
+// the kernel is positive; the scalar double-precision loops stay as the reference (tests compare the two).
+// Limits: the histogram's scatter-add is scalar on every path; `pixel_step` subsamples rows and columns.
 
 #include <opencv2/core/mat.hpp>
 
@@ -28,6 +31,7 @@ struct ColourModelParams {
     int min_saturation = 26; // of 255: below it (or below min_value) a pixel goes to the value bins
     int min_value = 51; // of 255
     int pixel_step = 1; // sample every n-th row and column of a box
+    bool simd = true; // Highway kernels (colour_simd.h); false: the scalar reference
     bool valid(std::string* why) const;
     int bins_per_half() const { return hue_bins * sat_bins + value_bins; }
     int bins() const { return 2 * bins_per_half(); }
@@ -46,7 +50,11 @@ struct Box2 {
 // Fills hist (p.bins() floats). Returns false when either half has no pixel inside the image.
 bool region_histogram(const cv::Mat& bins, const ColourModelParams& p, const Box2& box, float* hist);
 
-double bhattacharyya_coefficient(const float* a, const float* b, int n);
+double bhattacharyya_coefficient(const float* a, const float* b, int n); // scalar reference
+double bhattacharyya_coefficient(const float* a, const float* b, int n, bool simd);
+
+// The instruction set of the SIMD path ("AVX2", "NEON", ...).
+const char* colour_simd_target();
 
 // One mean-shift step from `box` towards pixels whose colours are under-represented relative to `ref`,
 // given the box's own histogram `cur`. Returns false when no pixel of the box is usable.

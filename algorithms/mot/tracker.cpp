@@ -19,6 +19,7 @@ constexpr double kMinScale = 0.5;
 constexpr double kMaxScale = 2.0;
 constexpr int kMaxStepHalvings = 2;
 constexpr double kMeanShiftStopPx = 0.5;
+constexpr double kMinHomographyScale = 1e-12;
 
 bool fail(std::string* why, const char* msg)
 {
@@ -95,8 +96,19 @@ bool MultiTargetTracker::configure(const TrackerParams& params, std::string* why
     if (!params.valid(why)) {
         return false;
     }
+    if (params.motion_compensation && !params.camera_motion.valid(why)) {
+        return false;
+    }
     p_ = params;
+    H_ground_from_image_ = p_.H_ground_from_image;
     H_image_from_ground_ = p_.H_ground_from_image.inv();
+    if (p_.motion_compensation) {
+        if (!motion_.configure(p_.image_width, p_.image_height, p_.camera_motion, why)) {
+            return false;
+        }
+        grey_.create(p_.image_height, p_.image_width, CV_8UC1);
+    }
+    exclude_.assign(p_.max_targets, {});
     hsv_.create(p_.image_height, p_.image_width, CV_8UC3);
     bins_.create(p_.image_height, p_.image_width, CV_16UC1);
     const int nb = p_.colour.bins();
@@ -152,7 +164,7 @@ double MultiTargetTracker::gauss()
 
 cv::Point2d MultiTargetTracker::to_ground(double u, double v) const
 {
-    const cv::Vec3d g = p_.H_ground_from_image * cv::Vec3d(u, v, 1.0);
+    const cv::Vec3d g = H_ground_from_image_ * cv::Vec3d(u, v, 1.0);
     return {g[0] / g[2], g[1] / g[2]};
 }
 
@@ -333,7 +345,7 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det)
             float* next = hist2_.data();
             double rho = -1;
             if (region_histogram(bins_, p_.colour, box, cur)) {
-                rho = bhattacharyya_coefficient(cur, t.reference.data(), nb);
+                rho = bhattacharyya_coefficient(cur, t.reference.data(), nb, p_.colour.simd);
             }
             if (rho < p_.meanshift_min_similarity) {
                 rho = -1; // an occluded or lost box: mean-shift would pull it into whatever is nearby
@@ -348,7 +360,7 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det)
                 double rho_moved = -1;
                 for (int h = 0; h <= kMaxStepHalvings; ++h) {
                     if (region_histogram(bins_, p_.colour, moved, next)) {
-                        rho_moved = bhattacharyya_coefficient(next, t.reference.data(), nb);
+                        rho_moved = bhattacharyya_coefficient(next, t.reference.data(), nb, p_.colour.simd);
                     }
                     if (rho_moved >= rho) {
                         break;
@@ -376,7 +388,7 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det)
                     sb.half_w_px *= f;
                     sb.half_h_px *= f;
                     if (region_histogram(bins_, p_.colour, sb, hist2_.data())) {
-                        const double rho_s = bhattacharyya_coefficient(hist2_.data(), t.reference.data(), nb);
+                        const double rho_s = bhattacharyya_coefficient(hist2_.data(), t.reference.data(), nb, p_.colour.simd);
                         if (rho_s > best_rho) {
                             best_rho = rho_s;
                             best_s = q.scale * f;
@@ -400,7 +412,7 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det)
         q.y = y;
         double d2 = 1.0;
         if (region_histogram(bins_, p_.colour, box_at(t, x, y, q.scale), hist_.data())) {
-            d2 = std::max(0.0, 1.0 - bhattacharyya_coefficient(hist_.data(), t.reference.data(), nb));
+            d2 = std::max(0.0, 1.0 - bhattacharyya_coefficient(hist_.data(), t.reference.data(), nb, p_.colour.simd));
         }
         q.log_w = -p_.lambda * d2 + log_normal2(x - m_x, y - m_y, var) - log_q; // eq. 14 (eq. 2 without mean-shift)
         max_log_w = std::max(max_log_w, q.log_w);
@@ -450,6 +462,29 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det)
     t.missed = det ? 0 : t.missed + 1;
 }
 
+void MultiTargetTracker::compensate_camera_motion(const cv::Mat& bgr)
+{
+    cv::cvtColor(bgr, grey_, cv::COLOR_BGR2GRAY);
+    // The previous frame's boxes, under the previous mapping: the targets are not background.
+    int n = 0;
+    for (const Target& t : targets_) {
+        if (t.alive) {
+            exclude_[n++] = box_at(t, t.ex, t.ey, t.mean_scale);
+        }
+    }
+    if (!motion_.estimate(grey_, exclude_.data(), n)) {
+        return;
+    }
+    // Ground points stay put while the image moves under them: H_g<-i(t) = H_g<-i(t-1) H_prev<-cur.
+    cv::Matx33d H = H_ground_from_image_ * motion_.H_cur_from_prev().inv();
+    if (!(std::abs(H(2, 2)) > kMinHomographyScale) || !(std::abs(cv::determinant(H)) > kMinHomographyScale)) {
+        return;
+    }
+    H *= 1.0 / H(2, 2);
+    H_ground_from_image_ = H;
+    H_image_from_ground_ = H.inv();
+}
+
 bool MultiTargetTracker::process(
     const ImageView& bgr, const Detection* detections, int detection_count, std::string* why)
 {
@@ -461,6 +496,9 @@ bool MultiTargetTracker::process(
         return fail(why, "tracker wants a Bgr8 image of the configured size");
     }
     const cv::Mat view(bgr.height, bgr.width, CV_8UC3, const_cast<uint8_t*>(bgr.data), bgr.stride_bytes);
+    if (p_.motion_compensation) {
+        compensate_camera_motion(view);
+    }
     cv::cvtColor(view, hsv_, cv::COLOR_BGR2HSV);
     compute_bin_image(hsv_, p_.colour, bins_);
 

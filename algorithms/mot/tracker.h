@@ -20,11 +20,15 @@
 // Detections outside every gate start tracks; a track is removed when its particle spread exceeds
 // max_spread or it has had no detection for max_missed_frames.
 // All buffers are sized by configure(); process() allocates nothing. Deterministic for a given seed.
-// Limits: no camera-motion compensation yet (the homography is fixed); the box size in the image is the
+// With motion_compensation (on by default) the frame-to-frame homography of the background
+// (camera_motion.h) is chained onto the image-to-ground mapping before prediction, so a panning camera
+// does not move the targets' ground states (section 3.1, the rink coordinates consistent over time).
+// Limits: the box size in the image is the
 // birth detection's size times the per-particle scale (no perspective size model); scalar code.
 
 #include "core/image.h"
 #include "mot/assignment.h"
+#include "mot/camera_motion.h"
 #include "mot/colour_model.h"
 
 #include <opencv2/core/mat.hpp>
@@ -62,6 +66,8 @@ struct TrackerParams {
     Association association = Association::NearestGated;
     double max_spread = 40.0; // ground units, std of the particle positions
     int max_missed_frames = 15;
+    bool motion_compensation = true; // chain the background's frame-to-frame homography onto the ground map
+    CameraMotionParams camera_motion;
     uint64_t seed = 1;
     bool valid(std::string* why) const;
 };
@@ -98,6 +104,9 @@ public:
     const TrackOutput* tracks() const { return outputs_.data(); }
     int track_count() const { return output_count_; }
     int frame_index() const { return frame_; }
+    // The image-to-ground mapping of the last frame (the configured one, times the camera's motion since).
+    const cv::Matx33d& H_ground_from_image() const { return H_ground_from_image_; }
+    const CameraMotionEstimator& camera_motion() const { return motion_; }
 
 private:
     struct Particle {
@@ -132,8 +141,14 @@ private:
     void step_target(Target& t, const Detection* det);
     void associate(int n);
 
+    void compensate_camera_motion(const cv::Mat& bgr);
+
     TrackerParams p_;
+    cv::Matx33d H_ground_from_image_;
     cv::Matx33d H_image_from_ground_;
+    CameraMotionEstimator motion_;
+    cv::Mat grey_;
+    std::vector<Box2> exclude_;
     bool configured_ = false;
     int frame_ = 0;
     int next_id_ = 1;

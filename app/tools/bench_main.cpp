@@ -176,6 +176,7 @@ int bench_stereo(int repeat, const std::string& only, const std::string& json_pa
 
 namespace ocellus {
 int bench_slam(const std::vector<std::string>& args); // bench_slam.cpp
+int bench_mot(const std::vector<std::string>& args); // bench_mot.cpp
 }
 
 namespace {
@@ -220,10 +221,14 @@ int run(int argc, char** argv)
     if (!args.empty() && args[0] == "slam") {
         return ocellus::bench_slam(args);
     }
+    if (!args.empty() && args[0] == "mot") {
+        return ocellus::bench_mot(args);
+    }
     const char* usage = "usage: ocellus-bench monitor [--input PATH] [--repeat N] --json FILE\n"
                         "       ocellus-bench stereo [--repeat N] [--only METHOD] --json FILE\n"
                         "       ocellus-bench slam [--repeat N] [--observations M] --json FILE\n"
-                        "       ocellus-bench planar --json FILE\n";
+                        "       ocellus-bench planar --json FILE\n"
+                        "       ocellus-bench mot [--frames N] [--pixel-step S] --json FILE\n";
     if (args.size() == 3 && args[0] == "planar" && args[1] == "--json") {
         return bench_planar(args[2]);
     }

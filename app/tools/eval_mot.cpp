@@ -5,13 +5,24 @@
 //       of a result file against a gt.txt (algorithms/mot/metrics.h). The method is keyed by --name,
 //       by default the result file's name without directory and extension.
 //
-//   ocellus-eval mot --synth [--seeds N] [--plot DIR] --json FILE
-//       the tracker on N generated crossing sequences and N crowd scenes (keys <method>@crowd)
+//   ocellus-eval mot --synth [--seeds N] [--scenes crossing,crowd,pan] [--plot DIR] --json FILE
+//       the tracker on N generated crossing sequences, N crowd scenes (keys <method>@crowd) and the four
+//       300-frame panning-camera scenes (keys <method>@pan, also each particle filter without camera-motion
+//       compensation, <method>_no_motion_compensation@pan)
 //       (tests/mot/synth_sequence.h, seeds 1..N) with their noisy detections, as methods `ocellus` (mean-shift, the
 //       paper's nearest gated association), `ocellus_hungarian` (one-to-one association), `bpf_no_meanshift` (Okuma et
 //       al.'s boosted particle filter) and `sort_like` (Kalman + Hungarian on IoU, sort_tracker.h). Scores are summed
 //       over the sequences (MOTA, IDF1 from the summed counts, MOTP weighted by matches); fps is the
 //       tracker alone, single thread.
+//
+//   ocellus-eval mot --seq DIR [--seq DIR ...] [--plot DIR] --json FILE
+//       the same methods (with and without motion compensation) on MOTChallenge folders (seqinfo.ini, img1/,
+//       gt/gt.txt, det/det.txt), scores summed over the folders. A `groundHomography=h11,...,h33` line in
+//       seqinfo.ini gives the image-to-ground homography (decimetres); without it the tracker runs on the
+//       image plane with its pixel defaults.
+//
+//   ocellus-eval mot --write-seq DIR
+//       writes the four panning scenes in that layout (PNG frames, exact gt.txt, the noisy det.txt).
 //
 //   --plot DIR writes an identity timeline per method (and, with --synth, per scene's first sequence):
 //   one row per ground-truth track, one column per frame, coloured by the result track it was matched
@@ -156,119 +167,402 @@ bool make_plot_dir(const std::string& dir, std::string* why)
     return true;
 }
 
-int eval_synth(int seeds, const std::string& json, const std::string& plot_dir)
+// One scored sequence as the tracker sees it: Bgr8 frames, ground truth, detections per frame and the
+// image-to-ground homography of the first frame (identity: the image plane).
+struct EvalSequence {
+    std::string name;
+    std::vector<cv::Mat> frames;
+    std::vector<mot::MotBox> gt;
+    std::vector<std::vector<mot::Detection>> detections;
+    cv::Matx33d H_ground_from_image = cv::Matx33d::eye();
+    bool ground_plane = false; // H is a metric ground plane (decimetres), else pixels
+};
+
+struct Method {
+    const char* name;
+    mot::Association association;
+    bool meanshift;
+    bool sort; // the SORT-like baseline instead of the particle filters
+    bool motion_compensation;
+};
+
+// The tracker's settings for the evaluation: the ground units of the generated scenes are decimetres;
+// on the image plane (a MOTChallenge folder without a homography) the library's pixel defaults.
+mot::TrackerParams eval_params(const EvalSequence& seq, const Method& m, uint64_t seed)
 {
-    struct Method {
-        const char* name;
-        mot::Association association;
-        bool meanshift;
-        bool sort; // the SORT-like baseline instead of the particle filters
-    };
-    const Method methods[] = {{"ocellus", mot::Association::NearestGated, true, false},
-        {"ocellus_hungarian", mot::Association::Hungarian, true, false},
-        {"bpf_no_meanshift", mot::Association::NearestGated, false, false},
-        {"sort_like", mot::Association::Hungarian, false, true}};
-    nlohmann::json doc = tool_document("mot", "synthetic crossing sequences, seeds 1.." + std::to_string(seeds));
+    mot::TrackerParams p;
+    p.image_width = seq.frames.empty() ? 0 : seq.frames[0].cols;
+    p.image_height = seq.frames.empty() ? 0 : seq.frames[0].rows;
+    p.H_ground_from_image = seq.H_ground_from_image;
+    p.particles = 60;
+    p.colour.pixel_step = 2;
+    if (seq.ground_plane) {
+        p.dynamics_sigma = 1.0;
+        p.detection_sigma = 2.0;
+        p.gate = 12;
+        p.max_spread = 8;
+    }
+    p.use_meanshift = m.meanshift;
+    p.association = m.association;
+    p.motion_compensation = m.motion_compensation;
+    p.seed = seed;
+    return p;
+}
+
+// Runs every method on every sequence, sums the scores per method and adds them to doc["methods"] as
+// <method><suffix>.
+int run_methods(const std::vector<EvalSequence>& seqs, const std::vector<Method>& methods, const std::string& suffix,
+    const std::string& plot_dir, nlohmann::json* doc)
+{
+    for (const Method& m : methods) {
+        mot::MotScores total;
+        double iou_sum = 0;
+        double seconds = 0;
+        int frames = 0;
+        int mc_failures = 0;
+        for (std::size_t k = 0; k < seqs.size(); ++k) {
+            const EvalSequence& seq = seqs[k];
+            const mot::TrackerParams p = eval_params(seq, m, k + 1);
+            mot::MultiTargetTracker tracker;
+            mot::SortTracker sort;
+            std::string why;
+            if (!tracker.configure(p, &why) || !sort.configure(mot::SortParams {}, &why)) {
+                std::fprintf(stderr, "ocellus-eval mot: %s: %s\n", seq.name.c_str(), why.c_str());
+                return 1;
+            }
+            std::vector<mot::MotBox> out;
+            for (std::size_t f = 0; f < seq.frames.size(); ++f) {
+                const cv::Mat& img = seq.frames[f];
+                ImageView v;
+                v.data = img.data;
+                v.stride_bytes = static_cast<int>(img.step);
+                v.width = img.cols;
+                v.height = img.rows;
+                v.format = PixelFormat::Bgr8;
+                const std::vector<mot::Detection>& d = seq.detections[f];
+                const auto t0 = std::chrono::steady_clock::now();
+                if (m.sort) {
+                    sort.process(d.data(), static_cast<int>(d.size()));
+                } else if (!tracker.process(v, d.data(), static_cast<int>(d.size()), &why)) {
+                    std::fprintf(stderr, "ocellus-eval mot: %s frame %zu: %s\n", seq.name.c_str(), f + 1, why.c_str());
+                    return 1;
+                }
+                seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+                ++frames;
+                const int count = m.sort ? sort.track_count() : tracker.track_count();
+                for (int i = 0; i < count; ++i) {
+                    const mot::TrackOutput& t = m.sort ? sort.tracks()[i] : tracker.tracks()[i];
+                    mot::MotBox b;
+                    b.frame = static_cast<int>(f) + 1;
+                    b.id = t.id;
+                    b.left_px = t.left_px;
+                    b.top_px = t.top_px;
+                    b.width_px = t.width_px;
+                    b.height_px = t.height_px;
+                    out.push_back(b);
+                }
+            }
+            if (!m.sort && m.motion_compensation) {
+                mc_failures += tracker.camera_motion().failures();
+            }
+            std::vector<mot::MotMatch> matches;
+            accumulate(mot::score_mot(seq.gt, out, mot::MotMetricsParams {}, plot_dir.empty() ? nullptr : &matches),
+                &total, &iou_sum);
+            if (!plot_dir.empty() && k == 0) {
+                const std::string title = std::string(m.name) + " on " + seq.name;
+                const std::string path = plot_dir + "/mot_" + m.name + "_" + seq.name + ".png";
+                if (!write_identity_timeline(matches, title, path, &why)) {
+                    std::fprintf(stderr, "ocellus-eval mot: --plot: %s\n", why.c_str());
+                    return 1;
+                }
+            }
+        }
+        nlohmann::json j = scores_json(total);
+        j["fps"] = seconds > 0 ? frames / seconds : 0.0;
+        j["frames"] = frames;
+        j["sequences"] = seqs.size();
+        if (!m.sort) {
+            j["motion_compensation"] = m.motion_compensation;
+            if (m.motion_compensation) {
+                j["motion_failed_frames"] = mc_failures;
+            }
+        }
+        const std::string key = std::string(m.name) + suffix;
+        (*doc)["methods"][key] = j;
+        std::fprintf(stderr, "%-40s MOTA %6.3f  MOTP %5.3f  IDF1 %5.3f  IDSW %d  FM %d  MT %d PT %d ML %d  %.1f fps\n",
+            key.c_str(), total.mota, total.motp, total.idf1, total.id_switches, total.fragmentations, total.mt, total.pt,
+            total.ml, j["fps"].get<double>());
+    }
+    return 0;
+}
+
+EvalSequence from_synth(const mot::synth::SynthParams& sp, const std::string& name)
+{
+    mot::synth::SynthSequence s = mot::synth::make_sequence(sp);
+    EvalSequence e;
+    e.name = name;
+    e.frames = std::move(s.frames);
+    e.gt = std::move(s.gt);
+    e.detections = std::move(s.detections);
+    e.H_ground_from_image = s.H_ground_from_image;
+    e.ground_plane = true;
+    return e;
+}
+
+const std::vector<Method>& particle_methods()
+{
+    static const std::vector<Method> m = {{"ocellus", mot::Association::NearestGated, true, false, true},
+        {"ocellus_hungarian", mot::Association::Hungarian, true, false, true},
+        {"bpf_no_meanshift", mot::Association::NearestGated, false, false, true},
+        {"sort_like", mot::Association::Hungarian, false, true, false}};
+    return m;
+}
+
+// The panning scenes also run without camera-motion compensation.
+std::vector<Method> with_and_without_motion_compensation()
+{
+    std::vector<Method> m = particle_methods();
+    m.push_back({"ocellus_no_motion_compensation", mot::Association::NearestGated, true, false, false});
+    m.push_back({"ocellus_hungarian_no_motion_compensation", mot::Association::Hungarian, true, false, false});
+    m.push_back({"bpf_no_meanshift_no_motion_compensation", mot::Association::NearestGated, false, false, false});
+    return m;
+}
+
+std::vector<EvalSequence> panning_sequences()
+{
+    std::vector<EvalSequence> seqs;
+    for (int v = 0; v < mot::synth::kPanningScenes; ++v) {
+        seqs.push_back(from_synth(mot::synth::panning_scene(v), "pan" + std::to_string(v + 1)));
+    }
+    return seqs;
+}
+
+bool has_scene(const std::string& list, const char* scene)
+{
+    std::size_t start = 0;
+    while (start <= list.size()) {
+        const std::size_t comma = std::min(list.find(',', start), list.size());
+        if (list.compare(start, comma - start, scene) == 0) {
+            return true;
+        }
+        start = comma + 1;
+    }
+    return false;
+}
+
+int eval_synth(int seeds, const std::string& scenes, const std::string& json, const std::string& plot_dir)
+{
+    nlohmann::json doc = tool_document("mot", "synthetic sequences (" + scenes + "), seeds 1.." + std::to_string(seeds));
     struct Scene {
-        const char* suffix = "";
+        const char* name;
+        const char* suffix;
         mot::synth::SynthParams params;
     };
-    const Scene scenes[] = {{"", mot::synth::crossing_pair()}, {"@crowd", mot::synth::crowd_scene()}};
-    for (const Scene& scene : scenes) {
-        std::vector<mot::synth::SynthSequence> seqs;
+    const Scene scenes_seeded[] = {
+        {"crossing", "", mot::synth::crossing_pair()}, {"crowd", "@crowd", mot::synth::crowd_scene()}};
+    for (const Scene& scene : scenes_seeded) {
+        if (!has_scene(scenes, scene.name)) {
+            continue;
+        }
+        std::vector<EvalSequence> seqs;
         mot::synth::SynthParams sp = scene.params;
         for (int seed = 1; seed <= seeds; ++seed) {
             sp.seed = static_cast<uint64_t>(seed);
-            seqs.push_back(mot::synth::make_sequence(sp));
+            seqs.push_back(from_synth(sp, std::string(scene.name) + "_seed" + std::to_string(seed)));
         }
-        for (const Method& m : methods) {
-            mot::MotScores total;
-            double iou_sum = 0;
-            double seconds = 0;
-            int frames = 0;
-            for (std::size_t k = 0; k < seqs.size(); ++k) {
-                const mot::synth::SynthSequence& seq = seqs[k];
-                mot::TrackerParams p;
-                p.image_width = sp.width;
-                p.image_height = sp.height;
-                p.H_ground_from_image = seq.H_ground_from_image;
-                p.particles = 60;
-                p.colour.pixel_step = 2;
-                p.dynamics_sigma = 1.0;
-                p.detection_sigma = 2.0;
-                p.gate = 12;
-                p.max_spread = 8;
-                p.use_meanshift = m.meanshift;
-                p.association = m.association;
-                p.seed = k + 1;
-                mot::MultiTargetTracker tracker;
-                mot::SortTracker sort;
-                std::string why;
-                if (!tracker.configure(p, &why) || !sort.configure(mot::SortParams {}, &why)) {
-                    std::fprintf(stderr, "ocellus-eval mot: %s\n", why.c_str());
-                    return 1;
-                }
-                std::vector<mot::MotBox> out;
-                for (std::size_t f = 0; f < seq.frames.size(); ++f) {
-                    const cv::Mat& img = seq.frames[f];
-                    ImageView v;
-                    v.data = img.data;
-                    v.stride_bytes = static_cast<int>(img.step);
-                    v.width = img.cols;
-                    v.height = img.rows;
-                    v.format = PixelFormat::Bgr8;
-                    const std::vector<mot::Detection>& d = seq.detections[f];
-                    const auto t0 = std::chrono::steady_clock::now();
-                    if (m.sort) {
-                        sort.process(d.data(), static_cast<int>(d.size()));
-                    } else if (!tracker.process(v, d.data(), static_cast<int>(d.size()), &why)) {
-                        std::fprintf(stderr, "ocellus-eval mot: %s\n", why.c_str());
-                        return 1;
-                    }
-                    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-                    ++frames;
-                    const int count = m.sort ? sort.track_count() : tracker.track_count();
-                    for (int i = 0; i < count; ++i) {
-                        const mot::TrackOutput& t = m.sort ? sort.tracks()[i] : tracker.tracks()[i];
-                        mot::MotBox b;
-                        b.frame = static_cast<int>(f) + 1;
-                        b.id = t.id;
-                        b.left_px = t.left_px;
-                        b.top_px = t.top_px;
-                        b.width_px = t.width_px;
-                        b.height_px = t.height_px;
-                        out.push_back(b);
-                    }
-                }
-                std::vector<mot::MotMatch> matches;
-                accumulate(mot::score_mot(seq.gt, out, mot::MotMetricsParams {}, plot_dir.empty() ? nullptr : &matches),
-                    &total, &iou_sum);
-                if (!plot_dir.empty() && k == 0) {
-                    const std::string scene_name = scene.suffix[0] != '\0' ? scene.suffix + 1 : "crossing";
-                    const std::string title = std::string(m.name) + " on " + scene_name + ", seed 1";
-                    std::string path = plot_dir;
-                    path += "/mot_";
-                    path += m.name;
-                    path += "_";
-                    path += scene_name;
-                    path += ".png";
-                    if (!write_identity_timeline(matches, title, path, &why)) {
-                        std::fprintf(stderr, "ocellus-eval mot: --plot: %s\n", why.c_str());
-                        return 1;
-                    }
-                }
-            }
-            nlohmann::json j = scores_json(total);
-            j["fps"] = seconds > 0 ? frames / seconds : 0.0;
-            j["frames"] = frames;
-            const std::string key = std::string(m.name) + scene.suffix;
-            doc["methods"][key] = j;
-            std::fprintf(stderr,
-                "%-26s MOTA %6.3f  MOTP %5.3f  IDF1 %5.3f  IDSW %d  FM %d  MT %d PT %d ML %d  %.1f fps\n", key.c_str(),
-                total.mota, total.motp, total.idf1, total.id_switches, total.fragmentations, total.mt, total.pt,
-                total.ml, j["fps"].get<double>());
+        if (run_methods(seqs, particle_methods(), scene.suffix, plot_dir, &doc) != 0) {
+            return 1;
         }
         doc["image_size"] = std::to_string(sp.width) + "x" + std::to_string(sp.height);
+    }
+    if (has_scene(scenes, "pan")) {
+        const std::vector<EvalSequence> seqs = panning_sequences();
+        if (run_methods(seqs, with_and_without_motion_compensation(), "@pan", plot_dir, &doc) != 0) {
+            return 1;
+        }
+        doc["pan_sequences"] = {{"count", seqs.size()}, {"frames_each", seqs[0].frames.size()},
+            {"image_size", std::to_string(seqs[0].frames[0].cols) + "x" + std::to_string(seqs[0].frames[0].rows)}};
+    }
+    return write_tool_json(json, doc) ? 0 : 1;
+}
+
+std::string homography_text(const cv::Matx33d& H)
+{
+    std::string s;
+    char buf[32];
+    for (int i = 0; i < 9; ++i) {
+        std::snprintf(buf, sizeof(buf), "%s%.17g", i ? "," : "", H.val[i]);
+        s += buf;
+    }
+    return s;
+}
+
+bool write_text(const std::filesystem::path& path, const std::string& text, std::string* why)
+{
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    if (!f) {
+        *why = path.string() + ": cannot write";
+        return false;
+    }
+    const bool written = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+    const bool closed = std::fclose(f) == 0;
+    if (!written || !closed) {
+        *why = path.string() + ": write failed";
+        return false;
+    }
+    return true;
+}
+
+// The panning sequences in the MOTChallenge layout: DIR/<name>/{seqinfo.ini, img1/NNNNNN.png, gt/gt.txt,
+// det/det.txt}; seqinfo.ini also carries the first frame's image-to-ground homography (groundHomography).
+int write_sequences(const std::string& dir)
+{
+    std::string why;
+    for (const EvalSequence& seq : panning_sequences()) {
+        const std::filesystem::path root = std::filesystem::path(dir) / ("ocellus-" + seq.name);
+        std::error_code ec;
+        for (const char* sub : {"img1", "gt", "det"}) {
+            std::filesystem::create_directories(root / sub, ec);
+            if (ec) {
+                std::fprintf(stderr, "ocellus-eval mot: %s: %s\n", (root / sub).c_str(), ec.message().c_str());
+                return 1;
+            }
+        }
+        const cv::Mat& f0 = seq.frames[0];
+        const std::string ini = "[Sequence]\nname=ocellus-" + seq.name + "\nimDir=img1\nframeRate=25\nseqLength=" +
+            std::to_string(seq.frames.size()) + "\nimWidth=" + std::to_string(f0.cols) + "\nimHeight=" +
+            std::to_string(f0.rows) + "\nimExt=.png\ngroundHomography=" + homography_text(seq.H_ground_from_image) +
+            "\n";
+        std::string gt;
+        char line[160];
+        for (const mot::MotBox& b : seq.gt) {
+            std::snprintf(line, sizeof(line), "%d,%d,%.3f,%.3f,%.3f,%.3f,1,1,1\n", b.frame, b.id, b.left_px, b.top_px,
+                b.width_px, b.height_px);
+            gt += line;
+        }
+        std::string det;
+        for (std::size_t f = 0; f < seq.detections.size(); ++f) {
+            for (const mot::Detection& d : seq.detections[f]) {
+                std::snprintf(line, sizeof(line), "%zu,-1,%.3f,%.3f,%.3f,%.3f,%.3f,-1,-1,-1\n", f + 1, d.left_px,
+                    d.top_px, d.width_px, d.height_px, d.score);
+                det += line;
+            }
+        }
+        if (!write_text(root / "seqinfo.ini", ini, &why) || !write_text(root / "gt" / "gt.txt", gt, &why) ||
+            !write_text(root / "det" / "det.txt", det, &why)) {
+            std::fprintf(stderr, "ocellus-eval mot: %s\n", why.c_str());
+            return 1;
+        }
+        for (std::size_t f = 0; f < seq.frames.size(); ++f) {
+            std::snprintf(line, sizeof(line), "%06zu.png", f + 1);
+            if (!cv::imwrite((root / "img1" / line).string(), seq.frames[f])) {
+                std::fprintf(stderr, "ocellus-eval mot: %s: cannot write\n", (root / "img1" / line).c_str());
+                return 1;
+            }
+        }
+        std::fprintf(stderr, "wrote %s (%zu frames)\n", root.c_str(), seq.frames.size());
+    }
+    return 0;
+}
+
+// A MOTChallenge folder: seqinfo.ini (imDir, imExt, seqLength, optional groundHomography), the images,
+// gt/gt.txt and det/det.txt.
+bool read_sequence(const std::string& dir, EvalSequence* seq, std::string* why)
+{
+    const std::filesystem::path root(dir);
+    std::FILE* f = std::fopen((root / "seqinfo.ini").c_str(), "r");
+    if (!f) {
+        *why = (root / "seqinfo.ini").string() + ": cannot open";
+        return false;
+    }
+    std::map<std::string, std::string> ini;
+    char line[1024];
+    while (std::fgets(line, sizeof(line), f)) {
+        std::string l(line);
+        while (!l.empty() && (l.back() == '\n' || l.back() == '\r' || l.back() == ' ')) {
+            l.pop_back();
+        }
+        const std::size_t eq = l.find('=');
+        if (eq != std::string::npos) {
+            ini[l.substr(0, eq)] = l.substr(eq + 1);
+        }
+    }
+    std::fclose(f);
+    const int length = std::atoi(ini["seqLength"].c_str());
+    if (length < 1) {
+        *why = (root / "seqinfo.ini").string() + ": seqLength missing or not a positive number";
+        return false;
+    }
+    const std::string im_dir = ini.count("imDir") ? ini["imDir"] : "img1";
+    const std::string im_ext = ini.count("imExt") ? ini["imExt"] : ".jpg";
+    seq->name = ini.count("name") ? ini["name"] : root.filename().string();
+    if (ini.count("groundHomography")) {
+        const std::string& h = ini["groundHomography"];
+        int n = 0;
+        const char* c = h.c_str();
+        char* end = nullptr;
+        for (; n < 9; ++n) {
+            seq->H_ground_from_image.val[n] = std::strtod(c, &end);
+            if (end == c) {
+                break;
+            }
+            c = *end == ',' ? end + 1 : end;
+        }
+        if (n != 9) {
+            *why = (root / "seqinfo.ini").string() + ": groundHomography wants 9 comma-separated numbers";
+            return false;
+        }
+        seq->ground_plane = true;
+    }
+    for (int i = 1; i <= length; ++i) {
+        std::snprintf(line, sizeof(line), "%06d", i);
+        const std::filesystem::path img_path = root / im_dir / (std::string(line) + im_ext);
+        cv::Mat img = cv::imread(img_path.string(), cv::IMREAD_COLOR);
+        if (img.empty()) {
+            *why = img_path.string() + ": cannot read the image";
+            return false;
+        }
+        if (!seq->frames.empty() && img.size() != seq->frames[0].size()) {
+            *why = img_path.string() + ": size differs from the first frame";
+            return false;
+        }
+        seq->frames.push_back(img);
+    }
+    std::vector<mot::MotBox> dets;
+    if (!mot::read_mot_file((root / "gt" / "gt.txt").string(), mot::MotFileKind::GroundTruth, &seq->gt, why) ||
+        !mot::read_mot_file((root / "det" / "det.txt").string(), mot::MotFileKind::Detections, &dets, why)) {
+        return false;
+    }
+    seq->detections.assign(length, {});
+    for (const mot::MotBox& b : dets) {
+        if (b.frame >= 1 && b.frame <= length) {
+            mot::Detection d;
+            d.left_px = b.left_px;
+            d.top_px = b.top_px;
+            d.width_px = b.width_px;
+            d.height_px = b.height_px;
+            d.score = b.confidence;
+            seq->detections[b.frame - 1].push_back(d);
+        }
+    }
+    return true;
+}
+
+int eval_sequences(const std::vector<std::string>& dirs, const std::string& json, const std::string& plot_dir)
+{
+    std::vector<EvalSequence> seqs(dirs.size());
+    std::string why;
+    std::string input;
+    for (std::size_t i = 0; i < dirs.size(); ++i) {
+        if (!read_sequence(dirs[i], &seqs[i], &why)) {
+            std::fprintf(stderr, "ocellus-eval mot: --seq: %s\n", why.c_str());
+            return 1;
+        }
+        input += (i ? " " : "") + dirs[i];
+    }
+    nlohmann::json doc = tool_document("mot", input);
+    if (run_methods(seqs, with_and_without_motion_compensation(), "", plot_dir, &doc) != 0) {
+        return 1;
     }
     return write_tool_json(json, doc) ? 0 : 1;
 }
@@ -284,6 +578,9 @@ int eval_mot(const std::vector<std::string>& args)
     mot::MotMetricsParams params;
     bool synth = false;
     int seeds = 4;
+    std::string scenes = "crossing,crowd,pan";
+    std::string write_dir;
+    std::vector<std::string> seq_dirs;
     std::string plot_dir;
     for (std::size_t i = 1; i < args.size(); ++i) {
         const bool has_value = i + 1 < args.size();
@@ -295,6 +592,12 @@ int eval_mot(const std::vector<std::string>& args)
             name = args[++i];
         } else if (args[i] == "--synth") {
             synth = true;
+        } else if (has_value && args[i] == "--scenes") {
+            scenes = args[++i];
+        } else if (has_value && args[i] == "--seq") {
+            seq_dirs.push_back(args[++i]);
+        } else if (has_value && args[i] == "--write-seq") {
+            write_dir = args[++i];
         } else if (has_value && args[i] == "--seeds") {
             seeds = std::atoi(args[++i].c_str());
             if (seeds < 1 || seeds > 100) {
@@ -323,8 +626,18 @@ int eval_mot(const std::vector<std::string>& args)
         std::fprintf(stderr, "ocellus-eval mot: %s\n", why.c_str());
         return 1;
     }
+    if (!write_dir.empty()) {
+        return write_sequences(write_dir);
+    }
+    if (!seq_dirs.empty()) {
+        return eval_sequences(seq_dirs, json, plot_dir);
+    }
     if (synth) {
-        return eval_synth(seeds, json, plot_dir);
+        if (!has_scene(scenes, "crossing") && !has_scene(scenes, "crowd") && !has_scene(scenes, "pan")) {
+            std::fprintf(stderr, "ocellus-eval mot: --scenes wants a comma-separated list of crossing, crowd, pan\n");
+            return kExitUsage;
+        }
+        return eval_synth(seeds, scenes, json, plot_dir);
     }
     if (gt_path.empty() || res_path.empty()) {
         std::fprintf(stderr, "ocellus-eval mot: needs --gt FILE and --res FILE\n");

@@ -15,6 +15,28 @@ namespace {
 
 constexpr double kHeadFraction = 0.15;
 constexpr double kShirtFraction = 0.45; // of the height below the head
+constexpr double kTwoPi = 6.283185307179586;
+
+double pan_at(const SynthParams& p, int f)
+{
+    const double t = f - 1;
+    return p.pan_px_per_frame * t + p.pan_amplitude_px * std::sin(kTwoPi * t / p.pan_period_frames);
+}
+
+// Lateral position with reflections at the walls (a triangle wave), or plain constant velocity.
+double lateral_at(const Walker& w, int t)
+{
+    const double x = w.x0_dm + w.vx_dm * t;
+    if (!(w.x_max_dm > w.x_min_dm)) {
+        return x;
+    }
+    const double span = w.x_max_dm - w.x_min_dm;
+    double r = std::fmod(x - w.x_min_dm, 2 * span);
+    if (r < 0) {
+        r += 2 * span;
+    }
+    return w.x_min_dm + (r <= span ? r : 2 * span - r);
+}
 
 } // namespace
 
@@ -60,6 +82,60 @@ SynthParams crowd_scene()
     return p;
 }
 
+SynthParams panning_scene(int variant)
+{
+    SynthParams p;
+    p.frames = 300;
+    p.clutter_rects = 12;
+    p.det_false_per_frame = 0.05;
+    p.seed = 100 + static_cast<uint64_t>(variant);
+    auto walker = [](double x0, double z0, double vx, double vz, cv::Vec3b shirt, cv::Vec3b trousers) {
+        Walker w;
+        w.x0_dm = x0;
+        w.z0_dm = z0;
+        w.vx_dm = vx;
+        w.vz_dm = vz;
+        w.shirt_bgr = shirt;
+        w.trousers_bgr = trousers;
+        w.x_min_dm = -20;
+        w.x_max_dm = 20;
+        return w;
+    };
+    const cv::Vec3b red {40, 40, 220}, blue {200, 80, 30}, green {40, 200, 40}, yellow {30, 210, 230},
+        magenta {200, 60, 200}, grey {60, 60, 60}, cyan {230, 200, 40}, brown {40, 100, 160}, white {235, 235, 235},
+        orange {20, 130, 240};
+    switch (variant) {
+    case 0: // slow sinusoidal pan, four walkers
+        p.pan_amplitude_px = 30;
+        p.pan_period_frames = 240;
+        p.walkers = {walker(-14, 58, 0.35, 0, red, blue), walker(14, 64, -0.35, 0, green, yellow),
+            walker(-10, 75, 0.22, 0, magenta, grey), walker(8, 52, -0.25, 0, cyan, brown)};
+        break;
+    case 1: // linear drift plus a faster sinusoid, five walkers
+        p.pan_px_per_frame = 0.1;
+        p.pan_amplitude_px = 20;
+        p.pan_period_frames = 120;
+        p.walkers = {walker(-12, 60, 0.3, 0, red, blue), walker(12, 66, -0.3, 0, green, yellow),
+            walker(0, 78, 0.2, 0, magenta, grey), walker(-5, 54, -0.28, 0, cyan, brown),
+            walker(12, 70, 0.25, 0, white, grey)};
+        break;
+    case 2: // fast pan (up to 2.4 px per frame), four walkers
+        p.pan_amplitude_px = 45;
+        p.pan_period_frames = 120;
+        p.walkers = {walker(-14, 56, 0.4, 0, red, blue), walker(14, 62, -0.4, 0, green, yellow),
+            walker(-6, 72, 0.25, 0, orange, grey), walker(6, 66, -0.3, 0, cyan, brown)};
+        break;
+    default: // crowded: six walkers, two of them also walking in depth
+        p.pan_amplitude_px = 40;
+        p.pan_period_frames = 200;
+        p.walkers = {walker(-14, 58, 0.3, 0, red, blue), walker(14, 64, -0.3, 0, green, yellow),
+            walker(-12, 76, 0.2, -0.03, magenta, grey), walker(10, 54, -0.25, 0.04, cyan, brown),
+            walker(0, 68, 0.35, 0, white, grey), walker(-4, 82, -0.2, 0, orange, blue)};
+        break;
+    }
+    return p;
+}
+
 SynthSequence make_sequence(const SynthParams& p)
 {
     SynthSequence s;
@@ -73,7 +149,13 @@ SynthSequence make_sequence(const SynthParams& p)
     s.H_ground_from_image = H_image_from_ground.inv();
 
     // Background: a wide noise panorama so a panning camera sees texture move.
-    const int pano_w = p.width + static_cast<int>(std::ceil(std::abs(p.pan_px_per_frame) * p.frames)) + 1;
+    double pan_min = 0;
+    double pan_max = 0;
+    for (int f = 1; f <= p.frames; ++f) {
+        pan_min = std::min(pan_min, pan_at(p, f));
+        pan_max = std::max(pan_max, pan_at(p, f));
+    }
+    const int pano_w = p.width + static_cast<int>(std::ceil(pan_max - pan_min)) + 1;
     cv::Mat pano(p.height, pano_w, CV_8UC3);
     for (int y = 0; y < p.height; ++y) {
         for (int x = 0; x < pano_w; ++x) {
@@ -94,9 +176,16 @@ SynthSequence make_sequence(const SynthParams& p)
     cv::Mat owner(p.height, p.width, CV_16UC1);
     std::vector<int> order(p.walkers.size());
     for (int f = 1; f <= p.frames; ++f) {
-        const int pan = static_cast<int>(std::lround(std::abs(p.pan_px_per_frame) * (f - 1)));
-        const int x_off = p.pan_px_per_frame >= 0 ? pan : (pano_w - p.width) - pan;
-        cv::Mat frame = pano(cv::Rect(x_off, 0, p.width, p.height)).clone();
+        const double pan = pan_at(p, f);
+        const double x_off = pan - pan_min; // the frame's left edge in the panorama
+        cv::Mat frame;
+        if (x_off == std::floor(x_off)) {
+            frame = pano(cv::Rect(static_cast<int>(x_off), 0, p.width, p.height)).clone();
+        } else {
+            const cv::Matx23d shift(1, 0, -x_off, 0, 1, 0);
+            cv::warpAffine(pano, frame, shift, cv::Size(p.width, p.height), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+        }
+        s.pan_px.push_back(pan);
         owner.setTo(0);
         std::iota(order.begin(), order.end(), 0);
         const int t = f - 1;
@@ -110,10 +199,10 @@ SynthSequence make_sequence(const SynthParams& p)
             if (f < w.first_frame || f > w.last_frame) {
                 continue;
             }
-            const double X = w.x0_dm + w.vx_dm * t;
+            const double X = lateral_at(w, t);
             const double Z = w.z0_dm + w.vz_dm * t;
             const cv::Vec3d foot = H_image_from_ground * cv::Vec3d(X, Z, 1);
-            const double u = foot[0] / foot[2] - (x_off - (p.pan_px_per_frame >= 0 ? 0 : pano_w - p.width));
+            const double u = foot[0] / foot[2] - pan;
             const double v = foot[1] / foot[2];
             const double hp = p.focal_px * p.person_height_dm / Z;
             const double wp = p.focal_px * p.person_width_dm / Z;

@@ -202,6 +202,7 @@ TEST_CASE("no heap allocation per frame after configure")
     for (Association a : {Association::NearestGated, Association::Hungarian}) {
         TrackerParams p = params_for(s, sp);
         p.association = a;
+        p.motion_compensation = false; // OpenCV's corner detector, LK and RANSAC allocate (camera_motion.h)
         MultiTargetTracker tracker;
         std::string why;
         REQUIRE(tracker.configure(p, &why));
