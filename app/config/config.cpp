@@ -523,6 +523,11 @@ const std::vector<KeySpec>& schema()
             .field = &field<&Config::mot, &MotConfig::ground_homography>,
             .doc = "Image-to-ground-plane homography, nine row-major numbers \"h11,...,h33\", in which "
                    "targets move and are associated; empty: the image plane."},
+        {.path = "mot.motion_compensation",
+            .field = &field<&Config::mot, &MotConfig::motion_compensation>,
+            .doc = "Camera-motion compensation: the frame-to-frame homography of the background (corners "
+                   "outside the tracks, Lucas-Kanade, RANSAC) is chained onto the ground mapping, for a "
+                   "panning camera."},
 
         {.path = "http.enabled",
             .field = &field<&Config::http, &HttpConfig::enabled>,

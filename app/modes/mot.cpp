@@ -86,6 +86,7 @@ bool MotProcessor::configure(
     params_.colour.value_bins = config.mot.histogram_bins;
     params_.association =
         config.mot.association == "hungarian" ? mot::Association::Hungarian : mot::Association::NearestGated;
+    params_.motion_compensation = config.mot.motion_compensation;
     if (!parse_homography(config.mot.ground_homography, &params_.H_ground_from_image, why)) {
         return false;
     }

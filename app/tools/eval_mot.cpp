@@ -331,6 +331,7 @@ std::vector<Method> with_and_without_motion_compensation()
 std::vector<EvalSequence> panning_sequences()
 {
     std::vector<EvalSequence> seqs;
+    seqs.reserve(mot::synth::kPanningScenes);
     for (int v = 0; v < mot::synth::kPanningScenes; ++v) {
         seqs.push_back(from_synth(mot::synth::panning_scene(v), "pan" + std::to_string(v + 1)));
     }
@@ -354,8 +355,8 @@ int eval_synth(int seeds, const std::string& scenes, const std::string& json, co
 {
     nlohmann::json doc = tool_document("mot", "synthetic sequences (" + scenes + "), seeds 1.." + std::to_string(seeds));
     struct Scene {
-        const char* name;
-        const char* suffix;
+        const char* name = "";
+        const char* suffix = "";
         mot::synth::SynthParams params;
     };
     const Scene scenes_seeded[] = {
@@ -487,7 +488,7 @@ bool read_sequence(const std::string& dir, EvalSequence* seq, std::string* why)
             ini[l.substr(0, eq)] = l.substr(eq + 1);
         }
     }
-    std::fclose(f);
+    (void)std::fclose(f);
     const int length = std::atoi(ini["seqLength"].c_str());
     if (length < 1) {
         *why = (root / "seqinfo.ini").string() + ": seqLength missing or not a positive number";
