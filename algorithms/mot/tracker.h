@@ -24,7 +24,7 @@
 // (camera_motion.h) is chained onto the image-to-ground mapping before prediction, so a panning camera
 // does not move the targets' ground states (section 3.1, the rink coordinates consistent over time).
 // Limits: the box size in the image is the
-// birth detection's size times the per-particle scale (no perspective size model); scalar code.
+// birth detection's size times the per-particle scale (no perspective size model).
 
 #include "core/image.h"
 #include "mot/assignment.h"
