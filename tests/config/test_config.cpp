@@ -131,6 +131,7 @@ const std::vector<std::string> kAllKeys = {
     "mot.detect_every",
     "mot.detect_scale",
     "mot.ground_homography",
+    "mot.motion_compensation",
     "http.enabled",
     "http.bind_address",
     "http.port",
