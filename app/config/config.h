@@ -209,7 +209,7 @@ struct MotConfig {
     int detect_every = 1; // run the detector on every n-th frame
     double detect_scale = 1.0; // resize before detection (above 1: smaller people)
     std::string ground_homography; // image -> ground, "h11,...,h33"; empty: the image plane
-    bool motion_compensation = true; // follow a panning camera (background homography frame to frame)
+    bool motion_compensation = false; // follow a panning camera (background homography frame to frame)
     bool operator==(const MotConfig&) const = default;
 };
 
