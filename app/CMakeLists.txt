@@ -16,6 +16,8 @@ add_library(ocellus_app_runtime STATIC
     modes/agv.cpp
     modes/mot.cpp
     modes/head.cpp
+    head/calibrate_rotation.cpp
+    head/head_switches.cpp
     actuators/wheel_drives.cpp
     actuators/gpio_estop.cpp
     modes/modes.cpp

@@ -4,6 +4,7 @@
 #include "camera/replay_camera.h"
 #include "camera/v4l2_enumerate.h"
 #include "config/config.h"
+#include "head/calibrate_rotation.h"
 #include "http/surface.h"
 #include "modes/modes.h"
 #include "runtime/log.h"
@@ -43,6 +44,10 @@ commands:
                                                 replay a recording through the pipeline
   record --config FILE --output DIR [--frames N]
                                                 record the configured camera as an ASL folder
+  calibrate rotation --config FILE [--output FILE.yml] [--ros-camera-info FILE.yaml] [--force]
+                                                pure-rotation self-calibration of the head's left camera:
+                                                the eye pans and tilts through head.calib_*; exit 1 when
+                                                the parallax check flags a translation (--force: write anyway)
   check-config FILE                             validate a configuration, start nothing
   config-reference                              print every configuration key (markdown)
   list-cameras                                  list V4L2 capture devices
@@ -233,6 +238,106 @@ int cmd_list_cameras()
     return kExitOk;
 }
 
+// `ocellus calibrate rotation`.
+int calibrate_rotation_target(const std::vector<std::string>& args, std::size_t i, std::optional<LogLevel> forced)
+{
+    std::string config_path;
+    RotationCalibrationRequest request;
+    bool output_given = false;
+    for (; i < args.size(); ++i) {
+        const std::string& a = args[i];
+        bool ok = true;
+        if (a == "--config") {
+            ok = take_value(args, &i, &config_path);
+        } else if (a == "--output") {
+            ok = take_value(args, &i, &request.yaml_path);
+            output_given = true;
+        } else if (a == "--ros-camera-info") {
+            ok = take_value(args, &i, &request.ros_camera_info_path);
+        } else if (a == "--force") {
+            request.force = true;
+        } else {
+            std::fprintf(stderr, "ocellus calibrate rotation: unknown argument %s\n%s", a.c_str(), kUsage);
+            return kExitUsage;
+        }
+        if (!ok) {
+            return kExitUsage;
+        }
+    }
+    if (config_path.empty()) {
+        std::fprintf(stderr, "ocellus calibrate rotation: --config FILE is required\n");
+        return kExitUsage;
+    }
+    Config config;
+    if (!load(config_path, &config)) {
+        return kExitUsage;
+    }
+    apply_log_level(config, forced);
+    if (!output_given) {
+        request.yaml_path = config.head.calib_output;
+    }
+    std::string why;
+    std::unique_ptr<Camera> camera = open_camera(config, &why);
+    if (!camera) {
+        std::fprintf(stderr, "ocellus calibrate rotation: %s\n", why.c_str());
+        return kExitFailure;
+    }
+    RotationCalibrationReport r;
+    if (!calibrate_head_rotation(config, *camera, request, &r, &why)) {
+        std::fprintf(stderr, "ocellus calibrate rotation: %s\n", why.c_str());
+        return kExitFailure;
+    }
+    const calib::Intrinsics& k = r.session.calib.K;
+    const calib::ParallaxResult& p = r.session.parallax;
+    std::printf("views %d, tracks %d, observations %d (%d outliers), head moved for %.1f s, reached the schedule "
+                "within %.4f deg\n",
+        r.session.views, r.session.tracks, r.session.calib.observations, r.session.calib.outliers, r.settle_s,
+        r.max_orientation_error_deg);
+    std::printf("fx %.3f fy %.3f cx %.3f cy %.3f k1 %.5f px, rms %.3f px\n", k.fx_px, k.fy_px, k.cx_px, k.cy_px, k.k1,
+        r.session.calib.rms_px);
+    std::printf("parallax: %s (z %.2f, parallax rms %.3f px over %d pairs)\n",
+        p.flag ? "FLAGGED, the centre of projection translates" : "none, a pure rotation", p.z, p.parallax_rms_px,
+        p.pairs);
+    if (r.written) {
+        if (!request.yaml_path.empty()) {
+            std::printf("calibration written to %s\n", request.yaml_path.c_str());
+        }
+        if (!request.ros_camera_info_path.empty()) {
+            std::printf("camera_info written to %s\n", request.ros_camera_info_path.c_str());
+        }
+    }
+    if (p.flag && !request.force) {
+        std::fprintf(stderr,
+            "ocellus calibrate rotation: parallax flagged: the camera does not rotate about its centre of projection "
+            "(adjust the optical centre, or --force to write the calibration anyway); nothing written\n");
+        return kExitFailure;
+    }
+    return kExitOk;
+}
+
+// `ocellus calibrate TARGET ...`: one entry per calibration target.
+struct CalibrateTarget {
+    const char* name;
+    int (*run)(const std::vector<std::string>& args, std::size_t i, std::optional<LogLevel> forced);
+};
+constexpr CalibrateTarget kCalibrateTargets[] = {
+    {"rotation", calibrate_rotation_target},
+};
+
+int cmd_calibrate(const std::vector<std::string>& args, std::size_t i, std::optional<LogLevel> forced)
+{
+    std::string names;
+    for (const CalibrateTarget& t : kCalibrateTargets) {
+        names += names.empty() ? t.name : std::string(", ") + t.name;
+        if (i < args.size() && args[i] == t.name) {
+            return t.run(args, i + 1, forced);
+        }
+    }
+    std::fprintf(stderr, "ocellus calibrate: %s%s (targets: %s)\n", i < args.size() ? "unknown target " : "a target is required",
+        i < args.size() ? args[i].c_str() : "", names.c_str());
+    return kExitUsage;
+}
+
 int main_impl(int argc, char** argv)
 {
     std::vector<std::string> args(argv + 1, argv + argc);
@@ -267,6 +372,9 @@ int main_impl(int argc, char** argv)
     }
     if (command == "list-cameras") {
         return cmd_list_cameras();
+    }
+    if (command == "calibrate") {
+        return cmd_calibrate(args, i, forced_level);
     }
     if (command == "check-config") {
         if (i + 1 != args.size()) {

@@ -67,6 +67,19 @@ void GazeController::AlphaBeta::update(double measured, double dt_s, double a, d
     rate += b * r / dt_s;
 }
 
+bool GazeController::set_intrinsics(double fx_px, double fy_px, double cx_px, double cy_px)
+{
+    if (!(fx_px > 0 && fy_px > 0 && std::isfinite(fx_px) && std::isfinite(fy_px) && std::isfinite(cx_px) &&
+            std::isfinite(cy_px))) {
+        return false;
+    }
+    params_.fx_px = fx_px;
+    params_.fy_px = fy_px;
+    params_.cx_px = cx_px;
+    params_.cy_px = cy_px;
+    return true;
+}
+
 GazeCommand GazeController::update(const GazeObservation& obs, int64_t now_ns, double now_pan, double now_tilt)
 {
     using K = GazeCommand::Kind;

@@ -71,6 +71,8 @@ class GazeController {
 public:
     bool configure(const GazeParams& params, std::string* why);
     void reset();
+    // New pinhole intrinsics (a zoom or focus move); false and unchanged when fx or fy is not positive.
+    bool set_intrinsics(double fx_px, double fy_px, double cx_px, double cy_px);
     // now_pan/now_tilt: the joints at the time of the call (now_ns).
     GazeCommand update(const GazeObservation& obs, int64_t now_ns, double now_pan, double now_tilt);
     const GazeCounters& counters() const { return counters_; }

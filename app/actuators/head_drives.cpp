@@ -252,7 +252,7 @@ void HeadDrives::control(int64_t now_ns)
         }
         const head::JointSpec& j = options_.motion.model.joints[i];
         head::AxisController& ax = motion_.axis(axis_at(i));
-        if (sims_[i]) {
+        if (sims_[i] && !options_.switches_from_owner) {
             const double truth = sim_true_position(axis_at(i));
             SwitchLevels& s = switches_[i];
             s.home =

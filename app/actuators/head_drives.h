@@ -47,6 +47,7 @@ struct HeadDrivesOptions {
     // Simulation: each joint's true position at power-up (the encoder then reads 0), and where the
     // limit switches sit relative to the soft limits (negative: inside the soft range).
     head::JointVector sim_start {};
+    bool switches_from_owner = false; // simulated too: the switch levels come from set_switches() (GPIO)
     double sim_limit_margin = 0.01;
     bool valid(std::string* why) const;
 };
@@ -88,7 +89,7 @@ public:
 
     void press_estop(int64_t t_ns);
     void release_estop(int64_t t_ns);
-    // Not simulated: the switch levels read from GPIO by the owner.
+    // Not simulated (or switches_from_owner): the switch levels read from GPIO by the owner.
     void set_switches(head::Axis axis, const SwitchLevels& levels) { switches_[head::index(axis)] = levels; }
 
     // Simulation: the true joint position and the simulated drive (for fault injection in tests).

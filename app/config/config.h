@@ -150,6 +150,15 @@ struct HeadConfig {
     double saccade_threshold_deg = 5.0;
     double command_latency_ms = 4.0; // command to motion, on top of the measured capture-to-command time
     int64_t sim_estop_frame = -1; // simulation: press the e-stop at this frame (-1: never)
+    double calib_pan_deg = 20.0; // `ocellus calibrate rotation`: eye pan sweep, +- degrees
+    double calib_tilt_deg = 15.0; // and eye tilt sweep
+    int calib_pan_views = 5; // views per row
+    int calib_tilt_views = 4; // rows
+    std::string calib_output; // calibration YAML written by `ocellus calibrate rotation` ("": none)
+    std::string switch_inputs = "sim"; // sim: from the simulated drives | gpio: read from GPIO lines
+    std::string limit_lines; // "joint:negative_line,positive_line; ..." limit switches on GPIO
+    bool switches_active_low = true; // home and limit switch lines read 0 when the switch is closed
+    std::string lens_model; // zoom/focus model file for the camera model at run time ("": none)
     bool operator==(const HeadConfig&) const = default;
 };
 

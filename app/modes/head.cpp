@@ -20,6 +20,8 @@ constexpr int64_t kStepNs = 1'000'000; // the drives' simulation step
 constexpr int64_t kHomingLimitNs = 20'000'000'000; // give up homing after this long
 constexpr double kSimStartFraction = 0.05; // simulated joints power up this fraction of their range from home
 constexpr double kDegToRad = std::numbers::pi / 180.0;
+constexpr int kLensLutSteps = 33; // zoom/focus look-up table: 33 x 33 grid
+constexpr int64_t kSwitchDebounceNs = 2'000'000; // home and limit switches: stable for 2 ms
 
 void fnv1a(uint64_t* h, const void* data, std::size_t size)
 {
@@ -47,16 +49,75 @@ const char* kind_name(head::GazeCommand::Kind k)
 }
 } // namespace
 
+bool head_drives_options(const Config& config, HeadDrivesOptions* o, std::string* why)
+{
+    if (config.can.backend != "sim") {
+        *why = "head: can.backend = \"" + config.can.backend +
+            "\": this build drives the head on simulated drives only (can.backend = \"sim\")";
+        return false;
+    }
+    *o = HeadDrivesOptions {};
+    o->motion.model = head::isr_head_model();
+    if (!head::parse_joints(config.head.joints, &o->motion.model, why)) {
+        *why = "head.joints: " + *why;
+        return false;
+    }
+    o->motion.pid.kp = 40.0;
+    o->motion.pid.ki = 2.0;
+    o->motion.pid.integral_limit = 0.02;
+    o->simulated = true;
+    o->sync_period_ns = static_cast<int64_t>(config.canopen.sync_period_ms) * kStepNs;
+    o->heartbeat_timeout_ns = static_cast<int64_t>(config.canopen.heartbeat_timeout_ms) * kStepNs;
+    if (o->heartbeat_timeout_ns <= o->sync_period_ns) {
+        *why = "head mode: canopen.heartbeat_timeout_ms (" + std::to_string(config.canopen.heartbeat_timeout_ms) +
+            ") must exceed canopen.sync_period_ms (" + std::to_string(config.canopen.sync_period_ms) + ")";
+        return false;
+    }
+    o->home_at_start = config.head.home_at_start;
+    o->switches_from_owner = config.head.switch_inputs == "gpio";
+    for (std::size_t i = 0; i < head::kAxisCount; ++i) {
+        const head::JointSpec& j = o->motion.model.joints[i];
+        if (j.present) {
+            o->sim_start[i] = std::clamp(j.home_position + kSimStartFraction * (j.max - j.min), j.min, j.max);
+        }
+    }
+    return true;
+}
+
+bool open_head_switches(const Config& config, const head::HeadModel& model, HeadSwitches* out, std::string* why)
+{
+    if (config.head.switch_inputs != "gpio") {
+        if (!config.head.limit_lines.empty()) {
+            *why = "head.limit_lines: limit switches are read from GPIO only (head.switch_inputs = \"gpio\")";
+            return false;
+        }
+        return out->configure(HeadSwitchMap {}, HeadSwitchesOptions {}, why);
+    }
+    HeadSwitchMap map;
+    if (!parse_switch_lines(model, config.head.limit_lines, &map, why)) {
+        return false;
+    }
+    HeadSwitchesOptions so;
+    so.backend = config.gpio.backend;
+    so.chip = config.gpio.chip;
+    so.active_low = config.head.switches_active_low;
+    // The simulated lines' clock is virtual and does not run between drive steps: no debounce there.
+    so.debounce_ns = config.gpio.backend == "sim" ? 0 : kSwitchDebounceNs;
+    if (!out->configure(map, so, why)) {
+        return false;
+    }
+    if (!out->configured()) {
+        *why = "head.switch_inputs = \"gpio\" but no joint has a home_line (head.joints) and head.limit_lines is empty";
+        return false;
+    }
+    return true;
+}
+
 bool HeadProcessor::configure(
     const Config& config, const CameraInfo& camera, const ProcessorContext& context, std::string* why)
 {
     config_ = config;
     context_ = context;
-    if (config.can.backend != "sim") {
-        *why = "head mode: can.backend = \"" + config.can.backend +
-            "\": this build drives the head on simulated drives only (can.backend = \"sim\")";
-        return false;
-    }
     camera_on_head_ = config.camera.backend != "replay";
 
     // Camera intrinsics for gaze: the calibration when known, else head.focal_px and the image centre.
@@ -73,6 +134,16 @@ bool HeadProcessor::configure(
         *why = "head gaze: " + *why;
         return false;
     }
+    lens_lut_on_ = false;
+    if (!config.head.lens_model.empty()) {
+        calib::ZoomFocusModel lens;
+        if (!calib::read_zoom_focus_yaml(config.head.lens_model, &lens, why) ||
+            !lens_lut_.configure(lens, kLensLutSteps, kLensLutSteps, why)) {
+            *why = "head.lens_model: " + *why;
+            return false;
+        }
+        lens_lut_on_ = true;
+    }
 
     head::TemplateTrackerParams tp;
     tp.image_width = camera.width;
@@ -85,28 +156,15 @@ bool HeadProcessor::configure(
     grey_.create(camera.height, camera.width, CV_8UC1);
 
     HeadDrivesOptions o;
-    o.motion.model = head::isr_head_model();
-    if (!head::parse_joints(config.head.joints, &o.motion.model, why)) {
-        *why = "head.joints: " + *why;
+    if (!head_drives_options(config, &o, why)) {
         return false;
     }
-    o.motion.pid.kp = 40.0;
-    o.motion.pid.ki = 2.0;
-    o.motion.pid.integral_limit = 0.02;
-    o.simulated = true;
-    o.sync_period_ns = static_cast<int64_t>(config.canopen.sync_period_ms) * kStepNs;
-    o.heartbeat_timeout_ns = static_cast<int64_t>(config.canopen.heartbeat_timeout_ms) * kStepNs;
-    if (o.heartbeat_timeout_ns <= o.sync_period_ns) {
-        *why = "head mode: canopen.heartbeat_timeout_ms (" + std::to_string(config.canopen.heartbeat_timeout_ms) +
-            ") must exceed canopen.sync_period_ms (" + std::to_string(config.canopen.sync_period_ms) + ")";
+    if (lens_lut_on_ && (!o.motion.model.joint(Axis::LeftZoom).present || !o.motion.model.joint(Axis::LeftFocus).present)) {
+        *why = "head.lens_model: the camera model follows left_zoom and left_focus, and head.joints removes one";
         return false;
     }
-    o.home_at_start = config.head.home_at_start;
-    for (std::size_t i = 0; i < head::kAxisCount; ++i) {
-        const head::JointSpec& j = o.motion.model.joints[i];
-        if (j.present) {
-            o.sim_start[i] = std::clamp(j.home_position + kSimStartFraction * (j.max - j.min), j.min, j.max);
-        }
+    if (!open_head_switches(config, o.motion.model, &switches_, why)) {
+        return false;
     }
     head_ns_ = 0;
     if (!drives_.configure(o, head_ns_, why)) {
@@ -135,6 +193,7 @@ bool HeadProcessor::configure(
         }
         homing_s_ = static_cast<double>(head_ns_) * 1e-9;
     }
+    refresh_camera_model();
     capacity_ = context.expected_frames > 0 ? static_cast<std::size_t>(context.expected_frames) : kLiveResultCapacity;
     frames_.clear();
     frames_.reserve(capacity_);
@@ -142,10 +201,29 @@ bool HeadProcessor::configure(
     return true;
 }
 
+void HeadProcessor::refresh_camera_model()
+{
+    if (!lens_lut_on_) {
+        return;
+    }
+    const head::HeadMotion& m = drives_.motion();
+    const calib::Intrinsics k =
+        lens_lut_.lookup(m.axis(Axis::LeftZoom).position(), m.axis(Axis::LeftFocus).position());
+    if (gaze_.set_intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px)) {
+        gaze_params_.fx_px = k.fx_px;
+        gaze_params_.fy_px = k.fy_px;
+        gaze_params_.cx_px = k.cx_px;
+        gaze_params_.cy_px = k.cy_px;
+    } else {
+        ++lens_rejects_;
+    }
+}
+
 void HeadProcessor::advance_to(int64_t head_ns)
 {
     while (head_ns_ < head_ns) {
         head_ns_ += kStepNs;
+        (void)switches_.poll(drives_); // a failed read keeps the last levels (counted)
         drives_.step(head_ns_);
     }
 }
@@ -184,6 +262,7 @@ void HeadProcessor::process(int64_t frame_index, const Capture& capture)
         advance_to(head_ns_ + kStepNs); // the edge reaches the supervisor
     }
 
+    refresh_camera_model();
     auto t0 = std::chrono::steady_clock::now();
     const ImageView& view = capture.frames[0].view();
     const ImageView* grey = &view;
@@ -299,7 +378,7 @@ nlohmann::json HeadProcessor::results() const
         {"homing_s", homing_s_}, {"homing_failed", homing_failed_},
         {"pursuit_rms_error_deg",
             error_n_ > 0 ? std::sqrt(error_sum2_ / static_cast<double>(error_n_)) / kDegToRad : -1.0},
-        {"camera_on_head", camera_on_head_}};
+        {"camera_on_head", camera_on_head_}, {"lens_model", lens_lut_on_}, {"lens_rejects", lens_rejects_}};
     const HeadDrivesCounters& k = drives_.counters();
     const HeadServerCounters& s = server_.counters();
     return {{"camera",

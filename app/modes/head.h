@@ -18,9 +18,13 @@
 // that did not move with this head, so its frames are treated as a fixed camera looking along the
 // head's zero pose: the direction is the image offset alone, and the head turns towards it.
 // The UDP command server (head.bind_address:head.udp_port) is served between frames when the replay is
-// not deterministic (outside commands would make results depend on timing).
+// not deterministic (outside commands would make results depend on timing). With head.lens_model the
+// camera model follows the motorised lens: the zoom/focus look-up table (calib/zoom_focus_model.h) is
+// read at the left zoom and focus joints' positions before each frame's gaze update.
 
 #include "actuators/head_drives.h"
+#include "head/head_switches.h"
+#include "calib/zoom_focus_model.h"
 #include "head/gaze.h"
 #include "head/head_server.h"
 #include "head/template_tracker.h"
@@ -31,6 +35,13 @@
 #include <vector>
 
 namespace ocellus {
+
+// The head's drives as the config describes them (head.joints over the ISR table, canopen timing,
+// simulated drives); used by the head mode and by `ocellus calibrate rotation`.
+bool head_drives_options(const Config& config, HeadDrivesOptions* out, std::string* why);
+// With head.switch_inputs = "gpio", opens the switch lines of `model` (gpio.backend, gpio.chip);
+// otherwise leaves *out unconfigured (and refuses head.limit_lines, which only GPIO reads).
+bool open_head_switches(const Config& config, const head::HeadModel& model, HeadSwitches* out, std::string* why);
 
 struct HeadFrameResult {
     int64_t t_ns = 0;
@@ -59,6 +70,12 @@ public:
     const std::vector<HeadFrameResult>& frames() const { return frames_; }
     uint64_t digest() const;
     HeadDrives& drives() { return drives_; }
+    HeadSwitches& switches() { return switches_; }
+    int64_t head_time_ns() const { return head_ns_; }
+    // The tracking camera's pinhole intrinsics now: with head.lens_model, the zoom/focus look-up table at
+    // the left zoom and focus joints' positions (refreshed every frame); else fixed.
+    const head::GazeParams& camera_model() const { return gaze_params_; }
+    void refresh_camera_model();
 
 private:
     void advance_to(int64_t head_ns);
@@ -69,6 +86,9 @@ private:
     head::GazeController gaze_;
     head::TemplateTracker tracker_;
     HeadDrives drives_;
+    HeadSwitches switches_;
+    calib::ZoomFocusLut lens_lut_;
+    bool lens_lut_on_ = false;
     HeadServer server_;
     bool camera_on_head_ = false;
     cv::Mat grey_;
@@ -86,6 +106,7 @@ private:
     uint64_t saccades_ = 0;
     uint64_t pursuit_ = 0;
     uint64_t refused_ = 0;
+    uint64_t lens_rejects_ = 0; // look-ups that gave no usable intrinsics (kept the previous ones)
     double error_sum2_ = 0.0; // squared angle between target direction and head, frames in pursuit
     uint64_t error_n_ = 0;
     std::string last_error_;

@@ -7,3 +7,15 @@ ocellus_add_test(test_head_protocol SOURCES test_head_protocol.cpp LIBS ocellus_
 ocellus_add_test(test_head_closed_loop SOURCES test_head_closed_loop.cpp LIBS ocellus_app_head LABELS unit)
 ocellus_add_test(test_head_server SOURCES test_head_server.cpp LIBS ocellus_app_head LABELS unit)
 ocellus_add_test(test_head_tracker SOURCES test_head_tracker.cpp LIBS ocellus_algorithms_head opencv_imgcodecs LABELS unit)
+# `ocellus calibrate rotation` on the simulated head with a rendered camera (tests/calib/rotation_set.h).
+add_executable(head_rotation_views rotation_views.cpp ${CMAKE_SOURCE_DIR}/tests/calib/rotation_set.cpp)
+target_include_directories(head_rotation_views PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+target_link_libraries(head_rotation_views PRIVATE ocellus_algorithms_calib opencv_imgcodecs ocellus_options)
+# Optimised even in the debug build: ray casting 20 views at -O0 takes minutes.
+target_compile_options(head_rotation_views PRIVATE -O2)
+set_target_properties(head_rotation_views PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_test(NAME calibrate_rotation_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/calibrate_rotation_test.sh
+    $<TARGET_FILE:ocellus> $<TARGET_FILE:head_rotation_views>)
+set_tests_properties(calibrate_rotation_cli PROPERTIES LABELS system TIMEOUT 600 SKIP_RETURN_CODE 77)
+ocellus_add_test(test_head_switches SOURCES test_head_switches.cpp LIBS ocellus_app_runtime LABELS unit)
+ocellus_add_test(test_head_lens SOURCES test_head_lens.cpp LIBS ocellus_app_runtime LABELS unit)

@@ -1,0 +1,262 @@
+#include "head/calibrate_rotation.h"
+
+#include "actuators/head_drives.h"
+#include "camera/camera.h"
+#include "core/image.h"
+#include "head/kinematics.h"
+#include "modes/head.h"
+
+#include <opencv2/core.hpp>
+
+#include <cmath>
+#include <numbers>
+
+namespace ocellus {
+
+namespace {
+using head::Axis;
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+constexpr int64_t kStepNs = 1'000'000; // the drives' simulation step
+constexpr int64_t kHomingLimitNs = 20'000'000'000; // give up homing after this long
+constexpr int64_t kMoveLimitNs = 10'000'000'000; // give up one move after this long
+constexpr int64_t kDwellNs = 50'000'000; // stay settled this long before the capture
+constexpr double kSettleCounts = 2.0; // settled within this many encoder counts of the set-point
+constexpr double kScheduleCheckRad = 1e-9; // the eye's kinematics must reproduce the schedule to this
+constexpr int kCaptureTimeoutMs = 2000;
+constexpr const char* kRosCameraName = "left_eye";
+constexpr int kLiveDrainFrames = 3; // frames a live camera may have buffered while the head moved
+
+struct EyeTarget {
+    double pan_rad = 0;
+    double tilt_rad = 0;
+};
+
+void advance(HeadDrives& drives, HeadSwitches& switches, int64_t* now_ns, int64_t until_ns)
+{
+    while (*now_ns < until_ns) {
+        *now_ns += kStepNs;
+        (void)switches.poll(drives); // a failed read keeps the last levels
+        drives.step(*now_ns);
+    }
+}
+
+bool home(HeadDrives& drives, HeadSwitches& switches, int64_t* now_ns, std::string* why)
+{
+    while (!drives.homed() && *now_ns < kHomingLimitNs) {
+        advance(drives, switches, now_ns, *now_ns + kStepNs);
+        for (std::size_t i = 0; i < head::kAxisCount; ++i) {
+            const auto a = static_cast<Axis>(i);
+            if (drives.motion().present(a) && drives.motion().axis(a).homing().failed()) {
+                *why = std::string("homing failed on ") + head::to_string(a) + " (" + drives.status_text() + ")";
+                return false;
+            }
+        }
+    }
+    if (!drives.homed()) {
+        *why = "homing did not finish (" + drives.status_text() + ")";
+        return false;
+    }
+    return true;
+}
+
+// The eye's pan and tilt for each scheduled orientation (the schedule is pan about the camera's y axis,
+// then tilt about the panned x axis: Q = Ry(a) Rx(b)), checked against the forward kinematics.
+bool eye_targets(const head::HeadModel& model, const head::JointVector& q_now,
+    const std::vector<Eigen::Quaterniond>& schedule, std::vector<EyeTarget>* out, std::string* why)
+{
+    head::JointVector q_rest = q_now;
+    q_rest[head::index(Axis::LeftPan)] = 0;
+    q_rest[head::index(Axis::LeftTilt)] = 0;
+    const Eigen::Matrix3d R_rest = head::forward_kinematics(model.geometry, q_rest).left.R_base_from_cam;
+    out->clear();
+    for (std::size_t i = 0; i < schedule.size(); ++i) {
+        const Eigen::Matrix3d Q = schedule[i].toRotationMatrix();
+        const double a = std::atan2(Q(0, 2), Q(2, 2));
+        const double b = std::asin(std::clamp(-Q(1, 2), -1.0, 1.0));
+        // Positive eye pan turns left (about the base's z, up = the camera's -y); positive tilt looks up.
+        const EyeTarget t {-a, b};
+        head::JointVector q = q_rest;
+        q[head::index(Axis::LeftPan)] = t.pan_rad;
+        q[head::index(Axis::LeftTilt)] = t.tilt_rad;
+        const Eigen::Matrix3d R = R_rest.transpose() * head::forward_kinematics(model.geometry, q).left.R_base_from_cam;
+        if (Eigen::AngleAxisd(R.transpose() * Q).angle() > kScheduleCheckRad) {
+            *why = "view " + std::to_string(i) +
+                ": the left eye's pan and tilt cannot produce the scheduled orientation (it has a roll; "
+                "the schedule must not)";
+            return false;
+        }
+        for (const auto& [axis, value] : {std::pair {Axis::LeftPan, t.pan_rad}, std::pair {Axis::LeftTilt, t.tilt_rad}}) {
+            const head::JointSpec& j = model.joint(axis);
+            if (value < j.min || value > j.max) {
+                *why = "view " + std::to_string(i) + ": " + head::to_string(axis) + " " +
+                    std::to_string(value / kDegToRad) + " deg is outside the joint's range [" +
+                    std::to_string(j.min / kDegToRad) + ", " + std::to_string(j.max / kDegToRad) +
+                    "] (head.calib_pan_deg / head.calib_tilt_deg)";
+                return false;
+            }
+        }
+        out->push_back(t);
+    }
+    return true;
+}
+
+bool take_frame(Camera& camera, bool live, cv::Mat* grey, std::string* why)
+{
+    Capture capture;
+    for (int k = 0; k <= (live ? kLiveDrainFrames : 0); ++k) {
+        capture.reset();
+        const int rc = camera.next(capture, kCaptureTimeoutMs);
+        if (rc == -ENODATA) {
+            *why = "too few views: the camera (" + camera.info().name + ") ran out of frames";
+            return false;
+        }
+        if (rc < 0) {
+            *why = "camera " + camera.info().name + ": " + camera.last_error();
+            return false;
+        }
+    }
+    to_grey(capture.frames[0].view(), *grey);
+    *grey = grey->clone(); // the frame goes back to the camera
+    return true;
+}
+
+} // namespace
+
+calib::ScheduleParams rotation_schedule_from(const HeadConfig& h)
+{
+    calib::ScheduleParams s;
+    s.pan_max_deg = h.calib_pan_deg;
+    s.tilt_max_deg = h.calib_tilt_deg;
+    s.pan_steps = h.calib_pan_views;
+    s.tilt_steps = h.calib_tilt_views;
+    s.roll_deg = 0;
+    return s;
+}
+
+bool calibrate_head_rotation(const Config& config, Camera& camera, const RotationCalibrationRequest& request,
+    RotationCalibrationReport* report, std::string* why)
+{
+    if (config.general.mode != "head") {
+        *why = config.path + ": general.mode is \"" + config.general.mode +
+            "\": no head is configured (the rotation calibration needs general.mode = \"head\")";
+        return false;
+    }
+    HeadDrivesOptions options;
+    if (!head_drives_options(config, &options, why)) {
+        *why = config.path + ": " + *why;
+        return false;
+    }
+    const head::HeadModel& model = options.motion.model;
+    if (!model.joint(Axis::LeftPan).present || !model.joint(Axis::LeftTilt).present) {
+        *why = config.path + ": head.joints: the rotation calibration turns the left eye, and this head has no " +
+            (model.joint(Axis::LeftPan).present ? "left_tilt" : "left_pan") + " joint";
+        return false;
+    }
+    const calib::ScheduleParams schedule_params = rotation_schedule_from(config.head);
+    if (!schedule_params.valid(why)) {
+        *why = config.path + ": head.calib_*: " + *why;
+        return false;
+    }
+    const std::vector<Eigen::Quaterniond> schedule = calib::make_rotation_schedule(schedule_params);
+    report->scheduled_views = static_cast<int>(schedule.size());
+
+    options.home_at_start = true; // incremental encoders: the orientations mean nothing unhomed
+    HeadSwitches switches;
+    if (!open_head_switches(config, model, &switches, why)) {
+        *why = config.path + ": " + *why;
+        return false;
+    }
+    HeadDrives drives;
+    int64_t now_ns = 0;
+    if (!drives.configure(options, now_ns, why)) {
+        *why = "head drives: " + *why;
+        return false;
+    }
+    if (!home(drives, switches, &now_ns, why)) {
+        return false;
+    }
+    std::vector<EyeTarget> targets;
+    if (!eye_targets(model, drives.positions(), schedule, &targets, why)) {
+        *why = config.path + ": " + *why;
+        return false;
+    }
+    head::JointVector q_rest = drives.positions();
+    q_rest[head::index(Axis::LeftPan)] = 0;
+    q_rest[head::index(Axis::LeftTilt)] = 0;
+    const Eigen::Matrix3d R_rest = head::forward_kinematics(model.geometry, q_rest).left.R_base_from_cam;
+
+    const bool live = config.camera.backend != "replay";
+    if (camera.start() < 0) {
+        *why = "camera " + camera.info().name + ": " + camera.last_error();
+        return false;
+    }
+    std::size_t view = 0;
+    const int64_t t_start_ns = now_ns;
+    const calib::CaptureAt capture = [&](const Eigen::Quaterniond& target, calib::CapturedView* out,
+                                         std::string* reason) {
+        const EyeTarget& t = targets[view];
+        const head::JointTarget move[] = {{Axis::LeftPan, t.pan_rad}, {Axis::LeftTilt, t.tilt_rad}};
+        head::HeadMotion& m = drives.motion();
+        if (m.move(move, now_ns) != head::CommandResult::Ok) {
+            *reason = "the head refused the move (" + drives.status_text() + ")";
+            return false;
+        }
+        const int64_t give_up_ns = now_ns + kMoveLimitNs;
+        int64_t settled_since_ns = -1;
+        while (now_ns < give_up_ns) {
+            advance(drives, switches, &now_ns, now_ns + kStepNs);
+            if (drives.tripped() || m.any_fault()) {
+                *reason = "the head stopped: " + drives.status_text();
+                return false;
+            }
+            bool settled = true;
+            for (const Axis a : {Axis::LeftPan, Axis::LeftTilt}) {
+                settled = settled && m.axis(a).settled(kSettleCounts / model.joint(a).counts_per_unit);
+            }
+            if (!settled) {
+                settled_since_ns = -1;
+            } else if (settled_since_ns < 0) {
+                settled_since_ns = now_ns;
+            } else if (now_ns - settled_since_ns >= kDwellNs) {
+                break;
+            }
+        }
+        if (settled_since_ns < 0 || now_ns - settled_since_ns < kDwellNs) {
+            *reason = "the head did not settle (" + drives.status_text() + ")";
+            return false;
+        }
+        const Eigen::Matrix3d R = head::forward_kinematics(model.geometry, drives.positions()).left.R_base_from_cam;
+        out->q_world_from_camera = Eigen::Quaterniond(R).normalized();
+        const double err = Eigen::AngleAxisd((R_rest.transpose() * R).transpose() * target.toRotationMatrix()).angle();
+        report->max_orientation_error_deg = std::max(report->max_orientation_error_deg, err / kDegToRad);
+        ++view;
+        return take_frame(camera, live, &out->grey, reason);
+    };
+    calib::RotationSessionParams params;
+    params.calib.rotations_known = true;
+    const bool ok = calib::run_rotation_session(schedule, capture, params, &report->session, why);
+    camera.stop();
+    report->settle_s = static_cast<double>(now_ns - t_start_ns) * 1e-9;
+    if (!ok) {
+        return false;
+    }
+    if (report->session.parallax.flag && !request.force) {
+        return true; // nothing written: the caller reports the verdict
+    }
+    const int width = camera.info().width;
+    const int height = camera.info().height;
+    const calib::CameraCalibration c =
+        calib::to_calibration(report->session.calib.K, width, height, report->session.calib.rms_px);
+    if (!request.yaml_path.empty() && !calib::write_calibration_yaml(request.yaml_path, c, why)) {
+        return false;
+    }
+    if (!request.ros_camera_info_path.empty() &&
+        !calib::write_ros_camera_info(request.ros_camera_info_path, c, kRosCameraName, why)) {
+        return false;
+    }
+    report->written = true;
+    return true;
+}
+
+} // namespace ocellus

@@ -1,0 +1,46 @@
+#pragma once
+// `ocellus calibrate rotation`: the pure-rotation self-calibration of section 3 of Batista et al. run
+// on the head itself. The left eye pans and tilts through the serpentine schedule of
+// calib/rotation_session.h (head.calib_pan_deg/tilt_deg, calib_pan_views/tilt_views; no roll: the eye
+// has no roll joint, and pan plus tilt already give Hartley's method its two rotation axes) while the
+// neck holds still, so the camera turns about the eye's rotation centre and, with the optical-centre
+// joint at zero, about its centre of projection. At each view the head (HeadDrives, homed first) moves,
+// settles, and one frame is taken from the configured camera; the camera's orientation is read from
+// the encoders through the forward kinematics, not taken from the schedule. run_rotation_session()
+// then tracks, calibrates, runs the parallax check and writes the calibration (OpenCV YAML, ROS
+// camera_info).
+//
+// With the simulated drives the head runs in its own time (1 ms steps), so a replayed camera whose
+// frames were rendered at the schedule's orientations (tests/head/rotation_views.cpp) stands in for a
+// camera on the head. A live camera is drained of the frames it buffered while the head moved.
+// Errors: false with a message naming the config key or the view at fault.
+
+#include "calib/rotation_session.h"
+#include "config/config.h"
+
+#include <string>
+
+namespace ocellus {
+
+class Camera;
+
+struct RotationCalibrationRequest {
+    std::string yaml_path; // "" = not written
+    std::string ros_camera_info_path; // "" = not written
+    bool force = false; // write the files even when the parallax check flags a translation
+};
+
+struct RotationCalibrationReport {
+    calib::RotationSessionResult session;
+    int scheduled_views = 0;
+    double settle_s = 0; // head time spent moving and settling
+    double max_orientation_error_deg = 0; // reached orientation (encoders) against the schedule
+    bool written = false; // the files were written (not when parallax was flagged without force)
+};
+
+calib::ScheduleParams rotation_schedule_from(const HeadConfig& head);
+
+bool calibrate_head_rotation(const Config& config, Camera& camera, const RotationCalibrationRequest& request,
+    RotationCalibrationReport* report, std::string* why);
+
+} // namespace ocellus

@@ -1,0 +1,73 @@
+#!/bin/sh
+# `ocellus calibrate rotation` on the simulated head, the camera replaced by views rendered at the
+# schedule's orientations (tests/head/rotation_views.cpp): the intrinsics within the goals
+# (focal 0.5 %, principal point 2 px), a 20 mm axis offset flagged (exit 1, nothing written; --force
+# writes), and the refusals: no head, too few views, unknown target.
+set -eu
+ocellus="$1"
+views="$2"
+dir=$(mktemp -d)
+trap 'rm -rf "$dir"' EXIT
+
+set +e
+"$views" render "$dir/pure"
+rc=$?
+set -e
+if [ $rc -eq 77 ]; then
+    echo "skipped: opencv-doc textures are not installed"; exit 77
+fi
+[ $rc -eq 0 ]
+"$views" render "$dir/offset" 10 10 3 3 20
+
+# The joints the calibration does not use are left out (homing them costs most of the run).
+unused='joints = "neck_swing:off; right_pan:off; right_tilt:off; baseline:off; left_oca:off; right_oca:off; left_zoom:off; left_focus:off; left_iris:off; right_zoom:off; right_focus:off; right_iris:off"'
+config() { # NAME INPUT MODE [extra head keys...]
+    name="$1"; input="$2"; mode="$3"; shift 3
+    { printf '[general]\nmode = "%s"\n[camera]\nbackend = "replay"\ninput = "%s"\n[head]\n' "$mode" "$input"
+      for kv in "$@"; do printf '%s\n' "$kv"; done; } > "$dir/$name.toml"
+}
+
+# Pure rotation: the calibration meets the goals, both files are written.
+config pure "$dir/pure" head "$unused" "calib_output = \"$dir/from_config.yml\""
+"$ocellus" -q calibrate rotation --config "$dir/pure.toml" --output "$dir/K.yml" --ros-camera-info "$dir/ros.yaml" \
+    > "$dir/out.txt"
+cat "$dir/out.txt"
+grep -q "parallax: none" "$dir/out.txt"
+"$views" check "$dir/pure/K_true.yml" "$dir/K.yml" 0.5 2.0
+grep -q "camera_matrix:" "$dir/ros.yaml"
+grep -q "distortion_model: plumb_bob" "$dir/ros.yaml"
+[ ! -e "$dir/from_config.yml" ] # --output wins over head.calib_output
+
+# A 20 mm offset of the rotation axis: flagged, exit 1, nothing written unless forced.
+config offset "$dir/offset" head "$unused" "calib_pan_views = 3" "calib_tilt_views = 3" "calib_pan_deg = 10" "calib_tilt_deg = 10" "calib_output = \"$dir/off.yml\""
+if "$ocellus" -q calibrate rotation --config "$dir/offset.toml" > "$dir/out.txt" 2> "$dir/err.txt"; then
+    echo "parallax not flagged"; cat "$dir/out.txt"; exit 1
+fi
+grep -q "parallax: FLAGGED" "$dir/out.txt"
+grep -q "nothing written" "$dir/err.txt"
+[ ! -e "$dir/off.yml" ]
+"$ocellus" -q calibrate rotation --config "$dir/offset.toml" --force > "$dir/out.txt"
+grep -q "calibration written to $dir/off.yml" "$dir/out.txt"
+[ -s "$dir/off.yml" ]
+
+expect_fail() { # RC PATTERN ARGS...
+    want="$1"; pattern="$2"; shift 2
+    set +e
+    "$ocellus" -q "$@" > /dev/null 2> "$dir/err.txt"
+    rc=$?
+    set -e
+    if [ $rc -ne "$want" ] || ! grep -q "$pattern" "$dir/err.txt"; then
+        echo "ocellus $*: exit $rc, wanted $want and '$pattern':"; cat "$dir/err.txt"; exit 1
+    fi
+}
+# Too few views: 12 scheduled, the recording has 9.
+config few "$dir/offset" head "$unused" "calib_pan_views = 4" "calib_tilt_views = 3" "calib_pan_deg = 10" "calib_tilt_deg = 10"
+expect_fail 1 "view 9: too few views" calibrate rotation --config "$dir/few.toml"
+config nohead "$dir/pure" monitor
+expect_fail 1 "no head is configured" calibrate rotation --config "$dir/nohead.toml"
+config noeye "$dir/pure" head 'joints = "left_tilt:off"'
+expect_fail 1 "has no left_tilt joint" calibrate rotation --config "$dir/noeye.toml"
+expect_fail 2 "unknown target projector" calibrate projector --config "$dir/pure.toml"
+expect_fail 2 "a target is required" calibrate
+expect_fail 2 "config FILE is required" calibrate rotation
+echo ok
