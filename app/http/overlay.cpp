@@ -4,11 +4,13 @@
 #include "http/overlay.h"
 
 #include "modes/agv.h"
+#include "modes/head.h"
 #include "modes/monitor.h"
 
 #include <opencv2/imgproc.hpp>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <mutex>
 #include <numbers>
@@ -385,6 +387,194 @@ private:
     uint64_t frames_seen_ = 0;
 };
 
+// head: the tracker's box, the gaze target (where the predicted target direction falls in the image)
+// and the image centre; a band with the gaze command and the joints. Actions head/home and head/move
+// queue protocol requests that the mode executes on its frame thread.
+constexpr int kHeadCrossPx = 10;
+constexpr int kHeadTemplatePx = 41; // the head mode's tracker template (TemplateTrackerParams default)
+const cv::Scalar kTrackColour(80, 220, 80);
+const cv::Scalar kLostColour(60, 60, 230);
+const cv::Scalar kGazeColour(0, 220, 255);
+
+class HeadOverlay final : public ModeOverlay {
+public:
+    explicit HeadOverlay(HeadProcessor& head) : head_(head) { }
+
+    void latch(const ModeProcessor& /*processor*/, const FrameObservation& observation) override
+    {
+        const HeadDrives& d = head_.drives();
+        const head::JointVector q = d.positions();
+        std::lock_guard lock(mutex_);
+        last_ = head_.last();
+        camera_ = head_.camera_model();
+        joints_ = q;
+        homed_ = d.homed();
+        tripped_ = d.tripped() || d.motion().any_fault();
+        frame_index_ = observation.frame_index;
+    }
+
+    void draw(int camera, cv::Mat& bgr) const override
+    {
+        if (camera != 0 || bgr.rows < 2 * kBandHeightPx || bgr.cols < 2 * kBandHeightPx) {
+            return;
+        }
+        HeadFrameResult r;
+        head::GazeParams k;
+        bool homed = false;
+        bool tripped = false;
+        int64_t frame_index = 0;
+        {
+            std::lock_guard lock(mutex_);
+            r = last_;
+            k = camera_;
+            homed = homed_;
+            tripped = tripped_;
+            frame_index = frame_index_;
+        }
+        const cv::Point centre(static_cast<int>(k.cx_px), static_cast<int>(k.cy_px));
+        cv::drawMarker(bgr, centre, kTextColour, cv::MARKER_CROSS, 2 * kHeadCrossPx, 1);
+        const int half = kHeadTemplatePx / 2;
+        const cv::Point at(static_cast<int>(r.u_px), static_cast<int>(r.v_px));
+        if (frame_index >= 0) {
+            cv::rectangle(bgr, cv::Rect(at.x - half, at.y - half, 2 * half + 1, 2 * half + 1),
+                r.found ? kTrackColour : kLostColour, 2);
+            const cv::Point2d g = gaze_pixel(r, k);
+            if (std::isfinite(g.x) && std::isfinite(g.y)) {
+                cv::circle(bgr, cv::Point(static_cast<int>(g.x), static_cast<int>(g.y)), kHeadCrossPx, kGazeColour, 2);
+            }
+        }
+        draw_band(bgr);
+        char line[160];
+        std::snprintf(line, sizeof line, "%lld %s  target %s  gaze %.1f %.1f deg", static_cast<long long>(frame_index),
+            tripped ? "STOPPED" : command_name(r.command), r.found ? "found" : "lost", deg(r.target_pan_rad),
+            deg(r.target_tilt_rad));
+        put_line(bgr, line, kTextY1, tripped ? kLostColour : kTextColour);
+        std::snprintf(line, sizeof line, "pan %.1f tilt %.1f deg  eyes %.1f %.1f deg  %s", deg(r.pan_rad),
+            deg(r.tilt_rad), deg(joints_at(head::Axis::LeftPan)), deg(joints_at(head::Axis::RightPan)),
+            homed ? "homed" : "not homed");
+        put_line(bgr, line, kTextY2);
+    }
+
+    nlohmann::json results() const override
+    {
+        const head::HeadModel& model = head_.drives().motion().model(); // fixed after configure
+        const std::string reply = head_.last_operator_reply();
+        std::lock_guard lock(mutex_);
+        nlohmann::json joints = nlohmann::json::object();
+        for (std::size_t i = 0; i < head::kAxisCount; ++i) {
+            if (model.joints[i].present) {
+                const auto a = static_cast<head::Axis>(i);
+                joints[head::to_string(a)] = head::to_protocol_units(a, joints_[i]);
+            }
+        }
+        const HeadFrameResult& r = last_;
+        const cv::Point2d g = gaze_pixel(r, camera_);
+        return {{"frame_index", frame_index_}, {"t_ns", r.t_ns}, {"command", command_name(r.command)},
+            {"tracker", {{"found", r.found}, {"u_px", r.u_px}, {"v_px", r.v_px}, {"score", r.score},
+                            {"box_px", {r.u_px - kHeadTemplatePx / 2, r.v_px - kHeadTemplatePx / 2, kHeadTemplatePx,
+                                           kHeadTemplatePx}}}},
+            {"gaze_target", {{"pan_deg", deg(r.target_pan_rad)}, {"tilt_deg", deg(r.target_tilt_rad)},
+                                {"u_px", std::isfinite(g.x) ? g.x : -1.0}, {"v_px", std::isfinite(g.y) ? g.y : -1.0}}},
+            {"joints", joints}, {"homed", homed_}, {"tripped", tripped_},
+            {"camera", {{"fx_px", camera_.fx_px}, {"fy_px", camera_.fy_px}, {"cx_px", camera_.cx_px},
+                           {"cy_px", camera_.cy_px}}},
+            {"last_command_reply", reply}};
+    }
+
+    std::vector<ModeAction> actions() override
+    {
+        return {{"head/home", "Home the head (body {\"axis\": \"neck_pan\"} for one joint; empty: every joint).",
+                    [this](const nlohmann::json& request) { return home(request); }},
+            {"head/move",
+                "Move joints together: body {\"targets\": {\"neck_pan\": 10, ...}} in degrees, mm or 0..1 (lens).",
+                [this](const nlohmann::json& request) { return move(request); }}};
+    }
+
+private:
+    static double deg(double rad) { return rad * 180.0 / std::numbers::pi; }
+    static const char* command_name(head::GazeCommand::Kind k)
+    {
+        switch (k) {
+        case head::GazeCommand::Kind::None: return "none";
+        case head::GazeCommand::Kind::Hold: return "hold";
+        case head::GazeCommand::Kind::Pursuit: return "pursuit";
+        case head::GazeCommand::Kind::Saccade: return "saccade";
+        }
+        return "?";
+    }
+    double joints_at(head::Axis a) const { return joints_[head::index(a)]; }
+    // Where the predicted target direction falls in the image: the inverse of the gaze controller's
+    // pan_meas = pan - atan((u - cx) / fx) (a replayed camera looks along the head's zero pose).
+    cv::Point2d gaze_pixel(const HeadFrameResult& r, const head::GazeParams& k) const
+    {
+        const double pan = head_.camera_on_head() ? r.pan_rad : 0.0;
+        const double tilt = head_.camera_on_head() ? r.tilt_rad : 0.0;
+        return {k.cx_px + k.fx_px * std::tan(pan - r.target_pan_rad), k.cy_px - k.fy_px * std::tan(r.target_tilt_rad - tilt)};
+    }
+    ActionReply queue(const head::Request& r, const nlohmann::json& queued)
+    {
+        if (head_.post_request(r) < 0) {
+            return {503, {{"error", "the head's command queue is full: retry after the next frame"}}};
+        }
+        return {202, {{"queued", queued}}};
+    }
+    ActionReply home(const nlohmann::json& request)
+    {
+        head::Request r;
+        r.verb = head::Verb::Home;
+        if (request.is_object() && request.contains("axis")) {
+            if (!request["axis"].is_string() || !head::parse_axis(request["axis"].get<std::string>(), &r.axis)) {
+                return {400, {{"error", "axis: not a joint name (neck_pan, left_tilt, ...)"}}};
+            }
+            if (!head_.drives().motion().present(r.axis)) {
+                return {400, {{"error", std::string("axis: the head has no ") + head::to_string(r.axis)}}};
+            }
+            r.has_axis = true;
+        } else if (!request.is_null() && !(request.is_object() && request.empty())) {
+            return {400, {{"error", "body: expected {} or {\"axis\": \"<joint>\"}"}}};
+        }
+        return queue(r, {{"home", r.has_axis ? head::to_string(r.axis) : "all"}});
+    }
+    ActionReply move(const nlohmann::json& request)
+    {
+        if (!request.is_object() || !request.contains("targets") || !request["targets"].is_object() ||
+            request["targets"].empty() || request["targets"].size() > head::kAxisCount) {
+            return {400, {{"error", "body: expected {\"targets\": {\"<joint>\": value, ...}}"}}};
+        }
+        const head::HeadModel& model = head_.drives().motion().model();
+        head::Request r;
+        r.verb = head::Verb::Move;
+        for (const auto& [name, value] : request["targets"].items()) {
+            head::Axis a;
+            if (!head::parse_axis(name, &a) || !model.joint(a).present) {
+                return {400, {{"error", "targets: " + name + " is not a joint of this head"}}};
+            }
+            if (!value.is_number() || !std::isfinite(value.get<double>())) {
+                return {400, {{"error", "targets: " + name + " wants a number"}}};
+            }
+            const double v = value.get<double>();
+            const head::JointSpec& j = model.joint(a);
+            const double joint = head::to_joint_units(a, v);
+            if (joint < j.min || joint > j.max) {
+                return {400, {{"error", "targets: " + name + " " + std::to_string(v) + " is outside [" +
+                                   std::to_string(head::to_protocol_units(a, j.min)) + ", " +
+                                   std::to_string(head::to_protocol_units(a, j.max)) + "]"}}};
+            }
+            r.moves[r.move_count++] = {a, v};
+        }
+        return queue(r, {{"move", request["targets"]}});
+    }
+
+    HeadProcessor& head_;
+    mutable std::mutex mutex_;
+    HeadFrameResult last_;
+    head::GazeParams camera_;
+    head::JointVector joints_ {};
+    bool homed_ = false;
+    bool tripped_ = false;
+    int64_t frame_index_ = -1;
+};
+
 // Any mode without an overlay of its own: the mode and frame on the preview, the frame in the results.
 class PlainOverlay final : public ModeOverlay {
 public:
@@ -443,6 +633,10 @@ std::unique_ptr<ModeOverlay> make_overlay(const std::string& mode, ModeProcessor
     } else if (mode == "agv") {
         if (auto* agv = dynamic_cast<AgvProcessor*>(&processor)) {
             return std::make_unique<AgvOverlay>(*agv);
+        }
+    } else if (mode == "head") {
+        if (auto* head = dynamic_cast<HeadProcessor*>(&processor)) {
+            return std::make_unique<HeadOverlay>(*head);
         }
     } else {
         return std::make_unique<PlainOverlay>(mode);

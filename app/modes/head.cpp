@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -201,6 +202,22 @@ bool HeadProcessor::configure(
     return true;
 }
 
+int HeadProcessor::post_request(const head::Request& request)
+{
+    std::lock_guard lock(operator_mutex_);
+    if (operator_pending_ >= kOperatorQueue) {
+        return -EBUSY;
+    }
+    operator_queue_[operator_pending_++] = request;
+    return 0;
+}
+
+std::string HeadProcessor::last_operator_reply() const
+{
+    std::lock_guard lock(operator_mutex_);
+    return operator_reply_.data();
+}
+
 void HeadProcessor::refresh_camera_model()
 {
     if (!lens_lut_on_) {
@@ -321,7 +338,9 @@ void HeadProcessor::process(int64_t frame_index, const Capture& capture)
             r.refused += m.move_velocity(Axis::NeckTilt, c.tilt, now) == head::CommandResult::Ok ? 0 : 1;
             ++pursuit_;
         } else if (c.kind == head::GazeCommand::Kind::Hold) {
-            m.stop_all(now);
+            // The gaze drives the neck only: a lost target leaves the eyes and the lens to their commands.
+            m.axis(Axis::NeckPan).stop(now);
+            m.axis(Axis::NeckTilt).stop(now);
         }
     }
     refused_ += static_cast<uint64_t>(r.refused);
@@ -331,6 +350,16 @@ void HeadProcessor::process(int64_t frame_index, const Capture& capture)
         const double e = std::hypot(pan_target - r.pan_rad, tilt_target - r.tilt_rad);
         error_sum2_ += e * e;
         ++error_n_;
+    }
+    {
+        // Operator commands (HTTP) on the frame thread, after the gaze decision: a move of a joint the
+        // gaze controls lasts until the next gaze command.
+        std::lock_guard lock(operator_mutex_);
+        for (std::size_t i = 0; i < operator_pending_; ++i) {
+            const std::string reply = execute_request(operator_queue_[i], drives_, gaze_params_, head_ns_);
+            std::snprintf(operator_reply_.data(), operator_reply_.size(), "%s", reply.c_str());
+        }
+        operator_pending_ = 0;
     }
     if (!context_.deterministic && server_.fd() >= 0) {
         (void)server_.poll(

@@ -32,6 +32,10 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include <array>
+#include <mutex>
+#include <string>
+
 #include <vector>
 
 namespace ocellus {
@@ -76,6 +80,13 @@ public:
     // the left zoom and focus joints' positions (refreshed every frame); else fixed.
     const head::GazeParams& camera_model() const { return gaze_params_; }
     void refresh_camera_model();
+    bool camera_on_head() const { return camera_on_head_; }
+    const HeadFrameResult& last() const { return last_; }
+    // Operator commands from another thread (the HTTP surface): queued here and executed on the frame
+    // thread before the next frame's gaze update, as a UDP request would be. -EBUSY when the queue is
+    // full. last_operator_reply() is the reply of the last one executed.
+    int post_request(const head::Request& request);
+    std::string last_operator_reply() const;
 
 private:
     void advance_to(int64_t head_ns);
@@ -87,6 +98,11 @@ private:
     head::TemplateTracker tracker_;
     HeadDrives drives_;
     HeadSwitches switches_;
+    static constexpr std::size_t kOperatorQueue = 8;
+    mutable std::mutex operator_mutex_;
+    std::array<head::Request, kOperatorQueue> operator_queue_ {};
+    std::size_t operator_pending_ = 0;
+    std::array<char, 128> operator_reply_ {};
     calib::ZoomFocusLut lens_lut_;
     bool lens_lut_on_ = false;
     HeadServer server_;
