@@ -392,6 +392,7 @@ private:
 // queue protocol requests that the mode executes on its frame thread.
 constexpr int kHeadCrossPx = 10;
 constexpr int kHeadTemplatePx = 41; // the head mode's tracker template (TemplateTrackerParams default)
+constexpr double kHalfTemplatePx = 0.5 * (kHeadTemplatePx - 1);
 const cv::Scalar kTrackColour(80, 220, 80);
 const cv::Scalar kLostColour(60, 60, 230);
 const cv::Scalar kGazeColour(0, 220, 255);
@@ -471,7 +472,7 @@ public:
         const cv::Point2d g = gaze_pixel(r, camera_);
         return {{"frame_index", frame_index_}, {"t_ns", r.t_ns}, {"command", command_name(r.command)},
             {"tracker", {{"found", r.found}, {"u_px", r.u_px}, {"v_px", r.v_px}, {"score", r.score},
-                            {"box_px", {r.u_px - kHeadTemplatePx / 2, r.v_px - kHeadTemplatePx / 2, kHeadTemplatePx,
+                            {"box_px", {r.u_px - kHalfTemplatePx, r.v_px - kHalfTemplatePx, kHeadTemplatePx,
                                            kHeadTemplatePx}}}},
             {"gaze_target", {{"pan_deg", deg(r.target_pan_rad)}, {"tilt_deg", deg(r.target_tilt_rad)},
                                 {"u_px", std::isfinite(g.x) ? g.x : -1.0}, {"v_px", std::isfinite(g.y) ? g.y : -1.0}}},
