@@ -18,6 +18,8 @@ add_library(ocellus_app_runtime STATIC
     modes/head.cpp
     modes/slam.cpp
     modes/sar.cpp
+    head/calibrate_rotation.cpp
+    head/head_switches.cpp
     actuators/wheel_drives.cpp
     actuators/gpio_estop.cpp
     modes/modes.cpp

@@ -18,9 +18,13 @@
 // that did not move with this head, so its frames are treated as a fixed camera looking along the
 // head's zero pose: the direction is the image offset alone, and the head turns towards it.
 // The UDP command server (head.bind_address:head.udp_port) is served between frames when the replay is
-// not deterministic (outside commands would make results depend on timing).
+// not deterministic (outside commands would make results depend on timing). With head.lens_model the
+// camera model follows the motorised lens: the zoom/focus look-up table (calib/zoom_focus_model.h) is
+// read at the left zoom and focus joints' positions before each frame's gaze update.
 
 #include "actuators/head_drives.h"
+#include "head/head_switches.h"
+#include "calib/zoom_focus_model.h"
 #include "head/gaze.h"
 #include "head/head_server.h"
 #include "head/template_tracker.h"
@@ -28,9 +32,20 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include <array>
+#include <mutex>
+#include <string>
+
 #include <vector>
 
 namespace ocellus {
+
+// The head's drives as the config describes them (head.joints over the ISR table, canopen timing,
+// simulated drives); used by the head mode and by `ocellus calibrate rotation`.
+bool head_drives_options(const Config& config, HeadDrivesOptions* out, std::string* why);
+// With head.switch_inputs = "gpio", opens the switch lines of `model` (gpio.backend, gpio.chip);
+// otherwise leaves *out unconfigured (and refuses head.limit_lines, which only GPIO reads).
+bool open_head_switches(const Config& config, const head::HeadModel& model, HeadSwitches* out, std::string* why);
 
 struct HeadFrameResult {
     int64_t t_ns = 0;
@@ -59,6 +74,19 @@ public:
     const std::vector<HeadFrameResult>& frames() const { return frames_; }
     uint64_t digest() const;
     HeadDrives& drives() { return drives_; }
+    HeadSwitches& switches() { return switches_; }
+    int64_t head_time_ns() const { return head_ns_; }
+    // The tracking camera's pinhole intrinsics now: with head.lens_model, the zoom/focus look-up table at
+    // the left zoom and focus joints' positions (refreshed every frame); else fixed.
+    const head::GazeParams& camera_model() const { return gaze_params_; }
+    void refresh_camera_model();
+    bool camera_on_head() const { return camera_on_head_; }
+    const HeadFrameResult& last() const { return last_; }
+    // Operator commands from another thread (the HTTP surface): queued here and executed on the frame
+    // thread before the next frame's gaze update, as a UDP request would be. -EBUSY when the queue is
+    // full. last_operator_reply() is the reply of the last one executed.
+    int post_request(const head::Request& request);
+    std::string last_operator_reply() const;
 
 private:
     void advance_to(int64_t head_ns);
@@ -69,6 +97,14 @@ private:
     head::GazeController gaze_;
     head::TemplateTracker tracker_;
     HeadDrives drives_;
+    HeadSwitches switches_;
+    static constexpr std::size_t kOperatorQueue = 8;
+    mutable std::mutex operator_mutex_;
+    std::array<head::Request, kOperatorQueue> operator_queue_ {};
+    std::size_t operator_pending_ = 0;
+    std::array<char, 128> operator_reply_ {};
+    calib::ZoomFocusLut lens_lut_;
+    bool lens_lut_on_ = false;
     HeadServer server_;
     bool camera_on_head_ = false;
     cv::Mat grey_;
@@ -86,6 +122,7 @@ private:
     uint64_t saccades_ = 0;
     uint64_t pursuit_ = 0;
     uint64_t refused_ = 0;
+    uint64_t lens_rejects_ = 0; // look-ups that gave no usable intrinsics (kept the previous ones)
     double error_sum2_ = 0.0; // squared angle between target direction and head, frames in pursuit
     uint64_t error_n_ = 0;
     std::string last_error_;
