@@ -123,8 +123,8 @@ foreach(_cfg IN LISTS OCELLUS_EXAMPLE_CONFIGS)
     install(FILES ${CMAKE_BINARY_DIR}/packaging/config/${_cfg}.toml DESTINATION ${OCELLUS_INSTALL_DATADIR}/examples)
 endforeach()
 install(FILES systemd/80-ocellus-can0.network DESTINATION ${OCELLUS_INSTALL_DATADIR}/examples)
-# The bundled recordings that the installed configs name (default: mono; stereo: slam example; agv).
-foreach(_rec default stereo agv)
+# The bundled recordings that the installed configs name (default: ocellus and head; agv; sar; slam).
+foreach(_rec default agv sar slam)
     install(DIRECTORY tests/data/recordings/${_rec}/ DESTINATION ${OCELLUS_INSTALL_DATADIR}/recordings/${_rec})
 endforeach()
 install(FILES systemd/ocellus.service DESTINATION lib/systemd/system)

@@ -1,5 +1,6 @@
 #include "modes/agv.h"
 
+#include "modes/mode_util.h"
 #include "recording/asl.h"
 
 #include <opencv2/core.hpp>
@@ -17,20 +18,6 @@ namespace {
 constexpr std::size_t kLiveResultCapacity = 10000; // as the monitor mode: the first minutes live
 constexpr std::size_t kFeedbackSamplesPerFrame = 256; // drive feedback drained per frame (live)
 constexpr double kDegToRad = std::numbers::pi / 180.0;
-
-void fnv1a(uint64_t* h, const void* data, std::size_t size)
-{
-    const auto* p = static_cast<const unsigned char*>(data);
-    for (std::size_t i = 0; i < size; ++i) {
-        *h ^= p[i];
-        *h *= 1099511628211ULL;
-    }
-}
-
-double ms_since(std::chrono::steady_clock::time_point t0)
-{
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 std::string trim(const std::string& s)
 {
@@ -362,7 +349,7 @@ StageTimings AgvProcessor::stage_timings() const
 
 uint64_t AgvProcessor::digest() const
 {
-    uint64_t h = 1469598103934665603ULL;
+    uint64_t h = kFnvOffset;
     for (const AgvFrameResult& r : frames_) {
         const double values[] = {r.distance_m, r.ttc_s, r.v_cmd_mps, r.wheels.left_radps, r.wheels.right_radps,
             r.pose.x_m, r.pose.y_m, r.pose.yaw_rad, r.valid_fraction};

@@ -1,6 +1,7 @@
 #include "modes/head.h"
 
 #include "head/head_model.h"
+#include "modes/mode_util.h"
 
 #include <opencv2/core.hpp>
 
@@ -23,20 +24,6 @@ constexpr double kSimStartFraction = 0.05; // simulated joints power up this fra
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 constexpr int kLensLutSteps = 33; // zoom/focus look-up table: 33 x 33 grid
 constexpr int64_t kSwitchDebounceNs = 2'000'000; // home and limit switches: stable for 2 ms
-
-void fnv1a(uint64_t* h, const void* data, std::size_t size)
-{
-    const auto* p = static_cast<const unsigned char*>(data);
-    for (std::size_t i = 0; i < size; ++i) {
-        *h ^= p[i];
-        *h *= 1099511628211ULL;
-    }
-}
-
-double ms_since(std::chrono::steady_clock::time_point t0)
-{
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 const char* kind_name(head::GazeCommand::Kind k)
 {
@@ -379,7 +366,7 @@ StageTimings HeadProcessor::stage_timings() const
 
 uint64_t HeadProcessor::digest() const
 {
-    uint64_t h = 1469598103934665603ULL;
+    uint64_t h = kFnvOffset;
     for (const HeadFrameResult& r : frames_) {
         const double values[] = {r.u_px, r.v_px, r.score, r.target_pan_rad, r.target_tilt_rad, r.pan_rad, r.tilt_rad};
         const int ints[] = {r.found, static_cast<int>(r.command), r.tripped, r.refused};

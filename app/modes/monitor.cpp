@@ -1,5 +1,7 @@
 #include "modes/monitor.h"
 
+#include "modes/mode_util.h"
+
 #include <cstdio>
 #include <algorithm>
 
@@ -10,14 +12,6 @@ namespace {
 // would be too much for a report, so keep the first few minutes and summarise the rest.
 constexpr std::size_t kLiveResultCapacity = 10000;
 
-void fnv1a(uint64_t* h, const void* data, std::size_t size)
-{
-    const auto* p = static_cast<const unsigned char*>(data);
-    for (std::size_t i = 0; i < size; ++i) {
-        *h ^= p[i];
-        *h *= 1099511628211ULL;
-    }
-}
 } // namespace
 
 bool MonitorProcessor::configure(
@@ -86,7 +80,7 @@ StageTimings MonitorProcessor::stage_timings() const
 
 uint64_t MonitorProcessor::digest() const
 {
-    uint64_t h = 1469598103934665603ULL;
+    uint64_t h = kFnvOffset;
     for (const MonitorFrameResult& r : frames_) {
         const double values[] = {r.stats.mean_level, r.stats.dark_fraction, r.stats.bright_fraction, r.stats.focus};
         fnv1a(&h, &r.t_ns, sizeof r.t_ns);

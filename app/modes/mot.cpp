@@ -1,5 +1,7 @@
 #include "modes/mot.h"
 
+#include "modes/mode_util.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -12,20 +14,6 @@ namespace {
 constexpr std::size_t kLiveResultCapacity = 10000; // as the other modes: the first minutes live
 constexpr int kMaxTargets = 32;
 constexpr int kMaxDetections = 64;
-
-void fnv1a(uint64_t* h, const void* data, std::size_t size)
-{
-    const auto* p = static_cast<const unsigned char*>(data);
-    for (std::size_t i = 0; i < size; ++i) {
-        *h ^= p[i];
-        *h *= 1099511628211ULL;
-    }
-}
-
-double ms_since(std::chrono::steady_clock::time_point t0)
-{
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 // "h11,h12,...,h33" into a homography; empty text: identity.
 bool parse_homography(const std::string& text, cv::Matx33d* H, std::string* why)
@@ -203,7 +191,7 @@ StageTimings MotProcessor::stage_timings() const
 
 uint64_t MotProcessor::digest() const
 {
-    uint64_t h = 1469598103934665603ULL;
+    uint64_t h = kFnvOffset;
     for (const MotFrameResult& r : frames_) {
         fnv1a(&h, &r.t_ns, sizeof r.t_ns);
         fnv1a(&h, &r.detections, sizeof r.detections);

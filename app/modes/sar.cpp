@@ -3,6 +3,7 @@
 #include "calib/calib_io.h"
 #include "display/drm_display.h"
 #include "display/file_display.h"
+#include "modes/mode_util.h"
 #include "sar/threshold.h"
 
 #include <opencv2/calib3d.hpp>
@@ -26,20 +27,6 @@ constexpr std::size_t kLiveResultCapacity = 10000; // as the other modes: the fi
 constexpr int kMaxProjectorSide = 8192;
 constexpr double kRigidTolerance = 1e-3; // |R^T R - I| and |det R - 1| of a calibrated rotation
 constexpr const char* kProjectorLineName = "projector_enable";
-
-void fnv1a(uint64_t* h, const void* data, std::size_t size)
-{
-    const auto* p = static_cast<const unsigned char*>(data);
-    for (std::size_t i = 0; i < size; ++i) {
-        *h ^= p[i];
-        *h *= 1099511628211ULL;
-    }
-}
-
-double ms_since(std::chrono::steady_clock::time_point t0)
-{
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 double rounded(double v, double step)
 {
@@ -533,7 +520,7 @@ StageTimings SarProcessor::stage_timings() const
 
 uint64_t SarProcessor::digest() const
 {
-    uint64_t h = 1469598103934665603ULL;
+    uint64_t h = kFnvOffset;
     for (const SarFrameResult& r : frames_) {
         const uint8_t flags[] = {r.tracking, r.pose_ok, r.projector_on, r.detection_started, r.detection_arrived};
         fnv1a(&h, &r.t_ns, sizeof r.t_ns);

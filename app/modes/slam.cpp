@@ -1,5 +1,6 @@
 #include "modes/slam.h"
 
+#include "modes/mode_util.h"
 #include "recording/asl.h"
 #include "runtime/log.h"
 #include "stereo/stereo_matcher.h"
@@ -28,20 +29,6 @@ constexpr double kStartSigmaXyM = 1e-3;
 constexpr double kStartSigmaPhiRad = 1e-4;
 // A step longer than this between odometry samples is a gap in the odometry, not motion.
 constexpr double kMaxPredictStepS = 1.0;
-
-void fnv1a(uint64_t* h, const void* data, std::size_t size)
-{
-    const auto* p = static_cast<const unsigned char*>(data);
-    for (std::size_t i = 0; i < size; ++i) {
-        *h ^= p[i];
-        *h *= 1099511628211ULL;
-    }
-}
-
-double ms_since(std::chrono::steady_clock::time_point t0)
-{
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 slam::SlamMethod method_of(const std::string& name)
 {
@@ -411,7 +398,7 @@ StageTimings SlamProcessor::stage_timings() const
 
 uint64_t SlamProcessor::digest() const
 {
-    uint64_t h = 1469598103934665603ULL;
+    uint64_t h = kFnvOffset;
     for (const SlamFrameResult& r : frames_) {
         const double values[] = {r.pose.x(), r.pose.y(), r.pose.z(), r.P(0, 0), r.P(1, 1), r.P(2, 2)};
         const int ints[] = {r.features, r.rejected_noise, r.observed, r.used, r.initialised, r.landmarks,

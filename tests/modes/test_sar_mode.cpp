@@ -61,10 +61,7 @@ struct TempFolder {
 
 Config sar_config(const fs::path& display_folder)
 {
-    Config config;
-    std::vector<ConfigError> errors;
-    const bool ok = load_config(kConfig, &config, &errors);
-    REQUIRE_MESSAGE(ok, (errors.empty() ? std::string("?") : errors.front().to_string()));
+    Config config = test::load_mode_config(kConfig);
     config.display.backend = "file";
     config.display.file = (display_folder / "projector-{n}.png").string();
     return config;
@@ -221,13 +218,7 @@ TEST_CASE("sar replay matches the committed expected output and the ground truth
 
     nlohmann::json deterministic = a.results;
     deterministic.erase("display"); // names the temporary folder
-    if (std::getenv("OCELLUS_UPDATE_EXPECTED") != nullptr) {
-        std::ofstream(kExpected) << deterministic.dump(1) << '\n';
-        MESSAGE("wrote " << kExpected);
-    }
-    std::ifstream in(kExpected);
-    REQUIRE_MESSAGE(in.good(), "missing " << kExpected << " (run with OCELLUS_UPDATE_EXPECTED=1 to create it)");
-    const nlohmann::json expected = nlohmann::json::parse(in);
+    const nlohmann::json expected = test::expected_output(kExpected, deterministic);
     CHECK(deterministic["counters"] == expected["counters"]);
     CHECK(deterministic["object_features"] == expected["object_features"]);
     CHECK(deterministic["detect_delay_frames"] == expected["detect_delay_frames"]);

@@ -58,10 +58,7 @@ struct TempDir {
 
 Config slam_config(const std::string& output_dir)
 {
-    Config config;
-    std::vector<ConfigError> errors;
-    const bool ok = load_config(kConfig, &config, &errors);
-    REQUIRE_MESSAGE(ok, (errors.empty() ? std::string("?") : errors.front().to_string()));
+    Config config = test::load_mode_config(kConfig);
     config.slam.matcher = "sgbm";
     config.slam.output_dir = output_dir;
     return config;
@@ -141,13 +138,7 @@ TEST_CASE("slam replay matches the committed expected output, twice bit-identica
 
     nlohmann::json deterministic = a.results;
     deterministic.erase("outputs"); // paths of the temporary folder
-    if (std::getenv("OCELLUS_UPDATE_EXPECTED") != nullptr) {
-        std::ofstream(kExpected) << deterministic.dump(1) << '\n';
-        MESSAGE("wrote " << kExpected);
-    }
-    std::ifstream in(kExpected);
-    REQUIRE_MESSAGE(in.good(), "missing " << kExpected << " (run with OCELLUS_UPDATE_EXPECTED=1 to create it)");
-    const nlohmann::json expected = nlohmann::json::parse(in);
+    const nlohmann::json expected = test::expected_output(kExpected, deterministic);
     CHECK(deterministic["totals"] == expected["totals"]);
     CHECK(deterministic["camera"] == expected["camera"]);
     CHECK(deterministic["method"] == expected["method"]);

@@ -57,9 +57,13 @@ dpkg-deb --fsys-tarfile "$deb" | tar -xOf - ./etc/ocellus/ocellus.toml > "$ctl/o
 grep -q '"/usr/share/ocellus/recordings/default"' "$ctl/ocellus.toml" ||
     fail "installed ocellus.toml does not name /usr/share/ocellus/recordings/default: $(grep -n input "$ctl/ocellus.toml" || true)"
 if grep -n 'tests/data' "$ctl/ocellus.toml"; then fail "installed ocellus.toml names the source tree"; fi
-# Every recording an installed config (default or example) names is in the package.
+# Every recording (and file in one) an installed config (default or example) names is in the package.
 dpkg-deb --fsys-tarfile "$deb" | tar -xOf - --wildcards './usr/share/ocellus/examples/*.toml' > "$ctl/examples.toml"
 for rec in $(cat "$ctl/ocellus.toml" "$ctl/examples.toml" | grep -o '"/usr/share/ocellus/recordings/[^"]*"' | tr -d '"' | sort -u); do
-    grep -qxF -- "$rec/cam0/data.csv" <<<"$list" || fail "an installed config names $rec, which is not in the package"
+    if grep -qxF -- "$rec/" <<<"$list"; then
+        grep -qxF -- "$rec/cam0/data.csv" <<<"$list" || fail "an installed config names $rec, which has no cam0/data.csv"
+    else
+        grep -qxF -- "$rec" <<<"$list" || fail "an installed config names $rec, which is not in the package"
+    fi
 done
 echo "package $(basename "$deb"): $(stat -c %s "$deb") bytes, $(printf '%s\n' "$list" | grep -vc '/$') files"
