@@ -95,8 +95,14 @@ void SafetySupervisor::trip(StopReason reason)
             ++counters_.send_failures;
         }
     }
+    const StopReason before = reason_;
     if (reason_ == StopReason::None) {
         reason_ = reason;
+    }
+    if (before == reason) {
+        // The same stop seen again: one press read first as the level and then as its queued edge.
+        // The frames went out again; it is not another trip.
+        return;
     }
     switch (reason) {
     case StopReason::Estop: ++counters_.estop_trips; break;

@@ -70,7 +70,7 @@ struct SupervisorOptions {
 
 struct SupervisorCounters {
     uint64_t estop_edges = 0;
-    uint64_t estop_trips = 0;
+    uint64_t estop_trips = 0; // stops by the e-stop; a press while already stopped by it is only an edge
     uint64_t command_timeouts = 0;
     uint64_t heartbeat_trips = 0;
     uint64_t quick_stop_frames = 0;
