@@ -160,7 +160,7 @@ int eval_planar(const std::vector<std::string>& args)
     bool all_K = true;
     for (int s = 0; s < count; ++s) {
         if (synth && !names.empty()) {
-            const std::string& n = sar::synth::default_specs(frames)[static_cast<std::size_t>(s)].name;
+            const std::string n = sar::synth::default_specs(frames)[static_cast<std::size_t>(s)].name;
             if (std::find(names.begin(), names.end(), n) == names.end()) {
                 continue;
             }
