@@ -4,6 +4,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -486,6 +487,33 @@ bool parse_sensor_yaml(std::string_view text, const std::string& file_name, Sens
     if (text.find('\0') != std::string_view::npos) {
         reason = file_name + ": contains a NUL byte";
         return false;
+    }
+    // OpenCV 4.6's YAML reader can spin without end on malformed documents (fuzzing found one: a line
+    // with no colon among the keys), so only the block-mapping shape of a sensor.yaml reaches it: outside
+    // a [flow sequence], every line is blank, a comment, a directive, a "- item" or has a "key:".
+    {
+        int depth = 0;
+        int line_no = 0;
+        std::size_t pos = 0;
+        while (pos < text.size()) {
+            std::size_t eol = text.find('\n', pos);
+            if (eol == std::string_view::npos) {
+                eol = text.size();
+            }
+            const std::string_view line = text.substr(pos, eol - pos);
+            pos = eol + 1;
+            ++line_no;
+            const std::string_view t = trim(line);
+            const bool plain = t.empty() || t.front() == '#' || t.front() == '%' || t.front() == '-';
+            if (depth == 0 && !plain && t.find(':') == std::string_view::npos) {
+                reason = file_name + ": line " + std::to_string(line_no) + ": expected \"key: value\"";
+                return false;
+            }
+            for (const char c : line) {
+                depth += c == '[' ? 1 : (c == ']' ? -1 : 0);
+            }
+            depth = std::max(depth, 0);
+        }
     }
     // EuRoC files have no %YAML directive, which cv::FileStorage needs to pick its YAML parser.
     std::string doc;
