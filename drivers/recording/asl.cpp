@@ -2,7 +2,6 @@
 
 #include <system_error>
 
-#include <opencv2/core.hpp>
 
 #include <algorithm>
 #include <cerrno>
@@ -127,14 +126,13 @@ bool is_blank_or_comment(std::string_view line)
 
 // Runs `parse_line` over every line of `text`, calling `accept(row, line_no, why)` for each row that
 // parsed; `accept` returns false (with a reason) to reject a row on file-level grounds (ordering).
-template <typename Row, typename ParseLine, typename Accept>
-std::vector<Problem> for_each_row(
-    std::string_view text, const std::string& file_name, ParsePolicy policy, ParseLine parse_line, Accept accept)
+// Calls `visit(line, line_no)` for every line of `text` (without its '\n', numbered from 1) until it
+// returns false.
+template <typename Visit>
+void for_each_line(std::string_view text, Visit visit)
 {
-    std::vector<Problem> problems;
     int line_no = 0;
     std::size_t pos = 0;
-    std::string why;
     while (pos < text.size()) {
         std::size_t eol = text.find('\n', pos);
         if (eol == std::string_view::npos) {
@@ -142,21 +140,28 @@ std::vector<Problem> for_each_row(
         }
         const std::string_view line = text.substr(pos, eol - pos);
         pos = eol + 1;
-        ++line_no;
+        if (!visit(line, ++line_no)) {
+            return;
+        }
+    }
+}
+
+template <typename Row, typename ParseLine, typename Accept>
+std::vector<Problem> for_each_row(
+    std::string_view text, const std::string& file_name, ParsePolicy policy, ParseLine parse_line, Accept accept)
+{
+    std::vector<Problem> problems;
+    std::string why;
+    for_each_line(text, [&](std::string_view line, int line_no) {
         Row row {};
         why.clear();
         const LineKind kind = parse_line(line, &row, &why);
-        if (kind == LineKind::Blank) {
-            continue;
-        }
-        if (kind == LineKind::Row && accept(row, line_no, &why)) {
-            continue;
+        if (kind == LineKind::Blank || (kind == LineKind::Row && accept(row, line_no, &why))) {
+            return true;
         }
         problems.push_back(Problem {file_name, line_no, why});
-        if (policy == ParsePolicy::StopAtFirst) {
-            break;
-        }
-    }
+        return policy != ParsePolicy::StopAtFirst;
+    });
     return problems;
 }
 
@@ -350,19 +355,252 @@ namespace {
 
 constexpr std::size_t kMaxSensorYamlBytes = 1 << 20; // a sensor.yaml is a few hundred bytes
 
-bool read_numbers(const cv::FileNode& node, std::size_t count, double* out, const char* key, std::string* why)
+// The subset of YAML a sensor.yaml is written in (EuRoC's files and ours), read without a general
+// YAML library: OpenCV's reader spins without end on some malformed documents (found by fuzzing), and
+// a corrupt recording must give an error, never a hang. Top-level "key: value" lines; a value is a
+// plain or quoted scalar, a [flow, list] of scalars (it may span lines), or, after a bare "key:", a
+// mapping of more indented "key: value" lines (T_BS). Comments, blank lines, "%" directives and
+// "---" are skipped.
+struct YamlEntry;
+using YamlMap = std::vector<YamlEntry>;
+struct YamlValue {
+    enum class Kind : uint8_t { Scalar, List, Map } kind = Kind::Scalar;
+    std::string scalar;
+    std::vector<std::string> items;
+    YamlMap map;
+};
+struct YamlEntry {
+    std::string key;
+    YamlValue value;
+};
+
+const YamlValue* find_key(const YamlMap& map, std::string_view key)
 {
-    if (!node.isSeq() || node.size() != count) {
+    for (const YamlEntry& e : map) {
+        if (e.key == key) {
+            return &e.value;
+        }
+    }
+    return nullptr;
+}
+
+// The line without its comment: a '#' at its start or after a blank, outside quotes.
+std::string_view strip_comment(std::string_view line)
+{
+    char quote = 0;
+    for (std::size_t i = 0; i < line.size(); ++i) {
+        const char c = line[i];
+        if (quote != 0) {
+            quote = c == quote ? 0 : quote;
+        } else if (c == '"' || c == '\'') {
+            quote = c;
+        } else if (c == '#' && (i == 0 || line[i - 1] == ' ' || line[i - 1] == '\t')) {
+            return line.substr(0, i);
+        }
+    }
+    return line;
+}
+
+bool unquote(std::string_view t, std::string* out, std::string* why)
+{
+    t = trim(t);
+    if (t.empty() || (t.front() != '"' && t.front() != '\'')) {
+        out->assign(t);
+        return true;
+    }
+    const char q = t.front();
+    if (t.size() < 2 || t.back() != q) {
+        *why = "unterminated quoted string";
+        return false;
+    }
+    out->clear();
+    for (std::size_t i = 1; i + 1 < t.size(); ++i) {
+        if (q == '"' && t[i] == '\\' && i + 2 < t.size()) {
+            ++i;
+            out->push_back(t[i] == 'n' ? '\n' : (t[i] == 't' ? '\t' : t[i]));
+        } else if (q == '\'' && t[i] == '\'' && i + 2 < t.size() && t[i + 1] == '\'') {
+            out->push_back('\'');
+            ++i;
+        } else {
+            out->push_back(t[i]);
+        }
+    }
+    return true;
+}
+
+// Splits "key: rest" at the first ": " (or a ':' ending the line). false when there is none.
+bool split_key(std::string_view t, std::string_view* key, std::string_view* rest)
+{
+    for (std::size_t i = 0; i < t.size(); ++i) {
+        if (t[i] == ':' && (i + 1 == t.size() || t[i + 1] == ' ' || t[i + 1] == '\t')) {
+            *key = trim(t.substr(0, i));
+            *rest = trim(t.substr(i + 1));
+            return !key->empty();
+        }
+    }
+    return false;
+}
+
+bool parse_list_items(std::string_view body, std::vector<std::string>* items, std::string* why)
+{
+    items->clear();
+    if (trim(body).empty()) {
+        return true;
+    }
+    std::size_t start = 0;
+    for (;;) {
+        const std::size_t comma = body.find(',', start);
+        std::string item;
+        if (!unquote(body.substr(start, comma == std::string_view::npos ? body.npos : comma - start), &item, why)) {
+            return false;
+        }
+        items->push_back(std::move(item));
+        if (comma == std::string_view::npos) {
+            return true;
+        }
+        start = comma + 1;
+    }
+}
+
+bool parse_yaml_subset(std::string_view text, YamlMap* root, std::string* why)
+{
+    root->clear();
+    YamlMap* target = nullptr; // where a value finished now goes: root, or the open mapping
+    YamlValue* open_map = nullptr; // the value of a bare "key:" whose indented lines follow
+    std::string list_key; // a [list] spanning lines: its key and the text so far
+    std::string list_text;
+    YamlMap* list_target = nullptr;
+    bool in_list = false;
+    int list_line = 0;
+    bool ok = true;
+    const auto fail = [&](int line_no, const std::string& what) {
+        *why = "line " + std::to_string(line_no) + ": " + what;
+        ok = false;
+        return false;
+    };
+    const auto add = [&](YamlMap* map, std::string key, YamlValue value, int line_no) {
+        if (find_key(*map, key) != nullptr) {
+            return fail(line_no, "duplicate key \"" + key + "\"");
+        }
+        map->push_back(YamlEntry {std::move(key), std::move(value)});
+        return true;
+    };
+    // Text of an open [list] up to its ']', which closes it.
+    const auto list_part = [&](std::string_view part, int line_no) {
+        const std::size_t close = part.find(']');
+        const std::size_t nested = part.find('[');
+        if (nested != std::string_view::npos && (close == std::string_view::npos || nested < close)) {
+            return fail(line_no, list_key + ": nested lists are not supported");
+        }
+        list_text.append(part.substr(0, close));
+        if (close == std::string_view::npos) {
+            list_text += ' ';
+            return true;
+        }
+        if (!trim(part.substr(close + 1)).empty()) {
+            return fail(line_no, list_key + ": text after the closing ']'");
+        }
+        in_list = false;
+        YamlValue v;
+        v.kind = YamlValue::Kind::List;
+        std::string err;
+        if (!parse_list_items(list_text, &v.items, &err)) {
+            return fail(list_line, list_key + ": " + err);
+        }
+        return add(list_target, list_key, std::move(v), list_line);
+    };
+    // The value after "key:" (not empty): a scalar, or a list that may go on over the next lines.
+    const auto value_of = [&](YamlMap* map, std::string_view key, std::string_view rest, int line_no) {
+        if (rest.front() == '{') {
+            return fail(line_no, "flow mappings ({...}) are not supported");
+        }
+        if (rest.front() == '[') {
+            in_list = true;
+            list_key.assign(key);
+            list_text.clear();
+            list_target = map;
+            list_line = line_no;
+            return list_part(rest.substr(1), line_no);
+        }
+        YamlValue v;
+        std::string err;
+        if (!unquote(rest, &v.scalar, &err)) {
+            return fail(line_no, std::string(key) + ": " + err);
+        }
+        return add(map, std::string(key), std::move(v), line_no);
+    };
+    for_each_line(text, [&](std::string_view raw, int line_no) {
+        const std::string_view line = strip_comment(raw);
+        const std::string_view t = trim(line);
+        if (in_list) {
+            return list_part(t, line_no);
+        }
+        if (t.empty() || t.front() == '%' || t == "---" || t == "...") {
+            return true;
+        }
+        std::size_t indent = 0;
+        while (indent < line.size() && line[indent] == ' ') {
+            ++indent;
+        }
+        if (indent < line.size() && line[indent] == '\t') {
+            return fail(line_no, "tab in the indentation");
+        }
+        if (t.front() == '-') {
+            return fail(line_no, "block lists (- item) are not supported; write [a, b]");
+        }
+        std::string_view key;
+        std::string_view rest;
+        if (!split_key(t, &key, &rest)) {
+            return fail(line_no, "expected \"key: value\"");
+        }
+        if (indent == 0) {
+            open_map = nullptr;
+            target = root;
+        } else if (open_map == nullptr) {
+            return fail(line_no, "unexpected indentation");
+        } else {
+            target = &open_map->map;
+        }
+        if (!rest.empty()) {
+            return value_of(target, key, rest, line_no);
+        }
+        if (indent != 0) {
+            return fail(line_no, std::string(key) + ": nested mappings go one level deep");
+        }
+        YamlValue v;
+        v.kind = YamlValue::Kind::Map;
+        if (!add(root, std::string(key), std::move(v), line_no)) {
+            return false;
+        }
+        open_map = &root->back().value;
+        return true;
+    });
+    if (ok && in_list) {
+        return fail(list_line, list_key + ": the list has no closing ']'");
+    }
+    return ok;
+}
+
+bool read_scalar_number(std::string_view text, double* out)
+{
+    if (!text.empty() && text.front() == '+') {
+        text.remove_prefix(1);
+    }
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), *out);
+    return ec == std::errc() && end == text.data() + text.size() && !text.empty();
+}
+
+bool read_numbers(const YamlValue* node, std::size_t count, double* out, const char* key, std::string* why)
+{
+    if (node->kind != YamlValue::Kind::List || node->items.size() != count) {
         *why = std::string(key) + ": expected a list of " + std::to_string(count) + " numbers";
         return false;
     }
     for (std::size_t i = 0; i < count; ++i) {
-        const cv::FileNode item = node[static_cast<int>(i)];
-        if (!item.isReal() && !item.isInt()) {
+        if (!read_scalar_number(node->items[i], &out[i])) {
             *why = std::string(key) + ": item " + std::to_string(i) + " is not a number";
             return false;
         }
-        out[i] = item.real();
         if (!std::isfinite(out[i])) {
             *why = std::string(key) + ": item " + std::to_string(i) + " is not finite";
             return false;
@@ -371,13 +609,12 @@ bool read_numbers(const cv::FileNode& node, std::size_t count, double* out, cons
     return true;
 }
 
-bool read_number(const cv::FileNode& node, double* out, const char* key, std::string* why)
+bool read_number(const YamlValue* node, double* out, const char* key, std::string* why)
 {
-    if (!node.isReal() && !node.isInt()) {
+    if (node->kind != YamlValue::Kind::Scalar || !read_scalar_number(node->scalar, out)) {
         *why = std::string(key) + ": expected a number";
         return false;
     }
-    *out = node.real();
     if (!std::isfinite(*out)) {
         *why = std::string(key) + ": not finite";
         return false;
@@ -385,52 +622,62 @@ bool read_number(const cv::FileNode& node, double* out, const char* key, std::st
     return true;
 }
 
-bool read_sensor(const cv::FileStorage& fs, SensorInfo* out, std::string* why)
+// A key that must hold the text `want` when present.
+bool is_text(const YamlValue* node, std::string_view want)
 {
-    const cv::FileNode root = fs.root();
-    if (!root.isMap()) {
+    return node == nullptr || (node->kind == YamlValue::Kind::Scalar && node->scalar == want);
+}
+
+bool read_sensor(const YamlMap& root, SensorInfo* out, std::string* why)
+{
+    if (root.empty()) {
         *why = "not a YAML mapping";
         return false;
     }
-    const cv::FileNode type = root["sensor_type"];
-    if (!type.empty() && !(type.isString() && type.string() == "camera")) {
+    if (!is_text(find_key(root, "sensor_type"), "camera")) {
         *why = "sensor_type is not 'camera'";
         return false;
     }
-    const cv::FileNode comment = root["comment"];
-    if (comment.isString()) {
-        out->comment = comment.string();
+    const YamlValue* comment = find_key(root, "comment");
+    if (comment != nullptr && comment->kind == YamlValue::Kind::Scalar) {
+        out->comment = comment->scalar;
     }
-    const cv::FileNode t_bs = root["T_BS"];
-    if (!t_bs.empty()) {
-        if (!t_bs.isMap()) {
+    if (const YamlValue* t_bs = find_key(root, "T_BS")) {
+        if (t_bs->kind != YamlValue::Kind::Map) {
             *why = "T_BS: expected a mapping with cols, rows and data";
             return false;
         }
         double rows = 4;
         double cols = 4;
-        if ((!t_bs["rows"].empty() && !read_number(t_bs["rows"], &rows, "T_BS.rows", why)) ||
-            (!t_bs["cols"].empty() && !read_number(t_bs["cols"], &cols, "T_BS.cols", why))) {
+        const YamlValue* r = find_key(t_bs->map, "rows");
+        const YamlValue* c = find_key(t_bs->map, "cols");
+        if ((r != nullptr && !read_number(r, &rows, "T_BS.rows", why)) ||
+            (c != nullptr && !read_number(c, &cols, "T_BS.cols", why))) {
             return false;
         }
         if (rows != 4 || cols != 4) {
             *why = "T_BS: expected a 4x4 matrix";
             return false;
         }
-        if (!read_numbers(t_bs["data"], 16, out->calibration.T_BS, "T_BS.data", why)) {
+        const YamlValue* data = find_key(t_bs->map, "data");
+        if (data == nullptr) {
+            *why = "T_BS.data: expected a list of 16 numbers";
+            return false;
+        }
+        if (!read_numbers(data, 16, out->calibration.T_BS, "T_BS.data", why)) {
             return false;
         }
     }
-    const cv::FileNode rate = root["rate_hz"];
-    if (!rate.empty() && !read_number(rate, &out->rate_hz, "rate_hz", why)) {
-        return false;
+    if (const YamlValue* rate = find_key(root, "rate_hz")) {
+        if (!read_number(rate, &out->rate_hz, "rate_hz", why)) {
+            return false;
+        }
     }
     if (out->rate_hz < 0) {
         *why = "rate_hz: negative";
         return false;
     }
-    const cv::FileNode resolution = root["resolution"];
-    if (!resolution.empty()) {
+    if (const YamlValue* resolution = find_key(root, "resolution")) {
         double wh[2] = {0, 0};
         if (!read_numbers(resolution, 2, wh, "resolution", why)) {
             return false;
@@ -443,13 +690,11 @@ bool read_sensor(const cv::FileStorage& fs, SensorInfo* out, std::string* why)
         out->width = static_cast<int>(wh[0]);
         out->height = static_cast<int>(wh[1]);
     }
-    const cv::FileNode model = root["camera_model"];
-    if (!model.empty() && !(model.isString() && model.string() == "pinhole")) {
+    if (!is_text(find_key(root, "camera_model"), "pinhole")) {
         *why = "camera_model: only 'pinhole' is supported";
         return false;
     }
-    const cv::FileNode intrinsics = root["intrinsics"];
-    if (!intrinsics.empty()) {
+    if (const YamlValue* intrinsics = find_key(root, "intrinsics")) {
         double k[4] = {0, 0, 0, 0};
         if (!read_numbers(intrinsics, 4, k, "intrinsics", why)) {
             return false;
@@ -460,16 +705,14 @@ bool read_sensor(const cv::FileStorage& fs, SensorInfo* out, std::string* why)
         out->calibration.cy = k[3];
         out->calibration.known = k[0] > 0 && k[1] > 0;
     }
-    const cv::FileNode distortion_model = root["distortion_model"];
-    if (!distortion_model.empty() &&
-        !(distortion_model.isString() && distortion_model.string() == "radial-tangential")) {
+    if (!is_text(find_key(root, "distortion_model"), "radial-tangential")) {
         *why = "distortion_model: only 'radial-tangential' is supported";
         return false;
     }
-    const cv::FileNode distortion = root["distortion_coefficients"];
-    if (!distortion.empty() &&
-        !read_numbers(distortion, 4, out->calibration.distortion, "distortion_coefficients", why)) {
-        return false;
+    if (const YamlValue* distortion = find_key(root, "distortion_coefficients")) {
+        if (!read_numbers(distortion, 4, out->calibration.distortion, "distortion_coefficients", why)) {
+            return false;
+        }
     }
     return true;
 }
@@ -488,62 +731,11 @@ bool parse_sensor_yaml(std::string_view text, const std::string& file_name, Sens
         reason = file_name + ": contains a NUL byte";
         return false;
     }
-    // OpenCV 4.6's YAML reader can spin without end on malformed documents (fuzzing found one: a line
-    // with no colon among the keys), so only the block-mapping shape of a sensor.yaml reaches it: outside
-    // a [flow sequence], every line is blank, a comment, a directive, a "- item" or has a "key:".
-    {
-        int depth = 0;
-        int line_no = 0;
-        std::size_t pos = 0;
-        while (pos < text.size()) {
-            std::size_t eol = text.find('\n', pos);
-            if (eol == std::string_view::npos) {
-                eol = text.size();
-            }
-            const std::string_view line = text.substr(pos, eol - pos);
-            pos = eol + 1;
-            ++line_no;
-            const std::string_view t = trim(line);
-            const bool plain = t.empty() || t.front() == '#' || t.front() == '%' || t.front() == '-';
-            if (depth == 0 && !plain && t.find(':') == std::string_view::npos) {
-                reason = file_name + ": line " + std::to_string(line_no) + ": expected \"key: value\"";
-                return false;
-            }
-            for (const char c : line) {
-                depth += c == '[' ? 1 : (c == ']' ? -1 : 0);
-            }
-            depth = std::max(depth, 0);
-        }
-    }
-    // EuRoC files have no %YAML directive, which cv::FileStorage needs to pick its YAML parser.
-    std::string doc;
-    const std::string_view body = trim(text);
-    if (body.substr(0, 5) != "%YAML") {
-        doc = "%YAML:1.0\n";
-    }
-    doc.append(text);
-    doc += '\n';
+    YamlMap root;
+    std::string what;
     SensorInfo info;
-    try {
-        cv::FileStorage fs(doc, cv::FileStorage::READ | cv::FileStorage::MEMORY);
-        if (!fs.isOpened()) {
-            reason = file_name + ": not a YAML document";
-            return false;
-        }
-        std::string what;
-        if (!read_sensor(fs, &info, &what)) {
-            reason = file_name + ": " + what;
-            return false;
-        }
-    } catch (const cv::Exception& e) {
-        // OpenCV's message carries the line: "... (line 7)"; keep only its own description.
-        reason = file_name + ": " + (e.err.empty() ? std::string("malformed YAML") : e.err);
-        return false;
-    } catch (const std::exception& e) {
-        reason = file_name + ": " + e.what();
-        return false;
-    } catch (...) {
-        reason = file_name + ": malformed YAML";
+    if (!parse_yaml_subset(text, &root, &what) || !read_sensor(root, &info, &what)) {
+        reason = file_name + ": " + what;
         return false;
     }
     if (out != nullptr) {
@@ -580,7 +772,7 @@ std::string format_sensor_yaml(const SensorInfo& info)
     while (!comment.empty() && comment.back() == ' ') {
         comment.pop_back();
     }
-    // OpenCV's YAML reader takes a scalar that starts with a digit or a sign for a number.
+    // YAML readers that type by syntax take a scalar that starts with a digit or a sign for a number.
     if (!comment.empty() && !((comment[0] >= 'a' && comment[0] <= 'z') || (comment[0] >= 'A' && comment[0] <= 'Z'))) {
         comment = "camera " + comment;
     }

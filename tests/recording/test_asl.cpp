@@ -320,6 +320,20 @@ TEST_CASE("sensor.yaml")
             {"equidistant", "distortion_model: equidistant\n", "distortion_model"},
             {"resolution", "resolution: [-1, 5]\n", "resolution: out of range"},
             {"NUL", std::string("rate_hz: 2\0\n", 12), "NUL"},
+            {"line without a key", "sensor_type: camera\nrate_hz 20\n", "line 2: expected \"key: value\""},
+            {"unclosed list", "intrinsics: [1, 2,\n 3, 4\nrate_hz: 2\n", "line 1: intrinsics: the list has no closing ']'"},
+            {"text after a list", "resolution: [1, 2] 3\n", "line 1: resolution: text after the closing ']'"},
+            {"nested list", "intrinsics: [[1, 2], 3, 4]\n", "nested lists"},
+            {"block list", "intrinsics:\n  - 1\n", "line 2: block lists"},
+            {"duplicate key", "rate_hz: 2\nrate_hz: 3\n", "line 2: duplicate key \"rate_hz\""},
+            {"stray indentation", "  rate_hz: 2\n", "line 1: unexpected indentation"},
+            {"tab indentation", "T_BS:\n\tcols: 4\n", "line 2: tab in the indentation"},
+            {"unterminated quote", "comment: \"left\n", "comment: unterminated quoted string"},
+            {"T_BS without data", "T_BS:\n  cols: 4\n  rows: 4\n", "T_BS.data: expected a list of 16 numbers"},
+            {"T_BS as a scalar", "T_BS: 4\n", "T_BS: expected a mapping"},
+            {"rate as text", "rate_hz: fast\n", "rate_hz: expected a number"},
+            {"infinite focal length", "intrinsics: [inf, 1, 2, 3]\n", "intrinsics: item 0 is not finite"},
+            {"empty document", "# only a comment\n", "not a YAML mapping"},
         };
         for (const Case& c : cases) {
             SUBCASE(c.name)
@@ -332,6 +346,15 @@ TEST_CASE("sensor.yaml")
                 CHECK(why.find(c.why) != std::string::npos);
             }
         }
+    }
+    SUBCASE("quoted scalars and comments")
+    {
+        SensorInfo s;
+        std::string why;
+        REQUIRE(parse_sensor_yaml("---\nsensor_type: 'camera' # type\ncomment: \"left # 1\"\nrate_hz: +20\n...\n",
+            "s.yaml", &s, &why));
+        CHECK(s.comment == "left # 1");
+        CHECK(s.rate_hz == 20.0);
     }
     SUBCASE("missing keys keep defaults")
     {
