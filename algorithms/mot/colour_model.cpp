@@ -196,7 +196,6 @@ bool mean_shift_step(const cv::Mat& bins, const ColourModelParams& p, const floa
 {
     const int half = p.bins_per_half();
     const Span s = clip(*box, bins.cols, bins.rows);
-    const double inv_w2 = 1.0 / (box->half_w_px * box->half_w_px);
     const double inv_h2 = 1.0 / (box->half_h_px * box->half_h_px);
     double sw = 0;
     double sx = 0;
@@ -235,16 +234,22 @@ bool mean_shift_step(const cv::Mat& bins, const ColourModelParams& p, const floa
             sy += row_w * y;
         }
     }
+    // The pixels inside the kernel are those of kernel_span() on both paths: at the rim the kernel's
+    // derivative profile (Epanechnikov: uniform) weighs a pixel fully, so one pixel in or out by a
+    // rounding (a fused multiply-add on arm) moved the mean by a tenth of a pixel on a wide box.
     for (int y = s.y0; y <= s.y1 && !p.simd; y += p.pixel_step) {
         const uint16_t* row = bins.ptr<uint16_t>(y);
         const double dy = y - box->cy_px;
         const double ry = dy * dy * inv_h2;
+        if (ry >= 1.0) {
+            continue;
+        }
         const int offset = dy < 0 ? 0 : half;
-        for (int x = s.x0; x <= s.x1; x += p.pixel_step) {
-            const double dx = x - box->cx_px;
-            if (dx * dx * inv_w2 + ry >= 1.0) {
-                continue;
-            }
+        int first = 0;
+        int count = 0;
+        kernel_span(*box, s, p.pixel_step, ry, &first, &count);
+        for (int j = 0; j < count; ++j) {
+            const int x = first + j * p.pixel_step;
             const int b = offset + row[x];
             const float c = cur[b];
             if (c <= 0) {

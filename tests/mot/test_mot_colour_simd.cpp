@@ -55,6 +55,7 @@ TEST_CASE("colour model: the SIMD path agrees with the scalar reference")
         {"cut by the right and bottom border", 630.0, 470.0, 25.0, 50.0},
         {"barely one pixel", 50.5, 50.5, 0.9, 1.2},
     };
+    double worst_shift = 0;
     for (int step : {1, 2, 3}) {
         ColourModelParams p;
         p.pixel_step = step;
@@ -97,11 +98,12 @@ TEST_CASE("colour model: the SIMD path agrees with the scalar reference")
             const bool step_s = mean_shift_step(bins, scalar, ref.data(), hs.data(), &ms);
             const bool step_v = mean_shift_step(bins, p, ref.data(), hs.data(), &mv);
             REQUIRE(step_s == step_v);
-            // Eq. 13's weight sqrt(ref / cur) is unbounded for a bin that only the kernel's rim feeds, so a
-            // pixel at r = 1 - 1e-7 (in or out by float against double rounding) can move the mean by a few
-            // hundredths of a pixel; measured at most 0.053 px on these boxes.
-            CHECK(std::abs(ms.cx_px - mv.cx_px) < 0.1);
-            CHECK(std::abs(ms.cy_px - mv.cy_px) < 0.1);
+            // Both paths weigh the same pixels (kernel_span), so only float against double rounding of
+            // the weights is left: measured at most 1.2e-6 px on these boxes (it was 0.05 px on x86 and
+            // 0.3 px on arm while each path decided by itself which rim pixels were inside).
+            CHECK(std::abs(ms.cx_px - mv.cx_px) < 1e-3);
+            CHECK(std::abs(ms.cy_px - mv.cy_px) < 1e-3);
+            worst_shift = std::max({worst_shift, std::abs(ms.cx_px - mv.cx_px), std::abs(ms.cy_px - mv.cy_px)});
         }
     }
     // Bhattacharyya on lengths that leave a tail after the last full vector.
@@ -115,5 +117,5 @@ TEST_CASE("colour model: the SIMD path agrees with the scalar reference")
         CHECK(bhattacharyya_coefficient(a.data(), b.data(), n, true) ==
             doctest::Approx(bhattacharyya_coefficient(a.data(), b.data(), n, false)).epsilon(1e-5));
     }
-    MESSAGE("SIMD target: ", std::string(colour_simd_target()));
+    MESSAGE("SIMD target: ", std::string(colour_simd_target()), ", mean-shift step difference at most ", worst_shift, " px");
 }
