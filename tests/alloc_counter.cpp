@@ -7,10 +7,11 @@
 namespace {
 std::atomic<bool> g_counting {false};
 std::atomic<uint64_t> g_allocations {0};
+thread_local bool t_counting = false;
 
 void* counted_malloc(std::size_t size) noexcept
 {
-    if (g_counting.load(std::memory_order_relaxed)) {
+    if (t_counting || g_counting.load(std::memory_order_relaxed)) {
         g_allocations.fetch_add(1, std::memory_order_relaxed);
     }
     return std::malloc(size == 0 ? 1 : size);
@@ -21,6 +22,10 @@ namespace ocellus::test {
 void set_allocation_counting(bool on)
 {
     g_counting.store(on);
+}
+void set_thread_allocation_counting(bool on)
+{
+    t_counting = on;
 }
 void reset_allocation_count()
 {

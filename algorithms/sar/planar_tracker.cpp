@@ -137,7 +137,7 @@ bool PlanarTracker::configure(const PlanarTrackerParams& params, const ObjectMod
     const std::vector<cv::Point2f> corners = model->corners();
     std::copy(corners.begin(), corners.end(), obj_corners_.begin());
     const auto n = static_cast<std::size_t>(params.max_features);
-    for (auto* v : {&pts_, &next_, &objp_, &snap_pts_, &scratch_l_, &scratch_k_}) {
+    for (auto* v : {&pts_, &next_, &objp_, &snap_pts_, &scratch_l_, &scratch_k_, &outlier_pts_}) {
         v->reserve(n);
     }
     id_.reserve(n);
@@ -169,6 +169,7 @@ bool PlanarTracker::configure(const PlanarTrackerParams& params, const ObjectMod
 void PlanarTracker::reset()
 {
     pts_.clear();
+    outlier_pts_.clear();
     next_.clear();
     objp_.clear();
     id_.clear();
@@ -358,6 +359,7 @@ const TrackResult& PlanarTracker::track(const ImageView& frame, const DetectionR
     result_.frame_index = ++frame_index_;
     result_.lk_lost = 0;
     result_.outliers = 0;
+    outlier_pts_.clear();
     result_.added = 0;
     result_.duplicates = 0;
     result_.pose_ok = false;
@@ -511,6 +513,11 @@ const TrackResult& PlanarTracker::track(const ImageView& frame, const DetectionR
         threshold_ms = ms_since(t_add);
         if (params_.filter != FilterMode::None) {
             result_.outliers = static_cast<int>(n) - fr.inliers;
+            for (std::size_t i = 0; i < n; ++i) {
+                if (keep_[i] == 0) {
+                    outlier_pts_.push_back(pts_[i]);
+                }
+            }
             compact(keep_);
         }
     } else if (n < static_cast<std::size_t>(kMinInliers) || ++failed_frames_ >= kMaxFailedFrames) {

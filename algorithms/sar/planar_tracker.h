@@ -122,6 +122,9 @@ public:
     // frame); else empty (the whole frame).
     std::span<const cv::Point2f> detection_quad() const;
     std::span<const cv::Point2f> points() const { return pts_; }
+    // The features the outlier filter dropped on the last frame, where LK had them (empty when the
+    // fit failed or the filter is off).
+    std::span<const cv::Point2f> outlier_points() const { return outlier_pts_; }
     const TrackResult& last() const { return result_; }
     int rejected_results() const { return rejected_results_; }
 
@@ -149,6 +152,7 @@ private:
     std::vector<float> err_;
     std::vector<float> dist_;
     std::vector<uint8_t> keep_;
+    std::vector<cv::Point2f> outlier_pts_;
     std::vector<int> free_slots_;
     cv::Mat ransac_mask_;
     // Detection bookkeeping (eq. 9-10).

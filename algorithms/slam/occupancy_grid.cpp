@@ -128,6 +128,16 @@ double OccupancyGrid::probability(int ix, int iy) const
     return 1.0 - 1.0 / (1.0 + std::exp(static_cast<double>(log_odds(ix, iy))));
 }
 
+float OccupancyGrid::occupied_log_odds() const
+{
+    return static_cast<float>(std::log(params_.occupied_thresh / (1.0 - params_.occupied_thresh)));
+}
+
+float OccupancyGrid::free_log_odds() const
+{
+    return static_cast<float>(std::log(params_.free_thresh / (1.0 - params_.free_thresh)));
+}
+
 int OccupancyGrid::occupied_cells() const
 {
     int n = 0;

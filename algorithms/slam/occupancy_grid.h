@@ -13,6 +13,7 @@
 // the grid does not grow (cells beyond its bounds are lost).
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -48,6 +49,11 @@ public:
     // The cell holding world point (x, y); false outside the grid.
     bool cell_of(double x_m, double y_m, int* ix, int* iy) const;
     float log_odds(int ix, int iy) const { return cells_[static_cast<std::size_t>(iy) * width_ + ix]; }
+    // Every cell's log odds, row by row from the lowest y (width_cells() per row).
+    std::span<const float> cells() const { return cells_; }
+    // The log odds above which a cell is occupied, below which it is free (occupied_thresh, free_thresh).
+    float occupied_log_odds() const;
+    float free_log_odds() const;
     // 1 - 1 / (1 + exp(log_odds)).
     double probability(int ix, int iy) const;
     // Cells whose probability is above occupied_thresh / below free_thresh.

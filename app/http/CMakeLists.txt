@@ -19,6 +19,10 @@ add_custom_command(
 add_library(ocellus_app_http STATIC
     metrics.cpp
     overlay.cpp
+    overlay_draw.cpp
+    overlay_mot.cpp
+    overlay_sar.cpp
+    overlay_slam.cpp
     preview.cpp
     recorder.cpp
     surface.cpp

@@ -1,11 +1,18 @@
-// The overlays of the modes this build has. Each is a small class next to the others so that a mode
-// landing later adds its overlay here and nothing else in the server changes.
+// The overlays of the modes this build has and their registry. monitor, agv and head are here; sar,
+// slam and mot have a file each (overlay_<mode>.cpp). A new mode adds its overlay and one line in
+// make_overlay() below; nothing else in the server changes.
 
 #include "http/overlay.h"
+
+#include "http/overlay_draw.h"
+#include "http/overlay_modes.h"
 
 #include "modes/agv.h"
 #include "modes/head.h"
 #include "modes/monitor.h"
+#include "modes/mot.h"
+#include "modes/sar.h"
+#include "modes/slam.h"
 
 #include <opencv2/imgproc.hpp>
 
@@ -19,15 +26,15 @@ namespace ocellus {
 
 namespace {
 
-constexpr int kBandHeightPx = 44;
-constexpr double kBandAlpha = 0.55;
-constexpr double kFontScale = 0.5;
-constexpr int kTextX = 8;
-constexpr int kTextY1 = 17;
-constexpr int kTextY2 = 36;
+using overlay::draw_band;
+using overlay::kBandHeightPx;
+using overlay::kTextColour;
+using overlay::kTextY1;
+using overlay::kTextY2;
+using overlay::put_line;
+
 constexpr int kBarHeightPx = 6;
 constexpr double kMaxLevel = 255.0;
-const cv::Scalar kTextColour(255, 255, 255);
 const cv::Scalar kLevelColour(80, 200, 80);
 const cv::Scalar kDarkColour(200, 80, 40);
 const cv::Scalar kBrightColour(40, 80, 230);
@@ -57,15 +64,14 @@ public:
             r = last_;
             frame_index = frame_index_;
         }
-        cv::Mat band = bgr(cv::Rect(0, 0, bgr.cols, kBandHeightPx));
-        band.convertTo(band, -1, 1.0 - kBandAlpha, 0.0);
+        draw_band(bgr);
         char line[128];
         std::snprintf(line, sizeof line, "frame %lld  level %.0f  focus %.0f", static_cast<long long>(frame_index),
             r.stats.mean_level, r.stats.focus);
-        cv::putText(bgr, line, {kTextX, kTextY1}, cv::FONT_HERSHEY_SIMPLEX, kFontScale, kTextColour, 1, cv::LINE_AA);
+        put_line(bgr, line, kTextY1);
         std::snprintf(line, sizeof line, "dark %.1f%%  bright %.1f%%  texture %d/%d", 100.0 * r.stats.dark_fraction,
             100.0 * r.stats.bright_fraction, r.textured_tiles, r.tiles);
-        cv::putText(bgr, line, {kTextX, kTextY2}, cv::FONT_HERSHEY_SIMPLEX, kFontScale, kTextColour, 1, cv::LINE_AA);
+        put_line(bgr, line, kTextY2);
 
         const int y = kBandHeightPx;
         const int w = bgr.cols;
@@ -92,26 +98,6 @@ private:
     int64_t frame_index_ = -1;
     uint64_t frames_seen_ = 0;
 };
-
-// Darkens the top band of the preview for text.
-void draw_band(cv::Mat& bgr)
-{
-    cv::Mat band = bgr(cv::Rect(0, 0, bgr.cols, kBandHeightPx));
-    band.convertTo(band, -1, 1.0 - kBandAlpha, 0.0);
-}
-
-// Smaller text on small previews (320x240), so a band line fits.
-double font_scale(const cv::Mat& bgr)
-{
-    constexpr int kSmallWidthPx = 480;
-    constexpr double kSmallFontScale = 0.36;
-    return bgr.cols < kSmallWidthPx ? kSmallFontScale : kFontScale;
-}
-
-void put_line(cv::Mat& bgr, const char* text, int y, const cv::Scalar& colour = kTextColour)
-{
-    cv::putText(bgr, text, {kTextX, y}, cv::FONT_HERSHEY_SIMPLEX, font_scale(bgr), colour, 1, cv::LINE_AA);
-}
 
 constexpr std::size_t kMaxAgvBoxes = 64; // as agv::ObstacleParams::max_obstacles
 constexpr std::size_t kMaxAgvLandmarks = 16;
@@ -207,15 +193,13 @@ public:
                 cv::Point(static_cast<int>(l.u_right_px), l.row_bottom_px));
             cv::rectangle(bgr, box, kLandmarkColour, 2);
             std::snprintf(line, sizeof line, "L%d %.1f m", l.id, l.range_m);
-            cv::putText(bgr, line, {box.x, std::min(box.br().y + 14, bgr.rows - 4)}, cv::FONT_HERSHEY_SIMPLEX,
-                font_scale(bgr), kLandmarkColour, 1, cv::LINE_AA);
+            overlay::put_text(bgr, line, {box.x, std::min(box.br().y + 14, bgr.rows - 4)}, kLandmarkColour);
         }
         for (std::size_t i = 0; i < n; ++i) {
             const cv::Rect box = boxes[i].bbox_px & cv::Rect(0, 0, bgr.cols, bgr.rows);
             cv::rectangle(bgr, box, kBoxColour, 2);
             std::snprintf(line, sizeof line, "%.2f m", boxes[i].nearest_x_m);
-            cv::putText(bgr, line, {box.x + 2, std::max(box.y - 4, kBandHeightPx + 12)}, cv::FONT_HERSHEY_SIMPLEX,
-                font_scale(bgr), kBoxColour, 1, cv::LINE_AA);
+            overlay::put_text(bgr, line, {box.x + 2, std::max(box.y - 4, kBandHeightPx + 12)}, kBoxColour);
         }
         draw_band(bgr);
         const char* command = r.estop ? "E-STOP" : agv::to_string(r.command);
@@ -638,6 +622,18 @@ std::unique_ptr<ModeOverlay> make_overlay(const std::string& mode, ModeProcessor
     } else if (mode == "head") {
         if (auto* head = dynamic_cast<HeadProcessor*>(&processor)) {
             return std::make_unique<HeadOverlay>(*head);
+        }
+    } else if (mode == "sar") {
+        if (auto* sar = dynamic_cast<SarProcessor*>(&processor)) {
+            return make_sar_overlay(*sar);
+        }
+    } else if (mode == "slam") {
+        if (auto* slam = dynamic_cast<SlamProcessor*>(&processor)) {
+            return make_slam_overlay(*slam);
+        }
+    } else if (mode == "mot") {
+        if (auto* mot = dynamic_cast<MotProcessor*>(&processor)) {
+            return make_mot_overlay(*mot);
         }
     } else {
         return std::make_unique<PlainOverlay>(mode);

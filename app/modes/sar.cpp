@@ -265,6 +265,7 @@ bool SarProcessor::configure(
         return false;
     }
     const double world_per_object_px = c.object_width_m / object.cols;
+    object_width_m_ = c.object_width_m;
 
     // The tracking step.
     sar::PlanarTrackerParams tp;
@@ -487,21 +488,22 @@ void SarProcessor::process(int64_t frame_index, const Capture& capture)
         }
     }
 
+    rec.tracking = r.tracking;
+    rec.pose_ok = r.pose_ok;
+    rec.projector_on = projector_on_;
+    rec.features = r.features;
+    rec.added = r.added;
+    rec.duplicates = r.duplicates;
+    rec.threshold_px = r.threshold_px;
+    rec.t_nor = r.t_nor;
+    if (r.tracking) {
+        rec.corners_px = r.corners_px;
+    }
+    if (r.pose_ok) {
+        rec.T_cam_from_world = r.T_cam_from_world;
+    }
+    last_ = rec;
     if (frames_.size() < capacity_) {
-        rec.tracking = r.tracking;
-        rec.pose_ok = r.pose_ok;
-        rec.projector_on = projector_on_;
-        rec.features = r.features;
-        rec.added = r.added;
-        rec.duplicates = r.duplicates;
-        rec.threshold_px = r.threshold_px;
-        rec.t_nor = r.t_nor;
-        if (r.tracking) {
-            rec.corners_px = r.corners_px;
-        }
-        if (r.pose_ok) {
-            rec.T_cam_from_world = r.T_cam_from_world;
-        }
         frames_.push_back(rec);
     }
 }

@@ -109,6 +109,13 @@ public:
     std::string status_text() const override;
 
     const std::vector<SarFrameResult>& frames() const { return frames_; }
+    // The newest frame's result (also when frames() is full), its tracked features and the projection
+    // image (projector-sized BGR, valid when that frame had a pose): frame thread only, until the next
+    // process().
+    const SarFrameResult& last() const { return last_; }
+    const sar::PlanarTracker& tracker() const { return tracker_; }
+    const cv::Mat& projection() const { return renderer_.image(); }
+    double object_width_m() const { return object_width_m_; }
     const SarCounters& counters() const { return counters_; }
     const SarGeometry& geometry() const { return geometry_; }
     uint64_t digest() const;
@@ -157,6 +164,8 @@ private:
     LatencyRecorder display_ms_;
     SarCounters counters_;
     std::vector<SarFrameResult> frames_;
+    SarFrameResult last_;
+    double object_width_m_ = 0;
     std::size_t capacity_ = 0;
     uint64_t frames_seen_ = 0;
     std::string last_error_;

@@ -64,6 +64,11 @@ public:
     const std::vector<SlamFrameResult>& frames() const { return frames_; }
     const slam::StereoSlam& filter() const { return slam_; }
     const slam::OccupancyGrid& grid() const { return grid_; }
+    // The newest frame's result (also when frames() is full) and its front-end features: frame thread
+    // only, until the next process().
+    const SlamFrameResult& last() const { return last_; }
+    const std::vector<slam::StereoFeature>& features() const { return features_; }
+    int loop_closures() const { return loop_closures_; }
     uint64_t digest() const; // FNV-1a over every per-frame result
     // The files written by stop() (empty when slam.output_dir is empty), and the error when one could not be.
     const std::vector<std::string>& outputs() const { return outputs_; }

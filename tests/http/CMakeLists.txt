@@ -3,7 +3,7 @@
 ocellus_add_test(test_http SOURCES test_http.cpp LIBS ocellus_app_http LABELS unit)
 
 if(NOT CMAKE_CROSSCOMPILING)
-    foreach(case api agv head bad_requests browser prometheus load)
+    foreach(case api agv head modes bad_requests browser prometheus load)
         add_test(NAME http_${case}
                  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/${case}_test.py $<TARGET_FILE:ocellus> ${CMAKE_SOURCE_DIR}
                          ${CMAKE_CURRENT_BINARY_DIR}/${case})
@@ -18,3 +18,5 @@ if(NOT CMAKE_CROSSCOMPILING)
 endif()
 ocellus_add_test(test_surface_noalloc SOURCES test_surface_noalloc.cpp ../alloc_counter.cpp LIBS ocellus_app_http
                  LABELS unit)
+ocellus_add_test(test_overlays SOURCES test_overlays.cpp ../alloc_counter.cpp LIBS ocellus_app_http opencv_imgcodecs
+                 LABELS replay)

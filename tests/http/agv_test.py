@@ -7,22 +7,11 @@ import json
 import os
 import shutil
 import sys
-import time
 
-from surface import TOKEN, Ocellus, fail
+from surface import Ocellus, TOKEN, fail, wait_for
 
 AGV = '[general]\nmode = "agv"\n[agv]\nmax_disparity = 64\n'
 AUTH = {"Authorization": "Bearer " + TOKEN, "Content-Type": "application/json"}
-
-
-def wait_for(what, predicate, timeout=30):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.2)
-    fail("timed out waiting for " + what)
 
 
 def check_running(o):

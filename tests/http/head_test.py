@@ -10,9 +10,8 @@ import os
 import shutil
 import socket
 import sys
-import time
 
-from surface import TOKEN, Ocellus, fail
+from surface import Ocellus, TOKEN, fail, wait_for
 
 AUTH = {"Authorization": "Bearer " + TOKEN, "Content-Type": "application/json"}
 
@@ -21,16 +20,6 @@ def free_udp_port():
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def wait_for(what, predicate, timeout=30):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.2)
-    fail("timed out waiting for " + what)
 
 
 def post(o, path, body, headers=AUTH):

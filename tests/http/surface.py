@@ -27,6 +27,17 @@ def skip(message):
     sys.exit(SKIP)
 
 
+def wait_for(what, predicate, timeout=30):
+    """The first true value of predicate(), polled every 0.2 s; fails the test after `timeout` s."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.2)
+    fail("timed out waiting for " + what)
+
+
 def free_port():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -34,18 +45,20 @@ def free_port():
 
 
 class Ocellus:
-    """`ocellus run` on a bundled recording (tests/data/recordings/default unless told), paced and
-    looping, with --http-port 0."""
+    """`ocellus run` on a bundled recording (tests/data/recordings/default unless told; an absolute
+    path is any input), paced and looping, with --http-port 0; camera_toml adds [camera] keys."""
 
-    def __init__(self, binary, source_dir, work_dir, extra_toml="", env=None, recording="default"):
+    def __init__(self, binary, source_dir, work_dir, extra_toml="", env=None, recording="default", camera_toml=""):
         os.makedirs(work_dir, exist_ok=True)
         self.work_dir = work_dir
         self.config = os.path.join(work_dir, "ocellus.toml")
+        source = recording if os.path.isabs(recording) else f"{source_dir}/tests/data/recordings/{recording}"
         with open(self.config, "w") as f:
             f.write(
                 "[camera]\n"
                 'backend = "replay"\n'
-                f'input = "{source_dir}/tests/data/recordings/{recording}"\n'
+                f'input = "{source}"\n'
+                + camera_toml +
                 "[replay]\n"
                 "realtime = true\n"
                 "loop = true\n"

@@ -50,9 +50,9 @@ inline nlohmann::json expected_output(const std::string& path, const nlohmann::j
     return nlohmann::json::parse(in);
 }
 
-// Replays config.camera.input (at most max_frames captures, 0: all) through a fresh Processor.
-template <class Processor>
-ModeRun replay_mode(const Config& config, int64_t max_frames = 0)
+// config.camera.input opened for a deterministic replay of at most max_frames captures (0: all), and
+// `processor` configured for it.
+inline std::unique_ptr<Camera> open_mode_replay(const Config& config, int64_t max_frames, ModeProcessor& processor)
 {
     clear_stop_request();
     ReplayOptions options;
@@ -64,8 +64,16 @@ ModeRun replay_mode(const Config& config, int64_t max_frames = 0)
     ProcessorContext context;
     context.deterministic = true;
     context.expected_frames = max_frames > 0 ? max_frames : std::max<int64_t>(0, replay_capture_count(*camera));
-    Processor processor;
     REQUIRE_MESSAGE(processor.configure(config, camera->info(), context, &why), why);
+    return camera;
+}
+
+// Replays config.camera.input (at most max_frames captures, 0: all) through a fresh Processor.
+template <class Processor>
+ModeRun replay_mode(const Config& config, int64_t max_frames = 0)
+{
+    Processor processor;
+    std::unique_ptr<Camera> camera = open_mode_replay(config, max_frames, processor);
     PipelineOptions po;
     po.deterministic = true;
     Notifier notifier;
