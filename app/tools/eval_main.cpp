@@ -39,7 +39,7 @@ tasks:
   agv-scene --json FILE              AGV obstacles, landmarks and path correction on synthetic scenes
   mot (--gt F --res F [--name N] [--iou T] | --synth [--seeds N]) [--plot DIR] --json FILE   MOT scores
   slam (--sim CONFIG|default | --input ASL_DIR --gt TUM) --json FILE   stereo EKF SLAM against ground truth
-  planar (--seq DIR ... | --synth [--frames N]) [--delay N] [--only M] --json FILE   SAR planar tracking
+  planar (--seq DIR ... | --synth [--frames N]) [--delay N] [--only M] [--trace F] [--plot DIR] --json FILE   SAR planar tracking
   planar --synth [--frames N] --write DIR                        write the generated POT sequences
   calib-rotation (--images DIR [--rotations FILE] [--K-true FILE] | --synth [--write DIR]) --json FILE
                                      pure-rotation self-calibration against OpenCV calibrateRotatingCamera

@@ -10,6 +10,8 @@
 //   --trace FILE (either form) writes one CSV line per sequence, method and frame: corner error,
 //       occluded fraction, tracking, features, LK losses, outliers, added, duplicates, threshold and
 //       whether a detection started on that frame.
+//   --plot DIR (either form) writes DIR/planar_<sequence>.png: every method's corner error over the
+//       frames, the occluded fraction shaded behind them.
 //   ocellus-eval planar --synth [--frames N] --write DIR
 //       writes the generated sequences as POT folders DIR/<name>/.
 // JSON: methods.<name> pooled over all sequences, sequences.<seq>.<name> per sequence, and goals.
@@ -19,10 +21,13 @@
 #include "tools/planar_runner.h"
 
 #include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <string>
@@ -58,6 +63,79 @@ void write_trace(std::ofstream& out, const std::string& seq, const std::string& 
     }
 }
 
+// Corner error (px, clipped at kPlotMaxPx) over the frames, one line per method; the grey behind is
+// the occluded fraction of the object, the dashed line the 5 px at which POT counts a frame as
+// precise. Frames without an estimate are left out of a line.
+bool plot_corner_errors(const std::string& sequence, const std::vector<std::pair<std::string, tools::MethodRecord>>& runs,
+    const std::string& path)
+{
+    constexpr int kW = 900;
+    constexpr int kH = 360;
+    constexpr int kLeft = 44;
+    constexpr int kTop = 24;
+    constexpr int kBottom = 64;
+    constexpr int kLegendWidth = 170;
+    constexpr double kPlotMaxPx = 40.0;
+    constexpr double kPrecisePx = 5.0;
+    const cv::Scalar kColours[] = {cv::Scalar(200, 80, 0), cv::Scalar(40, 40, 220), cv::Scalar(40, 160, 40),
+        cv::Scalar(160, 40, 160), cv::Scalar(0, 140, 220), cv::Scalar(140, 140, 0), cv::Scalar(0, 0, 0),
+        cv::Scalar(120, 90, 200)};
+    cv::Mat img(kH, kW, CV_8UC3, cv::Scalar(255, 255, 255));
+    const cv::Rect box(kLeft, kTop, kW - kLeft - 10, kH - kTop - kBottom);
+    std::size_t frames = 0;
+    for (const auto& [name, r] : runs) {
+        frames = std::max(frames, r.corner_err_px.size());
+    }
+    if (frames < 2) {
+        return false;
+    }
+    const auto x_of = [&](std::size_t i) { return box.x + static_cast<int>(i * box.width / (frames - 1)); };
+    const auto y_of = [&](double e) { return box.y + box.height - static_cast<int>(std::min(e, kPlotMaxPx) / kPlotMaxPx * box.height); };
+    const std::vector<double>& occluded = runs.front().second.occluded;
+    for (std::size_t i = 0; i + 1 < frames && i < occluded.size(); ++i) {
+        const int shade = 255 - static_cast<int>(std::clamp(occluded[i], 0.0, 1.0) * 90.0);
+        cv::rectangle(img, cv::Rect(x_of(i), box.y, std::max(1, x_of(i + 1) - x_of(i)), box.height),
+            cv::Scalar(shade, shade, shade), cv::FILLED);
+    }
+    cv::rectangle(img, box, cv::Scalar(160, 160, 160));
+    for (int x = box.x; x < box.x + box.width; x += 8) {
+        cv::line(img, cv::Point(x, y_of(kPrecisePx)), cv::Point(x + 4, y_of(kPrecisePx)), cv::Scalar(120, 120, 120));
+    }
+    for (const double v : {0.0, kPrecisePx, 20.0, kPlotMaxPx}) {
+        char label[16];
+        std::snprintf(label, sizeof label, "%.0f", v);
+        cv::putText(img, label, cv::Point(8, y_of(v) + 4), cv::FONT_HERSHEY_PLAIN, 0.9, cv::Scalar(0, 0, 0));
+    }
+    const std::string title = sequence + ": corner error (px) over " + std::to_string(frames) + " frames";
+    for (std::size_t m = runs.size(); m-- > 0;) { // the first method drawn last, on top
+        const cv::Scalar& colour = kColours[m % std::size(kColours)];
+        const tools::MethodRecord& r = runs[m].second;
+        std::vector<cv::Point> line;
+        const auto flush = [&] {
+            if (line.size() > 1) {
+                cv::polylines(img, line, false, colour, 1, cv::LINE_AA);
+            }
+            line.clear();
+        };
+        for (std::size_t i = 0; i < r.corner_err_px.size(); ++i) {
+            if (r.corner_err_px[i] < 0) {
+                flush();
+                continue;
+            }
+            line.emplace_back(x_of(i), y_of(r.corner_err_px[i]));
+        }
+        flush();
+        const int per_row = (kW - kLeft) / kLegendWidth;
+        const cv::Point at(kLeft + static_cast<int>(m) % per_row * kLegendWidth, kH - kBottom + 22 + static_cast<int>(m) / per_row * 16);
+        cv::line(img, at + cv::Point(0, -4), at + cv::Point(16, -4), colour, 2);
+        cv::putText(img, runs[m].first, at + cv::Point(20, 0), cv::FONT_HERSHEY_SIMPLEX, 0.42, colour, 1, cv::LINE_AA);
+    }
+    cv::putText(img, title, cv::Point(kLeft, 16), cv::FONT_HERSHEY_PLAIN, 0.9, cv::Scalar(0, 0, 0));
+    cv::putText(img, "grey: occluded fraction; dashed: 5 px; errors above 40 px at the top", cv::Point(kLeft, kH - 6),
+        cv::FONT_HERSHEY_PLAIN, 0.9, cv::Scalar(0, 0, 0));
+    return cv::imwrite(path, img);
+}
+
 } // namespace
 
 int eval_planar(const std::vector<std::string>& args)
@@ -67,6 +145,7 @@ int eval_planar(const std::vector<std::string>& args)
     std::string write_dir;
     std::string only;
     std::string trace_path;
+    std::string plot_dir;
     std::vector<std::string> names;
     bool synth = false;
     int frames = 300;
@@ -85,6 +164,8 @@ int eval_planar(const std::vector<std::string>& args)
             names.push_back(args[++i]);
         } else if (has_value && args[i] == "--trace") {
             trace_path = args[++i];
+        } else if (has_value && args[i] == "--plot") {
+            plot_dir = args[++i];
         } else if (has_value && args[i] == "--only") {
             only = args[++i];
         } else if (has_value && args[i] == "--frames") {
@@ -157,6 +238,14 @@ int eval_planar(const std::vector<std::string>& args)
             return kExitUsage;
         }
     }
+    if (!plot_dir.empty()) {
+        std::error_code ec;
+        std::filesystem::create_directories(plot_dir, ec);
+        if (ec) {
+            std::fprintf(stderr, "ocellus-eval planar: --plot %s: %s\n", plot_dir.c_str(), ec.message().c_str());
+            return 1;
+        }
+    }
     bool all_K = true;
     for (int s = 0; s < count; ++s) {
         if (synth && !names.empty()) {
@@ -173,6 +262,7 @@ int eval_planar(const std::vector<std::string>& args)
             return 1;
         }
         all_K = all_K && in.have_K;
+        std::vector<std::pair<std::string, tools::MethodRecord>> plotted;
         for (const std::string& m : methods) {
             tools::MethodRecord rec;
             if (!tools::run_planar_method(in, m, opt, &rec, &why)) {
@@ -187,6 +277,17 @@ int eval_planar(const std::vector<std::string>& args)
             std::fprintf(stderr, "%s %s: corner rmse %.2f px, p99 %.2f ms\n", in.name.c_str(), m.c_str(),
                 doc["sequences"][in.name][m]["corner_rmse_px"].get<double>(),
                 doc["sequences"][in.name][m]["track_p99_ms"].get<double>());
+            if (!plot_dir.empty()) {
+                plotted.emplace_back(m, std::move(rec));
+            }
+        }
+        if (!plot_dir.empty()) {
+            const std::string png = plot_dir + "/planar_" + in.name + ".png";
+            if (!plot_corner_errors(in.name, plotted, png)) {
+                std::fprintf(stderr, "ocellus-eval planar: cannot write %s\n", png.c_str());
+                return 1;
+            }
+            doc["plots"].push_back(png);
         }
     }
     for (const std::string& m : methods) {

@@ -1,6 +1,6 @@
 #!/bin/sh
 # ocellus-eval planar end to end: short generated sequences written as POT folders, scored from a folder
-# with every method's keys present, and a malformed groundtruth.txt refused with its line.
+# with every method's keys present and its corner-error plot, and a malformed groundtruth.txt refused with its line.
 set -eu
 eval_bin="$1"
 dir=$(mktemp -d)
@@ -12,10 +12,15 @@ fi
 seq="$dir/seqs/graf_home"
 test -f "$seq/groundtruth.txt" && test -f "$seq/object.png" && test -f "$seq/K.yaml" && test -f "$seq/img/0012.jpg"
 test "$(wc -l < "$seq/groundtruth.txt")" -eq 12
-"$eval_bin" planar --seq "$seq" --delay 2 --json "$dir/out.json" 2> "$dir/eval.log"
-python3 - "$dir/out.json" <<'PY'
-import json, sys
+"$eval_bin" planar --seq "$seq" --delay 2 --plot "$dir/plots" --json "$dir/out.json" 2> "$dir/eval.log"
+python3 - "$dir/out.json" "$dir/plots" <<'PY'
+import json, os, struct, sys
 doc = json.load(open(sys.argv[1]))
+# The corner-error figure: a PNG of 900x360 named after the sequence, listed in the JSON.
+png = os.path.join(sys.argv[2], "planar_graf_home.png")
+assert doc["plots"] == [png], doc.get("plots")
+head = open(png, "rb").read(24)
+assert head[:8] == b"\x89PNG\r\n\x1a\n" and struct.unpack(">II", head[16:24]) == (900, 360), head
 assert doc["task"] == "planar", doc
 names = ["ocellus", "ocellus_intermodes", "ocellus_isodata", "ocellus_moments", "ocellus_percentile",
          "no_filter", "fixed_threshold", "orb_every_frame"]
