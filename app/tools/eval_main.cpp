@@ -37,7 +37,9 @@ tasks:
   stereo [--left L --right R --gt GT [--gt-scale S] [--max-disp N] [--mask M]] [--size WxH ...]
          [--repeat N] [--plot DIR] --json FILE   stereo matchers against Middlebury-style ground truth
   agv-scene --json FILE              AGV obstacles, landmarks and path correction on synthetic scenes
-  mot (--gt F --res F [--name N] [--iou T] | --synth [--seeds N]) [--plot DIR] --json FILE   MOT scores
+  mot (--gt F --res F [--name N] [--iou T] | --synth [--seeds N] [--scenes crossing,crowd,pan] | --seq DIR ...)
+      [--plot DIR] --json FILE       MOT scores (result files, generated scenes, MOTChallenge folders)
+  mot --write-seq DIR                write the panning scenes as MOTChallenge folders
   slam (--sim CONFIG|default | --input ASL_DIR --gt TUM) --json FILE   stereo EKF SLAM against ground truth
   planar (--seq DIR ... | --synth [--frames N]) [--delay N] [--only M] [--trace F] [--plot DIR] --json FILE   SAR planar tracking
   planar --synth [--frames N] --write DIR                        write the generated POT sequences

@@ -489,9 +489,29 @@ bool read_sequence(const std::string& dir, EvalSequence* seq, std::string* why)
         }
     }
     (void)std::fclose(f);
-    const int length = std::atoi(ini["seqLength"].c_str());
+    // seqLength must be there; imWidth and imHeight, when there, must be what the images are.
+    const auto positive = [&](const char* key, int* out) {
+        const auto it = ini.find(key);
+        if (it == ini.end()) {
+            return true;
+        }
+        char* end = nullptr;
+        const long v = std::strtol(it->second.c_str(), &end, 10);
+        if (end == it->second.c_str() || *end != '\0' || v < 1 || v > 1000000) {
+            *why = (root / "seqinfo.ini").string() + ": " + key + " = \"" + it->second + "\" is not a positive whole number";
+            return false;
+        }
+        *out = static_cast<int>(v);
+        return true;
+    };
+    int length = 0;
+    int width = 0;
+    int height = 0;
+    if (!positive("seqLength", &length) || !positive("imWidth", &width) || !positive("imHeight", &height)) {
+        return false;
+    }
     if (length < 1) {
-        *why = (root / "seqinfo.ini").string() + ": seqLength missing or not a positive number";
+        *why = (root / "seqinfo.ini").string() + ": seqLength missing";
         return false;
     }
     const std::string im_dir = ini.count("imDir") ? ini["imDir"] : "img1";
@@ -525,6 +545,11 @@ bool read_sequence(const std::string& dir, EvalSequence* seq, std::string* why)
         }
         if (!seq->frames.empty() && img.size() != seq->frames[0].size()) {
             *why = img_path.string() + ": size differs from the first frame";
+            return false;
+        }
+        if ((width > 0 && img.cols != width) || (height > 0 && img.rows != height)) {
+            *why = img_path.string() + ": " + std::to_string(img.cols) + "x" + std::to_string(img.rows) +
+                ", but seqinfo.ini says imWidth=" + std::to_string(width) + " imHeight=" + std::to_string(height);
             return false;
         }
         seq->frames.push_back(img);

@@ -9,3 +9,5 @@ ocellus_add_test(test_mot_camera_motion SOURCES test_mot_camera_motion.cpp synth
     LIBS ocellus_algorithms_mot opencv_imgproc LABELS unit)
 ocellus_add_test(test_mot_colour_simd SOURCES test_mot_colour_simd.cpp LIBS ocellus_algorithms_mot opencv_imgproc
     LABELS unit)
+add_test(NAME eval_mot_seq_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/eval_mot_seq_test.sh $<TARGET_FILE:ocellus-eval>)
+set_tests_properties(eval_mot_seq_cli PROPERTIES LABELS system TIMEOUT 300)
