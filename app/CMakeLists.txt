@@ -12,6 +12,7 @@ add_library(ocellus_app_runtime STATIC
     runtime/notify.cpp
     runtime/signals.cpp
     runtime/pipeline.cpp
+    runtime/display_worker.cpp
     modes/monitor.cpp
     modes/agv.cpp
     modes/mot.cpp

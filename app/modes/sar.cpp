@@ -302,15 +302,17 @@ bool SarProcessor::configure(
         *why = "sar.projector_calibration: " + *why;
         return false;
     }
-    xrgb_.create(geometry_.projector_height, geometry_.projector_width, CV_8UC4);
-    xrgb_.setTo(cv::Scalar::all(0));
-    black_ = cv::Mat::zeros(geometry_.projector_height, geometry_.projector_width, CV_8UC4);
     snapshot_.create(camera.height, camera.width, CV_8UC1);
 
     // The projector output and its enable line.
     display_.reset();
-    if (!open_display(config, geometry_, &display_, &display_backend_, why)) {
+    std::unique_ptr<Display> display;
+    if (!open_display(config, geometry_, &display, &display_backend_, why)) {
         return false;
+    }
+    if (display) {
+        display_ = std::make_unique<DisplayWorker>(
+            std::move(display), geometry_.projector_width, geometry_.projector_height, context.deterministic);
     }
     gpio_.reset();
     projector_line_ = -1;
@@ -355,6 +357,9 @@ void SarProcessor::start()
     if (detect_stage_) {
         detect_stage_->start();
     }
+    if (display_) {
+        display_->start();
+    }
 }
 
 void SarProcessor::stop()
@@ -364,6 +369,18 @@ void SarProcessor::stop()
     }
     set_projector(false);
     show_black();
+    if (display_) {
+        display_->stop(); // after the black frame is on screen
+        take_display_counters();
+    }
+}
+
+void SarProcessor::take_display_counters()
+{
+    const DisplayWorkerCounters c = display_->counters();
+    counters_.display_frames = c.shown;
+    counters_.display_errors = c.errors;
+    counters_.display_dropped = c.dropped;
 }
 
 void SarProcessor::set_projector(bool on)
@@ -389,13 +406,10 @@ void SarProcessor::show_black()
     if (!display_ || !showing_) {
         return;
     }
-    const DisplayImage image {black_.data, static_cast<int>(black_.step), black_.cols, black_.rows,
-        DisplayFormat::Xrgb8888};
-    if (display_->show(image) == 0) {
-        ++counters_.display_frames;
+    display_->acquire().setTo(cv::Scalar::all(0));
+    if (display_->submit() == 0) {
         showing_ = false;
     } else {
-        ++counters_.display_errors;
         last_error_ = display_->last_error();
     }
 }
@@ -443,30 +457,29 @@ void SarProcessor::process(int64_t frame_index, const Capture& capture)
         rec.T_proj_from_world = geometry_.T_proj_from_cam * r.T_cam_from_world;
         const auto t0 = std::chrono::steady_clock::now();
         renderer_.render(content_, r.T_cam_from_world);
-        cv::cvtColor(renderer_.image(), xrgb_, cv::COLOR_BGR2BGRA);
-        render_ms_.record(ms_since(t0));
         if (display_) {
-            const auto t1 = std::chrono::steady_clock::now();
-            const DisplayImage image {xrgb_.data, static_cast<int>(xrgb_.step), xrgb_.cols, xrgb_.rows,
-                DisplayFormat::Xrgb8888};
-            const int64_t n = static_cast<int64_t>(display_->counters().frames);
-            if (display_->show(image) == 0) {
-                ++counters_.display_frames;
-                rec.display_frame = n;
+            // Into the worker's free buffer (projector-sized: no allocation), then handed over.
+            cv::cvtColor(renderer_.image(), display_->acquire(), cv::COLOR_BGR2BGRA);
+            render_ms_.record(ms_since(t0));
+            const auto shown_before = static_cast<int64_t>(display_->counters().shown);
+            if (display_->submit() == 0) {
+                rec.display_frame = context_.deterministic ? shown_before : -1;
                 showing_ = true;
                 live = true;
             } else {
-                ++counters_.display_errors;
                 last_error_ = display_->last_error();
             }
-            display_ms_.record(ms_since(t1));
         } else {
+            render_ms_.record(ms_since(t0));
             live = true;
         }
     }
     set_projector(live);
     if (!live) {
         show_black();
+    }
+    if (display_) {
+        take_display_counters();
     }
 
     // The detection step, on the worker, on a copy of this frame's grey image.
@@ -512,7 +525,7 @@ StageTimings SarProcessor::stage_timings() const
 {
     StageTimings t = {{"track", &track_ms_}, {"filter", &filter_ms_}, {"pnp", &pnp_ms_}, {"render", &render_ms_}};
     if (display_) {
-        t.emplace_back("display", &display_ms_);
+        t.emplace_back("display", &display_->show_ms());
     }
     if (detect_stage_) {
         t.emplace_back("detect", &detect_stage_->timing());
@@ -571,6 +584,7 @@ nlohmann::json SarProcessor::results() const
         {"detections_applied", k.detections_applied}, {"detections_empty", k.detections_empty},
         {"detections_rejected", k.detections_rejected}, {"features_added", k.features_added},
         {"duplicates", k.duplicates}, {"display_frames", k.display_frames}, {"display_errors", k.display_errors},
+        {"display_dropped", k.display_dropped},
         {"projector_enables", k.projector_enables}, {"projector_disables", k.projector_disables},
         {"gpio_errors", k.gpio_errors}};
     char digest_text[17];
@@ -581,7 +595,7 @@ nlohmann::json SarProcessor::results() const
         {"object_features", model_.p_w.size()},
         {"projector", {{"width", geometry_.projector_width}, {"height", geometry_.projector_height},
                           {"line", projector_line_ >= 0}, {"on", projector_on_}}},
-        {"display", {{"backend", display_backend_}, {"name", display_ ? display_->info().name : ""}}},
+        {"display", {{"backend", display_backend_}, {"name", display_ ? display_->display().info().name : ""}}},
         {"last_error", last_error_}, {"digest", digest_text}, {"frames", frames}};
     return out;
 }

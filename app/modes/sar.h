@@ -18,12 +18,14 @@
 // Camera intrinsics come from sar.camera_calibration or the camera itself (a recording's sensor.yaml);
 // the projector's intrinsics, resolution and X = T_proj_from_cam from sar.projector_calibration, or by
 // default a projector at the camera with the camera's intrinsics and resolution (what a replay without a
-// projector can check: the projection then lies on the object's image). Known limits: the display's
-// show() runs on the frame thread (a DRM page flip waits for one vertical blank there); the detection
-// result's vectors are allocated by the worker and freed on the frame thread.
+// projector can check: the projection then lies on the object's image). The display runs on a thread of
+// its own when live (a DRM page flip waits for a vertical blank; the frame thread only renders into a
+// free buffer and hands it over, runtime/display_worker.h), on the frame thread in replay. Known limit:
+// the detection result's vectors are allocated by the worker and freed on the frame thread.
 
 #include "display/display.h"
 #include "gpio/gpio.h"
+#include "runtime/display_worker.h"
 #include "runtime/pipeline.h"
 #include "runtime/slow_stage.h"
 #include "sar/detection.h"
@@ -66,7 +68,7 @@ struct SarFrameResult {
     int features = 0;
     int added = 0;
     int duplicates = 0;
-    int64_t display_frame = -1; // the display's frame counter of this frame's projection, -1: none shown
+    int64_t display_frame = -1; // replay: the display's frame counter of this frame's projection, -1: none shown
     double threshold_px = 0;
     double t_nor = 0;
     std::array<cv::Point2f, 4> corners_px {}; // TL, TR, BR, BL, valid when tracking
@@ -87,6 +89,7 @@ struct SarCounters {
     uint64_t duplicates = 0;
     uint64_t display_frames = 0; // projections and black frames shown
     uint64_t display_errors = 0;
+    uint64_t display_dropped = 0; // live: replaced by a newer projection before the display took it
     uint64_t projector_enables = 0; // edges of the enable line to active
     uint64_t projector_disables = 0;
     uint64_t gpio_errors = 0;
@@ -120,7 +123,7 @@ public:
     const SarGeometry& geometry() const { return geometry_; }
     uint64_t digest() const;
     // The projector output and the enable line (nullptr when not configured), for tests and the status.
-    const Display* display() const { return display_.get(); }
+    const Display* display() const { return display_ ? &display_->display() : nullptr; }
     GpioLines* gpio() const { return gpio_.get(); }
     int projector_line() const { return projector_line_; }
     bool projector_on() const { return projector_on_; }
@@ -137,6 +140,7 @@ private:
 
     void set_projector(bool on);
     void show_black();
+    void take_display_counters();
 
     ProcessorContext context_;
     std::string threshold_method_;
@@ -149,9 +153,7 @@ private:
     sar::ProjectionRenderer renderer_;
     std::unique_ptr<SlowStage<DetectJob, sar::DetectionResult>> detect_stage_;
     cv::Mat snapshot_; // the grey frame a detection runs on
-    cv::Mat xrgb_; // the projection image as the display takes it
-    cv::Mat black_;
-    std::unique_ptr<Display> display_;
+    std::unique_ptr<DisplayWorker> display_; // its own thread live, the frame thread in replay
     std::unique_ptr<GpioLines> gpio_;
     int projector_line_ = -1;
     bool projector_on_ = false;
@@ -161,7 +163,6 @@ private:
     LatencyRecorder filter_ms_; // outlier filter and threshold decision
     LatencyRecorder pnp_ms_;
     LatencyRecorder render_ms_;
-    LatencyRecorder display_ms_;
     SarCounters counters_;
     std::vector<SarFrameResult> frames_;
     SarFrameResult last_;

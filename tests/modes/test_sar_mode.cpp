@@ -110,11 +110,14 @@ struct KeptRun {
     PipelineResult result;
 };
 
+// Live runs are paced at the recording's rate, as a camera delivers, so that the worker's detections
+// reach the tracker in time even in a slow (sanitizer) build.
 void replay_keep(const Config& config, bool deterministic, KeptRun* run)
 {
     clear_stop_request();
     ReplayOptions options;
     options.input = config.camera.input;
+    options.realtime = !deterministic;
     std::string why;
     std::unique_ptr<Camera> camera = open_replay_camera(options, &why);
     REQUIRE_MESSAGE(camera, why);
@@ -406,6 +409,32 @@ TEST_CASE("live: the detection step runs on the worker thread as fast as it can"
     CHECK(p.gpio() == nullptr);
     CHECK(p.results()["detect_delay_frames"] == 0);
     CHECK_FALSE(p.status_text().empty());
+}
+
+TEST_CASE("live: the projector display runs on a thread of its own and ends black")
+{
+    TempFolder out("ocellus_test_sar_live_display");
+    Config config = sar_config(out.path);
+    KeptRun run;
+    replay_keep(config, false, &run);
+    REQUIRE(run.result.ok);
+    const SarProcessor& p = *run.processor;
+    const SarCounters& c = p.counters();
+    REQUIRE(p.display() != nullptr);
+    // Every frame handed over was shown or replaced by a newer one; the display's own count agrees.
+    const uint64_t shown = p.display()->counters().frames;
+    CHECK(shown == c.display_frames);
+    CHECK(c.display_errors == 0);
+    REQUIRE(c.frames_tracked > 0);
+    CHECK(c.display_frames >= 2); // a projection at least, and the black frame at stop
+    CHECK(c.display_frames + c.display_dropped >= c.frames_tracked / 2);
+    const nlohmann::json results = p.results();
+    for (const auto& f : results["frames"]) {
+        CHECK(f["display_frame"] == -1); // live: which flip showed a frame is not known to the frame thread
+    }
+    const cv::Mat last = cv::imread((out.path / ("projector-" + std::to_string(shown - 1) + ".png")).string());
+    REQUIRE(!last.empty());
+    CHECK(cv::countNonZero(last.reshape(1)) == 0); // stop() waits for the black frame
 }
 
 TEST_CASE("the projector calibration file is read and checked")
