@@ -40,8 +40,9 @@ commands:
   run --config FILE [--report FILE.json] [--http-port N]
                                                 run the configured pipeline (the daemon); --http-port
                                                 serves the operator surface on port N (0: any free one)
-  replay --config FILE --input PATH --report FILE.json [--max-frames N] [--realtime]
-                                                replay a recording through the pipeline
+  replay --config FILE --input PATH --report FILE.json [--max-frames N] [--realtime] [--http-port N]
+                                                replay a recording through the pipeline (with the
+                                                operator surface on port N)
   record --config FILE --output DIR [--frames N]
                                                 record the configured camera as an ASL folder
   calibrate rotation --config FILE [--output FILE.yml] [--ros-camera-info FILE.yaml] [--force]
@@ -408,10 +409,10 @@ int main_impl(int argc, char** argv)
             ok = take_value(args, &i, &input);
         } else if (a == "--max-frames" && command == "replay") {
             ok = take_count(args, &i, &max_frames);
-        } else if (a == "--http-port" && command == "run") {
+        } else if (a == "--http-port" && (command == "run" || command == "replay")) {
             ok = take_count(args, &i, &http_port);
             if (ok && *http_port > kMaxPort) {
-                std::fprintf(stderr, "ocellus run: --http-port %lld is not a TCP port\n",
+                std::fprintf(stderr, "ocellus %s: --http-port %lld is not a TCP port\n", command.c_str(),
                     static_cast<long long>(*http_port));
                 ok = false;
             }
@@ -443,11 +444,11 @@ int main_impl(int argc, char** argv)
     }
     apply_log_level(config, forced_level);
 
+    if (http_port) {
+        config.http.enabled = true;
+        config.http.port = static_cast<int>(*http_port);
+    }
     if (command == "run") {
-        if (http_port) {
-            config.http.enabled = true;
-            config.http.port = static_cast<int>(*http_port);
-        }
         return run_pipeline_command(config, report);
     }
     if (command == "replay") {

@@ -64,6 +64,33 @@ replay_report)
         --max-frames 7 --report "$work/short.json"
     json_check "$work/short.json" "d['frames_processed'] == 7"
     ;;
+replay_http)
+    # The operator surface during a replay: paced, so that the page can be asked while frames flow.
+    "$ocellus" replay --config "$src/config/ocellus.toml" --input "$src/tests/data/recordings/default" \
+        --realtime --http-port 0 --report "$work/report.json" 2> "$work/log" &
+    pid=$!
+    python3 - "$work/log" <<'PY' || { kill "$pid" 2>/dev/null; cat "$work/log"; fail "no operator surface during the replay"; }
+import json, re, sys, time, urllib.request
+deadline = time.monotonic() + 30
+while time.monotonic() < deadline:
+    m = re.search(r"operator surface on (http://[0-9.]+:[0-9]+)/", open(sys.argv[1]).read())
+    if m:
+        break
+    time.sleep(0.05)
+else:
+    sys.exit("no 'operator surface on' line")
+status = json.load(urllib.request.urlopen(m.group(1) + "/api/status", timeout=5))
+assert status["mode"] == "monitor", status
+PY
+    wait "$pid" || fail "the replay failed"
+    json_check "$work/report.json" "d['frames_processed'] == d['frames_in'] and d['frames_in'] > 0"
+    set +e
+    "$ocellus" replay --config "$src/config/ocellus.toml" --input "$src/tests/data/recordings/default" \
+        --http-port 70000 --report "$work/r.json" 2> "$work/err"; rc=$?
+    set -e
+    [ "$rc" = 2 ] || fail "port 70000: exit $rc, want 2"
+    grep -q "ocellus replay: --http-port 70000 is not a TCP port" "$work/err" || fail "port 70000 not named"
+    ;;
 replay_missing_input)
     set +e
     "$ocellus" replay --config "$src/config/ocellus.toml" --input "$work/nowhere" --report "$work/r.json" 2>"$work/err"; rc=$?
