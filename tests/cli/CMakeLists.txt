@@ -1,6 +1,6 @@
 # Command-line behaviour of the ocellus binary, end to end.
 set(cli_cases version usage check_config_ok check_config_unknown_key check_config_bad_value replay_report
-    replay_http replay_missing_input record_kill9 run_default)
+    replay_http replay_slam_outputs replay_missing_input record_kill9 run_default)
 foreach(case IN LISTS cli_cases)
     add_test(NAME cli_${case}
              COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${case} $<TARGET_FILE:ocellus> ${CMAKE_SOURCE_DIR})

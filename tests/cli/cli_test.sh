@@ -91,6 +91,53 @@ PY
     [ "$rc" = 2 ] || fail "port 70000: exit $rc, want 2"
     grep -q "ocellus replay: --http-port 70000 is not a TCP port" "$work/err" || fail "port 70000 not named"
     ;;
+replay_slam_outputs)
+    # The slam mode's files from `ocellus replay`: trajectory (TUM) and covariance per frame, the map with
+    # its standard deviations, and the occupancy grid for ROS map_server; an unwritable folder refused.
+    sed "s|^output_dir = .*|output_dir = \"$work/out\"|" "$src/config/slam.toml" > "$work/slam.toml"
+    "$ocellus" -q replay --config "$work/slam.toml" --input "$src/tests/data/recordings/slam" --report "$work/r.json"
+    python3 - "$work/r.json" "$work/out" "$src/tests/data/recordings/slam/gt.tum" <<'PY' || fail "slam outputs"
+import json, math, sys
+report, out, gt_path = json.load(open(sys.argv[1])), sys.argv[2], sys.argv[3]
+n = report["frames_processed"]
+rows = lambda name: [l for l in open(f"{out}/{name}") if not l.startswith("#")]
+tum = [list(map(float, l.split())) for l in rows("trajectory.tum")]
+assert len(tum) == n and all(len(p) == 8 for p in tum), (len(tum), n)
+assert all(b[0] > a[0] for a, b in zip(tum, tum[1:])), "timestamps not increasing"
+assert tum[0][1:3] == [0.0, 0.0], tum[0]  # the map frame is the start pose
+cov = [list(map(float, l.split(","))) for l in rows("covariance.csv")]
+assert len(cov) == n and all(c[1] >= 0 and c[4] >= 0 and c[6] >= 0 for c in cov)
+landmarks = rows("landmarks.csv")
+totals = report["results"]["totals"]
+assert len(landmarks) == totals["landmarks"] > 0, (len(landmarks), totals["landmarks"])
+assert len(report["results"]["outputs"]) == 5, report["results"]["outputs"]
+# Against the ground truth, in the start frame: the error stays well below the 5.6 x 4.4 m room.
+gt = {round(float(l.split()[0]), 3): list(map(float, l.split()[1:4])) for l in open(gt_path) if not l.startswith("#")}
+t0 = min(gt)
+x0, y0 = gt[t0][0], gt[t0][1]
+errs = [math.hypot(p[1] - (gt[round(p[0], 3)][0] - x0), p[2] - (gt[round(p[0], 3)][1] - y0)) for p in tum if round(p[0], 3) in gt]
+assert len(errs) == n, (len(errs), n)
+rmse = math.sqrt(sum(e * e for e in errs) / n)
+assert rmse < 0.5, rmse
+pgm = open(f"{out}/grid.pgm", "rb").read()
+header = pgm.split(b"\n", 3)
+assert header[0] == b"P5" and header[2] == b"255", header[:3]
+w, h = map(int, header[1].split())
+assert len(header[3]) == w * h, (len(header[3]), w, h)
+occupied = header[3].count(0)  # map_server: 0 occupied, 254 free, 205 unknown
+assert occupied == totals["grid_occupied_cells"] > 0, (occupied, totals["grid_occupied_cells"])
+yaml = open(f"{out}/grid.yaml").read()
+assert "image: grid.pgm" in yaml and "resolution:" in yaml, yaml
+print(f"slam outputs: {n} poses, ATE {rmse:.3f} m, {len(landmarks)} landmarks, grid {w}x{h}")
+PY
+    sed "s|^output_dir = .*|output_dir = \"/proc/ocellus\"|" "$src/config/slam.toml" > "$work/bad.toml"
+    set +e
+    "$ocellus" -q replay --config "$work/bad.toml" --input "$src/tests/data/recordings/slam" --report "$work/x.json" \
+        2> "$work/err"; rc=$?
+    set -e
+    [ "$rc" = 2 ] || fail "unwritable output_dir: exit $rc, want 2"
+    grep -q "slam.output_dir: cannot" "$work/err" || { cat "$work/err"; fail "unwritable output_dir not named"; }
+    ;;
 replay_missing_input)
     set +e
     "$ocellus" replay --config "$src/config/ocellus.toml" --input "$work/nowhere" --report "$work/r.json" 2>"$work/err"; rc=$?
