@@ -1,5 +1,7 @@
 #include "calib/calib_io.h"
 
+#include "core/yaml_subset.h"
+
 #include <opencv2/core.hpp>
 
 #include <cmath>
@@ -86,9 +88,8 @@ bool write_calibration_yaml(const std::string& path, const CameraCalibration& c,
 bool read_calibration_yaml(const std::string& path, CameraCalibration* c, std::string* why)
 {
     try {
-        cv::FileStorage fs(path, cv::FileStorage::READ);
-        if (!fs.isOpened()) {
-            *why = path + ": cannot open as OpenCV FileStorage";
+        cv::FileStorage fs;
+        if (!yaml::open_file_storage(path, &fs, why)) {
             return false;
         }
         cv::Mat K;

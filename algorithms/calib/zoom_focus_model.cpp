@@ -1,5 +1,7 @@
 #include "calib/zoom_focus_model.h"
 
+#include "core/yaml_subset.h"
+
 #include <Eigen/QR>
 #include <opencv2/core.hpp>
 
@@ -154,9 +156,8 @@ bool write_zoom_focus_yaml(const std::string& path, const ZoomFocusModel& m, std
 bool read_zoom_focus_yaml(const std::string& path, ZoomFocusModel* m, std::string* why)
 {
     try {
-        cv::FileStorage fs(path, cv::FileStorage::READ);
-        if (!fs.isOpened()) {
-            *why = path + ": cannot open as OpenCV FileStorage";
+        cv::FileStorage fs;
+        if (!yaml::open_file_storage(path, &fs, why)) {
             return false;
         }
         cv::Mat c;

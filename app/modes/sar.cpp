@@ -1,6 +1,7 @@
 #include "modes/sar.h"
 
 #include "calib/calib_io.h"
+#include "core/yaml_subset.h"
 #include "display/drm_display.h"
 #include "display/file_display.h"
 #include "modes/mode_util.h"
@@ -148,9 +149,8 @@ bool open_display(const Config& config, const SarGeometry& g, std::unique_ptr<Di
 bool read_projector_calibration(const std::string& path, SarGeometry* g, std::string* why)
 {
     try {
-        cv::FileStorage fs(path, cv::FileStorage::READ);
-        if (!fs.isOpened()) {
-            *why = path + ": cannot open as OpenCV FileStorage YAML";
+        cv::FileStorage fs;
+        if (!yaml::open_file_storage(path, &fs, why)) {
             return false;
         }
         const cv::FileNode w = fs["projector_width"];

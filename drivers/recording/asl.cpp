@@ -1,7 +1,9 @@
 #include "recording/asl.h"
 
-#include <system_error>
+#include "core/lines.h"
+#include "core/yaml_subset.h"
 
+#include <system_error>
 
 #include <algorithm>
 #include <cerrno>
@@ -126,26 +128,6 @@ bool is_blank_or_comment(std::string_view line)
 
 // Runs `parse_line` over every line of `text`, calling `accept(row, line_no, why)` for each row that
 // parsed; `accept` returns false (with a reason) to reject a row on file-level grounds (ordering).
-// Calls `visit(line, line_no)` for every line of `text` (without its '\n', numbered from 1) until it
-// returns false.
-template <typename Visit>
-void for_each_line(std::string_view text, Visit visit)
-{
-    int line_no = 0;
-    std::size_t pos = 0;
-    while (pos < text.size()) {
-        std::size_t eol = text.find('\n', pos);
-        if (eol == std::string_view::npos) {
-            eol = text.size();
-        }
-        const std::string_view line = text.substr(pos, eol - pos);
-        pos = eol + 1;
-        if (!visit(line, ++line_no)) {
-            return;
-        }
-    }
-}
-
 template <typename Row, typename ParseLine, typename Accept>
 std::vector<Problem> for_each_row(
     std::string_view text, const std::string& file_name, ParsePolicy policy, ParseLine parse_line, Accept accept)
@@ -355,231 +337,9 @@ namespace {
 
 constexpr std::size_t kMaxSensorYamlBytes = 1 << 20; // a sensor.yaml is a few hundred bytes
 
-// The subset of YAML a sensor.yaml is written in (EuRoC's files and ours), read without a general
-// YAML library: OpenCV's reader spins without end on some malformed documents (found by fuzzing), and
-// a corrupt recording must give an error, never a hang. Top-level "key: value" lines; a value is a
-// plain or quoted scalar, a [flow, list] of scalars (it may span lines), or, after a bare "key:", a
-// mapping of more indented "key: value" lines (T_BS). Comments, blank lines, "%" directives and
-// "---" are skipped.
-struct YamlEntry;
-using YamlMap = std::vector<YamlEntry>;
-struct YamlValue {
-    enum class Kind : uint8_t { Scalar, List, Map } kind = Kind::Scalar;
-    std::string scalar;
-    std::vector<std::string> items;
-    YamlMap map;
-};
-struct YamlEntry {
-    std::string key;
-    YamlValue value;
-};
-
-const YamlValue* find_key(const YamlMap& map, std::string_view key)
-{
-    for (const YamlEntry& e : map) {
-        if (e.key == key) {
-            return &e.value;
-        }
-    }
-    return nullptr;
-}
-
-// The line without its comment: a '#' at its start or after a blank, outside quotes.
-std::string_view strip_comment(std::string_view line)
-{
-    char quote = 0;
-    for (std::size_t i = 0; i < line.size(); ++i) {
-        const char c = line[i];
-        if (quote != 0) {
-            quote = c == quote ? 0 : quote;
-        } else if (c == '"' || c == '\'') {
-            quote = c;
-        } else if (c == '#' && (i == 0 || line[i - 1] == ' ' || line[i - 1] == '\t')) {
-            return line.substr(0, i);
-        }
-    }
-    return line;
-}
-
-bool unquote(std::string_view t, std::string* out, std::string* why)
-{
-    t = trim(t);
-    if (t.empty() || (t.front() != '"' && t.front() != '\'')) {
-        out->assign(t);
-        return true;
-    }
-    const char q = t.front();
-    if (t.size() < 2 || t.back() != q) {
-        *why = "unterminated quoted string";
-        return false;
-    }
-    out->clear();
-    for (std::size_t i = 1; i + 1 < t.size(); ++i) {
-        if (q == '"' && t[i] == '\\' && i + 2 < t.size()) {
-            ++i;
-            out->push_back(t[i] == 'n' ? '\n' : (t[i] == 't' ? '\t' : t[i]));
-        } else if (q == '\'' && t[i] == '\'' && i + 2 < t.size() && t[i + 1] == '\'') {
-            out->push_back('\'');
-            ++i;
-        } else {
-            out->push_back(t[i]);
-        }
-    }
-    return true;
-}
-
-// Splits "key: rest" at the first ": " (or a ':' ending the line). false when there is none.
-bool split_key(std::string_view t, std::string_view* key, std::string_view* rest)
-{
-    for (std::size_t i = 0; i < t.size(); ++i) {
-        if (t[i] == ':' && (i + 1 == t.size() || t[i + 1] == ' ' || t[i + 1] == '\t')) {
-            *key = trim(t.substr(0, i));
-            *rest = trim(t.substr(i + 1));
-            return !key->empty();
-        }
-    }
-    return false;
-}
-
-bool parse_list_items(std::string_view body, std::vector<std::string>* items, std::string* why)
-{
-    items->clear();
-    if (trim(body).empty()) {
-        return true;
-    }
-    std::size_t start = 0;
-    for (;;) {
-        const std::size_t comma = body.find(',', start);
-        std::string item;
-        if (!unquote(body.substr(start, comma == std::string_view::npos ? body.npos : comma - start), &item, why)) {
-            return false;
-        }
-        items->push_back(std::move(item));
-        if (comma == std::string_view::npos) {
-            return true;
-        }
-        start = comma + 1;
-    }
-}
-
-bool parse_yaml_subset(std::string_view text, YamlMap* root, std::string* why)
-{
-    root->clear();
-    YamlMap* target = nullptr; // where a value finished now goes: root, or the open mapping
-    YamlValue* open_map = nullptr; // the value of a bare "key:" whose indented lines follow
-    std::string list_key; // a [list] spanning lines: its key and the text so far
-    std::string list_text;
-    YamlMap* list_target = nullptr;
-    bool in_list = false;
-    int list_line = 0;
-    bool ok = true;
-    const auto fail = [&](int line_no, const std::string& what) {
-        *why = "line " + std::to_string(line_no) + ": " + what;
-        ok = false;
-        return false;
-    };
-    const auto add = [&](YamlMap* map, std::string key, YamlValue value, int line_no) {
-        if (find_key(*map, key) != nullptr) {
-            return fail(line_no, "duplicate key \"" + key + "\"");
-        }
-        map->push_back(YamlEntry {std::move(key), std::move(value)});
-        return true;
-    };
-    // Text of an open [list] up to its ']', which closes it.
-    const auto list_part = [&](std::string_view part, int line_no) {
-        const std::size_t close = part.find(']');
-        const std::size_t nested = part.find('[');
-        if (nested != std::string_view::npos && (close == std::string_view::npos || nested < close)) {
-            return fail(line_no, list_key + ": nested lists are not supported");
-        }
-        list_text.append(part.substr(0, close));
-        if (close == std::string_view::npos) {
-            list_text += ' ';
-            return true;
-        }
-        if (!trim(part.substr(close + 1)).empty()) {
-            return fail(line_no, list_key + ": text after the closing ']'");
-        }
-        in_list = false;
-        YamlValue v;
-        v.kind = YamlValue::Kind::List;
-        std::string err;
-        if (!parse_list_items(list_text, &v.items, &err)) {
-            return fail(list_line, list_key + ": " + err);
-        }
-        return add(list_target, list_key, std::move(v), list_line);
-    };
-    // The value after "key:" (not empty): a scalar, or a list that may go on over the next lines.
-    const auto value_of = [&](YamlMap* map, std::string_view key, std::string_view rest, int line_no) {
-        if (rest.front() == '{') {
-            return fail(line_no, "flow mappings ({...}) are not supported");
-        }
-        if (rest.front() == '[') {
-            in_list = true;
-            list_key.assign(key);
-            list_text.clear();
-            list_target = map;
-            list_line = line_no;
-            return list_part(rest.substr(1), line_no);
-        }
-        YamlValue v;
-        std::string err;
-        if (!unquote(rest, &v.scalar, &err)) {
-            return fail(line_no, std::string(key) + ": " + err);
-        }
-        return add(map, std::string(key), std::move(v), line_no);
-    };
-    for_each_line(text, [&](std::string_view raw, int line_no) {
-        const std::string_view line = strip_comment(raw);
-        const std::string_view t = trim(line);
-        if (in_list) {
-            return list_part(t, line_no);
-        }
-        if (t.empty() || t.front() == '%' || t == "---" || t == "...") {
-            return true;
-        }
-        std::size_t indent = 0;
-        while (indent < line.size() && line[indent] == ' ') {
-            ++indent;
-        }
-        if (indent < line.size() && line[indent] == '\t') {
-            return fail(line_no, "tab in the indentation");
-        }
-        if (t.front() == '-') {
-            return fail(line_no, "block lists (- item) are not supported; write [a, b]");
-        }
-        std::string_view key;
-        std::string_view rest;
-        if (!split_key(t, &key, &rest)) {
-            return fail(line_no, "expected \"key: value\"");
-        }
-        if (indent == 0) {
-            open_map = nullptr;
-            target = root;
-        } else if (open_map == nullptr) {
-            return fail(line_no, "unexpected indentation");
-        } else {
-            target = &open_map->map;
-        }
-        if (!rest.empty()) {
-            return value_of(target, key, rest, line_no);
-        }
-        if (indent != 0) {
-            return fail(line_no, std::string(key) + ": nested mappings go one level deep");
-        }
-        YamlValue v;
-        v.kind = YamlValue::Kind::Map;
-        if (!add(root, std::string(key), std::move(v), line_no)) {
-            return false;
-        }
-        open_map = &root->back().value;
-        return true;
-    });
-    if (ok && in_list) {
-        return fail(list_line, list_key + ": the list has no closing ']'");
-    }
-    return ok;
-}
+using YamlValue = yaml::Value;
+using YamlMap = yaml::Map;
+using yaml::find;
 
 bool read_scalar_number(std::string_view text, double* out)
 {
@@ -634,23 +394,23 @@ bool read_sensor(const YamlMap& root, SensorInfo* out, std::string* why)
         *why = "not a YAML mapping";
         return false;
     }
-    if (!is_text(find_key(root, "sensor_type"), "camera")) {
+    if (!is_text(find(root, "sensor_type"), "camera")) {
         *why = "sensor_type is not 'camera'";
         return false;
     }
-    const YamlValue* comment = find_key(root, "comment");
+    const YamlValue* comment = find(root, "comment");
     if (comment != nullptr && comment->kind == YamlValue::Kind::Scalar) {
         out->comment = comment->scalar;
     }
-    if (const YamlValue* t_bs = find_key(root, "T_BS")) {
-        if (t_bs->kind != YamlValue::Kind::Map) {
+    if (const YamlValue* t_bs = find(root, "T_BS")) {
+        if (t_bs->kind != YamlValue::Kind::Mapping) {
             *why = "T_BS: expected a mapping with cols, rows and data";
             return false;
         }
         double rows = 4;
         double cols = 4;
-        const YamlValue* r = find_key(t_bs->map, "rows");
-        const YamlValue* c = find_key(t_bs->map, "cols");
+        const YamlValue* r = find(t_bs->map, "rows");
+        const YamlValue* c = find(t_bs->map, "cols");
         if ((r != nullptr && !read_number(r, &rows, "T_BS.rows", why)) ||
             (c != nullptr && !read_number(c, &cols, "T_BS.cols", why))) {
             return false;
@@ -659,7 +419,7 @@ bool read_sensor(const YamlMap& root, SensorInfo* out, std::string* why)
             *why = "T_BS: expected a 4x4 matrix";
             return false;
         }
-        const YamlValue* data = find_key(t_bs->map, "data");
+        const YamlValue* data = find(t_bs->map, "data");
         if (data == nullptr) {
             *why = "T_BS.data: expected a list of 16 numbers";
             return false;
@@ -668,7 +428,7 @@ bool read_sensor(const YamlMap& root, SensorInfo* out, std::string* why)
             return false;
         }
     }
-    if (const YamlValue* rate = find_key(root, "rate_hz")) {
+    if (const YamlValue* rate = find(root, "rate_hz")) {
         if (!read_number(rate, &out->rate_hz, "rate_hz", why)) {
             return false;
         }
@@ -677,7 +437,7 @@ bool read_sensor(const YamlMap& root, SensorInfo* out, std::string* why)
         *why = "rate_hz: negative";
         return false;
     }
-    if (const YamlValue* resolution = find_key(root, "resolution")) {
+    if (const YamlValue* resolution = find(root, "resolution")) {
         double wh[2] = {0, 0};
         if (!read_numbers(resolution, 2, wh, "resolution", why)) {
             return false;
@@ -690,11 +450,11 @@ bool read_sensor(const YamlMap& root, SensorInfo* out, std::string* why)
         out->width = static_cast<int>(wh[0]);
         out->height = static_cast<int>(wh[1]);
     }
-    if (!is_text(find_key(root, "camera_model"), "pinhole")) {
+    if (!is_text(find(root, "camera_model"), "pinhole")) {
         *why = "camera_model: only 'pinhole' is supported";
         return false;
     }
-    if (const YamlValue* intrinsics = find_key(root, "intrinsics")) {
+    if (const YamlValue* intrinsics = find(root, "intrinsics")) {
         double k[4] = {0, 0, 0, 0};
         if (!read_numbers(intrinsics, 4, k, "intrinsics", why)) {
             return false;
@@ -705,11 +465,11 @@ bool read_sensor(const YamlMap& root, SensorInfo* out, std::string* why)
         out->calibration.cy = k[3];
         out->calibration.known = k[0] > 0 && k[1] > 0;
     }
-    if (!is_text(find_key(root, "distortion_model"), "radial-tangential")) {
+    if (!is_text(find(root, "distortion_model"), "radial-tangential")) {
         *why = "distortion_model: only 'radial-tangential' is supported";
         return false;
     }
-    if (const YamlValue* distortion = find_key(root, "distortion_coefficients")) {
+    if (const YamlValue* distortion = find(root, "distortion_coefficients")) {
         if (!read_numbers(distortion, 4, out->calibration.distortion, "distortion_coefficients", why)) {
             return false;
         }
@@ -734,7 +494,7 @@ bool parse_sensor_yaml(std::string_view text, const std::string& file_name, Sens
     YamlMap root;
     std::string what;
     SensorInfo info;
-    if (!parse_yaml_subset(text, &root, &what) || !read_sensor(root, &info, &what)) {
+    if (!yaml::parse(text, &root, &what) || !read_sensor(root, &info, &what)) {
         reason = file_name + ": " + what;
         return false;
     }

@@ -17,5 +17,6 @@ endfunction()
 
 ocellus_add_fuzzer(fuzz_config SOURCES fuzz_config.cpp LIBS ocellus_app_config)
 ocellus_add_fuzzer(fuzz_asl_index SOURCES fuzz_asl_index.cpp LIBS ocellus_drivers_recording)
+ocellus_add_fuzzer(fuzz_calib_yaml SOURCES fuzz_calib_yaml.cpp LIBS ocellus_algorithms_core)
 ocellus_add_fuzzer(fuzz_candump SOURCES fuzz_candump.cpp LIBS ocellus_drivers_can)
 ocellus_add_fuzzer(fuzz_head_protocol SOURCES fuzz_head_protocol.cpp LIBS ocellus_algorithms_head)

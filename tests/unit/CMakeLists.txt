@@ -7,3 +7,4 @@ ocellus_add_test(test_display_worker SOURCES test_display_worker.cpp ../alloc_co
 # Counts heap allocations with a replaced operator new, so it runs without the sanitizers' allocator
 # hooks getting in the way of the count only where they are absent; the count itself is exact either way.
 ocellus_add_test(test_no_alloc SOURCES test_no_alloc.cpp ../alloc_counter.cpp LIBS ocellus_app_runtime LABELS "replay;threaded")
+ocellus_add_test(test_yaml_subset SOURCES test_yaml_subset.cpp LIBS ocellus_algorithms_core LABELS unit)

@@ -1,0 +1,27 @@
+// Calibration files (OpenCV FileStorage YAML) as Ocellus opens them: the subset check, then OpenCV's
+// reader on what passed it, then the nodes the readers use. Must end (no hang), must not crash.
+
+#include "core/yaml_subset.h"
+
+#include <opencv2/core.hpp>
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size)
+{
+    cv::FileStorage fs;
+    std::string why;
+    try {
+        if (ocellus::yaml::open_storage_text(std::string(reinterpret_cast<const char*>(data), size), "fuzz.yaml",
+                &fs, &why)) {
+            cv::Mat K;
+            fs["camera_matrix"] >> K;
+            (void)fs["image_width"].isInt();
+        }
+    } catch (const cv::Exception&) {
+        // a value OpenCV cannot convert: the readers catch this and name the file
+    }
+    return 0;
+}
