@@ -111,7 +111,7 @@ bool read_calibration_yaml(const std::string& path, CameraCalibration* c, std::s
         c->image_width = fs["image_width"].empty() ? 0 : static_cast<int>(fs["image_width"]);
         c->image_height = fs["image_height"].empty() ? 0 : static_cast<int>(fs["image_height"]);
         c->rms_px = fs["avg_reprojection_error"].empty() ? 0.0 : static_cast<double>(fs["avg_reprojection_error"]);
-    } catch (const cv::Exception& e) {
+    } catch (const std::exception& e) { // cv::Exception, or what OpenCV let through from its parser
         *why = path + ": " + e.what();
         return false;
     }

@@ -183,7 +183,7 @@ bool read_zoom_focus_yaml(const std::string& path, ZoomFocusModel* m, std::strin
             return false;
         }
         *m = r;
-    } catch (const cv::Exception& e) {
+    } catch (const std::exception& e) { // cv::Exception, or what OpenCV let through from its parser
         *why = path + ": " + e.what();
         return false;
     }

@@ -4,6 +4,7 @@
 
 #include <cerrno>
 #include <charconv>
+#include <exception>
 #include <cstdio>
 #include <system_error>
 #include <utility>
@@ -63,13 +64,30 @@ bool unquote(std::string_view t, std::string* out, std::string* why)
 }
 
 // Splits "key: rest" at the first ": " (or a ':' ending the line). false when there is none.
+// A plain key: letters, digits and "_-./" only (what camera files use); YAML's indicators, quotes and
+// flow brackets in a key are outside the subset (OpenCV's reader throws on some of them).
+bool plain_key(std::string_view k)
+{
+    if (k.empty()) {
+        return false;
+    }
+    for (const char c : k) {
+        const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
+            c == '-' || c == '.' || c == '/';
+        if (!ok) {
+            return false;
+        }
+    }
+    return k.front() != '-' && k.front() != '.';
+}
+
 bool split_key(std::string_view t, std::string_view* key, std::string_view* rest)
 {
     for (std::size_t i = 0; i < t.size(); ++i) {
         if (t[i] == ':' && (i + 1 == t.size() || t[i + 1] == ' ' || t[i + 1] == '\t')) {
             *key = trim(t.substr(0, i));
             *rest = trim(t.substr(i + 1));
-            return !key->empty();
+            return plain_key(*key);
         }
     }
     return false;
@@ -373,8 +391,13 @@ bool open_storage_text(std::string text, const std::string& name, cv::FileStorag
     if (trim(text).substr(0, 5) != "%YAML") {
         text.insert(0, "%YAML:1.0\n");
     }
-    if (!fs->open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY) || !fs->isOpened()) {
-        *why = name + ": not an OpenCV FileStorage YAML document";
+    try {
+        if (!fs->open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY) || !fs->isOpened()) {
+            *why = name + ": not an OpenCV FileStorage YAML document";
+            return false;
+        }
+    } catch (const std::exception& e) { // cv::Exception, and std::length_error from inside OpenCV's parser
+        *why = name + ": OpenCV's FileStorage cannot read it: " + e.what();
         return false;
     }
     return true;

@@ -199,7 +199,7 @@ bool read_projector_calibration(const std::string& path, SarGeometry* g, std::st
         g->K_proj = Kp;
         g->T_proj_from_cam.R = R;
         g->T_proj_from_cam.t = cv::Vec3d(X(0, 3), X(1, 3), X(2, 3));
-    } catch (const cv::Exception& e) {
+    } catch (const std::exception& e) { // cv::Exception, or what OpenCV let through from its parser
         *why = path + ": " + e.what();
         return false;
     }

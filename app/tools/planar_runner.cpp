@@ -3,6 +3,7 @@
 #include "tools/planar_runner.h"
 
 #include "../../tests/sar/planar_sequence.h"
+#include "core/yaml_subset.h"
 #include "sar/outlier_filter.h"
 
 #include <opencv2/calib3d.hpp>
@@ -206,11 +207,12 @@ bool read_pot_folder(const std::string& dir, PlanarInput* out, std::string* why)
     out->world_per_object_px = 1.0 / out->object.cols; // object widths, unless K.yaml says metres
     out->have_K = false;
     if (fs::exists(root / "K.yaml")) {
-        cv::FileStorage fsK((root / "K.yaml").string(), cv::FileStorage::READ);
-        cv::Mat K;
-        if (fsK.isOpened()) {
-            fsK["K"] >> K;
+        cv::FileStorage fsK;
+        if (!yaml::open_file_storage((root / "K.yaml").string(), &fsK, why)) {
+            return false;
         }
+        cv::Mat K;
+        fsK["K"] >> K;
         if (K.rows != 3 || K.cols != 3) {
             *why = dir + "/K.yaml: wants a 3x3 matrix named K";
             return false;

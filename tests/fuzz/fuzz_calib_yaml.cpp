@@ -7,6 +7,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <exception>
 #include <string>
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size)
@@ -20,8 +21,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size)
             fs["camera_matrix"] >> K;
             (void)fs["image_width"].isInt();
         }
-    } catch (const cv::Exception&) {
-        // a value OpenCV cannot convert: the readers catch this and name the file
+    } catch (const std::exception&) {
+        // a value OpenCV cannot convert: the readers catch this (std::exception) and name the file
     }
     return 0;
 }

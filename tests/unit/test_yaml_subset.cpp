@@ -73,6 +73,8 @@ TEST_CASE("mangled or foreign documents are refused with the file and the line")
         {"two levels", "a:\n  b:\n    c: 1\n", "line 2: b: nested mappings go one level deep"},
         {"unclosed list", "K: !!opencv-matrix\n   data: [ 1, 2,\n", "line 2: data: the list has no closing ']'"},
         {"flow mapping", "a: {b: 1}\n", "flow mappings"},
+        {"bracket key", "{ :\n", "line 1: expected \"key: value\""},
+        {"quoted key", "\"a b\": 1\n", "line 1: expected \"key: value\""},
         {"NUL", std::string("a: 1\0\n", 6), "NUL"},
         {"empty", "# nothing\n", "no YAML mapping"},
         {"huge matrix", "K: !!opencv-matrix\n   rows: 100000\n   cols: 100000\n   dt: d\n   data: [ 1 ]\n",
