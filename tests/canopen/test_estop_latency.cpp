@@ -108,8 +108,11 @@ TEST_CASE("e-stop edge to quick-stop frame on the bus")
     std::thread master_thread([&] {
         drive.configure(can::monotonic_ns());
         while (!stop.load()) {
-            if (want_enable.exchange(false)) {
-                supervisor.reset(can::monotonic_ns());
+            // Re-enable only once the supervisor accepted the reset: until the release of the last press
+            // has been read, reset() refuses (-EBUSY), and a drive enabled anyway would make the next
+            // press a repeat of the stop still in force (not a new trip).
+            if (want_enable.load() && supervisor.reset(can::monotonic_ns()) == 0) {
+                want_enable.store(false);
                 drive.enable();
             }
             master.spin_once(2);
