@@ -43,6 +43,9 @@ public:
     // object diagonal `s_px` of this frame. Returns true when t_nor was updated.
     bool end_frame(double s_px);
     double threshold_px(double s_px) const { return t_nor_ * s_px; }
+    // The object's diagonal changes by 1 / factor for another reason than distance (a grown mosaic):
+    // t_nor follows so that the pixel threshold stays.
+    void rescale(double factor) { t_nor_ *= factor; }
     double t_nor() const { return t_nor_; }
     int updates() const { return updates_; }
     double last_t1_px() const { return last_t1_px_; }

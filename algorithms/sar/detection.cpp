@@ -91,13 +91,17 @@ std::vector<cv::Point2f> ObjectModel::corners() const
 }
 
 bool build_object_model(const cv::Mat& object_image, const DetectorParams& params, ObjectModel* model,
-    std::string* why)
+    std::string* why, const cv::Mat& mask)
 {
     if (!params.valid(why)) {
         return false;
     }
     if (object_image.empty() || (object_image.type() != CV_8UC1 && object_image.type() != CV_8UC3)) {
         *why = "object image must be a non-empty 8-bit grey or BGR image";
+        return false;
+    }
+    if (!mask.empty() && (mask.type() != CV_8UC1 || mask.size() != object_image.size())) {
+        *why = "object mask must be an 8-bit image of the object image's size";
         return false;
     }
     cv::Mat grey;
@@ -109,7 +113,7 @@ bool build_object_model(const cv::Mat& object_image, const DetectorParams& param
     cv::Ptr<cv::ORB> orb = cv::ORB::create(params.object_features, params.scale_factor, params.levels,
         kOrbEdgeThreshold, 0, 2, cv::ORB::HARRIS_SCORE, kOrbPatchSize, params.fast_threshold);
     std::vector<cv::KeyPoint> kp;
-    orb->detectAndCompute(grey, cv::noArray(), kp, model->descriptors);
+    orb->detectAndCompute(grey, mask, kp, model->descriptors);
     if (static_cast<int>(kp.size()) < kMinObjectFeatures) {
         *why = "object image has only " + std::to_string(kp.size()) + " ORB features (needs 8)";
         return false;
@@ -125,7 +129,8 @@ bool build_object_model(const cv::Mat& object_image, const DetectorParams& param
     model->grey = grey.clone();
     if (params.object_corners > 0) {
         std::vector<cv::Point2f> corners;
-        cv::goodFeaturesToTrack(grey, corners, params.object_corners, kCornerQuality, kCornerSpacingPx);
+        cv::goodFeaturesToTrack(grey, corners, params.object_corners, kCornerQuality, kCornerSpacingPx,
+            mask);
         for (const cv::Point2f& c : corners) {
             model->p_w.emplace_back(c.x - cx, c.y - cy);
         }

@@ -59,9 +59,9 @@ struct ObjectModel {
 };
 
 // Builds the model from the object's image (grey or BGR); false with a reason when it has too few
-// features.
+// features. `mask` (optional, 8-bit, the image's size): features only where it is non-zero.
 bool build_object_model(const cv::Mat& object_image, const DetectorParams& params, ObjectModel* model,
-    std::string* why);
+    std::string* why, const cv::Mat& mask = cv::Mat());
 
 struct DetectionResult {
     int64_t frame_index = -1; // l

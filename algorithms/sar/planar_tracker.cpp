@@ -22,8 +22,8 @@ constexpr double kMeanLevel = 110.0; // grey level normalize_brightness scales t
 constexpr int kMinCommon = 8;
 constexpr int kMinInliers = 8; // fewer filter inliers: not tracking
 constexpr double kMaxAreaRatio = 1.5;
+constexpr double kMaxOutlineImages = 64.0;
 constexpr double kMinAreaFraction = 0.002;
-constexpr double kMaxAreaImages = 4.0;
 constexpr int kRefineLevels = 1; // pyramid levels above the finest for the refinement from eq. 10
 constexpr int kMaxFailedFrames = 3;
 constexpr int kJumpCheckFrames = 10; // the corner-jump test looks this far back for a reference outline // consecutive failed fits before the features are dropped // features common to l and k for eq. 9's homography
@@ -40,10 +40,18 @@ double ms_since(std::chrono::steady_clock::time_point t0)
 
 bool plausible_outline(const std::array<cv::Point2f, 4>& c, double previous_area, cv::Size image)
 {
-    // Corners within one image size around the image; area between kMinAreaFraction of the image and
-    // kMaxAreaImages images.
+    return plausible_outline(c, previous_area, image, OutlineLimits{});
+}
+
+bool plausible_outline(
+    const std::array<cv::Point2f, 4>& c, double previous_area, cv::Size image, const OutlineLimits& limits)
+{
+    // Corners within limits.reach_images image sizes around the image; area between kMinAreaFraction
+    // of the image and limits.max_area_images images.
+    const double rw = limits.reach_images * image.width;
+    const double rh = limits.reach_images * image.height;
     for (const cv::Point2f& p : c) {
-        if (!(p.x > -image.width && p.x < 2.0f * image.width && p.y > -image.height && p.y < 2.0f * image.height)) {
+        if (!(p.x > -rw && p.x < image.width + rw && p.y > -rh && p.y < image.height + rh)) {
             return false;
         }
     }
@@ -59,7 +67,7 @@ bool plausible_outline(const std::array<cv::Point2f, 4>& c, double previous_area
     }
     const double area = std::abs(cv::contourArea(std::vector<cv::Point2f>(c.begin(), c.end())));
     const double image_area = static_cast<double>(image.area());
-    if (area < kMinAreaFraction * image_area || area > kMaxAreaImages * image_area) {
+    if (area < kMinAreaFraction * image_area || area > limits.max_area_images * image_area) {
         return false;
     }
     return previous_area <= 0 || (area < kMaxAreaRatio * previous_area && area * kMaxAreaRatio > previous_area);
@@ -101,6 +109,12 @@ bool PlanarTrackerParams::valid(std::string* why) const
     }
     if (search_frames < 0 || !(search_grow >= 1.0) || !(max_corner_jump >= 0)) {
         *why = "tracker search_frames and max_corner_jump must be >= 0, search_grow >= 1";
+        return false;
+    }
+    if (!(outline.reach_images >= 0 && outline.reach_images <= kMaxOutlineImages) ||
+        !(outline.max_area_images > 0 && outline.max_area_images <= kMaxOutlineImages * kMaxOutlineImages)) {
+        *why = "tracker outline reach must be in 0.." + std::to_string(static_cast<int>(kMaxOutlineImages)) +
+            " images, its area limit in (0, " + std::to_string(static_cast<int>(kMaxOutlineImages * kMaxOutlineImages)) + "]";
         return false;
     }
     if (!(duplicate_px >= 0) || !(no_filter_ransac_px > 0) || !(lk_forward_backward_px >= 0)) {
@@ -352,6 +366,52 @@ void PlanarTracker::add_detection(const DetectionResult& det)
     }
 }
 
+bool PlanarTracker::rebase(const ObjectModel* model, cv::Point2f shift_px, std::string* why)
+{
+    if (model == nullptr || model->p_w.empty()) {
+        *why = "rebase needs a built object model";
+        return false;
+    }
+    // Old p_w + d = new p_w: both have their origin at their image's centre.
+    const cv::Point2f d = shift_px + 0.5f * cv::Point2f(static_cast<float>(model_->size_px.width - model->size_px.width),
+                                             static_cast<float>(model_->size_px.height - model->size_px.height));
+    for (cv::Point2f& p : objp_) {
+        p += d;
+    }
+    model_ = model;
+    const std::vector<cv::Point2f> corners = model->corners();
+    std::copy(corners.begin(), corners.end(), obj_corners_.begin());
+    pending_ = false; // a detection against the old model is void
+    if (!result_.tracking) {
+        have_quad_ = false;
+        s_px_ = 0;
+        return true;
+    }
+    // The object homography and outline in the new object's frame; the pixel threshold is kept (the
+    // object's diagonal grew, t_nor shrinks with it), and the new outline is the reference of the area
+    // and corner-jump tests.
+    result_.H_cam_from_obj = result_.H_cam_from_obj * cv::Matx33d(1, 0, -d.x, 0, 1, -d.y, 0, 0, 1);
+    for (std::size_t i = 0; i < 4; ++i) {
+        result_.corners_px[i] = apply_homography(result_.H_cam_from_obj, obj_corners_[i]);
+    }
+    const double s_new = diagonal_px(result_.corners_px);
+    if (s_px_ > 0 && s_new > 0) {
+        threshold_.rescale(s_px_ / s_new);
+    }
+    s_px_ = s_new;
+    result_.object_diagonal_px = s_new;
+    quad_ = result_.corners_px;
+    area_px2_ = std::abs(cv::contourArea(std::vector<cv::Point2f>(quad_.begin(), quad_.end())));
+    cv::Point2f c(0, 0);
+    for (const cv::Point2f& q : quad_) {
+        c += 0.25f * q;
+    }
+    for (std::size_t i = 0; i < 4; ++i) {
+        search_[i] = c + static_cast<float>(params_.search_grow) * (quad_[i] - c);
+    }
+    return true;
+}
+
 const TrackResult& PlanarTracker::track(const ImageView& frame, const DetectionResult* arrived)
 {
     using clock = std::chrono::steady_clock;
@@ -424,7 +484,7 @@ const TrackResult& PlanarTracker::track(const ImageView& frame, const DetectionR
                 for (std::size_t i = 0; i < 4; ++i) {
                     c[i] = apply_homography(arrived->H_cam_from_obj, obj_corners_[i]);
                 }
-                if (plausible_outline(c, 0.0, cv::Size(params_.image_width, params_.image_height))) {
+                if (plausible_outline(c, 0.0, cv::Size(params_.image_width, params_.image_height), params_.outline)) {
                     quad_ = c;
                     have_quad_ = true;
                     last_tracked_frame_ = snap_frame_;
@@ -473,7 +533,8 @@ const TrackResult& PlanarTracker::track(const ImageView& frame, const DetectionR
         for (std::size_t i = 0; i < 4; ++i) {
             corners[i] = apply_homography(fr.H_cam_from_obj, obj_corners_[i]);
         }
-        fit_ok = plausible_outline(corners, was_tracking ? area_px2_ : 0.0, cv::Size(params_.image_width, params_.image_height));
+        fit_ok = plausible_outline(
+            corners, was_tracking ? area_px2_ : 0.0, cv::Size(params_.image_width, params_.image_height), params_.outline);
     }
     const int64_t gap = frame_index_ - last_tracked_frame_;
     if (fit_ok && have_quad_ && gap <= kJumpCheckFrames && params_.max_corner_jump > 0) {

@@ -41,6 +41,13 @@ namespace ocellus::sar {
 
 enum class FilterMode : uint8_t { Adaptive, Fixed, None };
 
+// The outline test's limits: corners within reach_images image sizes around the image, area at most
+// max_area_images images (a mosaic tracked as the object is larger than the view).
+struct OutlineLimits {
+    double reach_images = 1.0;
+    double max_area_images = 4.0;
+};
+
 struct PlanarTrackerParams {
     int image_width = 0;
     int image_height = 0;
@@ -63,6 +70,7 @@ struct PlanarTrackerParams {
     // global lighting change otherwise moves every feature).
     bool normalize_brightness = true;
     FilterMode filter = FilterMode::Adaptive;
+    OutlineLimits outline;
     AdaptiveThresholdParams threshold;
     double no_filter_ransac_px = 3.0; // FilterMode::None: the object homography's RANSAC threshold
     bool estimate_pose = true;
@@ -99,11 +107,18 @@ struct TrackResult {
 // The outline test above (convex, near the image, sane area, area ratio to `previous_area_px2` when
 // that is positive); exposed for the evaluation's baselines.
 bool plausible_outline(const std::array<cv::Point2f, 4>& corners_px, double previous_area_px2, cv::Size image);
+bool plausible_outline(const std::array<cv::Point2f, 4>& corners_px, double previous_area_px2, cv::Size image,
+    const OutlineLimits& limits);
 
 class PlanarTracker {
 public:
     bool configure(const PlanarTrackerParams& params, const ObjectModel* model, std::string* why);
     void reset();
+    // The object changed to `model` whose pixels are the old model's shifted by `shift_px` (a mosaic
+    // that grew: panorama.h). The tracked features keep tracking, their object points move with it;
+    // a started detection is void (its result refers to the old model: do not hand it to track()).
+    // The model must outlive the tracker's use of it, as configure()'s.
+    bool rebase(const ObjectModel* model, cv::Point2f shift_px, std::string* why);
     // One frame. `arrived` is a detection result that finished for this frame (or nullptr).
     const TrackResult& track(const ImageView& frame, const DetectionResult* arrived);
     // True when a detection step should start on the current frame (and none is pending).

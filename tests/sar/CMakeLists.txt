@@ -8,3 +8,5 @@ add_test(NAME eval_planar_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/eval_planar
 set_tests_properties(eval_planar_cli PROPERTIES LABELS system TIMEOUT 120 SKIP_RETURN_CODE 77)
 ocellus_add_test(test_sar_detection SOURCES test_sar_detection.cpp planar_sequence.cpp
     LIBS ocellus_algorithms_sar opencv_imgcodecs opencv_calib3d LABELS unit)
+ocellus_add_test(test_sar_panorama SOURCES test_sar_panorama.cpp panorama_scene.cpp
+    LIBS ocellus_algorithms_sar opencv_imgcodecs LABELS unit)
