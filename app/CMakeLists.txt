@@ -18,6 +18,7 @@ add_library(ocellus_app_runtime STATIC
     modes/mot.cpp
     modes/head.cpp
     modes/slam.cpp
+    modes/panorama.cpp
     modes/sar.cpp
     head/calibrate_rotation.cpp
     head/head_switches.cpp

@@ -362,12 +362,11 @@ bool PanoramaPreview::configure(cv::Size size, std::string* why)
 
 void PanoramaPreview::set_mosaic(const Mosaic& mosaic, cv::Size frame_size)
 {
-    // The view: the mosaic with one frame size of room on every side, fitted and centred.
-    const double view_w = mosaic.image.cols + 2.0 * frame_size.width;
-    const double view_h = mosaic.image.rows + 2.0 * frame_size.height;
+    // The view: the mosaic with half a frame of room on every side, fitted and centred.
+    const double view_w = mosaic.image.cols + frame_size.width;
+    const double view_h = mosaic.image.rows + frame_size.height;
     scale_ = std::min(size_.width / view_w, size_.height / view_h);
-    offset_ = {0.5 * (size_.width - scale_ * view_w) + scale_ * frame_size.width,
-        0.5 * (size_.height - scale_ * view_h) + scale_ * frame_size.height};
+    offset_ = {0.5 * (size_.width - scale_ * mosaic.image.cols), 0.5 * (size_.height - scale_ * mosaic.image.rows)};
     background_.setTo(cv::Scalar::all(0));
     const cv::Rect roi(static_cast<int>(std::lround(offset_.x)), static_cast<int>(std::lround(offset_.y)),
         std::max(1, static_cast<int>(std::lround(scale_ * mosaic.image.cols))),

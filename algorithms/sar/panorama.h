@@ -10,8 +10,8 @@
 // the seam. The canvas grows to hold the frame (the shift of the old pixels is returned, for the
 // tracker's rebase), up to max_canvas_side. It is slow (tens to hundreds of ms) and allocates: the app
 // runs it on a blending thread and builds the new object model there too (build_mosaic_model()).
-// PanoramaPreview is the per-frame part: the mosaic scaled once per blend into a view that leaves one
-// frame size of room around it, and the live frame warped over it within its own bounding box.
+// PanoramaPreview is the per-frame part: the mosaic scaled once per blend into a view that leaves half
+// a frame of room around it, and the live frame warped over it within its own bounding box.
 // Errors: bool with the reason; a homography that does not map the frame to a convex quadrilateral in
 // front of the mosaic, one that would make the canvas larger than max_canvas_side, or one under which
 // the frame does not match the mosaic where they overlap (max_overlap_residual), is refused and the

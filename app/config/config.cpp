@@ -79,9 +79,10 @@ const std::vector<KeySpec>& schema()
     static const std::vector<KeySpec> kSchema = {
         {.path = "general.mode",
             .field = &field<&Config::general, &GeneralConfig::mode>,
-            .choices = {"monitor", "sar", "agv", "head", "slam", "mot"},
-            .doc = "What the appliance does: image-health monitor, planar-object tracking (SAR), AGV "
-                   "obstacle stop, head tracking, stereo SLAM or multi-object tracking."},
+            .choices = {"monitor", "sar", "panorama", "agv", "head", "slam", "mot"},
+            .doc = "What the appliance does: image-health monitor, planar-object tracking (SAR), panorama "
+                   "stitching with a live preview, AGV obstacle stop, head tracking, stereo SLAM or multi-object "
+                   "tracking."},
         {.path = "general.log_level",
             .field = &field<&Config::general, &GeneralConfig::log_level>,
             .choices = {"error", "warning", "info", "debug"},
@@ -277,6 +278,13 @@ const std::vector<KeySpec>& schema()
         {.path = "gpio.projector_active_low",
             .field = &field<&Config::gpio, &GpioConfig::projector_active_low>,
             .doc = "The projector-enable line is driven low to enable the projector."},
+        {.path = "gpio.panorama_line",
+            .field = &field<&Config::gpio, &GpioConfig::panorama_line>,
+            .doc = "Name or offset of the panorama mode's capture button: each press blends the current frame "
+                   "into the mosaic; empty: none."},
+        {.path = "gpio.panorama_active_low",
+            .field = &field<&Config::gpio, &GpioConfig::panorama_active_low>,
+            .doc = "The capture button pulls its line low when pressed."},
 
         {.path = "sar.object",
             .field = &field<&Config::sar, &SarConfig::object>,
@@ -349,6 +357,51 @@ const std::vector<KeySpec>& schema()
             .range = Range {1, 100},
             .doc = "Deterministic replay: a detection result reaches the tracker exactly this many frames after the "
                    "frame it ran on (live: as soon as the worker finishes)."},
+
+        {.path = "panorama.capture_every",
+            .field = &field<&Config::panorama, &PanoramaConfig::capture_every>,
+            .range = Range {0, 1000000},
+            .doc = "A capture every this many frames, as if the button were pressed (for replays); 0: captures "
+                   "only on POST /api/panorama/capture or the button (gpio.panorama_line)."},
+        {.path = "panorama.output",
+            .field = &field<&Config::panorama, &PanoramaConfig::output>,
+            .is_path = true,
+            .doc = "PNG file the mosaic is written to after every blend (written aside, then renamed over it); "
+                   "empty: not written."},
+        {.path = "panorama.blend_delay_frames",
+            .field = &field<&Config::panorama, &PanoramaConfig::blend_delay_frames>,
+            .range = Range {1, 1000},
+            .doc = "Deterministic replay: a blend takes effect exactly this many frames after its capture (live: "
+                   "as soon as the blending thread finishes)."},
+        {.path = "panorama.max_canvas_side",
+            .field = &field<&Config::panorama, &PanoramaConfig::max_canvas_side>,
+            .range = Range {64, 32768},
+            .doc = "Largest side of the mosaic, in pixels; a capture that would grow it beyond is refused."},
+        {.path = "panorama.bands",
+            .field = &field<&Config::panorama, &PanoramaConfig::bands>,
+            .range = Range {1, 10},
+            .doc = "Levels of the multi-band blending across the seam."},
+        {.path = "panorama.seam",
+            .field = &field<&Config::panorama, &PanoramaConfig::seam>,
+            .choices = {"dp", "voronoi", "graphcut"},
+            .doc = "How the seam between the mosaic and a new frame is found: dynamic programming, Voronoi "
+                   "(nearest centre) or graph cut."},
+        {.path = "panorama.gain_compensation",
+            .field = &field<&Config::panorama, &PanoramaConfig::gain_compensation>,
+            .doc = "Scale a captured frame to the mosaic's brightness over their overlap before blending."},
+        {.path = "panorama.max_overlap_residual",
+            .field = &field<&Config::panorama, &PanoramaConfig::max_overlap_residual>,
+            .range = Range {0, 255},
+            .doc = "A capture whose frame differs from the mosaic where they overlap by more than this mean "
+                   "absolute grey difference is refused and the mosaic kept (a wrong live homography); 0: no check."},
+        {.path = "panorama.preview_width",
+            .field = &field<&Config::panorama, &PanoramaConfig::preview_width>,
+            .range = Range {16, 8192},
+            .doc = "Width of the live preview (the mosaic with the frame over it) sent to the display."},
+        {.path = "panorama.preview_height",
+            .field = &field<&Config::panorama, &PanoramaConfig::preview_height>,
+            .range = Range {16, 8192},
+            .doc = "Height of the live preview."},
 
         {.path = "agv.max_disparity",
             .field = &field<&Config::agv, &AgvConfig::max_disparity>,
@@ -721,8 +774,8 @@ const std::vector<KeySpec>& schema()
         {.path = "display.backend",
             .field = &field<&Config::display, &DisplayConfig::backend>,
             .choices = {"auto", "file", "drm", "none"},
-            .doc = "Projector output of the sar mode: PNG files, DRM/KMS, or none; auto: file with the replay "
-                   "camera, drm otherwise."},
+            .doc = "Output of the sar mode (the projector) and the panorama mode (its live preview): PNG files, "
+                   "DRM/KMS, or none; auto: file with the replay camera, drm otherwise."},
         {.path = "display.file",
             .field = &field<&Config::display, &DisplayConfig::file>,
             .is_path = true,
@@ -793,6 +846,16 @@ const std::vector<Rule>& rules()
                 const std::string& p = c.gpio.projector_line;
                 if (!p.empty() && (p == c.gpio.estop_line || p == c.gpio.reset_line)) {
                     return "gpio.projector_line = \"" + p + "\" is already an input (gpio.estop_line or gpio.reset_line)";
+                }
+                return {};
+            }},
+        {{"gpio.panorama_line", "gpio.projector_line", "gpio.estop_line", "gpio.reset_line"},
+            "`gpio.panorama_line` is not another configured line",
+            [](const Config& c) -> std::string {
+                const std::string& p = c.gpio.panorama_line;
+                if (!p.empty() && (p == c.gpio.projector_line || p == c.gpio.estop_line || p == c.gpio.reset_line)) {
+                    return "gpio.panorama_line = \"" + p +
+                        "\" is already in use (gpio.projector_line, gpio.estop_line or gpio.reset_line)";
                 }
                 return {};
             }},

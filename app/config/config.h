@@ -94,6 +94,8 @@ struct GpioConfig {
     bool reset_active_low = true;
     std::string projector_line; // name or offset of the projector-enable output (sar mode), empty: none
     bool projector_active_low = false;
+    std::string panorama_line; // name or offset of the panorama capture button (panorama mode), empty: none
+    bool panorama_active_low = true;
     bool operator==(const GpioConfig&) const = default;
 };
 
@@ -115,6 +117,20 @@ struct SarConfig {
     double duplicate_px = 4.0; // a detected feature this close to a tracked one is a duplicate
     int detect_delay_frames = 2; // deterministic replay: detection results arrive this many frames late
     bool operator==(const SarConfig&) const = default;
+};
+
+struct PanoramaConfig {
+    int capture_every = 0; // replay: a capture every this many frames (0: only on a command or the button)
+    std::string output; // PNG the mosaic is written to after every blend; empty: none
+    int blend_delay_frames = 3; // deterministic replay: a blend takes effect this many frames after its capture
+    int max_canvas_side = 8192;
+    int bands = 5;
+    std::string seam = "dp"; // dp | voronoi | graphcut
+    bool gain_compensation = true;
+    double max_overlap_residual = 20.0;
+    int preview_width = 1280;
+    int preview_height = 720;
+    bool operator==(const PanoramaConfig&) const = default;
 };
 
 struct DisplayConfig {
@@ -246,6 +262,7 @@ struct Config {
     CanopenConfig canopen;
     GpioConfig gpio;
     SarConfig sar;
+    PanoramaConfig panorama;
     AgvConfig agv;
     HeadConfig head;
     SlamConfig slam;

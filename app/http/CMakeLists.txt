@@ -21,6 +21,7 @@ add_library(ocellus_app_http STATIC
     overlay.cpp
     overlay_draw.cpp
     overlay_mot.cpp
+    overlay_panorama.cpp
     overlay_sar.cpp
     overlay_slam.cpp
     preview.cpp

@@ -1,5 +1,5 @@
 // The overlays of the modes this build has and their registry. monitor, agv and head are here; sar,
-// slam and mot have a file each (overlay_<mode>.cpp). A new mode adds its overlay and one line in
+// panorama, slam and mot have a file each (overlay_<mode>.cpp). A new mode adds its overlay and one line in
 // make_overlay() below; nothing else in the server changes.
 
 #include "http/overlay.h"
@@ -11,6 +11,7 @@
 #include "modes/head.h"
 #include "modes/monitor.h"
 #include "modes/mot.h"
+#include "modes/panorama.h"
 #include "modes/sar.h"
 #include "modes/slam.h"
 
@@ -626,6 +627,10 @@ std::unique_ptr<ModeOverlay> make_overlay(const std::string& mode, ModeProcessor
     } else if (mode == "sar") {
         if (auto* sar = dynamic_cast<SarProcessor*>(&processor)) {
             return make_sar_overlay(*sar);
+        }
+    } else if (mode == "panorama") {
+        if (auto* panorama = dynamic_cast<PanoramaProcessor*>(&processor)) {
+            return make_panorama_overlay(*panorama);
         }
     } else if (mode == "slam") {
         if (auto* slam = dynamic_cast<SlamProcessor*>(&processor)) {

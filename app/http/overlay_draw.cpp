@@ -27,4 +27,28 @@ void put_text(cv::Mat& bgr, const char* text, cv::Point at, const cv::Scalar& co
     cv::putText(bgr, text, at, cv::FONT_HERSHEY_SIMPLEX, font_scale(bgr), colour, 1, cv::LINE_AA);
 }
 
+void subsample_into(const cv::Mat& src, cv::Mat& dst)
+{
+    for (int y = 0; y < dst.rows; ++y) {
+        const auto* from = src.ptr<cv::Vec3b>(y * src.rows / dst.rows);
+        auto* to = dst.ptr<cv::Vec3b>(y);
+        for (int x = 0; x < dst.cols; ++x) {
+            to[x] = from[x * src.cols / dst.cols];
+        }
+    }
+}
+
+void draw_inset(cv::Mat& bgr, const cv::Mat& inset, const char* label)
+{
+    constexpr int kMarginPx = 6;
+    const cv::Scalar border(200, 200, 200);
+    if (inset.empty() || inset.cols + 2 * kMarginPx > bgr.cols || inset.rows + kBandHeightPx + 2 * kMarginPx > bgr.rows) {
+        return;
+    }
+    const cv::Rect at(bgr.cols - inset.cols - kMarginPx, bgr.rows - inset.rows - kMarginPx, inset.cols, inset.rows);
+    inset.copyTo(bgr(at));
+    cv::rectangle(bgr, at, border, 1);
+    put_text(bgr, label, {at.x + 3, at.y + 12}, border);
+}
+
 } // namespace ocellus::overlay

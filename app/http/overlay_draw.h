@@ -26,4 +26,11 @@ void put_line(cv::Mat& bgr, const char* text, int y, const cv::Scalar& colour = 
 // Text at `at` (baseline left) in the preview's font size.
 void put_text(cv::Mat& bgr, const char* text, cv::Point at, const cv::Scalar& colour);
 
+// `src` (BGR) subsampled to the nearest pixel into `dst`'s size (frame thread: no allocation).
+void subsample_into(const cv::Mat& src, cv::Mat& dst);
+
+// `inset` in the lower right corner of the preview with a border and a label; nothing when it does not
+// fit below the band.
+void draw_inset(cv::Mat& bgr, const cv::Mat& inset, const char* label);
+
 } // namespace ocellus::overlay

@@ -26,13 +26,11 @@ using overlay::kTextY2;
 
 constexpr std::size_t kMaxPoints = 1024; // features drawn (sar.max_features is 600 by default)
 constexpr int kInsetWidthPx = 160;
-constexpr int kInsetMarginPx = 6;
 constexpr int kPointRadiusPx = 2;
 const cv::Scalar kInlierColour(80, 220, 80);
 const cv::Scalar kOutlierColour(60, 60, 230);
 const cv::Scalar kOutlineColour(80, 220, 80);
 const cv::Scalar kLostColour(60, 60, 230);
-const cv::Scalar kInsetBorder(200, 200, 200);
 const std::array<cv::Scalar, 3> kAxisColours = {cv::Scalar(40, 40, 230), cv::Scalar(40, 200, 40), cv::Scalar(230, 120, 40)};
 
 class SarOverlay final : public ModeOverlay {
@@ -74,13 +72,7 @@ public:
             inset_.setTo(cv::Scalar::all(0));
             return;
         }
-        for (int y = 0; y < inset_.rows; ++y) {
-            const auto* src = projection.ptr<cv::Vec3b>(y * projection.rows / inset_.rows);
-            auto* dst = inset_.ptr<cv::Vec3b>(y);
-            for (int x = 0; x < inset_.cols; ++x) {
-                dst[x] = src[x * projection.cols / inset_.cols];
-            }
-        }
+        overlay::subsample_into(projection, inset_);
     }
 
     void draw(int camera, cv::Mat& bgr) const override
@@ -118,7 +110,7 @@ public:
         if (r.pose_ok) {
             draw_axes(bgr, r.T_cam_from_world);
         }
-        draw_inset(bgr);
+        overlay::draw_inset(bgr, draw_inset_, "projection");
         overlay::draw_band(bgr);
         char line[192];
         std::snprintf(line, sizeof line, "%lld %s  features %d (+%d)  outliers %zu  thr %.1f px  projector %s",
@@ -190,19 +182,6 @@ private:
         for (std::size_t i = 1; i < 4; ++i) {
             cv::arrowedLine(bgr, image[0], image[i], kAxisColours[i - 1], 2, cv::LINE_AA, 0, 0.15);
         }
-    }
-
-    void draw_inset(cv::Mat& bgr) const
-    {
-        if (draw_inset_.empty() || draw_inset_.cols + 2 * kInsetMarginPx > bgr.cols ||
-            draw_inset_.rows + kBandHeightPx + 2 * kInsetMarginPx > bgr.rows) {
-            return;
-        }
-        const cv::Rect at(bgr.cols - draw_inset_.cols - kInsetMarginPx, bgr.rows - draw_inset_.rows - kInsetMarginPx,
-            draw_inset_.cols, draw_inset_.rows);
-        draw_inset_.copyTo(bgr(at));
-        cv::rectangle(bgr, at, kInsetBorder, 1);
-        overlay::put_text(bgr, "projection", {at.x + 3, at.y + 12}, kInsetBorder);
     }
 
     SarProcessor& sar_;

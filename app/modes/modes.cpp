@@ -4,6 +4,7 @@
 #include "modes/head.h"
 #include "modes/monitor.h"
 #include "modes/mot.h"
+#include "modes/panorama.h"
 #include "modes/sar.h"
 #include "modes/slam.h"
 
@@ -29,6 +30,9 @@ std::unique_ptr<ModeProcessor> make_processor(const std::string& mode, std::stri
     if (mode == "sar") {
         return std::make_unique<SarProcessor>();
     }
+    if (mode == "panorama") {
+        return std::make_unique<PanoramaProcessor>();
+    }
     *why =
         "general.mode: the \"" + mode + "\" mode is not part of this build yet (available: " + available_modes() + ")";
     return nullptr;
@@ -36,7 +40,7 @@ std::unique_ptr<ModeProcessor> make_processor(const std::string& mode, std::stri
 
 const char* available_modes()
 {
-    return "monitor agv head mot sar slam";
+    return "monitor agv head mot panorama sar slam";
 }
 
 } // namespace ocellus

@@ -95,8 +95,11 @@ bool camera_intrinsics(const Config& config, const CameraInfo& camera, SarGeomet
     return true;
 }
 
-bool open_display(const Config& config, const SarGeometry& g, std::unique_ptr<Display>* out, std::string* backend,
-    std::string* why)
+
+} // namespace
+
+bool open_output_display(const Config& config, int width, int height, const std::string& size_from,
+    std::unique_ptr<Display>* out, std::string* backend, std::string* why)
 {
     *backend = config.display.backend;
     if (*backend == "auto") {
@@ -115,8 +118,8 @@ bool open_display(const Config& config, const SarGeometry& g, std::unique_ptr<Di
         }
         FileDisplayOptions o;
         o.path = config.display.file;
-        o.width = g.projector_width;
-        o.height = g.projector_height;
+        o.width = width;
+        o.height = height;
         if (open_file_display(o, *out, why) < 0) {
             *why = "display.file = \"" + config.display.file + "\": " + *why;
             return false;
@@ -133,10 +136,10 @@ bool open_display(const Config& config, const SarGeometry& g, std::unique_ptr<Di
         return false;
     }
     const DisplayInfo& info = (*out)->info();
-    if (info.width < g.projector_width || info.height < g.projector_height) {
+    if (info.width < width || info.height < height) {
         *why = "display.mode: " + info.name + " shows " + std::to_string(info.width) + "x" +
-            std::to_string(info.height) + ", smaller than the projector resolution " +
-            std::to_string(g.projector_width) + "x" + std::to_string(g.projector_height) + " (sar.projector_calibration)";
+            std::to_string(info.height) + ", smaller than " + std::to_string(width) + "x" + std::to_string(height) +
+            " (" + size_from + ")";
         (*out)->close();
         out->reset();
         return false;
@@ -144,7 +147,33 @@ bool open_display(const Config& config, const SarGeometry& g, std::unique_ptr<Di
     return true;
 }
 
-} // namespace
+sar::DetectorParams sar_detector_params(const SarConfig& c)
+{
+    sar::DetectorParams dp;
+    dp.object_features = c.features;
+    dp.scene_features = c.features;
+    dp.verified_points = c.verified_points;
+    return dp;
+}
+
+sar::PlanarTrackerParams sar_tracker_params(const SarConfig& c, const CameraInfo& camera, sar::ThresholdMethod method)
+{
+    const sar::DetectorParams dp = sar_detector_params(c);
+    sar::PlanarTrackerParams tp;
+    tp.image_width = camera.width;
+    tp.image_height = camera.height;
+    tp.max_features = c.max_features;
+    tp.max_new_features = dp.scene_features + dp.verified_points;
+    tp.min_tracked = c.min_tracked;
+    tp.detect_interval_frames = c.detect_every;
+    tp.lk_window_px = c.lk_window_px;
+    tp.lk_levels = c.lk_levels;
+    tp.duplicate_px = c.duplicate_px;
+    tp.threshold.histogram.method = method;
+    tp.threshold.interval_frames = c.interval_frames;
+    tp.threshold.max_features = std::max(tp.threshold.max_features, c.max_features);
+    return tp;
+}
 
 bool read_projector_calibration(const std::string& path, SarGeometry* g, std::string* why)
 {
@@ -252,10 +281,7 @@ bool SarProcessor::configure(
     }
 
     // The object model and the detection step.
-    sar::DetectorParams dp;
-    dp.object_features = c.features;
-    dp.scene_features = c.features;
-    dp.verified_points = c.verified_points;
+    const sar::DetectorParams dp = sar_detector_params(c);
     if (!sar::build_object_model(object, dp, &model_, why)) {
         *why = "sar.object = \"" + c.object + "\": " + *why;
         return false;
@@ -268,19 +294,7 @@ bool SarProcessor::configure(
     object_width_m_ = c.object_width_m;
 
     // The tracking step.
-    sar::PlanarTrackerParams tp;
-    tp.image_width = camera.width;
-    tp.image_height = camera.height;
-    tp.max_features = c.max_features;
-    tp.max_new_features = dp.scene_features + dp.verified_points;
-    tp.min_tracked = c.min_tracked;
-    tp.detect_interval_frames = c.detect_every;
-    tp.lk_window_px = c.lk_window_px;
-    tp.lk_levels = c.lk_levels;
-    tp.duplicate_px = c.duplicate_px;
-    tp.threshold.histogram.method = method;
-    tp.threshold.interval_frames = c.interval_frames;
-    tp.threshold.max_features = std::max(tp.threshold.max_features, c.max_features);
+    sar::PlanarTrackerParams tp = sar_tracker_params(c, camera, method);
     tp.pose.K_cam = geometry_.K_cam;
     tp.pose.dist_cam = geometry_.dist_cam;
     tp.pose.world_per_object_px = world_per_object_px;
@@ -307,7 +321,8 @@ bool SarProcessor::configure(
     // The projector output and its enable line.
     display_.reset();
     std::unique_ptr<Display> display;
-    if (!open_display(config, geometry_, &display, &display_backend_, why)) {
+    if (!open_output_display(config, geometry_.projector_width, geometry_.projector_height,
+            "the projector resolution, sar.projector_calibration", &display, &display_backend_, why)) {
         return false;
     }
     if (display) {

@@ -31,6 +31,7 @@
 #include "sar/detection.h"
 #include "sar/planar_tracker.h"
 #include "sar/pose.h"
+#include "sar/threshold.h"
 
 #include <opencv2/core/mat.hpp>
 
@@ -56,6 +57,17 @@ struct SarGeometry {
 // T_proj_from_cam (4x4, rigid, metres) from an OpenCV FileStorage YAML. False with the reason (naming the
 // file and the node) when a node is missing or unusable.
 bool read_projector_calibration(const std::string& path, SarGeometry* geometry, std::string* why);
+
+// The detection and tracking steps' parameters from the sar.* keys (the panorama mode tracks its mosaic
+// with the same keys).
+sar::DetectorParams sar_detector_params(const SarConfig& c);
+sar::PlanarTrackerParams sar_tracker_params(const SarConfig& c, const CameraInfo& camera, sar::ThresholdMethod method);
+
+// The output display of a mode (display.backend: file, drm, none; auto: file in replay, drm otherwise)
+// at width x height; `size_from` names where the size comes from, for the error of a smaller DRM mode.
+// *out stays empty for "none".
+bool open_output_display(const Config& config, int width, int height, const std::string& size_from,
+    std::unique_ptr<Display>* out, std::string* backend, std::string* why);
 
 struct SarFrameResult {
     int64_t t_ns = 0;

@@ -1,5 +1,6 @@
 # tests/data: the generator of the bundled recordings (added from tests/recording/CMakeLists.txt).
-add_library(ocellus_testdata STATIC make_recordings.cpp ${PROJECT_SOURCE_DIR}/tests/sar/planar_sequence.cpp)
+add_library(ocellus_testdata STATIC make_recordings.cpp ${PROJECT_SOURCE_DIR}/tests/sar/planar_sequence.cpp
+    ${PROJECT_SOURCE_DIR}/tests/sar/panorama_scene.cpp)
 target_include_directories(ocellus_testdata PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                                             PRIVATE ${PROJECT_SOURCE_DIR}/tests/sar)
 target_link_libraries(ocellus_testdata

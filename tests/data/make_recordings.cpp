@@ -1,6 +1,7 @@
 #include "make_recordings.h"
 
 #include "camera/frame.h"
+#include "panorama_scene.h"
 #include "planar_sequence.h"
 #include "recording/writer.h"
 #include "scene_renderer.h"
@@ -89,6 +90,33 @@ Frame frame_of(FramePool& pool, const cv::Mat& image, uint64_t sequence, int64_t
     return f;
 }
 
+// One row of homography.csv: the time and H normalised to h22 = 1.
+void append_homography(std::string* csv, int64_t t_ns, const cv::Matx33d& H)
+{
+    *csv += std::to_string(t_ns);
+    for (int k = 0; k < 9; ++k) {
+        char buf[32];
+        (void)std::snprintf(buf, sizeof buf, ",%.9g", H.val[k] / H.val[8]);
+        *csv += buf;
+    }
+    *csv += '\n';
+}
+
+// Frame i of a mono recording.
+bool write_mono(RecordingWriter& writer, FramePool& pool, const cv::Mat& image, int i, int64_t t_ns, std::string* why)
+{
+    Capture capture;
+    capture.frames[0] = frame_of(pool, image, static_cast<uint64_t>(i), t_ns);
+    capture.cameras = 1;
+    capture.sequence = static_cast<uint64_t>(i);
+    capture.t_ns = t_ns;
+    if (writer.write(capture) != 0) {
+        *why = writer.last_error();
+        return false;
+    }
+    return true;
+}
+
 bool make_default(const std::string& data, const std::string& dir, std::string* why)
 {
     cv::Mat source;
@@ -117,22 +145,10 @@ bool make_default(const std::string& data, const std::string& dir, std::string* 
         const int64_t t_ns = frame_t_ns(i, kMonoRateHz);
         const cv::Matx33d H = mono_homography(i, source.size());
         cv::warpPerspective(source, frame, H, cv::Size(kMonoWidth, kMonoHeight), cv::INTER_LINEAR, cv::BORDER_REFLECT);
-        Capture capture;
-        capture.frames[0] = frame_of(pool, frame, static_cast<uint64_t>(i), t_ns);
-        capture.cameras = 1;
-        capture.sequence = static_cast<uint64_t>(i);
-        capture.t_ns = t_ns;
-        if (writer->write(capture) != 0) {
-            *why = writer->last_error();
+        if (!write_mono(*writer, pool, frame, i, t_ns, why)) {
             return false;
         }
-        homographies += std::to_string(t_ns);
-        for (int k = 0; k < 9; ++k) {
-            char buf[32];
-            (void)std::snprintf(buf, sizeof buf, ",%.9g", H.val[k] / H.val[8]);
-            homographies += buf;
-        }
-        homographies += '\n';
+        append_homography(&homographies, t_ns, H);
     }
 
     // Wheel odometry at 30 Hz, 5 ms after each frame: a gentle arc with fixed-seed noise.
@@ -434,13 +450,7 @@ bool make_sar(const std::string& data, const std::string& dir, std::string* why)
         const int64_t t_ns = frame_t_ns(i, kSarRateHz);
         renderer.render(kSarFirstFrame + i, bgr, &t);
         cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
-        Capture capture;
-        capture.frames[0] = frame_of(pool, grey, static_cast<uint64_t>(i), t_ns);
-        capture.cameras = 1;
-        capture.sequence = static_cast<uint64_t>(i);
-        capture.t_ns = t_ns;
-        if (writer->write(capture) != 0) {
-            *why = writer->last_error();
+        if (!write_mono(*writer, pool, grey, i, t_ns, why)) {
             return false;
         }
         char line[160];
@@ -456,6 +466,63 @@ bool make_sar(const std::string& data, const std::string& dir, std::string* why)
         return false;
     }
     return write_text(dir + "/groundtruth.txt", truth, why) && write_text(dir + "/occlusion.txt", occlusion, why);
+}
+
+// The panorama recording: a pan along a wall of building.jpg, graf1.png and starry_night.jpg
+// (tests/sar/panorama_scene), grey, little sensor noise (PNG size), plus the true homography of each
+// frame from wall pixels (homography.csv, row-major) and the wall itself (wall.png).
+constexpr int kPanoramaFrames = 48;
+constexpr int kPanoramaWidth = 320;
+constexpr int kPanoramaHeight = 240;
+constexpr double kPanoramaRateHz = 15.0;
+constexpr double kPanoramaNoiseSigma = 0.5;
+constexpr double kPanoramaPanFraction = 0.35; // of the wall: about 8 px per frame
+
+bool make_panorama(const std::string& data, const std::string& dir, std::string* why)
+{
+    sar::synth::PanSpec spec;
+    spec.data_dir = data;
+    spec.width = kPanoramaWidth;
+    spec.height = kPanoramaHeight;
+    spec.frames = kPanoramaFrames;
+    spec.wall_height_px = 300;
+    spec.pan_fraction = kPanoramaPanFraction;
+    spec.noise_sigma = kPanoramaNoiseSigma;
+    sar::synth::PanRenderer renderer;
+    if (!renderer.configure(spec, why)) {
+        return false;
+    }
+    CameraInfo info;
+    info.name = "a pan along a wall of three photographs";
+    info.width = spec.width;
+    info.height = spec.height;
+    info.format = PixelFormat::Grey8;
+    info.rate_hz = kPanoramaRateHz;
+    auto writer = RecordingWriter::create(dir, info, false, why);
+    if (!writer) {
+        return false;
+    }
+    FramePool pool(1, spec.width, spec.height, PixelFormat::Grey8);
+    std::string homographies = "#timestamp [ns],h00,h01,h02,h10,h11,h12,h20,h21,h22 (wall.png pixels to frame pixels)\n";
+    cv::Mat bgr;
+    cv::Mat grey;
+    for (int i = 0; i < kPanoramaFrames; ++i) {
+        const int64_t t_ns = frame_t_ns(i, kPanoramaRateHz);
+        renderer.render(i, bgr);
+        cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+        if (!write_mono(*writer, pool, grey, i, t_ns, why)) {
+            return false;
+        }
+        const cv::Matx33d H = renderer.H_cam_from_wall(i);
+        append_homography(&homographies, t_ns, H);
+    }
+    cv::Mat wall_grey;
+    cv::cvtColor(renderer.wall(), wall_grey, cv::COLOR_BGR2GRAY);
+    if (!cv::imwrite(dir + "/wall.png", wall_grey)) {
+        *why = dir + "/wall.png: cannot write";
+        return false;
+    }
+    return write_text(dir + "/homography.csv", homographies, why);
 }
 
 } // namespace
@@ -537,7 +604,7 @@ bool make_recordings(const std::string& opencv_data, const std::string& out, std
 {
     return make_default(opencv_data, out + "/default", why) && make_stereo(opencv_data, out + "/stereo", why) &&
         make_agv_recording(out + "/agv", kAgvWidth, kAgvHeight, why) && make_slam(opencv_data, out + "/slam", why) &&
-        make_sar(opencv_data, out + "/sar", why);
+        make_sar(opencv_data, out + "/sar", why) && make_panorama(opencv_data, out + "/panorama", why);
 }
 
 } // namespace ocellus::testdata

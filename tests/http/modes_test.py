@@ -1,6 +1,7 @@
-"""The operator surface of the sar, slam and mot modes, end to end: each mode runs on its bundled input
-with the server on; /api/results carries the mode's own results (sar: tracking, features, corners and
-pose; slam: pose, its sigma, landmarks and the grid; mot: tracks with ids and boxes, detections),
+"""The operator surface of the sar, panorama, slam and mot modes, end to end: each mode runs on its bundled
+input with the server on; /api/results carries the mode's own results (sar: tracking, features, corners
+and pose; panorama: the mosaic, and POST /api/panorama/capture blends a frame into it; slam: pose, its
+sigma, landmarks and the grid; mot: tracks with ids and boxes, detections),
 /api/status names the mode and its stages, and every camera's snapshot is a JPEG (slam's right view is
 the map's top view).
 usage: modes_test.py OCELLUS SOURCE_DIR WORK_DIR"""
@@ -8,7 +9,7 @@ usage: modes_test.py OCELLUS SOURCE_DIR WORK_DIR"""
 import os
 import sys
 
-from surface import Ocellus, fail, wait_for
+from surface import TOKEN, Ocellus, fail, wait_for
 
 VTEST = "/usr/share/doc/opencv-doc/examples/data/vtest.avi"
 
@@ -35,6 +36,37 @@ def check_sar(o):
         fail(f"odd sar results {r}")
     if not 0.2 < r["pose"]["t_m"][2] < 3.0:
         fail(f"the object is {r['pose']['t_m'][2]} m away, not about 0.8 m")
+    check_snapshots(o, 1)
+
+
+def check_panorama(o):
+    wait_for("the mosaic tracked", lambda: results(o)["tracking"], timeout=60)
+    r = results(o)
+    for key in ("tracking", "features", "mosaic", "counters", "outline_px"):
+        if key not in r:
+            fail(f"panorama /api/results has no {key}: {r}")
+    code, _, _ = o.get("/api/panorama/capture", method="POST", body="{}")
+    if code != 401:
+        fail(f"POST /api/panorama/capture without the token answered {code}, not 401")
+    auth = {"Authorization": "Bearer " + TOKEN, "Content-Type": "application/json"}
+    before = r["counters"]["captures_requested"]
+    # Captures are refused while the mosaic is lost (the looping recording jumps back): ask until one
+    # is blended.
+    def blended():
+        if results(o)["tracking"]:
+            code, _, body = o.get("/api/panorama/capture", headers=auth, method="POST", body="{}")
+            if code != 202:
+                fail(f"POST /api/panorama/capture answered {code} {body[:200]!r}")
+        return results(o)["mosaic"]["frames"] >= 2
+    wait_for("a frame blended by POST /api/panorama/capture", blended, timeout=60)
+    r = results(o)
+    if r["counters"]["captures_requested"] <= before or r["mosaic"]["width"] <= 320:
+        fail(f"odd panorama results after a capture {r}")
+    code, _, body = o.get("/api/panorama/reset", headers=auth, method="POST", body="{}")
+    if code != 202:
+        fail(f"POST /api/panorama/reset answered {code} {body[:200]!r}")
+    wait_for("a new mosaic after the reset", lambda: results(o)["counters"]["resets"] == 1 and
+             results(o)["mosaic"]["frames"] == 1, timeout=30)
     check_snapshots(o, 1)
 
 
@@ -69,6 +101,9 @@ def main():
         ("sar", "sar", "",
          f'[general]\nmode = "sar"\n[sar]\nobject = "{rec}/sar/object.png"\nobject_width_m = 0.3\n'
          f'[display]\nbackend = "file"\nfile = "{work_dir}/sar/projector.png"\n', check_sar),
+        ("panorama", "panorama", "",
+         f'[general]\nmode = "panorama"\n[panorama]\noutput = "{work_dir}/panorama/mosaic.png"\n'
+         f'[display]\nbackend = "none"\n', check_panorama),
         ("slam", "slam", "", '[general]\nmode = "slam"\n[slam]\noutput_dir = ""\n', check_slam),
     ]
     if os.path.exists(VTEST):

@@ -8,6 +8,7 @@
 #include "http/overlay.h"
 #include "modes/mode_replay.h"
 #include "modes/mot.h"
+#include "modes/panorama.h"
 #include "modes/sar.h"
 #include "modes/slam.h"
 #include "runtime/pipeline.h"
@@ -170,6 +171,53 @@ TEST_CASE("sar overlay: features, outline, pose and the projection inset")
     CHECK(cv::countNonZero(inset.reshape(1)) > inset.total() / 20);
     // The band is darker than the frame under it.
     CHECK(cv::mean(drawn(cv::Rect(0, 0, drawn.cols, 44)))[1] < cv::mean(run.raw[0](cv::Rect(0, 0, drawn.cols, 44)))[1]);
+}
+
+TEST_CASE("panorama overlay: features, the preview inset, the mosaic and the capture actions")
+{
+    Config config = test::load_mode_config(std::string(OCELLUS_SOURCE_DIR) + "/config/panorama.toml");
+    config.display.backend = "none";
+    config.panorama.output.clear();
+    PanoramaProcessor panorama;
+    const OverlayRun run = run_with_overlay(config, panorama, 0);
+    CHECK(run.latch_allocations == 0);
+    const PanoramaFrameResult& last = panorama.last();
+    const nlohmann::json& r = run.results;
+    CHECK(r["frame_index"].get<int64_t>() == run.frames - 1);
+    REQUIRE_MESSAGE(last.tracking, "the bundled recording ends with the mosaic tracked");
+    CHECK(r["tracking"] == true);
+    CHECK(r["features"].get<int>() == last.features);
+    REQUIRE(panorama.mosaic() != nullptr);
+    CHECK(r["mosaic"]["width"].get<int>() == panorama.mosaic()->image.cols);
+    CHECK(r["mosaic"]["frames"].get<int>() == panorama.mosaic()->frames);
+    CHECK(r["counters"]["blends_applied"].get<uint64_t>() == panorama.counters().blends_applied);
+    CHECK(r["last_blend"]["ok"] == true);
+    REQUIRE(r["outline_px"].size() == 4);
+    CHECK(r["outline_px"][2][0].get<double>() == doctest::Approx(last.outline_px[2].x));
+
+    const cv::Mat& drawn = run.drawn[0];
+    const int green = count_colour(drawn, cv::Vec3b(80, 220, 80)) - count_colour(run.raw[0], cv::Vec3b(80, 220, 80));
+    CHECK(green >= 3 * last.features);
+    // The inset (the preview's aspect, 240 wide) in the lower right, with its border, not black.
+    const cv::Mat& preview = panorama.preview();
+    const int inset_h = 240 * preview.rows / preview.cols;
+    const cv::Point inset_corner(drawn.cols - 6 - 240, drawn.rows - 6 - inset_h);
+    REQUIRE(cv::Rect(0, 0, drawn.cols, drawn.rows).contains(inset_corner));
+    CHECK(drawn.at<cv::Vec3b>(inset_corner) == cv::Vec3b(200, 200, 200));
+    const cv::Mat inset = drawn(cv::Rect(inset_corner.x + 2, inset_corner.y + 14, 236, inset_h - 16));
+    CHECK(cv::countNonZero(inset.reshape(1)) > inset.total() / 4);
+
+    // The actions: a capture and a reset are requested of the processor.
+    std::string why;
+    std::unique_ptr<ModeOverlay> overlay = make_overlay("panorama", panorama, &why);
+    REQUIRE(overlay);
+    std::vector<ModeAction> actions = overlay->actions();
+    REQUIRE(actions.size() == 2);
+    CHECK(actions[0].name == "panorama/capture");
+    CHECK(actions[1].name == "panorama/reset");
+    const ActionReply capture = actions[0].run(nlohmann::json::object());
+    CHECK(capture.status == 202);
+    CHECK(actions[1].run(nlohmann::json::object()).status == 202);
 }
 
 TEST_CASE("slam overlay: features on the left view, the map as a top view on the right")

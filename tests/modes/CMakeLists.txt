@@ -5,3 +5,4 @@ ocellus_add_test(test_mot_mode SOURCES test_mot_mode.cpp LIBS ocellus_app_runtim
 ocellus_add_test(test_head_mode SOURCES test_head_mode.cpp LIBS ocellus_app_runtime LABELS replay)
 ocellus_add_test(test_slam_mode SOURCES test_slam_mode.cpp LIBS ocellus_app_runtime LABELS replay)
 ocellus_add_test(test_sar_mode SOURCES test_sar_mode.cpp LIBS ocellus_app_runtime LABELS "replay;threaded")
+ocellus_add_test(test_panorama_mode SOURCES test_panorama_mode.cpp LIBS ocellus_app_runtime LABELS "replay;threaded")

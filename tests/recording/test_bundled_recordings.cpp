@@ -43,7 +43,7 @@ TEST_CASE("bundled recordings match the generator")
     TempDir tmp;
     std::string why;
     REQUIRE_MESSAGE(ocellus::testdata::make_recordings(kOpenCvData, tmp.path(), &why), why);
-    for (const char* name : {"default", "stereo", "agv", "slam", "sar"}) {
+    for (const char* name : {"default", "stereo", "agv", "slam", "sar", "panorama"}) {
         SUBCASE(name)
         {
             const std::string committed = kRecordings + "/" + name;

@@ -1,4 +1,4 @@
-#include "sar/panorama_scene.h"
+#include "panorama_scene.h"
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -12,7 +12,6 @@ namespace ocellus::sar::synth {
 
 namespace {
 
-constexpr const char* kDataDir = "/usr/share/doc/opencv-doc/examples/data/";
 constexpr const char* kImages[] = {"building.jpg", "graf1.png", "starry_night.jpg"};
 
 } // namespace
@@ -20,7 +19,7 @@ constexpr const char* kImages[] = {"building.jpg", "graf1.png", "starry_night.jp
 bool have_pan_images()
 {
     for (const char* name : kImages) {
-        if (!std::filesystem::exists(std::string(kDataDir) + name)) {
+        if (!std::filesystem::exists(PanSpec{}.data_dir + "/" + name)) {
             return false;
         }
     }
@@ -37,7 +36,7 @@ bool PanRenderer::configure(const PanSpec& spec, std::string* why)
     spec_ = spec;
     std::vector<cv::Mat> parts;
     for (const char* name : kImages) {
-        const std::string path = std::string(kDataDir) + name;
+        const std::string path = spec.data_dir + "/" + name;
         cv::Mat im = cv::imread(path, cv::IMREAD_COLOR);
         if (im.empty()) {
             *why = path + ": cannot read (install opencv-doc)";

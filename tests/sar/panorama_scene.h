@@ -17,6 +17,7 @@
 namespace ocellus::sar::synth {
 
 struct PanSpec {
+    std::string data_dir = "/usr/share/doc/opencv-doc/examples/data"; // the opencv-doc images
     int width = 640;
     int height = 480;
     int frames = 120;

@@ -293,13 +293,13 @@ TEST_CASE("the preview draws the live frame over the mosaic")
     cv::Mat first;
     cv::Mat frame;
     r.render(0, first);
-    r.render(40, frame);
+    r.render(20, frame);
     frame.setTo(cv::Scalar(0, 0, 255)); // a red frame, to find it in the preview
     const Mosaic m = start_mosaic(first);
     PanoramaPreview preview;
     REQUIRE(preview.configure(cv::Size(640, 360), &why));
     preview.set_mosaic(m, first.size());
-    const cv::Matx33d H = r.H_cam_from_wall(0) * r.H_cam_from_wall(40).inv();
+    const cv::Matx33d H = r.H_cam_from_wall(0) * r.H_cam_from_wall(20).inv();
     cv::Mat out;
     preview.render(frame, &H, out);
     // The frame's centre in the preview is red; the mosaic's centre (the first frame, not under the live
