@@ -24,8 +24,9 @@ bool ChessboardParams::valid(std::string* why) const
 
 bool find_chessboard(const cv::Mat& grey, const ChessboardParams& params, std::vector<cv::Point2f>* corners)
 {
-    if (!cv::findChessboardCorners(grey, params.inner_corners, *corners,
-            cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE)) {
+    const int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE |
+        (params.fast_check ? cv::CALIB_CB_FAST_CHECK : 0);
+    if (!cv::findChessboardCorners(grey, params.inner_corners, *corners, flags)) {
         return false;
     }
     const int w = params.subpix_half_window_px;

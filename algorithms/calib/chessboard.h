@@ -19,6 +19,7 @@ struct ChessboardParams {
     cv::Size inner_corners{9, 6};
     double square_size_m = 0.025; // scales the extrinsics only, not K
     int subpix_half_window_px = 11;
+    bool fast_check = false; // cv::CALIB_CB_FAST_CHECK: give up quickly on a view without a board
     bool valid(std::string* why) const;
 };
 

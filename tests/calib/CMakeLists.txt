@@ -10,3 +10,7 @@ ocellus_add_test(test_rotation_render SOURCES test_rotation_render.cpp rotation_
     LIBS ocellus_algorithms_calib opencv_imgcodecs LABELS unit)
 add_test(NAME eval_calib_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/eval_calib_test.sh $<TARGET_FILE:ocellus-eval>)
 set_tests_properties(eval_calib_cli PROPERTIES LABELS system TIMEOUT 120 SKIP_RETURN_CODE 77)
+# Projector-camera calibration by Gray-code structured light on a rendered projector-camera scene; the
+# result file is read back by the sar mode's reader (app runtime).
+ocellus_add_test(test_projector_calib SOURCES test_projector_calib.cpp projector_scene.cpp
+    LIBS ocellus_algorithms_calib ocellus_app_runtime LABELS unit)
