@@ -20,6 +20,7 @@ add_library(ocellus_app_runtime STATIC
     modes/slam.cpp
     modes/sar.cpp
     head/calibrate_rotation.cpp
+    sar/calibrate_projector.cpp
     head/head_switches.cpp
     actuators/wheel_drives.cpp
     actuators/gpio_estop.cpp
@@ -30,7 +31,7 @@ target_include_directories(ocellus_app_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
                                                       ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(ocellus_app_runtime
     PUBLIC ocellus_app_config ocellus_app_head ocellus_algorithms ocellus_drivers nlohmann_json::nlohmann_json Threads::Threads
-    PRIVATE ocellus_options)
+    PRIVATE ocellus_options opencv_imgcodecs)
 if(OCELLUS_WITH_SYSTEMD)
     target_link_libraries(ocellus_app_runtime PRIVATE PkgConfig::SYSTEMD)
     target_compile_definitions(ocellus_app_runtime PRIVATE OCELLUS_WITH_SYSTEMD=1)

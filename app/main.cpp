@@ -13,6 +13,7 @@
 #include "runtime/record.h"
 #include "runtime/signals.h"
 #include "runtime/sources.h"
+#include "sar/calibrate_projector.h"
 #include "version.h"
 
 #include <system_error>
@@ -22,6 +23,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -49,6 +51,16 @@ commands:
                                                 pure-rotation self-calibration of the head's left camera:
                                                 the eye pans and tilts through head.calib_*; exit 1 when
                                                 the parallax check flags a translation (--force: write anyway)
+  calibrate projector --patterns DIR --projector WxH [--force]
+                                                write the Gray-code patterns to project: DIR/NN.png in the
+                                                projection order (00 white, 01 black, then the code)
+  calibrate projector --captures DIR --projector WxH --board COLSxROWS --square M
+                      [--camera-calibration FILE] --output FILE.yaml [--force]
+                                                projector-camera calibration for sar.projector_calibration:
+                                                DIR/<pose>/NN.png, one folder per chessboard pose (COLSxROWS
+                                                inner corners of M metres), each holding the camera's
+                                                capture of every pattern under the pattern's name; an
+                                                existing output is replaced only with --force
   check-config FILE                             validate a configuration, start nothing
   config-reference                              print every configuration key (markdown)
   list-cameras                                  list V4L2 capture devices
@@ -316,6 +328,104 @@ int calibrate_rotation_target(const std::vector<std::string>& args, std::size_t 
     return kExitOk;
 }
 
+// Parses "WxH" (positive integers) for `option`.
+bool parse_size(const std::string& option, const std::string& text, cv::Size* out)
+{
+    const std::size_t x = text.find('x');
+    int64_t w = 0;
+    int64_t h = 0;
+    if (x == std::string::npos || !parse_count(option, text.substr(0, x), &w) ||
+        !parse_count(option, text.substr(x + 1), &h) || w < 1 || h < 1 || w > std::numeric_limits<int>::max() || h > std::numeric_limits<int>::max()) {
+        std::fprintf(stderr, "ocellus: %s: '%s' is not WIDTHxHEIGHT\n", option.c_str(), text.c_str());
+        return false;
+    }
+    *out = cv::Size(static_cast<int>(w), static_cast<int>(h));
+    return true;
+}
+
+// `ocellus calibrate projector`: --patterns writes the images to project, --captures calibrates.
+int calibrate_projector_target(const std::vector<std::string>& args, std::size_t i, std::optional<LogLevel> forced)
+{
+    set_log_level(forced.value_or(LogLevel::Info));
+    std::string patterns_dir;
+    std::string text;
+    ProjectorCalibrationRequest request;
+    for (; i < args.size(); ++i) {
+        const std::string& a = args[i];
+        bool ok = true;
+        if (a == "--patterns") {
+            ok = take_value(args, &i, &patterns_dir);
+        } else if (a == "--captures") {
+            ok = take_value(args, &i, &request.captures_dir);
+        } else if (a == "--projector") {
+            ok = take_value(args, &i, &text) && parse_size(a, text, &request.projector_size);
+        } else if (a == "--board") {
+            ok = take_value(args, &i, &text) && parse_size(a, text, &request.board_inner_corners);
+        } else if (a == "--square") {
+            char* end = nullptr;
+            ok = take_value(args, &i, &text);
+            request.square_size_m = ok ? std::strtod(text.c_str(), &end) : 0;
+            if (ok && (end == text.c_str() || *end != '\0' || !(request.square_size_m > 0))) {
+                std::fprintf(stderr, "ocellus: --square: '%s' is not a positive length in metres\n", text.c_str());
+                ok = false;
+            }
+        } else if (a == "--camera-calibration") {
+            ok = take_value(args, &i, &request.camera_calibration_path);
+        } else if (a == "--output") {
+            ok = take_value(args, &i, &request.output_path);
+        } else if (a == "--force") {
+            request.force = true;
+        } else {
+            std::fprintf(stderr, "ocellus calibrate projector: unknown argument %s\n%s", a.c_str(), kUsage);
+            return kExitUsage;
+        }
+        if (!ok) {
+            return kExitUsage;
+        }
+    }
+    if (patterns_dir.empty() == request.captures_dir.empty() || request.projector_size.area() == 0) {
+        std::fprintf(stderr, "ocellus calibrate projector: either --patterns DIR or --captures DIR, and --projector "
+                             "WxH, are required\n");
+        return kExitUsage;
+    }
+    std::string why;
+    if (!patterns_dir.empty()) {
+        int written = 0;
+        if (!write_projector_patterns(patterns_dir, request.projector_size, request.force, &written, &why)) {
+            std::fprintf(stderr, "ocellus calibrate projector: %s\n", why.c_str());
+            return kExitFailure;
+        }
+        std::printf("%d patterns for a %dx%d projector written to %s (00 white, 01 black, 02..%02d Gray code)\n",
+            written, request.projector_size.width, request.projector_size.height, patterns_dir.c_str(), written - 1);
+        return kExitOk;
+    }
+    if (request.board_inner_corners.area() == 0 || !(request.square_size_m > 0) || request.output_path.empty()) {
+        std::fprintf(stderr, "ocellus calibrate projector: --captures needs --board COLSxROWS, --square M and "
+                             "--output FILE.yaml\n");
+        return kExitUsage;
+    }
+    calib::ProjectorCalibration r;
+    if (!calibrate_projector_captures(request, &r, &why)) {
+        std::fprintf(stderr, "ocellus calibrate projector: %s\n", why.c_str());
+        return kExitFailure;
+    }
+    std::printf("poses %zu:", r.poses.size());
+    for (std::size_t k = 0; k < r.poses.size(); ++k) {
+        std::printf(" %s %d corners%s", r.poses[k].c_str(), r.corners_per_pose[k], k + 1 < r.poses.size() ? "," : "\n");
+    }
+    const cv::Matx33d& Kc = r.camera.camera_matrix;
+    const cv::Matx33d& Kp = r.projector_matrix;
+    const cv::Matx44d& X = r.T_proj_from_cam;
+    std::printf("camera (%s) fx %.3f fy %.3f cx %.3f cy %.3f px, rms %.3f px\n",
+        r.camera_given ? "given" : "Zhang", Kc(0, 0), Kc(1, 1), Kc(0, 2), Kc(1, 2), r.camera.rms_px);
+    std::printf("projector %dx%d fx %.3f fy %.3f cx %.3f cy %.3f px, rms %.3f px\n", r.projector_width,
+        r.projector_height, Kp(0, 0), Kp(1, 1), Kp(0, 2), Kp(1, 2), r.projector_rms_px);
+    std::printf("T_proj_from_cam t %.1f %.1f %.1f mm, stereo rms %.3f px\n", X(0, 3) * 1e3, X(1, 3) * 1e3,
+        X(2, 3) * 1e3, r.stereo_rms_px);
+    std::printf("calibration written to %s\n", request.output_path.c_str());
+    return kExitOk;
+}
+
 // `ocellus calibrate TARGET ...`: one entry per calibration target.
 struct CalibrateTarget {
     const char* name;
@@ -323,6 +433,7 @@ struct CalibrateTarget {
 };
 constexpr CalibrateTarget kCalibrateTargets[] = {
     {"rotation", calibrate_rotation_target},
+    {"projector", calibrate_projector_target},
 };
 
 int cmd_calibrate(const std::vector<std::string>& args, std::size_t i, std::optional<LogLevel> forced)

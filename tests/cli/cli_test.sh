@@ -177,6 +177,51 @@ run_default)
     (cd "$work" && "$ocellus" -q run --config "$src/config/ocellus.toml" --report "$work/run.json")
     json_check "$work/run.json" "d['ok'] and d['frames_processed'] > 0 and d['mode'] == 'monitor'"
     ;;
+calibrate_projector)
+    # The two steps on the rendered projector-camera scene: the patterns, then the captures of 6 poses.
+    writer=$4
+    "$ocellus" calibrate projector --patterns "$work/patterns" --projector 640x400 > "$work/out"
+    cat "$work/out"
+    [ "$(ls "$work/patterns" | wc -l)" = 40 ] || fail "not 40 pattern images"
+    [ -f "$work/patterns/00.png" ] && [ -f "$work/patterns/39.png" ] || fail "patterns not numbered 00..39"
+    truth=$("$writer" "$work/captures")
+    "$ocellus" calibrate projector --captures "$work/captures" --projector 640x400 --board 9x6 --square 0.03 \
+        --output "$work/projector.yaml" > "$work/out"
+    cat "$work/out"
+    grep -q '^poses 6: pose_00 54 corners' "$work/out" || fail "summary lacks the poses and corners"
+    grep -q '^projector 640x400 .* rms [0-9.]* px' "$work/out" || fail "summary lacks the projector rms"
+    python3 - "$work/projector.yaml" $truth <<'PY' || fail "the calibration file does not match the scene"
+import re, sys
+text = open(sys.argv[1]).read()
+fx, fy, cx, cy, tx, ty, tz = map(float, sys.argv[2:])
+def matrix(key):
+    m = re.search(key + r": !!opencv-matrix\s+rows: (\d+)\s+cols: (\d+)\s+dt: d\s+data: \[([^\]]*)\]", text)
+    assert m, key + " missing"
+    return [float(v) for v in m.group(3).split(",")]
+K = matrix("projector_matrix")
+T = matrix("T_proj_from_cam")
+assert abs(K[0] / fx - 1) < 0.01 and abs(K[4] / fy - 1) < 0.01, K
+assert abs(K[2] - cx) < 4 and abs(K[5] - cy) < 4, K
+assert max(abs(T[3] - tx), abs(T[7] - ty), abs(T[11] - tz)) < 0.004, T
+for key in ("projector_width: 640", "projector_height: 400", "image_width: 640", "camera_matrix:",
+            "distortion_coefficients:", "projector_distortion:"):
+    assert key in text, key
+PY
+    set +e
+    "$ocellus" calibrate projector --captures "$work/captures" --projector 640x400 --board 9x6 --square 0.03 \
+        --output "$work/projector.yaml" 2> "$work/err"; rc=$?
+    set -e
+    [ "$rc" = 1 ] || fail "an existing output without --force gave exit $rc, want 1"
+    grep -q 'projector.yaml: exists (--force to overwrite)' "$work/err" || fail "no refusal to overwrite"
+    rm "$work/captures/pose_02/17.png"
+    set +e
+    "$ocellus" calibrate projector --captures "$work/captures" --projector 640x400 --board 9x6 --square 0.03 \
+        --output "$work/projector.yaml" --force 2> "$work/err"; rc=$?
+    set -e
+    cat "$work/err"
+    [ "$rc" = 1 ] || fail "a missing capture gave exit $rc, want 1"
+    grep -q 'captures/pose_02/17.png: missing' "$work/err" || fail "the missing capture is not named"
+    ;;
 *)
     fail "unknown case $case_name"
     ;;
