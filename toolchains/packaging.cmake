@@ -69,7 +69,7 @@ set(OCELLUS_DEBIAN_DEPENDS
     "libc6 (>= 2.34)" "libstdc++6 (>= 12)" "libgcc-s1 (>= 3.0)"
     libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 libopencv-videoio406
     libopencv-features2d406 libopencv-calib3d406 libopencv-video406 libopencv-objdetect406 libopencv-dnn406
-    libopencv-flann406 libturbojpeg0)
+    libopencv-flann406 libopencv-contrib406 libturbojpeg0) # contrib: structured_light (projector calibration)
 if(OCELLUS_WITH_LIBCAMERA)
     list(APPEND OCELLUS_DEBIAN_DEPENDS libcamera0.0.3)
 endif()

@@ -213,6 +213,22 @@ PY
     set -e
     [ "$rc" = 1 ] || fail "an existing output without --force gave exit $rc, want 1"
     grep -q 'projector.yaml: exists (--force to overwrite)' "$work/err" || fail "no refusal to overwrite"
+    for bad in extra unreadable; do
+        if [ "$bad" = extra ]; then
+            touch "$work/captures/pose_00/notes.txt"; want='pose_00/notes.txt: not a pattern capture'
+        else
+            rm "$work/captures/pose_00/notes.txt"; cp "$work/captures/pose_00/05.png" "$work/05.png"
+            echo garbage > "$work/captures/pose_00/05.png"; want='pose_00/05.png: cannot be read as an image'
+        fi
+        set +e
+        "$ocellus" calibrate projector --captures "$work/captures" --projector 640x400 --board 9x6 --square 0.03 \
+            --output "$work/projector.yaml" --force 2> "$work/err"; rc=$?
+        set -e
+        cat "$work/err"
+        [ "$rc" = 1 ] || fail "an $bad capture gave exit $rc, want 1"
+        grep -q "$want" "$work/err" || fail "the $bad capture is not named"
+    done
+    mv "$work/05.png" "$work/captures/pose_00/05.png"
     rm "$work/captures/pose_02/17.png"
     set +e
     "$ocellus" calibrate projector --captures "$work/captures" --projector 640x400 --board 9x6 --square 0.03 \
