@@ -73,10 +73,7 @@ bool write_calibration_yaml(const std::string& path, const CameraCalibration& c,
             *why = path + ": cannot open for writing";
             return false;
         }
-        fs << "image_width" << c.image_width << "image_height" << c.image_height;
-        fs << "camera_matrix" << cv::Mat(c.camera_matrix);
-        fs << "distortion_coefficients" << cv::Mat(padded(c.distortion), true).reshape(1, 1);
-        fs << "avg_reprojection_error" << c.rms_px;
+        write_camera_keys(fs, c);
         fs.release();
     } catch (const cv::Exception& e) {
         *why = path + ": " + e.what();
@@ -92,29 +89,45 @@ bool read_calibration_yaml(const std::string& path, CameraCalibration* c, std::s
         if (!yaml::open_file_storage(path, &fs, why)) {
             return false;
         }
-        cv::Mat K;
-        cv::Mat D;
-        fs["camera_matrix"] >> K;
-        fs["distortion_coefficients"] >> D;
-        if (K.rows != 3 || K.cols != 3) {
-            *why = path + ": camera_matrix missing or not 3x3";
+        if (!read_camera_keys(fs, path, c, why)) {
             return false;
         }
-        K.convertTo(K, CV_64F);
-        c->camera_matrix = cv::Matx33d(K);
-        c->distortion.clear();
-        if (!D.empty()) {
-            D.convertTo(D, CV_64F);
-            D = D.reshape(1, 1);
-            c->distortion.assign(D.ptr<double>(), D.ptr<double>() + D.cols);
-        }
-        c->image_width = fs["image_width"].empty() ? 0 : static_cast<int>(fs["image_width"]);
-        c->image_height = fs["image_height"].empty() ? 0 : static_cast<int>(fs["image_height"]);
-        c->rms_px = fs["avg_reprojection_error"].empty() ? 0.0 : static_cast<double>(fs["avg_reprojection_error"]);
     } catch (const std::exception& e) { // cv::Exception, or what OpenCV let through from its parser
         *why = path + ": " + e.what();
         return false;
     }
+    return true;
+}
+
+void write_camera_keys(cv::FileStorage& fs, const CameraCalibration& c)
+{
+    fs << "image_width" << c.image_width << "image_height" << c.image_height;
+    fs << "camera_matrix" << cv::Mat(c.camera_matrix);
+    fs << "distortion_coefficients" << cv::Mat(padded(c.distortion), true).reshape(1, 1);
+    fs << "avg_reprojection_error" << c.rms_px;
+}
+
+bool read_camera_keys(const cv::FileStorage& fs, const std::string& path, CameraCalibration* c, std::string* why)
+{
+    cv::Mat K;
+    cv::Mat D;
+    fs["camera_matrix"] >> K;
+    fs["distortion_coefficients"] >> D;
+    if (K.rows != 3 || K.cols != 3) {
+        *why = path + ": camera_matrix missing or not 3x3";
+        return false;
+    }
+    K.convertTo(K, CV_64F);
+    c->camera_matrix = cv::Matx33d(K);
+    c->distortion.clear();
+    if (!D.empty()) {
+        D.convertTo(D, CV_64F);
+        D = D.reshape(1, 1);
+        c->distortion.assign(D.ptr<double>(), D.ptr<double>() + D.cols);
+    }
+    c->image_width = fs["image_width"].empty() ? 0 : static_cast<int>(fs["image_width"]);
+    c->image_height = fs["image_height"].empty() ? 0 : static_cast<int>(fs["image_height"]);
+    c->rms_px = fs["avg_reprojection_error"].empty() ? 0.0 : static_cast<double>(fs["avg_reprojection_error"]);
     if (!c->valid(why)) {
         *why = path + ": " + *why;
         return false;

@@ -10,6 +10,7 @@
 #include "calib/rotation_calib.h"
 
 #include <opencv2/core/mat.hpp>
+#include <opencv2/core/persistence.hpp>
 
 #include <string>
 #include <vector>
@@ -31,6 +32,10 @@ Intrinsics to_intrinsics(const CameraCalibration& c); // k1 only
 bool write_calibration_yaml(const std::string& path, const CameraCalibration& c, std::string* why);
 // Reads camera_matrix and distortion_coefficients (image_width/height optional, 0 when absent).
 bool read_calibration_yaml(const std::string& path, CameraCalibration* c, std::string* why);
+// The same keys within an open FileStorage, for files that hold more than the camera (the projector
+// calibration); `path` prefixes the reasons. OpenCV may throw cv::Exception on values it cannot convert.
+void write_camera_keys(cv::FileStorage& fs, const CameraCalibration& c);
+bool read_camera_keys(const cv::FileStorage& fs, const std::string& path, CameraCalibration* c, std::string* why);
 bool write_ros_camera_info(
     const std::string& path, const CameraCalibration& c, const std::string& camera_name, std::string* why);
 

@@ -17,7 +17,7 @@ namespace {
 constexpr int kDistortionTerms = 5; // k1 k2 p1 p2 k3
 constexpr int kMaxProjectorSide = 8192; // as sar.projector_calibration accepts
 constexpr int kMaxThreshold = 255;
-constexpr double kRigidTolerance = 1e-6;
+constexpr double kRigidTolerance = 1e-3; // |R^T R - I| and |det R - 1|: hand-written files have a few digits
 
 cv::Ptr<cv::structured_light::GrayCodePattern> gray_code(cv::Size projector)
 {
@@ -61,7 +61,7 @@ std::vector<double> row_of(const cv::Mat& m)
 bool intrinsics_valid(const cv::Matx33d& K, const std::vector<double>& distortion, const char* name, std::string* why)
 {
     if (!(K(0, 0) > 0) || !(K(1, 1) > 0) || K(2, 2) != 1 || K(1, 0) != 0 || K(2, 0) != 0 || K(2, 1) != 0) {
-        *why = std::string(name) + " must be upper triangular with positive focal lengths and (2,2) = 1";
+        *why = std::string(name) + " needs positive focal lengths, no skew and a last row 0 0 1";
         return false;
     }
     if (!std::all_of(distortion.begin(), distortion.end(), [](double v) { return std::isfinite(v); })) {
@@ -250,7 +250,7 @@ bool find_pose_corners(const std::string& name, const std::vector<cv::Mat>& imag
 
 bool ProjectorCalibration::valid(std::string* why) const
 {
-    if (!camera.valid(why) || !projector_size_valid({projector_width, projector_height}, why) ||
+    if ((camera_present && !camera.valid(why)) || !projector_size_valid({projector_width, projector_height}, why) ||
         !intrinsics_valid(projector_matrix, projector_distortion, "projector_matrix", why)) {
         return false;
     }
@@ -259,7 +259,7 @@ bool ProjectorCalibration::valid(std::string* why) const
     if (!(cv::norm(R.t() * R - cv::Matx33d::eye(), cv::NORM_INF) < kRigidTolerance) ||
         !(std::abs(cv::determinant(R) - 1) < kRigidTolerance) || X(3, 0) != 0 || X(3, 1) != 0 || X(3, 2) != 0 ||
         X(3, 3) != 1 || !std::isfinite(X(0, 3) + X(1, 3) + X(2, 3))) {
-        *why = "T_proj_from_cam is not a rigid transform";
+        *why = "T_proj_from_cam is not a rigid transform (rotation, translation, last row 0 0 0 1)";
         return false;
     }
     return true;
@@ -389,10 +389,9 @@ bool write_projector_calibration_yaml(const std::string& path, const ProjectorCa
             *why = path + ": cannot open for writing";
             return false;
         }
-        fs << "image_width" << c.camera.image_width << "image_height" << c.camera.image_height;
-        fs << "camera_matrix" << cv::Mat(c.camera.camera_matrix);
-        fs << "distortion_coefficients" << cv::Mat(row_of(cv::Mat(c.camera.distortion, true)), true).reshape(1, 1);
-        fs << "avg_reprojection_error" << c.camera.rms_px;
+        if (c.camera_present) {
+            write_camera_keys(fs, c.camera);
+        }
         fs << "projector_width" << c.projector_width << "projector_height" << c.projector_height;
         fs << "projector_matrix" << cv::Mat(c.projector_matrix);
         fs << "projector_distortion" << cv::Mat(row_of(cv::Mat(c.projector_distortion, true)), true).reshape(1, 1);
@@ -419,12 +418,13 @@ bool write_projector_calibration_yaml(const std::string& path, const ProjectorCa
 
 bool read_projector_calibration_yaml(const std::string& path, ProjectorCalibration* c, std::string* why)
 {
-    if (!read_calibration_yaml(path, &c->camera, why)) {
-        return false;
-    }
     try {
         cv::FileStorage fs;
         if (!yaml::open_file_storage(path, &fs, why)) {
+            return false;
+        }
+        c->camera_present = !fs["camera_matrix"].empty();
+        if (c->camera_present && !read_camera_keys(fs, path, &c->camera, why)) {
             return false;
         }
         const cv::FileNode w = fs["projector_width"];
@@ -441,8 +441,12 @@ bool read_projector_calibration_yaml(const std::string& path, ProjectorCalibrati
         fs["projector_matrix"] >> K;
         fs["projector_distortion"] >> D;
         fs["T_proj_from_cam"] >> T;
-        if (K.rows != 3 || K.cols != 3 || T.rows != 4 || T.cols != 4) {
-            *why = path + ": projector_matrix (3x3) or T_proj_from_cam (4x4) missing or of the wrong size";
+        if (K.rows != 3 || K.cols != 3) {
+            *why = path + ": projector_matrix missing or not 3x3";
+            return false;
+        }
+        if (T.rows != 4 || T.cols != 4) {
+            *why = path + ": T_proj_from_cam missing or not 4x4";
             return false;
         }
         K.convertTo(K, CV_64F);

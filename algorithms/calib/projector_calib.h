@@ -95,6 +95,7 @@ bool find_pose_corners(const std::string& name, const std::vector<cv::Mat>& imag
 
 struct ProjectorCalibration {
     CameraCalibration camera; // rms_px: the camera's RMS reprojection error (given or Zhang's)
+    bool camera_present = true; // false: a file without the camera's keys was read
     int projector_width = 0;
     int projector_height = 0;
     cv::Matx33d projector_matrix = cv::Matx33d::eye();
@@ -115,7 +116,9 @@ bool calibrate_projector(const std::vector<PoseCorners>& poses, const ProjectorC
 // The result file: the camera's keys of calib_io.h (image_width, image_height, camera_matrix,
 // distortion_coefficients, avg_reprojection_error), projector_width, projector_height, projector_matrix,
 // projector_distortion, T_proj_from_cam (4x4), projector_rms_px, stereo_rms_px, poses, corners_per_pose.
-// app/modes/sar.cpp's read_projector_calibration() reads it as sar.projector_calibration.
+// The reader needs only projector_width, projector_height, projector_matrix and T_proj_from_cam (rigid
+// to 1e-3); the camera's keys are read when camera_matrix is present. It is what app/modes/sar.cpp's
+// read_projector_calibration() uses for sar.projector_calibration.
 bool write_projector_calibration_yaml(const std::string& path, const ProjectorCalibration& c, std::string* why);
 bool read_projector_calibration_yaml(const std::string& path, ProjectorCalibration* c, std::string* why);
 

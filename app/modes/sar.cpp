@@ -1,14 +1,13 @@
 #include "modes/sar.h"
 
 #include "calib/calib_io.h"
-#include "core/yaml_subset.h"
+#include "calib/projector_calib.h"
 #include "display/drm_display.h"
 #include "display/file_display.h"
 #include "modes/mode_util.h"
 #include "sar/threshold.h"
 
 #include <opencv2/calib3d.hpp>
-#include <opencv2/core/persistence.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -25,8 +24,6 @@ namespace ocellus {
 namespace {
 
 constexpr std::size_t kLiveResultCapacity = 10000; // as the other modes: the first minutes live
-constexpr int kMaxProjectorSide = 8192;
-constexpr double kRigidTolerance = 1e-3; // |R^T R - I| and |det R - 1| of a calibrated rotation
 constexpr const char* kProjectorLineName = "projector_enable";
 
 double rounded(double v, double step)
@@ -148,61 +145,16 @@ bool open_display(const Config& config, const SarGeometry& g, std::unique_ptr<Di
 
 bool read_projector_calibration(const std::string& path, SarGeometry* g, std::string* why)
 {
-    try {
-        cv::FileStorage fs;
-        if (!yaml::open_file_storage(path, &fs, why)) {
-            return false;
-        }
-        const cv::FileNode w = fs["projector_width"];
-        const cv::FileNode h = fs["projector_height"];
-        if (!w.isInt() || !h.isInt()) {
-            *why = path + ": projector_width and projector_height must be integers";
-            return false;
-        }
-        const int width = static_cast<int>(w);
-        const int height = static_cast<int>(h);
-        if (width < 1 || height < 1 || width > kMaxProjectorSide || height > kMaxProjectorSide) {
-            *why = path + ": projector size " + std::to_string(width) + "x" + std::to_string(height) +
-                " outside 1.." + std::to_string(kMaxProjectorSide);
-            return false;
-        }
-        cv::Mat K;
-        cv::Mat T;
-        fs["projector_matrix"] >> K;
-        fs["T_proj_from_cam"] >> T;
-        if (K.rows != 3 || K.cols != 3) {
-            *why = path + ": projector_matrix missing or not 3x3";
-            return false;
-        }
-        if (T.rows != 4 || T.cols != 4) {
-            *why = path + ": T_proj_from_cam missing or not 4x4";
-            return false;
-        }
-        K.convertTo(K, CV_64F);
-        T.convertTo(T, CV_64F);
-        const cv::Matx33d Kp(K);
-        if (!(Kp(0, 0) > 0 && Kp(1, 1) > 0) || Kp(2, 2) != 1.0 || Kp(2, 0) != 0.0 || Kp(2, 1) != 0.0) {
-            *why = path + ": projector_matrix needs positive focal lengths and a last row 0 0 1";
-            return false;
-        }
-        const cv::Matx44d X(T);
-        const cv::Matx33d R(X(0, 0), X(0, 1), X(0, 2), X(1, 0), X(1, 1), X(1, 2), X(2, 0), X(2, 1), X(2, 2));
-        const double orthogonality = cv::norm(R.t() * R - cv::Matx33d::eye(), cv::NORM_INF);
-        if (!(orthogonality < kRigidTolerance) || !(std::abs(cv::determinant(R) - 1.0) < kRigidTolerance) ||
-            X(3, 0) != 0.0 || X(3, 1) != 0.0 || X(3, 2) != 0.0 || X(3, 3) != 1.0 ||
-            !std::isfinite(X(0, 3) + X(1, 3) + X(2, 3))) {
-            *why = path + ": T_proj_from_cam is not a rigid transform (rotation, translation, last row 0 0 0 1)";
-            return false;
-        }
-        g->projector_width = width;
-        g->projector_height = height;
-        g->K_proj = Kp;
-        g->T_proj_from_cam.R = R;
-        g->T_proj_from_cam.t = cv::Vec3d(X(0, 3), X(1, 3), X(2, 3));
-    } catch (const std::exception& e) { // cv::Exception, or what OpenCV let through from its parser
-        *why = path + ": " + e.what();
+    calib::ProjectorCalibration c;
+    if (!calib::read_projector_calibration_yaml(path, &c, why)) {
         return false;
     }
+    const cv::Matx44d& X = c.T_proj_from_cam;
+    g->projector_width = c.projector_width;
+    g->projector_height = c.projector_height;
+    g->K_proj = c.projector_matrix;
+    g->T_proj_from_cam.R = X.get_minor<3, 3>(0, 0);
+    g->T_proj_from_cam.t = cv::Vec3d(X(0, 3), X(1, 3), X(2, 3));
     return true;
 }
 

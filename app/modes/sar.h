@@ -53,8 +53,9 @@ struct SarGeometry {
 };
 
 // Reads sar.projector_calibration: projector_width, projector_height, projector_matrix (3x3) and
-// T_proj_from_cam (4x4, rigid, metres) from an OpenCV FileStorage YAML. False with the reason (naming the
-// file and the node) when a node is missing or unusable.
+// T_proj_from_cam (4x4, rigid, metres) from an OpenCV FileStorage YAML, as `ocellus calibrate projector`
+// writes it (calib::read_projector_calibration_yaml). False with the reason (naming the file and the node)
+// when a node is missing or unusable.
 bool read_projector_calibration(const std::string& path, SarGeometry* geometry, std::string* why);
 
 struct SarFrameResult {

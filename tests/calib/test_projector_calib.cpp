@@ -5,6 +5,7 @@
 #include "calib/projector_calib.h"
 #include "calib/projector_scene.h"
 #include "modes/sar.h"
+#include "temp_folder.h"
 
 #include <doctest/doctest.h>
 
@@ -18,6 +19,7 @@
 
 using namespace ocellus::calib;
 namespace fs = std::filesystem;
+using ocellus::test::TempFolder;
 
 namespace {
 
@@ -73,17 +75,6 @@ double median(std::vector<double> v)
     return v[v.size() / 2];
 }
 
-struct TempFolder {
-    fs::path path;
-    explicit TempFolder(const std::string& name) : path(fs::temp_directory_path() / name)
-    {
-        fs::remove_all(path);
-        fs::create_directories(path);
-    }
-    ~TempFolder() { fs::remove_all(path); }
-    TempFolder(const TempFolder&) = delete;
-    TempFolder& operator=(const TempFolder&) = delete;
-};
 
 } // namespace
 

@@ -207,12 +207,17 @@ for key in ("projector_width: 640", "projector_height: 400", "image_width: 640",
             "distortion_coefficients:", "projector_distortion:"):
     assert key in text, key
 PY
-    set +e
-    "$ocellus" calibrate projector --captures "$work/captures" --projector 640x400 --board 9x6 --square 0.03 \
-        --output "$work/projector.yaml" 2> "$work/err"; rc=$?
-    set -e
-    [ "$rc" = 1 ] || fail "an existing output without --force gave exit $rc, want 1"
-    grep -q 'projector.yaml: exists (--force to overwrite)' "$work/err" || fail "no refusal to overwrite"
+    # refused WHAT MESSAGE [OPTION]: the capture step exits 1 with MESSAGE on stderr.
+    refused() {
+        set +e
+        "$ocellus" calibrate projector --captures "$work/captures" --projector 640x400 --board 9x6 --square 0.03 \
+            --output "$work/projector.yaml" ${3:-} 2> "$work/err"; rc=$?
+        set -e
+        cat "$work/err"
+        [ "$rc" = 1 ] || fail "$1 gave exit $rc, want 1"
+        grep -q "$2" "$work/err" || fail "$1: the message lacks '$2'"
+    }
+    refused "an existing output without --force" 'projector.yaml: exists (--force to overwrite)'
     for bad in extra unreadable; do
         if [ "$bad" = extra ]; then
             touch "$work/captures/pose_00/notes.txt"; want='pose_00/notes.txt: not a pattern capture'
@@ -220,23 +225,11 @@ PY
             rm "$work/captures/pose_00/notes.txt"; cp "$work/captures/pose_00/05.png" "$work/05.png"
             echo garbage > "$work/captures/pose_00/05.png"; want='pose_00/05.png: cannot be read as an image'
         fi
-        set +e
-        "$ocellus" calibrate projector --captures "$work/captures" --projector 640x400 --board 9x6 --square 0.03 \
-            --output "$work/projector.yaml" --force 2> "$work/err"; rc=$?
-        set -e
-        cat "$work/err"
-        [ "$rc" = 1 ] || fail "an $bad capture gave exit $rc, want 1"
-        grep -q "$want" "$work/err" || fail "the $bad capture is not named"
+        refused "an $bad capture" "$want" --force
     done
     mv "$work/05.png" "$work/captures/pose_00/05.png"
     rm "$work/captures/pose_02/17.png"
-    set +e
-    "$ocellus" calibrate projector --captures "$work/captures" --projector 640x400 --board 9x6 --square 0.03 \
-        --output "$work/projector.yaml" --force 2> "$work/err"; rc=$?
-    set -e
-    cat "$work/err"
-    [ "$rc" = 1 ] || fail "a missing capture gave exit $rc, want 1"
-    grep -q 'captures/pose_02/17.png: missing' "$work/err" || fail "the missing capture is not named"
+    refused "a missing capture" 'captures/pose_02/17.png: missing' --force
     ;;
 *)
     fail "unknown case $case_name"

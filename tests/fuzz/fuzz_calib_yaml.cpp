@@ -20,6 +20,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size)
             cv::Mat K;
             fs["camera_matrix"] >> K;
             (void)fs["image_width"].isInt();
+            cv::Mat T; // the projector calibration's nodes (calib/projector_calib.h)
+            fs["T_proj_from_cam"] >> T;
+            for (const cv::FileNode& n : fs["poses"]) {
+                (void)static_cast<std::string>(n);
+            }
         }
     } catch (const std::exception&) {
         // a value OpenCV cannot convert: the readers catch this (std::exception) and name the file
