@@ -177,6 +177,60 @@ run_default)
     (cd "$work" && "$ocellus" -q run --config "$src/config/ocellus.toml" --report "$work/run.json")
     json_check "$work/run.json" "d['ok'] and d['frames_processed'] > 0 and d['mode'] == 'monitor'"
     ;;
+calibrate_projector)
+    # The two steps on the rendered projector-camera scene: the patterns, then the captures of 6 poses.
+    writer=$4
+    "$ocellus" calibrate projector --patterns "$work/patterns" --projector 640x400 > "$work/out"
+    cat "$work/out"
+    [ "$(ls "$work/patterns" | wc -l)" = 40 ] || fail "not 40 pattern images"
+    [ -f "$work/patterns/00.png" ] && [ -f "$work/patterns/39.png" ] || fail "patterns not numbered 00..39"
+    truth=$("$writer" "$work/captures")
+    "$ocellus" calibrate projector --captures "$work/captures" --projector 640x400 --board 9x6 --square 0.03 \
+        --output "$work/projector.yaml" > "$work/out"
+    cat "$work/out"
+    grep -q '^poses 6: pose_00 54 corners' "$work/out" || fail "summary lacks the poses and corners"
+    grep -q '^projector 640x400 .* rms [0-9.]* px' "$work/out" || fail "summary lacks the projector rms"
+    python3 - "$work/projector.yaml" $truth <<'PY' || fail "the calibration file does not match the scene"
+import re, sys
+text = open(sys.argv[1]).read()
+fx, fy, cx, cy, tx, ty, tz = map(float, sys.argv[2:])
+def matrix(key):
+    m = re.search(key + r": !!opencv-matrix\s+rows: (\d+)\s+cols: (\d+)\s+dt: d\s+data: \[([^\]]*)\]", text)
+    assert m, key + " missing"
+    return [float(v) for v in m.group(3).split(",")]
+K = matrix("projector_matrix")
+T = matrix("T_proj_from_cam")
+assert abs(K[0] / fx - 1) < 0.01 and abs(K[4] / fy - 1) < 0.01, K
+assert abs(K[2] - cx) < 4 and abs(K[5] - cy) < 4, K
+assert max(abs(T[3] - tx), abs(T[7] - ty), abs(T[11] - tz)) < 0.004, T
+for key in ("projector_width: 640", "projector_height: 400", "image_width: 640", "camera_matrix:",
+            "distortion_coefficients:", "projector_distortion:"):
+    assert key in text, key
+PY
+    # refused WHAT MESSAGE [OPTION]: the capture step exits 1 with MESSAGE on stderr.
+    refused() {
+        set +e
+        "$ocellus" calibrate projector --captures "$work/captures" --projector 640x400 --board 9x6 --square 0.03 \
+            --output "$work/projector.yaml" ${3:-} 2> "$work/err"; rc=$?
+        set -e
+        cat "$work/err"
+        [ "$rc" = 1 ] || fail "$1 gave exit $rc, want 1"
+        grep -q "$2" "$work/err" || fail "$1: the message lacks '$2'"
+    }
+    refused "an existing output without --force" 'projector.yaml: exists (--force to overwrite)'
+    for bad in extra unreadable; do
+        if [ "$bad" = extra ]; then
+            touch "$work/captures/pose_00/notes.txt"; want='pose_00/notes.txt: not a pattern capture'
+        else
+            rm "$work/captures/pose_00/notes.txt"; cp "$work/captures/pose_00/05.png" "$work/05.png"
+            echo garbage > "$work/captures/pose_00/05.png"; want='pose_00/05.png: cannot be read as an image'
+        fi
+        refused "an $bad capture" "$want" --force
+    done
+    mv "$work/05.png" "$work/captures/pose_00/05.png"
+    rm "$work/captures/pose_02/17.png"
+    refused "a missing capture" 'captures/pose_02/17.png: missing' --force
+    ;;
 *)
     fail "unknown case $case_name"
     ;;
