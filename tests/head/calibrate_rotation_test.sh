@@ -67,7 +67,7 @@ config nohead "$dir/pure" monitor
 expect_fail 1 "no head is configured" calibrate rotation --config "$dir/nohead.toml"
 config noeye "$dir/pure" head 'joints = "left_tilt:off"'
 expect_fail 1 "has no left_tilt joint" calibrate rotation --config "$dir/noeye.toml"
-expect_fail 2 "unknown target projector" calibrate projector --config "$dir/pure.toml"
+expect_fail 2 "unknown target lens" calibrate lens --config "$dir/pure.toml"
 expect_fail 2 "a target is required" calibrate
 expect_fail 2 "config FILE is required" calibrate rotation
 echo ok

@@ -17,6 +17,7 @@
 #include "runtime/pipeline.h"
 #include "runtime/signals.h"
 #include "mode_replay.h"
+#include "temp_folder.h"
 
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
@@ -45,17 +46,7 @@ const std::string kRecording = std::string(OCELLUS_TEST_DATA) + "/recordings/pan
 const std::string kExpected = std::string(OCELLUS_TEST_DATA) + "/expected/panorama_panorama.json";
 constexpr std::size_t kFrames = 48;
 
-struct TempFolder {
-    fs::path path;
-    explicit TempFolder(const std::string& name) : path(fs::temp_directory_path() / name)
-    {
-        fs::remove_all(path);
-        fs::create_directories(path);
-    }
-    ~TempFolder() { fs::remove_all(path); }
-    TempFolder(const TempFolder&) = delete;
-    TempFolder& operator=(const TempFolder&) = delete;
-};
+using test::TempFolder;
 
 Config panorama_config(const fs::path& out)
 {
