@@ -7,6 +7,7 @@
 #include "head/calibrate_rotation.h"
 #include "http/surface.h"
 #include "modes/modes.h"
+#include "modes/sar.h"
 #include "runtime/log.h"
 #include "runtime/notify.h"
 #include "runtime/pipeline.h"
@@ -51,6 +52,10 @@ commands:
                                                 pure-rotation self-calibration of the head's left camera:
                                                 the eye pans and tilts through head.calib_*; exit 1 when
                                                 the parallax check flags a translation (--force: write anyway)
+  calibrate projector --config FILE --capture DIR/POSE --projector WxH [--settle-ms N] [--force]
+                                                one pose on the device: every pattern shown on the configured
+                                                display (the projector), the camera frame exposed N ms (250)
+                                                after it kept as DIR/POSE/NN.png
   calibrate projector --patterns DIR --projector WxH [--force]
                                                 write the Gray-code patterns to project: DIR/NN.png in the
                                                 projection order (00 white, 01 black, then the code)
@@ -348,13 +353,29 @@ int calibrate_projector_target(const std::vector<std::string>& args, std::size_t
 {
     set_log_level(forced.value_or(LogLevel::Info));
     std::string patterns_dir;
+    std::string config_path;
     std::string text;
     ProjectorCalibrationRequest request;
+    ProjectorCaptureRequest capture;
     for (; i < args.size(); ++i) {
         const std::string& a = args[i];
         bool ok = true;
         if (a == "--patterns") {
             ok = take_value(args, &i, &patterns_dir);
+        } else if (a == "--config") {
+            ok = take_value(args, &i, &config_path);
+        } else if (a == "--capture") {
+            ok = take_value(args, &i, &capture.pose_dir);
+        } else if (a == "--settle-ms") {
+            char* end = nullptr;
+            ok = take_value(args, &i, &text);
+            const long v = ok ? std::strtol(text.c_str(), &end, 10) : 0;
+            if (ok && (end == text.c_str() || *end != '\0' || v < 0 || v > 10000)) {
+                std::fprintf(stderr, "ocellus: --settle-ms: '%s' is not a whole number of milliseconds 0..10000\n",
+                    text.c_str());
+                ok = false;
+            }
+            capture.settle_ms = static_cast<int>(v);
         } else if (a == "--captures") {
             ok = take_value(args, &i, &request.captures_dir);
         } else if (a == "--projector") {
@@ -383,12 +404,55 @@ int calibrate_projector_target(const std::vector<std::string>& args, std::size_t
             return kExitUsage;
         }
     }
-    if (patterns_dir.empty() == request.captures_dir.empty() || request.projector_size.area() == 0) {
-        std::fprintf(stderr, "ocellus calibrate projector: either --patterns DIR or --captures DIR, and --projector "
-                             "WxH, are required\n");
+    const int steps = (patterns_dir.empty() ? 0 : 1) + (request.captures_dir.empty() ? 0 : 1) +
+        (capture.pose_dir.empty() ? 0 : 1);
+    if (steps != 1 || request.projector_size.area() == 0) {
+        std::fprintf(stderr, "ocellus calibrate projector: one of --patterns DIR, --capture DIR (with --config) or "
+                             "--captures DIR, and --projector WxH, are required\n");
         return kExitUsage;
     }
     std::string why;
+    if (!capture.pose_dir.empty()) {
+        if (config_path.empty()) {
+            std::fprintf(stderr, "ocellus calibrate projector: --capture needs --config FILE (its camera and display)\n");
+            return kExitUsage;
+        }
+        Config config;
+        if (!load(config_path, &config)) {
+            return kExitUsage;
+        }
+        apply_log_level(config, forced);
+        capture.projector_size = request.projector_size;
+        capture.force = request.force;
+        std::unique_ptr<Display> display;
+        std::string backend;
+        if (!open_output_display(config, capture.projector_size.width, capture.projector_size.height, "--projector",
+                &display, &backend, &why)) {
+            std::fprintf(stderr, "ocellus calibrate projector: %s\n", why.c_str());
+            return kExitFailure;
+        }
+        if (!display) {
+            std::fprintf(stderr, "ocellus calibrate projector: display.backend = \"none\": the patterns need the "
+                                 "projector (file or drm)\n");
+            return kExitFailure;
+        }
+        std::unique_ptr<Camera> camera = open_camera(config, &why);
+        if (!camera || camera->start() != 0) {
+            std::fprintf(stderr, "ocellus calibrate projector: %s\n", camera ? camera->last_error().c_str() : why.c_str());
+            return kExitFailure;
+        }
+        int written = 0;
+        const bool ok = capture_projector_patterns(*camera, *display, capture, &written, &why);
+        camera->stop();
+        display->close();
+        if (!ok) {
+            std::fprintf(stderr, "ocellus calibrate projector: %s\n", why.c_str());
+            return kExitFailure;
+        }
+        std::printf("%d patterns shown on %s and captured from %s into %s\n", written, backend.c_str(),
+            camera->info().name.c_str(), capture.pose_dir.c_str());
+        return kExitOk;
+    }
     if (!patterns_dir.empty()) {
         int written = 0;
         if (!write_projector_patterns(patterns_dir, request.projector_size, request.force, &written, &why)) {

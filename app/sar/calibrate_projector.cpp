@@ -1,8 +1,13 @@
 #include "sar/calibrate_projector.h"
 
+#include "core/image.h"
+
 #include <opencv2/imgcodecs.hpp>
 
+#include <time.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
 #include <filesystem>
 #include <system_error>
@@ -57,7 +62,104 @@ bool read_pose(const fs::path& folder, int count, std::vector<cv::Mat>* images, 
     return true;
 }
 
+int64_t monotonic_ns()
+{
+    timespec ts {};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+// The first frame exposed at least settle_ns after `shown_ns` (frames buffered before are dropped).
+bool frame_after(Camera& camera, int64_t shown_ns, const ProjectorCaptureRequest& request, int pattern, cv::Mat* grey,
+    std::string* why)
+{
+    const int64_t settle_ns = static_cast<int64_t>(request.settle_ms) * 1'000'000;
+    const int64_t deadline = shown_ns + settle_ns + static_cast<int64_t>(request.timeout_ms) * 1'000'000;
+    Capture capture;
+    for (;;) {
+        const int64_t left_ms = (deadline - monotonic_ns()) / 1'000'000;
+        if (left_ms <= 0) {
+            *why = "pattern " + projector_pattern_file(pattern) + ": no frame from " + camera.info().name +
+                " exposed " + std::to_string(request.settle_ms) + " ms after showing it, within " +
+                std::to_string(request.settle_ms + request.timeout_ms) + " ms";
+            return false;
+        }
+        capture.reset();
+        const int rc = camera.next(capture, static_cast<int>(left_ms));
+        if (rc == -ETIMEDOUT || rc == -EAGAIN) {
+            continue;
+        }
+        if (rc < 0) {
+            *why = "pattern " + projector_pattern_file(pattern) + ": camera " + camera.info().name + ": " +
+                (rc == -ENODATA ? std::string("ran out of frames") : camera.last_error());
+            return false;
+        }
+        if (capture.t_ns >= shown_ns + settle_ns) {
+            to_grey(capture.frames[0].view(), *grey);
+            return true;
+        }
+    }
+}
+
 } // namespace
+
+bool capture_projector_patterns(Camera& camera, Display& display, const ProjectorCaptureRequest& request,
+    int* written, std::string* why)
+{
+    *written = 0;
+    std::vector<cv::Mat> patterns;
+    if (!calib::make_projector_patterns(request.projector_size, &patterns, why)) {
+        return false;
+    }
+    if (display.info().width < request.projector_size.width || display.info().height < request.projector_size.height) {
+        *why = "display " + display.info().name + " shows " + std::to_string(display.info().width) + "x" +
+            std::to_string(display.info().height) + ", smaller than the projector's " +
+            std::to_string(request.projector_size.width) + "x" + std::to_string(request.projector_size.height);
+        return false;
+    }
+    const fs::path dir(request.pose_dir);
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) {
+        *why = request.pose_dir + ": " + ec.message();
+        return false;
+    }
+    if (!request.force && fs::exists(dir / projector_pattern_file(0))) {
+        *why = (dir / projector_pattern_file(0)).string() + " exists: the pose was captured already (--force replaces it)";
+        return false;
+    }
+    cv::Mat grey;
+    for (std::size_t i = 0; i < patterns.size(); ++i) {
+        const int index = static_cast<int>(i);
+        const cv::Mat& p = patterns[i];
+        DisplayImage image;
+        image.data = p.data;
+        image.stride_bytes = static_cast<int>(p.step);
+        image.width = p.cols;
+        image.height = p.rows;
+        image.format = DisplayFormat::Grey8;
+        if (display.show(image) != 0) {
+            *why = "pattern " + projector_pattern_file(index) + ": display " + display.info().name + ": " +
+                display.last_error();
+            return false;
+        }
+        if (!frame_after(camera, monotonic_ns(), request, index, &grey, why)) {
+            return false;
+        }
+        const fs::path file = dir / projector_pattern_file(index);
+        try {
+            if (!cv::imwrite(file.string(), grey)) {
+                *why = file.string() + ": cannot be written";
+                return false;
+            }
+        } catch (const cv::Exception& e) {
+            *why = file.string() + ": " + e.what();
+            return false;
+        }
+        ++*written;
+    }
+    return true;
+}
 
 std::string projector_pattern_file(int index)
 {

@@ -8,9 +8,15 @@
 //      taken in name order; in each exactly the captures of every pattern under its pattern's name),
 //      finds each pose's corners and their projector coordinates one pose at a time (only one pose's
 //      images are held), calibrates, and writes the result file sar.projector_calibration reads.
+// On the device, capture_projector_patterns() does the projection and capture of one pose: it shows each
+// pattern on the configured display (the projector) and keeps the first camera frame whose timestamp is
+// at least settle_ms after the pattern was on screen (a frame exposed while the previous pattern was up
+// would decode wrongly), writing DIR/<pose>/NN.png.
 // Errors: false with a message naming the folder, the file or the pose at fault.
 
 #include "calib/projector_calib.h"
+#include "camera/camera.h"
+#include "display/display.h"
 
 #include <opencv2/core/types.hpp>
 
@@ -34,6 +40,19 @@ struct ProjectorCalibrationRequest {
     std::string output_path;
     bool force = false; // replace an existing output file
 };
+
+struct ProjectorCaptureRequest {
+    std::string pose_dir; // created; its captures are replaced only with force
+    cv::Size projector_size;
+    int settle_ms = 250; // after a pattern is on screen, before the frame that shows it is exposed
+    int timeout_ms = 5000; // per pattern: no frame that new within this is an error
+    bool force = false;
+};
+
+// One pose: every pattern shown on `display` (at least projector-sized), one camera frame kept per pattern
+// (grey), written under its pattern's name. `written` counts the files.
+bool capture_projector_patterns(Camera& camera, Display& display, const ProjectorCaptureRequest& request,
+    int* written, std::string* why);
 
 bool calibrate_projector_captures(
     const ProjectorCalibrationRequest& request, calib::ProjectorCalibration* result, std::string* why);

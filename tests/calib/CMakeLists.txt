@@ -14,6 +14,8 @@ set_tests_properties(eval_calib_cli PROPERTIES LABELS system TIMEOUT 120 SKIP_RE
 # result file is read back by the sar mode's reader (app runtime).
 ocellus_add_test(test_projector_calib SOURCES test_projector_calib.cpp projector_scene.cpp
     LIBS ocellus_algorithms_calib ocellus_app_runtime LABELS unit)
+ocellus_add_test(test_projector_capture SOURCES test_projector_capture.cpp projector_scene.cpp
+    LIBS ocellus_algorithms_calib ocellus_app_runtime LABELS unit)
 # Writes the rendered scene's captures in the layout of `ocellus calibrate projector --captures` (cli test).
 add_executable(write_projector_captures write_projector_captures.cpp projector_scene.cpp)
 target_include_directories(write_projector_captures PRIVATE ${CMAKE_SOURCE_DIR}/tests)

@@ -230,6 +230,23 @@ PY
     mv "$work/05.png" "$work/captures/pose_00/05.png"
     rm "$work/captures/pose_02/17.png"
     refused "a missing capture" 'captures/pose_02/17.png: missing' --force
+    # The device step, wired to the configured camera and display: the sar example's replayed camera and
+    # file display, a 64x40 projector (26 patterns; the 30 recorded frames suffice).
+    sed -e "s|^file = .*|file = \"$work/projector.png\"|" -e "s|\.\./tests/|$3/tests/|" "$3/config/sar.toml" > "$work/sar.toml"
+    "$ocellus" calibrate projector --config "$work/sar.toml" --capture "$work/device/pose_00" --projector 64x40 \
+        --settle-ms 0 > "$work/out"
+    cat "$work/out"
+    [ "$(ls "$work/device/pose_00" | wc -l)" = 26 ] || fail "the device capture did not write 26 captures"
+    grep -q '^26 patterns shown on file and captured from' "$work/out" || fail "device capture summary"
+    set +e
+    "$ocellus" calibrate projector --config "$work/sar.toml" --capture "$work/device/pose_00" --projector 64x40 \
+        2> "$work/err"; rc=$?
+    "$ocellus" calibrate projector --capture "$work/device/pose_01" --projector 64x40 2> "$work/err2"; rc2=$?
+    set -e
+    cat "$work/err" "$work/err2"
+    [ "$rc" = 1 ] && grep -q 'pose_00/00.png exists: the pose was captured already' "$work/err" ||
+        fail "a captured pose was not refused"
+    [ "$rc2" = 2 ] && grep -q -- '--capture needs --config FILE' "$work/err2" || fail "--capture without --config"
     ;;
 *)
     fail "unknown case $case_name"
