@@ -473,7 +473,16 @@ public:
                     [this](const nlohmann::json& request) { return home(request); }},
             {"head/move",
                 "Move joints together: body {\"targets\": {\"neck_pan\": 10, ...}} in degrees, mm or 0..1 (lens).",
-                [this](const nlohmann::json& request) { return move(request); }}};
+                [this](const nlohmann::json& request) { return move(request); }},
+            {"head/reset", "Clear the axes' faults after an e-stop or a drive fault (refused while the cause remains).",
+                [this](const nlohmann::json& request) -> ActionReply {
+                    if (!request.is_null() && !(request.is_object() && request.empty())) {
+                        return {400, {{"error", "body: expected {}"}}};
+                    }
+                    head::Request r;
+                    r.verb = head::Verb::Reset;
+                    return queue(r, {{"reset", "all"}});
+                }}};
     }
 
 private:

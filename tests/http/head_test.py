@@ -1,5 +1,5 @@
 """The operator surface of the head mode, end to end: the overlay's results (tracker box, gaze target,
-joint angles), and the control endpoints POST /api/head/home and /api/head/move: refused without the
+joint angles), and the control endpoints POST /api/head/home, /api/head/move and /api/head/reset: refused without the
 token, bad bodies refused with 400 naming the field, accepted moves executed by the mode (the joint
 reaches the target; the eye joints are not driven by the gaze, so a move of left_pan stays), a home
 of one joint executed and the head homed again.
@@ -44,7 +44,7 @@ def main():
         if status["mode"] != "head":
             fail(f"mode is {status['mode']}")
         names = [a["name"] for a in status["actions"]]
-        for name in ("head/home", "head/move"):
+        for name in ("head/home", "head/move", "head/reset"):
             if name not in names:
                 fail(f"no {name} among the actions {names}")
         wait_for("a tracked frame", lambda: results(o)["frame_index"] >= 0)
@@ -84,6 +84,18 @@ def main():
         if "OK" not in results(o)["last_command_reply"]:
             fail(f"the home's reply: {results(o)['last_command_reply']}")
         wait_for("left_pan homed again", lambda: results(o)["homed"], timeout=60)
+
+        # Clear faults: nothing is faulted, so the reset is carried out at once.
+        code, reply = post(o, "/api/head/reset", {"now": 1})
+        if code != 400:
+            fail(f"reset with a body: {code} {reply}")
+        homed_reply = results(o)["last_command_reply"]
+        code, reply = post(o, "/api/head/reset", {})
+        if code != 202 or reply.get("queued", {}).get("reset") != "all":
+            fail(f"reset: {code} {reply}")
+        wait_for("the reset executed", lambda: results(o)["last_command_reply"] != homed_reply)
+        if "OK" not in results(o)["last_command_reply"]:
+            fail(f"the reset's reply: {results(o)['last_command_reply']}")
         code, _, _ = o.get("/snapshot.jpg")
         if code != 200:
             fail(f"/snapshot.jpg answered {code}")
