@@ -5,10 +5,17 @@
 // stage that runs on a worker), everything else from the recording thread or after it stopped.
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <vector>
 
 namespace ocellus {
+
+// Milliseconds from t0 to now on the steady clock.
+inline double ms_since(std::chrono::steady_clock::time_point t0)
+{
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
 
 class LatencyRecorder {
 public:

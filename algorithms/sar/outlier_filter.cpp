@@ -16,6 +16,21 @@ constexpr double kRansacConfidence = 0.995;
 constexpr double kTinyW = 1e-12;
 } // namespace
 
+bool convex_quad(const std::array<cv::Point2f, 4>& c)
+{
+    double sign = 0;
+    for (std::size_t i = 0; i < 4; ++i) {
+        const cv::Point2f a = c[(i + 1) % 4] - c[i];
+        const cv::Point2f b = c[(i + 2) % 4] - c[(i + 1) % 4];
+        const double z = static_cast<double>(a.x) * b.y - static_cast<double>(a.y) * b.x;
+        if (!std::isfinite(z) || z == 0 || (sign != 0 && (z > 0) != (sign > 0))) {
+            return false;
+        }
+        sign = z;
+    }
+    return true;
+}
+
 cv::Point2f apply_homography(const cv::Matx33d& H, const cv::Point2f& q)
 {
     const double w = H(2, 0) * q.x + H(2, 1) * q.y + H(2, 2);

@@ -11,6 +11,7 @@
 #include <opencv2/core/matx.hpp>
 #include <opencv2/core/types.hpp>
 
+#include <array>
 #include <cstdint>
 #include <span>
 
@@ -30,5 +31,7 @@ OutlierFilterResult filter_outliers(std::span<const cv::Point2f> p_w, std::span<
 // |p - H q| for one point; infinity when H sends q to infinity.
 double transfer_distance_px(const cv::Matx33d& H, const cv::Point2f& q, const cv::Point2f& p);
 cv::Point2f apply_homography(const cv::Matx33d& H, const cv::Point2f& q);
+// The quadrilateral c[0..3] is convex, in either winding, and not degenerate (finite, no zero turn).
+bool convex_quad(const std::array<cv::Point2f, 4>& c);
 
 } // namespace ocellus::sar

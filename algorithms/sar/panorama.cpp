@@ -1,5 +1,8 @@
 #include "sar/panorama.h"
 
+#include "core/latency.h"
+#include "sar/outlier_filter.h"
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/stitching/detail/blenders.hpp>
@@ -22,11 +25,6 @@ constexpr double kEmptyLevel = 0.25; // empty canvas in the preview: this fracti
 constexpr int kMinOverlapPixels = 100; // overlap needed to estimate the frame's gain and residual
 constexpr double kMinGain = 0.5;
 constexpr double kMaxGain = 2.0;
-
-double ms_since(std::chrono::steady_clock::time_point t0)
-{
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 cv::Point2f apply(const cv::Matx33d& H, cv::Point2d p, double* depth)
 {
@@ -51,17 +49,7 @@ bool frame_outline(const cv::Matx33d& H, cv::Size frame, std::array<cv::Point2f,
         }
         first = i == 0 ? depth : first;
     }
-    double sign = 0;
-    for (std::size_t i = 0; i < 4; ++i) {
-        const cv::Point2f a = (*c)[(i + 1) % 4] - (*c)[i];
-        const cv::Point2f b = (*c)[(i + 2) % 4] - (*c)[(i + 1) % 4];
-        const double z = static_cast<double>(a.x) * b.y - static_cast<double>(a.y) * b.x;
-        if (!std::isfinite(z) || z == 0 || (sign != 0 && (z > 0) != (sign > 0))) {
-            return false;
-        }
-        sign = z;
-    }
-    return true;
+    return convex_quad(*c);
 }
 
 cv::Rect2f bounds(const std::array<cv::Point2f, 4>& c)

@@ -3,6 +3,7 @@
 
 #include "sar/planar_tracker.h"
 
+#include "core/latency.h"
 #include "sar/outlier_filter.h"
 
 #include <opencv2/video/tracking.hpp>
@@ -28,11 +29,6 @@ constexpr int kRefineLevels = 1; // pyramid levels above the finest for the refi
 constexpr int kMaxFailedFrames = 3;
 constexpr int kJumpCheckFrames = 10; // the corner-jump test looks this far back for a reference outline // consecutive failed fits before the features are dropped // features common to l and k for eq. 9's homography
 
-double ms_since(std::chrono::steady_clock::time_point t0)
-{
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-
 // The object's outline must stay a convex quadrilateral whose area changes by less than a factor
 // kMaxAreaRatio from one frame to the next; anything else is a wrong homography (too few or biased
 // features), reported as not tracking.
@@ -55,15 +51,8 @@ bool plausible_outline(
             return false;
         }
     }
-    double sign = 0;
-    for (std::size_t i = 0; i < 4; ++i) {
-        const cv::Point2f a = c[(i + 1) % 4] - c[i];
-        const cv::Point2f b = c[(i + 2) % 4] - c[(i + 1) % 4];
-        const double z = static_cast<double>(a.x) * b.y - static_cast<double>(a.y) * b.x;
-        if (!std::isfinite(z) || z == 0 || (sign != 0 && (z > 0) != (sign > 0))) {
-            return false;
-        }
-        sign = z;
+    if (!convex_quad(c)) {
+        return false;
     }
     const double area = std::abs(cv::contourArea(std::vector<cv::Point2f>(c.begin(), c.end())));
     const double image_area = static_cast<double>(image.area());

@@ -1,5 +1,8 @@
 #pragma once
-// Small helpers every mode processor uses: the digest its results are compared by, and stage timing.
+// Small helpers every mode processor uses: the digest its results are compared by, and stage timing
+// (ms_since, from core/latency.h).
+
+#include "core/latency.h" // ms_since
 
 #include <chrono>
 #include <cstddef>
@@ -19,10 +22,5 @@ inline void fnv1a(uint64_t* h, const void* data, std::size_t size)
     }
 }
 
-// Milliseconds from t0 to now on the steady clock.
-inline double ms_since(std::chrono::steady_clock::time_point t0)
-{
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 } // namespace ocellus

@@ -425,7 +425,7 @@ void PanoramaProcessor::process(int64_t frame_index, const Capture& capture)
     const auto t0 = std::chrono::steady_clock::now();
     preview_.render(bgr_, tracking ? &H : nullptr, preview_image_);
     preview_ms_.record(ms_since(t0));
-    show_preview(rec);
+    show_preview();
 
     // The detection step on the worker.
     if (tracker_ready_ && tracker_.detection_due()) {
@@ -455,7 +455,7 @@ void PanoramaProcessor::process(int64_t frame_index, const Capture& capture)
     }
 }
 
-void PanoramaProcessor::show_preview(const PanoramaFrameResult& /*rec*/)
+void PanoramaProcessor::show_preview()
 {
     if (!display_) {
         return;

@@ -164,7 +164,7 @@ private:
     BlendDone run_blend(const BlendJob& job) const;
     void apply_blend(int64_t frame_index, BlendDone& done, PanoramaFrameResult* rec);
     bool poll_button();
-    void show_preview(const PanoramaFrameResult& rec);
+    void show_preview();
 
     ProcessorContext context_;
     CameraInfo camera_;

@@ -84,7 +84,7 @@ int DisplayWorker::show(int buffer)
     const DisplayImage image {m.data, static_cast<int>(m.step), m.cols, m.rows, DisplayFormat::Xrgb8888};
     const auto t0 = std::chrono::steady_clock::now();
     const int rc = display_->show(image);
-    show_ms_.record(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    show_ms_.record(ms_since(t0));
     std::lock_guard lock(mutex_);
     last_rc_ = rc;
     if (rc == 0) {

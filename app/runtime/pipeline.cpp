@@ -17,11 +17,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr auto kPollPeriod = std::chrono::milliseconds(100);
 
-double ms_since(Clock::time_point t0)
-{
-    return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-
 } // namespace
 
 void run_pipeline(Camera& camera, ModeProcessor& processor, const PipelineOptions& options, Notifier& notifier,

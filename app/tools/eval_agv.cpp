@@ -13,6 +13,7 @@
 // (`ocellus_agv_gt_disparity`). Run 3 uses the exact disparity plus 0.25 px of Gaussian noise.
 
 #include "../../tests/agv/scene_renderer.h"
+#include "core/latency.h"
 #include "agv/navigator.h"
 #include "stereo/stereo_matcher.h"
 #include "tools/json_out.h"
@@ -95,11 +96,6 @@ double median(std::vector<double> v)
     }
     std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
     return v[v.size() / 2];
-}
-
-double ms_since(std::chrono::steady_clock::time_point t0)
-{
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
 struct Bin {
