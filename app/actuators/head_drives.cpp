@@ -187,7 +187,7 @@ int HeadDrives::reset(int64_t now_ns)
             if (d->state() == canopen::DriveState::Fault) {
                 d->fault_reset();
             }
-            d->enable();
+            (void)d->enable(); // the supervisor was reset above: not held
         }
     }
     clear_pending_ = true;
@@ -225,9 +225,11 @@ void HeadDrives::control(int64_t now_ns)
         return;
     }
     if (!enabled_) {
+        // Refused while the supervisor holds the drives (an e-stop pressed at start); reset() then
+        // enables them.
         for (auto& d : drives_) {
             if (d) {
-                d->enable();
+                (void)d->enable();
             }
         }
         enabled_ = true;

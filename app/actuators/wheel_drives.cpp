@@ -292,8 +292,10 @@ void WheelDrives::loop()
         }
         const bool configured = left_->configured() && right_->configured();
         if (configured && !enabled) {
-            left_->enable();
-            right_->enable();
+            // Refused while the supervisor holds the drives (an e-stop pressed at start); the reset
+            // below then enables them.
+            (void)left_->enable();
+            (void)right_->enable();
             enabled = true;
         }
         // An operator reset: a request or a press of the reset button since the last pass.
@@ -312,15 +314,15 @@ void WheelDrives::loop()
         if (estop_latched) {
             if (reset_asked && (!supervisor_->tripped() || supervisor_->reset(now) == 0) && !estop_->pressed()) {
                 estop_latched = false;
-                left_->enable();
-                right_->enable();
+                (void)left_->enable(); // the supervisor is reset: not held
+                (void)right_->enable();
                 ++resets;
             } else if (reset_asked) {
                 ++resets_refused; // the e-stop is still pressed
             }
         } else if (supervisor_->tripped() && target_dirty && supervisor_->reset(now) == 0) {
-            left_->enable();
-            right_->enable();
+            (void)left_->enable();
+            (void)right_->enable();
         } else if (reset_asked) {
             ++resets_refused; // nothing to clear
         }

@@ -498,10 +498,15 @@ void Cia402Drive::tick(int64_t now_ns)
     }
 }
 
-void Cia402Drive::enable()
+int Cia402Drive::enable()
 {
+    if (held_) {
+        last_error_ = "drive " + std::to_string(options_.node) + ": held in quick stop by the safety supervisor";
+        return -EBUSY;
+    }
     want_enabled_ = true;
     quick_stopped_ = false;
+    return 0;
 }
 
 void Cia402Drive::disable()

@@ -171,7 +171,9 @@ public:
     void tick(int64_t now_ns);
 
     // Commands.
-    void enable(); // towards Operation Enabled
+    // Towards Operation Enabled. -EBUSY while a safety supervisor holds the drive stopped (hold()):
+    // only the supervisor's reset() releases a quick stop it commanded.
+    int enable();
     void disable(); // towards Switch On Disabled
     int move_to(double position); // profile position, absolute, at the configured profile velocity
     int set_velocity(double velocity); // profile velocity mode
@@ -184,6 +186,9 @@ public:
     // Quick stop now: sends RPDO1 with the quick-stop controlword at top priority, without waiting
     // for tick(). 0 or the bus's -errno.
     int quick_stop();
+    // Held by a safety supervisor (canopen/supervisor.h): set when it trips, cleared by its reset().
+    void hold(bool held) { held_ = held; }
+    bool held() const { return held_; }
 
     // Feedback (from TPDOs).
     DriveState state() const { return state_; }
@@ -220,6 +225,7 @@ private:
     bool want_enabled_ = false;
     bool want_fault_reset_ = false;
     bool quick_stopped_ = false;
+    bool held_ = false;
     OperationMode mode_ = OperationMode::ProfilePosition;
     uint16_t controlword_ = 0;
     int32_t target_position_ = 0;

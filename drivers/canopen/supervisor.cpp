@@ -89,6 +89,7 @@ void SafetySupervisor::trip(StopReason reason)
 {
     // Every drive first, bookkeeping after: the frames are what matters.
     for (Cia402Drive* d : drives_) {
+        d->hold(true);
         const int rc = d->quick_stop();
         ++counters_.quick_stop_frames;
         if (rc != 0 && rc != -ENETDOWN) {
@@ -159,6 +160,9 @@ int SafetySupervisor::reset(int64_t now_ns)
         }
     }
     reason_ = StopReason::None;
+    for (Cia402Drive* d : drives_) {
+        d->hold(false);
+    }
     feed(now_ns);
     return 0;
 }

@@ -2,7 +2,7 @@
 // Safety around CANopen drives: an e-stop input, a command watchdog and the drives' heartbeats.
 // Any of an e-stop edge, no command for command_timeout_ns, or a lost heartbeat puts every drive
 // into quick stop at once (RPDO1 with the quick-stop controlword, top transmit priority), and the
-// drives are held there until reset() and a new enable().
+// drives are held there (Cia402Drive::hold(): enable() is refused) until reset() and a new enable().
 //
 // The e-stop is an EstopInput: a poll()-able descriptor plus edge events with a CLOCK_MONOTONIC
 // timestamp, which is what a libgpiod 1.6 line request with edge events offers

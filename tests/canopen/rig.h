@@ -83,8 +83,8 @@ struct Rig {
     }
     bool enable()
     {
-        drive.enable();
-        return run_until([&] { return drive.state() == DriveState::OperationEnabled; }, 500);
+        return drive.enable() == 0 &&
+            run_until([&] { return drive.state() == DriveState::OperationEnabled; }, 500);
     }
     std::vector<can::CanFrame> wire()
     {

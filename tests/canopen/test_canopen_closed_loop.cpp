@@ -385,10 +385,18 @@ TEST_CASE("e-stop and command watchdog trip a quick stop")
         // The simulated drive decelerates at its quick-stop deceleration (20 rad/s^2): 2 rad/s in 0.1 s.
         REQUIRE(r.run_until([&] { return r.sim.velocity_counts_s() == 0; }, 300));
         CHECK(r.sim.state() == DriveState::QuickStopActive);
+        // Only the supervisor releases its stop: enable() is refused while it holds the drive.
+        CHECK(r.drive.held());
+        CHECK(r.drive.enable() == -EBUSY);
+        CHECK(r.drive.last_error().find("safety supervisor") != std::string::npos);
+        r.run(50);
+        CHECK(r.sim.state() == DriveState::QuickStopActive);
         CHECK(r.supervisor.reset(r.t_ns) == -EBUSY); // still pressed
         r.estop.release(r.t_ns);
         r.step();
+        CHECK(r.drive.enable() == -EBUSY); // released, but not reset yet
         CHECK(r.supervisor.reset(r.t_ns) == 0);
+        CHECK_FALSE(r.drive.held());
         REQUIRE(r.enable());
         CHECK(r.supervisor.counters().estop_trips == 1);
         CHECK(r.supervisor.counters().estop_edges == 2);
