@@ -2,6 +2,7 @@ add_library(ocellus_algorithms_core STATIC
     image.cpp
     latency.cpp
     frame_stats.cpp
+    text_file.cpp
     yaml_subset.cpp)
 target_include_directories(ocellus_algorithms_core PUBLIC ${PROJECT_SOURCE_DIR}/algorithms)
 target_link_libraries(ocellus_algorithms_core

@@ -1,12 +1,10 @@
 #include "core/yaml_subset.h"
 
 #include "core/lines.h"
+#include "core/text_file.h"
 
-#include <cerrno>
 #include <charconv>
 #include <exception>
-#include <cstdio>
-#include <system_error>
 #include <utility>
 
 namespace ocellus::yaml {
@@ -252,38 +250,6 @@ bool parse(std::string_view text, Map* root, std::string* why)
 
 namespace {
 
-// The whole file, at most max_bytes.
-bool read_file(const std::string& path, std::size_t max_bytes, std::string* text, std::string* why)
-{
-    std::FILE* f = std::fopen(path.c_str(), "rb");
-    if (f == nullptr) {
-        *why = path + ": " + std::generic_category().message(errno);
-        return false;
-    }
-    text->clear();
-    char buf[1 << 14];
-    std::size_t n = 0;
-    bool too_large = false;
-    while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) {
-        if (text->size() + n > max_bytes) {
-            too_large = true;
-            break;
-        }
-        text->append(buf, n);
-    }
-    const bool failed = std::ferror(f) != 0;
-    (void)std::fclose(f);
-    if (failed) {
-        *why = path + ": read error";
-        return false;
-    }
-    if (too_large) {
-        *why = path + ": larger than " + std::to_string(max_bytes) + " bytes";
-        return false;
-    }
-    return true;
-}
-
 bool whole_number(std::string_view t, long long max, long long* out)
 {
     long long v = 0;
@@ -372,14 +338,14 @@ bool check_text(const std::string& text, const std::string& name, std::string* w
 
 bool read_checked(const std::string& path, std::size_t max_bytes, std::string* text, std::string* why)
 {
-    return read_file(path, max_bytes, text, why) && check_text(*text, path, why);
+    return read_text_file(path, max_bytes, text, why) && check_text(*text, path, why);
 }
 
 bool open_file_storage(const std::string& path, cv::FileStorage* fs, std::string* why)
 {
     constexpr std::size_t kMaxBytes = 4u << 20;
     std::string text;
-    return read_file(path, kMaxBytes, &text, why) && open_storage_text(std::move(text), path, fs, why);
+    return read_text_file(path, kMaxBytes, &text, why) && open_storage_text(std::move(text), path, fs, why);
 }
 
 bool open_storage_text(std::string text, const std::string& name, cv::FileStorage* fs, std::string* why)

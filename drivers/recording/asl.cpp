@@ -1,16 +1,12 @@
 #include "recording/asl.h"
 
 #include "core/lines.h"
+#include "core/text_file.h"
 #include "core/yaml_subset.h"
 
-#include <system_error>
-
 #include <algorithm>
-#include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <cstdio>
-#include <cstring>
 #include <exception>
 #include <sstream>
 
@@ -563,28 +559,7 @@ std::string format_sensor_yaml(const SensorInfo& info)
 
 bool read_text_file(const std::string& path, std::string* text, std::string* why)
 {
-    std::FILE* f = std::fopen(path.c_str(), "rb");
-    if (f == nullptr) {
-        if (why != nullptr) {
-            *why = path + ": " + std::generic_category().message(errno);
-        }
-        return false;
-    }
-    text->clear();
-    char buf[1 << 14];
-    std::size_t n = 0;
-    while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) {
-        text->append(buf, n);
-    }
-    const bool failed = std::ferror(f) != 0;
-    (void)std::fclose(f);
-    if (failed) {
-        if (why != nullptr) {
-            *why = path + ": read error";
-        }
-        return false;
-    }
-    return true;
+    return ocellus::read_text_file(path, kMaxTextFileBytes, text, why);
 }
 
 } // namespace ocellus::asl

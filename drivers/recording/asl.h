@@ -18,6 +18,7 @@
 #include "camera/camera.h"
 #include "core/types.h"
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -125,7 +126,9 @@ std::string format_sensor_yaml(const SensorInfo& info);
 // "1700000000000000000.png" for t_ns, as EuRoC names its images.
 std::string image_name(int64_t t_ns);
 
-// Reads a whole file; false with the reason (path and strerror) when it cannot.
+// Reads a whole index, sensor.yaml or log file of at most kMaxTextFileBytes (core/text_file.h); false
+// with the reason (path and strerror) when it cannot.
+inline constexpr std::size_t kMaxTextFileBytes = std::size_t {256} << 20;
 bool read_text_file(const std::string& path, std::string* text, std::string* why);
 
 } // namespace ocellus::asl

@@ -4,6 +4,7 @@
 // and the line, and so is a matrix whose rows and cols do not match its data (OpenCV would allocate what
 // rows x cols asks for).
 
+#include "core/text_file.h"
 #include "core/yaml_subset.h"
 
 #include <doctest/doctest.h>
@@ -105,4 +106,20 @@ TEST_CASE("mangled or foreign documents are refused with the file and the line")
     std::string text;
     CHECK_FALSE(yaml::read_checked(write_temp("big.yml", std::string(2000, '#')), 1000, &text, &why));
     CHECK(why.find("larger than 1000 bytes") != std::string::npos);
+}
+
+TEST_CASE("read_text_file: the whole file, or the path and why not")
+{
+    const std::string path = write_temp("text.txt", "a,b\n1,2\n");
+    std::string text = "stale";
+    std::string why;
+    REQUIRE(ocellus::read_text_file(path, 100, &text, &why));
+    CHECK(text == "a,b\n1,2\n");
+    CHECK(ocellus::read_text_file(path, 8, &text, &why)); // exactly the limit
+    CHECK_FALSE(ocellus::read_text_file(path, 7, &text, &why));
+    CHECK(why == path + ": larger than 7 bytes");
+    const std::string dir = std::filesystem::path(path).parent_path().string();
+    CHECK_FALSE(ocellus::read_text_file(dir, 100, &text, &why));
+    CHECK(why.rfind(dir + ": read error", 0) == 0);
+    CHECK_FALSE(ocellus::read_text_file("/nonexistent/ocellus.csv", 100, &text, nullptr));
 }
