@@ -1,6 +1,6 @@
 // The operator surface's frame hook allocates nothing: after a warm-up, FrameObserver::frame_processed()
-// on the monitor mode runs 200 frames without a heap allocation (the preview offer is rate-limited
-// out of the counted window, so the encoder thread, which does allocate, stays idle meanwhile).
+// on the monitor mode runs 200 frames without a heap allocation on the frame thread (the preview offer
+// is rate-limited out of the counted window; the encoder thread, which does allocate, is not counted).
 
 #include "alloc_counter.h"
 #include "http/surface.h"
@@ -57,10 +57,12 @@ TEST_CASE("the surface's frame hook does not allocate")
         o.capture = &capture;
         o.process_ms = 1.0;
         o.frames_processed = static_cast<uint64_t>(i + 1);
-        // Counting on: only the hook, not the fill or the mode.
-        test::set_allocation_counting(true);
+        // Counting on: only the hook, not the fill or the mode, and only on this (the frame) thread:
+        // the encoder and HTTP threads may allocate, and under emulation the warm-up's preview can
+        // still be encoding.
+        test::set_thread_allocation_counting(true);
         surface->frame_processed(o, processor);
-        test::set_allocation_counting(false);
+        test::set_thread_allocation_counting(false);
     };
     for (int64_t i = 0; i < 20; ++i) {
         run_frame(i);
@@ -73,9 +75,9 @@ TEST_CASE("the surface's frame hook does not allocate")
     CHECK(test::allocation_count() == 0);
 
     // Control: the counter sees an allocation in the same window.
-    test::set_allocation_counting(true);
+    test::set_thread_allocation_counting(true);
     int* volatile probe = new int(1); // volatile: the pair may not be elided
-    test::set_allocation_counting(false);
+    test::set_thread_allocation_counting(false);
     delete probe;
     CHECK(test::allocation_count() == 1);
     processor.stop();
