@@ -1,6 +1,5 @@
 # Tests. Labels:
 #   unit      fast host tests of single parts (also run under qemu-user in the cross builds)
-#   host      unit tests whose thresholds hold on the host build only so far (not run cross-built)
 #   replay    whole-pipeline tests on bundled recordings with committed expected outputs
 #   threaded  tests of the threaded runtime (run under ThreadSanitizer)
 #   system    tests of the installed artefacts: systemd unit, Debian package, CLI behaviour

@@ -450,8 +450,8 @@ bool RotationCalibParams::valid(std::string* why) const
 
 bool ParallaxParams::valid(std::string* why) const
 {
-    if (min_pair_points < 4 || !(z_threshold > 0) || !(min_parallax_px >= 0)) {
-        *why = "parallax check wants min_pair_points >= 4, z_threshold > 0, min_parallax_px >= 0";
+    if (min_tracks < 4 || !(z_threshold > 0) || !(min_parallax_px >= 0)) {
+        *why = "parallax check wants min_tracks >= 4, z_threshold > 0, min_parallax_px >= 0";
         return false;
     }
     return true;
@@ -722,91 +722,131 @@ bool check_parallax(const RotationSet& set, const Intrinsics& in,
         *why = "parallax check needs one rotation per image";
         return false;
     }
-    // Each track once: its first against its last observation.
-    std::map<std::pair<int, int>, std::vector<std::size_t>> groups;
-    for (std::size_t t = 0; t < set.tracks.size(); ++t) {
-        const PointTrack& tr = set.tracks[t];
-        if (tr.obs.size() >= 2) {
-            groups[{tr.obs.front().image, tr.obs.back().image}].push_back(t);
-        }
-    }
     *out = {};
-    std::vector<double> along_px;
-    std::vector<double> across_px;
-    std::vector<Eigen::Vector3d> ra;
-    std::vector<Eigen::Vector3d> rb;
-    for (const auto& [pair, members] : groups) {
-        if (static_cast<int>(members.size()) < params.min_pair_points) {
+    std::vector<Eigen::Matrix3d> R_wc(q_world_from_camera.size());
+    for (std::size_t i = 0; i < R_wc.size(); ++i) {
+        R_wc[i] = q_world_from_camera[i].toRotationMatrix();
+    }
+    // Per observation of a track, relative to the track's first image a: the residual r (tracked minus
+    // predicted from the first observation, pixels), the prediction's 2x2 Jacobian A with respect to the
+    // first ray, and g, the image motion per unit s = d / z_a (eqs. 6-7: p_i / z_a = R_ia v_a + s t_i,
+    // t_i = R_ia e_z - e_z). For the first observation r = 0, A = diag(fx, fy), g = 0.
+    struct Obs {
+        Eigen::Vector2d r;
+        Eigen::Matrix<double, 2, 2> A;
+        Eigen::Vector2d g;
+    };
+    std::vector<Obs> obs;
+    std::vector<double> abs_components;
+    struct TrackStat {
+        double along = 0; // (r' P g)^2 / (g' P g)
+        double across = 0; // the same with g turned by 90 degrees
+        double max_residual_px = 0;
+        int observations = 0;
+    };
+    std::vector<TrackStat> stats;
+    stats.reserve(set.tracks.size());
+    for (const PointTrack& tr : set.tracks) {
+        if (tr.obs.size() < 2) {
             continue;
         }
-        const Eigen::Matrix3d R_ba = q_world_from_camera[static_cast<std::size_t>(pair.second)].toRotationMatrix().transpose() *
-            q_world_from_camera[static_cast<std::size_t>(pair.first)].toRotationMatrix();
-        // The translation of the centre of projection for an offset along the optical axis:
-        // C_i = R_w_ci (0, 0, d), so in camera b, t = d R_w_cb^T (R_w_ca - R_w_cb) e_z.
-        const Eigen::Matrix3d R_wa = q_world_from_camera[static_cast<std::size_t>(pair.first)].toRotationMatrix();
-        const Eigen::Matrix3d R_wb = q_world_from_camera[static_cast<std::size_t>(pair.second)].toRotationMatrix();
-        const Eigen::Vector3d tdir = R_wb.transpose() * (R_wa - R_wb) * Eigen::Vector3d::UnitZ();
-        if (!(tdir.norm() > kMinTranslationDir)) {
-            continue; // a roll about the optical axis only: no parallax from an axial offset
+        const std::size_t a = static_cast<std::size_t>(tr.obs.front().image);
+        const Eigen::Vector3d v = ray_of(in, tr.obs.front().px);
+        obs.clear();
+        for (const TrackObservation& o : tr.obs) {
+            const std::size_t i = static_cast<std::size_t>(o.image);
+            const Eigen::Matrix3d R_ia = R_wc[i].transpose() * R_wc[a];
+            const Eigen::Vector3d p = R_ia * v;
+            const double z = std::max(p.z(), kMinDepth);
+            Eigen::Matrix<double, 2, 3> J; // d pixel / d p
+            J << in.fx_px / z, 0, -in.fx_px * p.x() / (z * z), 0, in.fy_px / z, -in.fy_px * p.y() / (z * z);
+            const Eigen::Vector3d t = R_ia.col(2) - Eigen::Vector3d::UnitZ();
+            const Eigen::Vector3d seen = ray_of(in, o.px);
+            Obs ob;
+            ob.r = Eigen::Vector2d(in.fx_px * (seen.x() - p.x() / z), in.fy_px * (seen.y() - p.y() / z));
+            ob.A = J.leftCols<2>() * R_ia.block<2, 2>(0, 0) + J.col(2) * R_ia.block<1, 2>(2, 0);
+            ob.g = J * t;
+            obs.push_back(ob);
         }
-        ra.clear();
-        rb.clear();
-        for (const std::size_t t : members) {
-            const Eigen::Vector3d a = R_ba * ray_of(in, set.tracks[t].obs.front().px);
-            ra.push_back(a / std::max(a.z(), kMinDepth));
-            rb.push_back(ray_of(in, set.tracks[t].obs.back().px));
+        // Least squares for the track's ray (2 unknowns) and s: the statistic of s after the ray is
+        // fitted, r' P g / sqrt(g' P g) with P the projector off the ray's columns, is N(0, sigma^2) under
+        // pure rotation, and so is the same for g turned by 90 degrees, in which parallax moves no point.
+        Eigen::Matrix2d AtA = Eigen::Matrix2d::Zero();
+        Eigen::Vector2d Atr = Eigen::Vector2d::Zero();
+        Eigen::Vector2d Atg = Eigen::Vector2d::Zero();
+        Eigen::Vector2d Atq = Eigen::Vector2d::Zero();
+        double gtg = 0;
+        double gtr = 0;
+        double qtq = 0;
+        double qtr = 0;
+        TrackStat st;
+        for (const Obs& ob : obs) {
+            const Eigen::Vector2d q(-ob.g.y(), ob.g.x());
+            AtA += ob.A.transpose() * ob.A;
+            Atr += ob.A.transpose() * ob.r;
+            Atg += ob.A.transpose() * ob.g;
+            Atq += ob.A.transpose() * q;
+            gtg += ob.g.squaredNorm();
+            gtr += ob.g.dot(ob.r);
+            qtq += q.squaredNorm();
+            qtr += q.dot(ob.r);
+            st.max_residual_px = std::max(st.max_residual_px, ob.r.norm());
         }
-        int used = 0;
-        for (std::size_t k = 0; k < ra.size(); ++k) {
-            const Eigen::Vector2d res(in.fx_px * (rb[k].x() - ra[k].x()), in.fy_px * (rb[k].y() - ra[k].y()));
-            Eigen::Vector2d d(in.fx_px * (tdir.x() - ra[k].x() * tdir.z()), in.fy_px * (tdir.y() - ra[k].y() * tdir.z()));
-            const double dn = d.norm();
-            if (!(dn > 1e-12)) {
-                continue;
-            }
-            d /= dn;
-            const double along = res.dot(d);
-            const double across = res.x() * -d.y() + res.y() * d.x();
-            along_px.push_back(along);
-            across_px.push_back(across);
-            ++used;
+        const Eigen::LDLT<Eigen::Matrix2d> ldlt(AtA);
+        if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-12)) {
+            continue;
         }
-        if (used > 0) {
-            ++out->pairs;
+        const Eigen::Vector2d x_r = ldlt.solve(Atr);
+        const double gPg = gtg - Atg.dot(ldlt.solve(Atg));
+        const double qPq = qtq - Atq.dot(ldlt.solve(Atq));
+        // A track too short in angle sees no parallax (g close to a shift of its ray): left out.
+        if (!(gPg > kMinTranslationDir * gtg) || !(qPq > kMinTranslationDir * qtq) || !(gPg > 1e-12)) {
+            continue;
+        }
+        const double gPr = gtr - Atg.dot(x_r);
+        const double qPr = qtr - Atq.dot(x_r);
+        st.along = gPr * gPr / gPg;
+        st.across = qPr * qPr / qPq;
+        st.observations = static_cast<int>(obs.size());
+        stats.push_back(st);
+        for (std::size_t k = 1; k < obs.size(); ++k) {
+            abs_components.push_back(std::abs(obs[k].r.x()));
+            abs_components.push_back(std::abs(obs[k].r.y()));
         }
     }
-    // Robust scale from the across components (noise only), then drop tracking failures: residuals beyond
+    if (static_cast<int>(stats.size()) < params.min_tracks) {
+        *why = "parallax check: " + std::to_string(stats.size()) + " tracks span enough rotation, fewer than " +
+            std::to_string(params.min_tracks);
+        return false;
+    }
+    // Robust scale of the residuals, then leave out tracking failures: tracks with a residual beyond
     // kParallaxOutlierSigma of it (far above any parallax the test is meant for).
-    std::vector<double> abs_across(across_px.size());
-    for (std::size_t k = 0; k < across_px.size(); ++k) {
-        abs_across[k] = std::abs(across_px[k]);
-    }
-    double sigma = 0;
-    if (!abs_across.empty()) {
-        std::nth_element(abs_across.begin(), abs_across.begin() + static_cast<std::ptrdiff_t>(abs_across.size() / 2), abs_across.end());
-        sigma = kMadToSigma * abs_across[abs_across.size() / 2];
-    }
+    std::nth_element(abs_components.begin(),
+        abs_components.begin() + static_cast<std::ptrdiff_t>(abs_components.size() / 2), abs_components.end());
+    const double sigma = kMadToSigma * abs_components[abs_components.size() / 2];
     const double limit = std::max(kParallaxOutlierSigma * sigma, kMinOutlierPx);
     double sum_along = 0;
     double sum_across = 0;
-    for (std::size_t k = 0; k < along_px.size(); ++k) {
-        if (std::hypot(along_px[k], across_px[k]) > limit) {
+    for (const TrackStat& st : stats) {
+        if (st.max_residual_px > limit) {
             ++out->outliers;
             continue;
         }
-        sum_along += along_px[k] * along_px[k];
-        sum_across += across_px[k] * across_px[k];
+        sum_along += st.along;
+        sum_across += st.across;
         ++out->points;
+        out->pairs += st.observations - 1;
     }
-    const int dof_across = out->points;
-    if (out->pairs == 0 || dof_across < 2) {
-        *why = "parallax check: no image pair shares " + std::to_string(params.min_pair_points) + " tracks";
+    if (out->points < params.min_tracks) {
+        *why = "parallax check: " + std::to_string(out->points) + " tracks left after " +
+            std::to_string(out->outliers) + " tracking failures, fewer than " + std::to_string(params.min_tracks);
         return false;
     }
+    // Each track's statistic is sigma^2 chi^2(1) under pure rotation, along and across alike.
     out->ms_along_px2 = sum_along / out->points;
-    out->ms_across_px2 = sum_across / dof_across;
+    out->ms_across_px2 = sum_across / out->points;
     out->log_f = std::log(std::max(out->ms_along_px2, 1e-300) / std::max(out->ms_across_px2, 1e-300));
-    out->z = out->log_f / std::sqrt(2.0 / out->points + 2.0 / dof_across);
+    out->z = out->log_f / std::sqrt(4.0 / out->points); // log F(n, n) ~ N(0, 4 / n) for large n
     out->parallax_rms_px = std::sqrt(std::max(0.0, out->ms_along_px2 - out->ms_across_px2));
     out->flag = out->z > params.z_threshold && out->parallax_rms_px >= params.min_parallax_px;
     return true;

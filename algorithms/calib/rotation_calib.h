@@ -22,12 +22,17 @@
 // depth Z moves off its rotation-predicted position by ~ f |t| / Z along the line towards the epipole
 // (eqs. 6-7), while with pure rotation the residual is isotropic noise. The translation is modelled as
 // the OCA degree of freedom sees it: the centre of projection sits d ahead of the rotation centre on
-// the optical axis, C_i = R_i (0, 0, d), so each pair's translation direction (and epipole) follows from
-// the rotations alone. Each track's residual is split into its component along its epipolar line and
-// across it; with pure rotation the two mean squares agree, with parallax the along component is larger
-// by the depth-dependent parallax (a depth-independent part is absorbed by K, hence the need for depth
-// variation). The flag is a one-sided test on log(F), F = ms_along / ms_across (each track used once,
-// first to its last observation). A lateral offset is seen only through its component along these
+// the optical axis, C_i = R_i (0, 0, d), so each image's translation from a track's first image (and
+// the direction a point moves in) follows from the rotations alone. Each track is one small least
+// squares problem over all its observations: its ray (2 unknowns) and its parallax s = d / Z (1
+// unknown, the image motion per unit s being known per observation). The statistic of s after the ray
+// is fitted is N(0, sigma^2) under pure rotation, and so is the same statistic with every motion
+// direction turned by 90 degrees, in which parallax moves no point; their mean squares over the tracks
+// (ms_along, ms_across) agree under pure rotation, and with parallax the first is larger by the
+// depth-dependent parallax (a depth-independent part is absorbed by K, hence the need for depth
+// variation). Using every observation, not only a track's two ends, is what separates a 5 mm offset
+// from noise. The flag is a one-sided test on log(F), F = ms_along / ms_across (F(n, n) under pure
+// rotation, n tracks). A lateral offset is seen only through its component along these
 // directions. adjust_optical_centre() is the OCA loop: a golden-section search of the lens position
 // that minimises a measured parallax score.
 //
@@ -136,21 +141,21 @@ std::vector<cv::Point2d> rotation_residuals(
     const RotationSet& set, const Intrinsics& in, const std::vector<Eigen::Quaterniond>& q_world_from_camera);
 
 struct ParallaxParams {
-    int min_pair_points = 12;
+    int min_tracks = 12; // tracks that span enough rotation to see parallax
     double z_threshold = 5.0; // flag when log(F) exceeds this many standard deviations
     double min_parallax_px = 0.1; // and the estimated parallax rms is at least this
     bool valid(std::string* why) const;
 };
 
 struct ParallaxResult {
-    double ms_along_px2 = 0; // mean square residual along the epipolar lines
-    double ms_across_px2 = 0; // and across them
+    double ms_along_px2 = 0; // mean square, over the tracks, of the parallax statistic
+    double ms_across_px2 = 0; // and of the same across the parallax directions
     double log_f = 0; // log(ms_along / ms_across)
     double z = 0; // log_f in standard deviations under pure rotation
     double parallax_rms_px = 0; // sqrt(max(0, ms_along - ms_across))
-    int pairs = 0;
-    int points = 0;
-    int outliers = 0; // tracks left out as tracking failures (beyond 6 robust sigmas)
+    int pairs = 0; // observations used, each against its track's first
+    int points = 0; // tracks used
+    int outliers = 0; // tracks left out as tracking failures (a residual beyond 6 robust sigmas)
     bool flag = false; // the centre of projection translates: not a pure rotation
 };
 

@@ -1,10 +1,7 @@
 # Camera calibration for the active head: the rotation method on generated rotation sets, the zoom/focus
 # models, the calibration files.
-# Label host: cross-built for aarch64 the 5 mm axis offset is not flagged (z 3.7 against 5) and the rms at
-# 0.5 px noise is 1.004-1.009 px (bound 1.0); it runs on the host only until the parallax check has a margin
-# that holds on both.
 ocellus_add_test(test_rotation_calib SOURCES test_rotation_calib.cpp rotation_set.cpp
-    LIBS ocellus_algorithms_calib opencv_imgcodecs LABELS host)
+    LIBS ocellus_algorithms_calib opencv_imgcodecs LABELS unit)
 ocellus_add_test(test_calib_models SOURCES test_calib_models.cpp LIBS ocellus_algorithms_calib LABELS unit)
 ocellus_add_test(test_rotation_render SOURCES test_rotation_render.cpp rotation_set.cpp
     LIBS ocellus_algorithms_calib opencv_imgcodecs LABELS unit)

@@ -111,7 +111,10 @@ TEST_CASE("0.5 px noise: known and unknown rotations meet the goals")
         std::string why;
         REQUIRE_MESSAGE(calibrate_rotation(s, cp, &r, &why), why);
         check_close(r.K, p.K_true, 0.5, 2.0, 0.01);
-        CHECK(r.rms_px < 1.0);
+        // 0.5 px on both ends of a pair, two components: sqrt(2 * 2 * 0.25) = 1.0 px expected; over
+        // thousands of observations the rms lies within a few per cent of it.
+        CHECK(r.rms_px > 0.9);
+        CHECK(r.rms_px < 1.1);
         REQUIRE(r.q_world_from_camera.size() == set.q_world_from_camera.size());
         // Estimated rotations relative to image 0 agree with the truth to a small fraction of a degree.
         const Eigen::Quaterniond q0 = set.q_world_from_camera[0];
@@ -142,7 +145,13 @@ TEST_CASE("parallax check: pure rotation passes, an axis offset is flagged")
         CAPTURE(pr.z);
         CAPTURE(pr.parallax_rms_px);
         CHECK(pr.flag == c.flag);
-        CHECK(pr.pairs > 0);
+        CHECK(pr.pairs > pr.points); // every observation of a track, not only its two ends
+        // With margin on both sides of the threshold (z > 5): N(0, 1) under pure rotation.
+        if (c.flag) {
+            CHECK(pr.z > 10);
+        } else {
+            CHECK(pr.z < 2.5);
+        }
     }
 }
 

@@ -1,7 +1,7 @@
 #!/bin/sh
 # `ocellus calibrate rotation` on the simulated head, the camera replaced by views rendered at the
 # schedule's orientations (tests/head/rotation_views.cpp): the intrinsics within the goals
-# (focal 0.5 %, principal point 2 px), a 20 mm axis offset flagged (exit 1, nothing written; --force
+# (focal 0.5 %, principal point 2 px), a 5 mm axis offset flagged (exit 1, nothing written; --force
 # writes), and the refusals: no head, too few views, unknown target.
 set -eu
 ocellus="$1"
@@ -17,7 +17,7 @@ if [ $rc -eq 77 ]; then
     echo "skipped: opencv-doc textures are not installed"; exit 77
 fi
 [ $rc -eq 0 ]
-"$views" render "$dir/offset" 10 10 3 3 20
+"$views" render "$dir/offset" 10 10 3 3 5
 
 # The joints the calibration does not use are left out (homing them costs most of the run).
 unused='joints = "neck_swing:off; right_pan:off; right_tilt:off; baseline:off; left_oca:off; right_oca:off; left_zoom:off; left_focus:off; left_iris:off; right_zoom:off; right_focus:off; right_iris:off"'
@@ -38,11 +38,12 @@ grep -q "camera_matrix:" "$dir/ros.yaml"
 grep -q "distortion_model: plumb_bob" "$dir/ros.yaml"
 [ ! -e "$dir/from_config.yml" ] # --output wins over head.calib_output
 
-# A 20 mm offset of the rotation axis: flagged, exit 1, nothing written unless forced.
+# A 5 mm offset of the rotation axis (9 views, +-10 degrees): flagged, exit 1, nothing written unless forced.
 config offset "$dir/offset" head "$unused" "calib_pan_views = 3" "calib_tilt_views = 3" "calib_pan_deg = 10" "calib_tilt_deg = 10" "calib_output = \"$dir/off.yml\""
 if "$ocellus" -q calibrate rotation --config "$dir/offset.toml" > "$dir/out.txt" 2> "$dir/err.txt"; then
     echo "parallax not flagged"; cat "$dir/out.txt"; exit 1
 fi
+cat "$dir/out.txt"
 grep -q "parallax: FLAGGED" "$dir/out.txt"
 grep -q "nothing written" "$dir/err.txt"
 [ ! -e "$dir/off.yml" ]
