@@ -2,6 +2,8 @@
 
 #include "slam/stereo_slam.h"
 
+#include "core/latency.h"
+
 #include <Eigen/Cholesky>
 #include <opencv2/core.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -278,7 +280,7 @@ const SlamStepStats& StereoSlam::update(const StereoFeature* features, int n, Im
         case SlamMethod::Odometry: break;
         }
     }
-    stats_.update_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    stats_.update_ms = ms_since(t0);
     for (const LandmarkObservation& o : obs_) {
         last_seen_[static_cast<std::size_t>(o.landmark)] = frame_;
     }

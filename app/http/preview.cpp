@@ -1,5 +1,6 @@
 #include "http/preview.h"
 
+#include "core/latency.h"
 #include "http/threads.h"
 #include "runtime/log.h"
 
@@ -104,7 +105,7 @@ void PreviewEncoder::run()
                 errors_.fetch_add(1, std::memory_order_relaxed);
             }
         }
-        encode_ms_.observe_ms(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+        encode_ms_.observe_ms(ms_since(t0));
     }
 }
 

@@ -1,5 +1,6 @@
 #include "modes/monitor.h"
 
+#include "core/latency.h"
 #include "modes/mode_util.h"
 
 #include <cstdio>
@@ -53,7 +54,7 @@ void MonitorProcessor::process(int64_t frame_index, const Capture& capture)
     MonitorFrameResult r;
     r.t_ns = capture.t_ns;
     r.stats = stats_.process(frame.view());
-    stats_ms_.record(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    stats_ms_.record(ms_since(t0));
 
     if (frame_index % texture_every_ == 0) {
         texture_stage_->submit(frame_index, frame.share());

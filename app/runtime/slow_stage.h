@@ -146,7 +146,7 @@ private:
             const auto t0 = std::chrono::steady_clock::now();
             Result r {job->frame_index, fn_(job->input)};
             job->input = In {}; // release the input (a frame goes back to its pool) before publishing
-            timing_.record(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+            timing_.record(ms_since(t0));
             results_.push_wait(std::move(r), std::chrono::steady_clock::time_point::max());
             busy_.store(false);
         }

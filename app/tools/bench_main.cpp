@@ -13,6 +13,7 @@
 
 #include "camera/replay_camera.h"
 #include "core/frame_stats.h"
+#include "core/latency.h"
 #include "tools/json_out.h"
 #include "tools/planar_runner.h"
 #include "tools/stereo_tools.h"
@@ -46,7 +47,7 @@ double time_ms(F&& f)
 {
     const auto t0 = std::chrono::steady_clock::now();
     f();
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    return ocellus::ms_since(t0);
 }
 
 int bench_monitor(const std::string& input, int repeat, const std::string& json_path)

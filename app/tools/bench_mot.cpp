@@ -11,6 +11,7 @@
 //       the frames after the first 10, which also give the births.
 
 #include "../../tests/mot/synth_sequence.h"
+#include "core/latency.h"
 #include "mot/colour_model.h"
 #include "mot/tracker.h"
 #include "tools/json_out.h"
@@ -96,7 +97,7 @@ bool time_tracker(const mot::synth::SynthSequence& seq, const mot::TrackerParams
         if (!tracker.process(v, d.data(), n, why)) {
             return false;
         }
-        const double dt = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        const double dt = ms_since(t0);
         if (static_cast<int>(f) >= kWarmupFrames) {
             ms.push_back(dt);
             tracks += tracker.track_count();

@@ -6,6 +6,7 @@
 //       batch update) and `validated` (SLAM3D: the feature validation of section IV.B, then the batch
 //       update), median and minimum over N (default 50) updates, single thread. Keyed <method>@<landmarks>.
 
+#include "core/latency.h"
 #include "slam/ekf_slam.h"
 #include "tools/json_out.h"
 
@@ -98,7 +99,7 @@ int bench_slam(const std::vector<std::string>& args)
                 } else {
                     ekf.update_validated(obs.data(), k);
                 }
-                ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+                ms.push_back(ms_since(t0));
                 obs.resize(static_cast<std::size_t>(m_obs));
             }
             std::sort(ms.begin(), ms.end());

@@ -3,6 +3,7 @@
 #include "tools/planar_runner.h"
 
 #include "../../tests/sar/planar_sequence.h"
+#include "core/latency.h"
 #include "core/yaml_subset.h"
 #include "sar/outlier_filter.h"
 
@@ -375,7 +376,7 @@ bool run_planar_method(const PlanarInput& in, const std::string& method, const P
                 }
                 pose_ok = orb_pose.estimate(det_obj, det.points_px, &T);
             }
-            rec->pnp_ms.push_back(std::chrono::duration<double, std::milli>(clock::now() - t1).count());
+            rec->pnp_ms.push_back(ms_since(t1));
             rec->features.push_back(static_cast<double>(det.points_px.size()));
         } else {
             const bool arrive = deliver_at == static_cast<int64_t>(k);
@@ -403,10 +404,10 @@ bool run_planar_method(const PlanarInput& in, const std::string& method, const P
         if (opt.render && pose_ok) {
             const auto tr = clock::now();
             renderer.render(content, T);
-            render_ms = std::chrono::duration<double, std::milli>(clock::now() - tr).count();
+            render_ms = ms_since(tr);
         }
         rec->render_ms.push_back(render_ms);
-        rec->track_ms.push_back(std::chrono::duration<double, std::milli>(clock::now() - t0).count());
+        rec->track_ms.push_back(ms_since(t0));
         rec->track_cpu_ms.push_back(cpu_ms() - c0);
         const bool start_detection = !orb && tracker.detection_due();
         if (!orb) {
@@ -417,7 +418,7 @@ bool run_planar_method(const PlanarInput& in, const std::string& method, const P
             // latency, made reproducible). Not part of the tracking step's time.
             const auto td = clock::now();
             detector.detect(tracker.grey(), static_cast<int64_t>(k), tracker.detection_quad(), &pending);
-            rec->detect_ms.push_back(std::chrono::duration<double, std::milli>(clock::now() - td).count());
+            rec->detect_ms.push_back(ms_since(td));
             tracker.detection_started();
             deliver_at = static_cast<int64_t>(k) + std::max(1, opt.detection_delay_frames);
         }

@@ -3,6 +3,8 @@
 
 #include "tools/stereo_tools.h"
 
+#include "core/latency.h"
+
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -360,7 +362,7 @@ MethodTimes time_method_ms(StereoMethod& m, const cv::Mat& left, const cv::Mat& 
         const double c0 = thread_cpu_ms();
         const auto t0 = std::chrono::steady_clock::now();
         m.run(left, right);
-        t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        t.push_back(ms_since(t0));
         cpu.push_back(thread_cpu_ms() - c0);
     }
     std::sort(t.begin(), t.end());
