@@ -48,8 +48,9 @@ commands:
                                                 operator surface on port N)
   record --config FILE --output DIR [--frames N]
                                                 record the configured camera as an ASL folder
-  calibrate rotation --config FILE [--output FILE.yml] [--ros-camera-info FILE.yaml] [--force]
-                                                pure-rotation self-calibration of the head's left camera:
+  calibrate rotation --config FILE [--eye left|right] [--output FILE.yml] [--ros-camera-info FILE.yaml] [--force]
+                                                pure-rotation self-calibration of one of the head's cameras
+                                                (left by default; right: a stereo camera's second stream):
                                                 the eye pans and tilts through head.calib_*; exit 1 when
                                                 the parallax check flags a translation (--force: write anyway)
   calibrate projector --config FILE --capture DIR/POSE --projector WxH [--settle-ms N] [--force]
@@ -274,6 +275,14 @@ int calibrate_rotation_target(const std::vector<std::string>& args, std::size_t 
             ok = take_value(args, &i, &request.ros_camera_info_path);
         } else if (a == "--force") {
             request.force = true;
+        } else if (a == "--eye") {
+            std::string eye;
+            ok = take_value(args, &i, &eye);
+            if (ok && eye != "left" && eye != "right") {
+                std::fprintf(stderr, "ocellus calibrate rotation: --eye %s: want left or right\n", eye.c_str());
+                return kExitUsage;
+            }
+            request.eye = eye == "right" ? RotationEye::Right : RotationEye::Left;
         } else {
             std::fprintf(stderr, "ocellus calibrate rotation: unknown argument %s\n%s", a.c_str(), kUsage);
             return kExitUsage;

@@ -24,13 +24,29 @@ constexpr int64_t kDwellNs = 50'000'000; // stay settled this long before the ca
 constexpr double kSettleCounts = 2.0; // settled within this many encoder counts of the set-point
 constexpr double kScheduleCheckRad = 1e-9; // the eye's kinematics must reproduce the schedule to this
 constexpr int kCaptureTimeoutMs = 2000;
-constexpr const char* kRosCameraName = "left_eye";
 constexpr int kLiveDrainFrames = 3; // frames a live camera may have buffered while the head moved
 
 struct EyeTarget {
     double pan_rad = 0;
     double tilt_rad = 0;
 };
+
+// The joints, the kinematic pose and the names of the calibrated eye.
+struct EyeAxes {
+    Axis pan;
+    Axis tilt;
+    const char* name; // "left", "right"
+    const char* ros_camera_name;
+    const head::CameraPose& pose(const head::HeadPoses& p) const { return pan == Axis::LeftPan ? p.left : p.right; }
+};
+
+EyeAxes eye_axes(RotationEye eye)
+{
+    if (eye == RotationEye::Right) {
+        return {Axis::RightPan, Axis::RightTilt, "right", "right_eye"};
+    }
+    return {Axis::LeftPan, Axis::LeftTilt, "left", "left_eye"};
+}
 
 void advance(HeadDrives& drives, HeadSwitches& switches, int64_t* now_ns, int64_t until_ns)
 {
@@ -62,13 +78,13 @@ bool home(HeadDrives& drives, HeadSwitches& switches, int64_t* now_ns, std::stri
 
 // The eye's pan and tilt for each scheduled orientation (the schedule is pan about the camera's y axis,
 // then tilt about the panned x axis: Q = Ry(a) Rx(b)), checked against the forward kinematics.
-bool eye_targets(const head::HeadModel& model, const head::JointVector& q_now,
+bool eye_targets(const head::HeadModel& model, const EyeAxes& eye, const head::JointVector& q_now,
     const std::vector<Eigen::Quaterniond>& schedule, std::vector<EyeTarget>* out, std::string* why)
 {
     head::JointVector q_rest = q_now;
-    q_rest[head::index(Axis::LeftPan)] = 0;
-    q_rest[head::index(Axis::LeftTilt)] = 0;
-    const Eigen::Matrix3d R_rest = head::forward_kinematics(model.geometry, q_rest).left.R_base_from_cam;
+    q_rest[head::index(eye.pan)] = 0;
+    q_rest[head::index(eye.tilt)] = 0;
+    const Eigen::Matrix3d R_rest = eye.pose(head::forward_kinematics(model.geometry, q_rest)).R_base_from_cam;
     out->clear();
     for (std::size_t i = 0; i < schedule.size(); ++i) {
         const Eigen::Matrix3d Q = schedule[i].toRotationMatrix();
@@ -77,16 +93,16 @@ bool eye_targets(const head::HeadModel& model, const head::JointVector& q_now,
         // Positive eye pan turns left (about the base's z, up = the camera's -y); positive tilt looks up.
         const EyeTarget t {-a, b};
         head::JointVector q = q_rest;
-        q[head::index(Axis::LeftPan)] = t.pan_rad;
-        q[head::index(Axis::LeftTilt)] = t.tilt_rad;
-        const Eigen::Matrix3d R = R_rest.transpose() * head::forward_kinematics(model.geometry, q).left.R_base_from_cam;
+        q[head::index(eye.pan)] = t.pan_rad;
+        q[head::index(eye.tilt)] = t.tilt_rad;
+        const Eigen::Matrix3d R = R_rest.transpose() * eye.pose(head::forward_kinematics(model.geometry, q)).R_base_from_cam;
         if (Eigen::AngleAxisd(R.transpose() * Q).angle() > kScheduleCheckRad) {
-            *why = "view " + std::to_string(i) +
-                ": the left eye's pan and tilt cannot produce the scheduled orientation (it has a roll; "
+            *why = "view " + std::to_string(i) + ": the " + eye.name +
+                " eye's pan and tilt cannot produce the scheduled orientation (it has a roll; "
                 "the schedule must not)";
             return false;
         }
-        for (const auto& [axis, value] : {std::pair {Axis::LeftPan, t.pan_rad}, std::pair {Axis::LeftTilt, t.tilt_rad}}) {
+        for (const auto& [axis, value] : {std::pair {eye.pan, t.pan_rad}, std::pair {eye.tilt, t.tilt_rad}}) {
             const head::JointSpec& j = model.joint(axis);
             if (value < j.min || value > j.max) {
                 *why = "view " + std::to_string(i) + ": " + head::to_string(axis) + " " +
@@ -101,7 +117,7 @@ bool eye_targets(const head::HeadModel& model, const head::JointVector& q_now,
     return true;
 }
 
-bool take_frame(Camera& camera, bool live, cv::Mat* grey, std::string* why)
+bool take_frame(Camera& camera, bool live, std::size_t stream, cv::Mat* grey, std::string* why)
 {
     Capture capture;
     for (int k = 0; k <= (live ? kLiveDrainFrames : 0); ++k) {
@@ -116,7 +132,7 @@ bool take_frame(Camera& camera, bool live, cv::Mat* grey, std::string* why)
             return false;
         }
     }
-    to_grey(capture.frames[0].view(), *grey);
+    to_grey(capture.frames[stream].view(), *grey);
     *grey = grey->clone(); // the frame goes back to the camera
     return true;
 }
@@ -148,11 +164,15 @@ bool calibrate_head_rotation(const Config& config, Camera& camera, const Rotatio
         return false;
     }
     const head::HeadModel& model = options.motion.model;
-    if (!model.joint(Axis::LeftPan).present || !model.joint(Axis::LeftTilt).present) {
-        *why = config.path + ": head.joints: the rotation calibration turns the left eye, and this head has no " +
-            (model.joint(Axis::LeftPan).present ? "left_tilt" : "left_pan") + " joint";
+    const EyeAxes eye = eye_axes(request.eye);
+    if (!model.joint(eye.pan).present || !model.joint(eye.tilt).present) {
+        *why = config.path + ": head.joints: the rotation calibration turns the " + eye.name +
+            " eye, and this head has no " + head::to_string(model.joint(eye.pan).present ? eye.tilt : eye.pan) +
+            " joint";
         return false;
     }
+    // A stereo camera gives the right eye its second stream; a single camera is the calibrated eye's.
+    const std::size_t stream = request.eye == RotationEye::Right && camera.info().cameras > 1 ? 1 : 0;
     const calib::ScheduleParams schedule_params = rotation_schedule_from(config.head);
     if (!schedule_params.valid(why)) {
         *why = config.path + ": head.calib_*: " + *why;
@@ -177,14 +197,14 @@ bool calibrate_head_rotation(const Config& config, Camera& camera, const Rotatio
         return false;
     }
     std::vector<EyeTarget> targets;
-    if (!eye_targets(model, drives.positions(), schedule, &targets, why)) {
+    if (!eye_targets(model, eye, drives.positions(), schedule, &targets, why)) {
         *why = config.path + ": " + *why;
         return false;
     }
     head::JointVector q_rest = drives.positions();
-    q_rest[head::index(Axis::LeftPan)] = 0;
-    q_rest[head::index(Axis::LeftTilt)] = 0;
-    const Eigen::Matrix3d R_rest = head::forward_kinematics(model.geometry, q_rest).left.R_base_from_cam;
+    q_rest[head::index(eye.pan)] = 0;
+    q_rest[head::index(eye.tilt)] = 0;
+    const Eigen::Matrix3d R_rest = eye.pose(head::forward_kinematics(model.geometry, q_rest)).R_base_from_cam;
 
     const bool live = config.camera.backend != "replay";
     if (camera.start() < 0) {
@@ -196,7 +216,7 @@ bool calibrate_head_rotation(const Config& config, Camera& camera, const Rotatio
     const calib::CaptureAt capture = [&](const Eigen::Quaterniond& target, calib::CapturedView* out,
                                          std::string* reason) {
         const EyeTarget& t = targets[view];
-        const head::JointTarget move[] = {{Axis::LeftPan, t.pan_rad}, {Axis::LeftTilt, t.tilt_rad}};
+        const head::JointTarget move[] = {{eye.pan, t.pan_rad}, {eye.tilt, t.tilt_rad}};
         head::HeadMotion& m = drives.motion();
         if (m.move(move, now_ns) != head::CommandResult::Ok) {
             *reason = "the head refused the move (" + drives.status_text() + ")";
@@ -211,7 +231,7 @@ bool calibrate_head_rotation(const Config& config, Camera& camera, const Rotatio
                 return false;
             }
             bool settled = true;
-            for (const Axis a : {Axis::LeftPan, Axis::LeftTilt}) {
+            for (const Axis a : {eye.pan, eye.tilt}) {
                 settled = settled && m.axis(a).settled(kSettleCounts / model.joint(a).counts_per_unit);
             }
             if (!settled) {
@@ -226,12 +246,12 @@ bool calibrate_head_rotation(const Config& config, Camera& camera, const Rotatio
             *reason = "the head did not settle (" + drives.status_text() + ")";
             return false;
         }
-        const Eigen::Matrix3d R = head::forward_kinematics(model.geometry, drives.positions()).left.R_base_from_cam;
+        const Eigen::Matrix3d R = eye.pose(head::forward_kinematics(model.geometry, drives.positions())).R_base_from_cam;
         out->q_world_from_camera = Eigen::Quaterniond(R).normalized();
         const double err = Eigen::AngleAxisd((R_rest.transpose() * R).transpose() * target.toRotationMatrix()).angle();
         report->max_orientation_error_deg = std::max(report->max_orientation_error_deg, err / kDegToRad);
         ++view;
-        return take_frame(camera, live, &out->grey, reason);
+        return take_frame(camera, live, stream, &out->grey, reason);
     };
     calib::RotationSessionParams params;
     params.calib.rotations_known = true;
@@ -252,7 +272,7 @@ bool calibrate_head_rotation(const Config& config, Camera& camera, const Rotatio
         return false;
     }
     if (!request.ros_camera_info_path.empty() &&
-        !calib::write_ros_camera_info(request.ros_camera_info_path, c, kRosCameraName, why)) {
+        !calib::write_ros_camera_info(request.ros_camera_info_path, c, eye.ros_camera_name, why)) {
         return false;
     }
     report->written = true;

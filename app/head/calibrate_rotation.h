@@ -1,11 +1,12 @@
 #pragma once
 // `ocellus calibrate rotation`: the pure-rotation self-calibration of section 3 of Batista et al. run
-// on the head itself. The left eye pans and tilts through the serpentine schedule of
+// on the head itself. One eye (the left unless asked) pans and tilts through the serpentine schedule of
 // calib/rotation_session.h (head.calib_pan_deg/tilt_deg, calib_pan_views/tilt_views; no roll: the eye
 // has no roll joint, and pan plus tilt already give Hartley's method its two rotation axes) while the
 // neck holds still, so the camera turns about the eye's rotation centre and, with the optical-centre
 // joint at zero, about its centre of projection. At each view the head (HeadDrives, homed first) moves,
-// settles, and one frame is taken from the configured camera; the camera's orientation is read from
+// settles, and one frame is taken from the configured camera (for the right eye the second stream of a
+// stereo camera, else its only one); the camera's orientation is read from
 // the encoders through the forward kinematics, not taken from the schedule. run_rotation_session()
 // then tracks, calibrates, runs the parallax check and writes the calibration (OpenCV YAML, ROS
 // camera_info).
@@ -24,7 +25,10 @@ namespace ocellus {
 
 class Camera;
 
+enum class RotationEye : unsigned char { Left, Right };
+
 struct RotationCalibrationRequest {
+    RotationEye eye = RotationEye::Left; // the right eye takes a stereo camera's second stream
     std::string yaml_path; // "" = not written
     std::string ros_camera_info_path; // "" = not written
     bool force = false; // write the files even when the parallax check flags a translation

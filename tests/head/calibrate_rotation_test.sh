@@ -38,6 +38,27 @@ grep -q "camera_matrix:" "$dir/ros.yaml"
 grep -q "distortion_model: plumb_bob" "$dir/ros.yaml"
 [ ! -e "$dir/from_config.yml" ] # --output wins over head.calib_output
 
+# The right eye, the left one switched off: its own joints and kinematics, the same views (a single
+# camera is the calibrated eye's), camera_info named for it.
+unused_left='joints = "neck_swing:off; left_pan:off; left_tilt:off; baseline:off; left_oca:off; right_oca:off; left_zoom:off; left_focus:off; left_iris:off; right_zoom:off; right_focus:off; right_iris:off"'
+config right "$dir/pure" head "$unused_left"
+"$ocellus" -q calibrate rotation --config "$dir/right.toml" --eye right --output "$dir/R.yml" \
+    --ros-camera-info "$dir/ros_right.yaml" > "$dir/out.txt"
+cat "$dir/out.txt"
+grep -q "parallax: none" "$dir/out.txt"
+"$views" check "$dir/pure/K_true.yml" "$dir/R.yml" 0.5 2.0
+grep -q "camera_name: right_eye" "$dir/ros_right.yaml"
+# A stereo camera: the right eye's views are its second stream; the first stream shows one still view, which
+# cannot be calibrated from, so only the right stream can give the result.
+mkdir -p "$dir/stereo/cam0/data"
+cp -r "$dir/pure/cam0" "$dir/stereo/cam1"
+cp "$dir/pure/cam0/data.csv" "$dir/stereo/cam0/data.csv"
+still=$(ls "$dir/pure/cam0/data" | head -n 1)
+for f in "$dir"/pure/cam0/data/*.png; do cp "$dir/pure/cam0/data/$still" "$dir/stereo/cam0/data/$(basename "$f")"; done
+config stereo "$dir/stereo" head "$unused_left"
+"$ocellus" -q calibrate rotation --config "$dir/stereo.toml" --eye right --output "$dir/RS.yml" > "$dir/out.txt"
+"$views" check "$dir/pure/K_true.yml" "$dir/RS.yml" 0.5 2.0
+
 # A 5 mm offset of the rotation axis (9 views, +-10 degrees): flagged, exit 1, nothing written unless forced.
 config offset "$dir/offset" head "$unused" "calib_pan_views = 3" "calib_tilt_views = 3" "calib_pan_deg = 10" "calib_tilt_deg = 10" "calib_output = \"$dir/off.yml\""
 if "$ocellus" -q calibrate rotation --config "$dir/offset.toml" > "$dir/out.txt" 2> "$dir/err.txt"; then
@@ -68,6 +89,8 @@ config nohead "$dir/pure" monitor
 expect_fail 1 "no head is configured" calibrate rotation --config "$dir/nohead.toml"
 config noeye "$dir/pure" head 'joints = "left_tilt:off"'
 expect_fail 1 "has no left_tilt joint" calibrate rotation --config "$dir/noeye.toml"
+expect_fail 1 "turns the right eye, and this head has no right_pan joint" calibrate rotation --config "$dir/pure.toml" --eye right
+expect_fail 2 "want left or right" calibrate rotation --config "$dir/pure.toml" --eye middle
 expect_fail 2 "unknown target lens" calibrate lens --config "$dir/pure.toml"
 expect_fail 2 "a target is required" calibrate
 expect_fail 2 "config FILE is required" calibrate rotation
