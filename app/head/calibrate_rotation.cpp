@@ -38,6 +38,14 @@ struct EyeAxes {
     const char* name; // "left", "right"
     const char* ros_camera_name;
     const head::CameraPose& pose(const head::HeadPoses& p) const { return pan == Axis::LeftPan ? p.left : p.right; }
+    // The eye's camera orientation (R_base_from_cam) with its pan and tilt at these values, the other
+    // joints at q.
+    Eigen::Matrix3d orientation(const head::HeadModel& model, head::JointVector q, double pan_rad, double tilt_rad) const
+    {
+        q[head::index(pan)] = pan_rad;
+        q[head::index(tilt)] = tilt_rad;
+        return pose(head::forward_kinematics(model.geometry, q)).R_base_from_cam;
+    }
 };
 
 EyeAxes eye_axes(RotationEye eye)
@@ -81,10 +89,7 @@ bool home(HeadDrives& drives, HeadSwitches& switches, int64_t* now_ns, std::stri
 bool eye_targets(const head::HeadModel& model, const EyeAxes& eye, const head::JointVector& q_now,
     const std::vector<Eigen::Quaterniond>& schedule, std::vector<EyeTarget>* out, std::string* why)
 {
-    head::JointVector q_rest = q_now;
-    q_rest[head::index(eye.pan)] = 0;
-    q_rest[head::index(eye.tilt)] = 0;
-    const Eigen::Matrix3d R_rest = eye.pose(head::forward_kinematics(model.geometry, q_rest)).R_base_from_cam;
+    const Eigen::Matrix3d R_rest = eye.orientation(model, q_now, 0, 0);
     out->clear();
     for (std::size_t i = 0; i < schedule.size(); ++i) {
         const Eigen::Matrix3d Q = schedule[i].toRotationMatrix();
@@ -92,10 +97,7 @@ bool eye_targets(const head::HeadModel& model, const EyeAxes& eye, const head::J
         const double b = std::asin(std::clamp(-Q(1, 2), -1.0, 1.0));
         // Positive eye pan turns left (about the base's z, up = the camera's -y); positive tilt looks up.
         const EyeTarget t {-a, b};
-        head::JointVector q = q_rest;
-        q[head::index(eye.pan)] = t.pan_rad;
-        q[head::index(eye.tilt)] = t.tilt_rad;
-        const Eigen::Matrix3d R = R_rest.transpose() * eye.pose(head::forward_kinematics(model.geometry, q)).R_base_from_cam;
+        const Eigen::Matrix3d R = R_rest.transpose() * eye.orientation(model, q_now, t.pan_rad, t.tilt_rad);
         if (Eigen::AngleAxisd(R.transpose() * Q).angle() > kScheduleCheckRad) {
             *why = "view " + std::to_string(i) + ": the " + eye.name +
                 " eye's pan and tilt cannot produce the scheduled orientation (it has a roll; "
@@ -201,10 +203,7 @@ bool calibrate_head_rotation(const Config& config, Camera& camera, const Rotatio
         *why = config.path + ": " + *why;
         return false;
     }
-    head::JointVector q_rest = drives.positions();
-    q_rest[head::index(eye.pan)] = 0;
-    q_rest[head::index(eye.tilt)] = 0;
-    const Eigen::Matrix3d R_rest = eye.pose(head::forward_kinematics(model.geometry, q_rest)).R_base_from_cam;
+    const Eigen::Matrix3d R_rest = eye.orientation(model, drives.positions(), 0, 0);
 
     const bool live = config.camera.backend != "replay";
     if (camera.start() < 0) {
