@@ -34,6 +34,12 @@ using overlay::kTextY1;
 using overlay::kTextY2;
 using overlay::put_line;
 
+// An action's body that carries nothing: none at all, or {}.
+bool empty_body(const nlohmann::json& request)
+{
+    return request.is_null() || (request.is_object() && request.empty());
+}
+
 constexpr int kBarHeightPx = 6;
 constexpr double kMaxLevel = 255.0;
 const cv::Scalar kLevelColour(80, 200, 80);
@@ -476,7 +482,7 @@ public:
                 [this](const nlohmann::json& request) { return move(request); }},
             {"head/reset", "Clear the axes' faults after an e-stop or a drive fault (refused while the cause remains).",
                 [this](const nlohmann::json& request) -> ActionReply {
-                    if (!request.is_null() && !(request.is_object() && request.empty())) {
+                    if (!empty_body(request)) {
                         return {400, {{"error", "body: expected {}"}}};
                     }
                     head::Request r;
@@ -525,7 +531,7 @@ private:
                 return {400, {{"error", std::string("axis: the head has no ") + head::to_string(r.axis)}}};
             }
             r.has_axis = true;
-        } else if (!request.is_null() && !(request.is_object() && request.empty())) {
+        } else if (!empty_body(request)) {
             return {400, {{"error", "body: expected {} or {\"axis\": \"<joint>\"}"}}};
         }
         return queue(r, {{"home", r.has_axis ? head::to_string(r.axis) : "all"}});
