@@ -544,13 +544,16 @@ private:
         server_.set_write_timeout(kWriteTimeout_s);
         server_.set_keep_alive_timeout(kKeepAliveTimeout_s);
         server_.set_keep_alive_max_count(kKeepAliveMaxCount);
+        // cpp-httplib calls the logger after the answer is written, the error handler before: a 4xx is
+        // counted before the client can see it, so a client that reads the counter right after its own
+        // refusal finds it counted.
         server_.set_logger([this](const httplib::Request&, const httplib::Response& res) {
             responses_[code_slot(res.status)].fetch_add(1, std::memory_order_relaxed);
+        });
+        server_.set_error_handler([this](const httplib::Request&, httplib::Response& res) {
             if (res.status >= 400 && res.status < 500) {
                 bad_requests_.fetch_add(1, std::memory_order_relaxed);
             }
-        });
-        server_.set_error_handler([](const httplib::Request&, httplib::Response& res) {
             if (res.body.empty()) {
                 reply_json(res, res.status, {{"error", "HTTP " + std::to_string(res.status)}});
             }
