@@ -250,6 +250,9 @@ bool DriveOptions::valid(std::string* why) const
     if (sdo_timeout_ns <= 0 || heartbeat_timeout_ns <= 0) {
         return fail("SDO and heartbeat timeouts must be positive");
     }
+    if (sdo_retries < 0 || sdo_retries > kMaxSdoRetries) {
+        return fail("SDO retries must be 0.." + std::to_string(kMaxSdoRetries));
+    }
     if (heartbeat_period_ms == 0 || static_cast<int64_t>(heartbeat_period_ms) * 1000000 >= heartbeat_timeout_ns) {
         return fail("heartbeat period must be positive and below the heartbeat timeout");
     }
@@ -317,6 +320,7 @@ int Cia402Drive::configure(int64_t now_ns)
         }
     }
     config_next_ = 0;
+    sdo_attempt_ = 0;
     sdo_.finish();
     phase_ = Phase::Configuring;
     const int rc = bus_.send(make_nmt(NmtCommand::EnterPreOperational, options_.node));
@@ -329,8 +333,16 @@ void Cia402Drive::run_config(int64_t now_ns)
     can::CanFrame out;
     switch (sdo_.status()) {
     case SdoClient::Status::Busy: return;
-    case SdoClient::Status::Aborted:
-    case SdoClient::Status::TimedOut: {
+    case SdoClient::Status::TimedOut:
+        if (sdo_attempt_ < options_.sdo_retries) {
+            // The request or its answer was lost: the same expedited write again (idempotent).
+            ++sdo_attempt_;
+            ++counters_.sdo_retries;
+            sdo_.finish();
+            break;
+        }
+        [[fallthrough]];
+    case SdoClient::Status::Aborted: {
         const SdoWrite& w = config_[config_next_];
         char where[32];
         (void)std::snprintf(where, sizeof where, "0x%04X:%u", w.index, w.sub);
@@ -343,6 +355,7 @@ void Cia402Drive::run_config(int64_t now_ns)
     case SdoClient::Status::Done:
         sdo_.finish();
         ++config_next_;
+        sdo_attempt_ = 0;
         break;
     case SdoClient::Status::Idle: break;
     }
@@ -458,6 +471,14 @@ void Cia402Drive::tick(int64_t now_ns)
     if (phase_ != Phase::Running) {
         return;
     }
+    if (homing_method_pending_ && sdo_.status() == SdoClient::Status::TimedOut && sdo_attempt_ < options_.sdo_retries) {
+        ++sdo_attempt_;
+        ++counters_.sdo_retries;
+        sdo_.finish();
+        if (sdo_.start_download_u32(od::kHomingMethod, 0, static_cast<uint8_t>(homing_method_), 1, now_ns, &out) == 0) {
+            bus_.send(out);
+        }
+    }
     if (homing_method_pending_ && sdo_.status() != SdoClient::Status::Busy) {
         homing_method_pending_ = false;
         if (sdo_.status() != SdoClient::Status::Done) {
@@ -561,6 +582,8 @@ int Cia402Drive::home(int8_t method)
     }
     bus_.send(out);
     mode_ = OperationMode::Homing;
+    homing_method_ = method;
+    sdo_attempt_ = 0;
     homing_pending_ = true;
     homing_method_pending_ = true;
     homing_failed_ = false;
@@ -604,9 +627,10 @@ int Cia402Drive::quick_stop()
 
 std::string format_counters(const DriveCounters& c)
 {
-    return format_counter_fields({{"sdo_transfers", c.sdo_transfers}, {"sdo_aborts", c.sdo_aborts},
-        {"sdo_timeouts", c.sdo_timeouts}, {"emcy", c.emcy}, {"heartbeat_losses", c.heartbeat_losses},
-        {"faults", c.faults}, {"tpdo", c.tpdo}, {"tpdo_bad", c.tpdo_bad}, {"quick_stops", c.quick_stops}});
+    return format_counter_fields(
+        {{"sdo_transfers", c.sdo_transfers}, {"sdo_aborts", c.sdo_aborts}, {"sdo_timeouts", c.sdo_timeouts},
+            {"sdo_retries", c.sdo_retries}, {"emcy", c.emcy}, {"heartbeat_losses", c.heartbeat_losses},
+            {"faults", c.faults}, {"tpdo", c.tpdo}, {"tpdo_bad", c.tpdo_bad}, {"quick_stops", c.quick_stops}});
 }
 
 double Cia402Drive::position() const

@@ -126,9 +126,11 @@ PdoMapping default_tpdo1(uint8_t node);
 PdoMapping default_tpdo2(uint8_t node);
 
 struct DriveOptions {
+    static constexpr int kMaxSdoRetries = 10;
     uint8_t node = 1;
     UnitScale scale;
     int64_t sdo_timeout_ns = 50'000'000;
+    int sdo_retries = 2; // a write the drive did not answer in time is sent again this often
     uint16_t heartbeat_period_ms = 20; // written to the drive's 0x1017
     int64_t heartbeat_timeout_ns = 100'000'000; // consumer: no heartbeat for this long = fault
     double profile_velocity = 1.0; // units/s (rad/s or m/s)
@@ -143,6 +145,7 @@ struct DriveCounters {
     uint64_t sdo_transfers = 0;
     uint64_t sdo_aborts = 0;
     uint64_t sdo_timeouts = 0;
+    uint64_t sdo_retries = 0; // writes sent again after a timeout
     uint64_t emcy = 0;
     uint64_t heartbeat_losses = 0;
     uint64_t faults = 0; // entries into Fault
@@ -218,6 +221,7 @@ private:
     HeartbeatConsumer heartbeat_;
     std::vector<SdoWrite> config_;
     std::size_t config_next_ = 0;
+    int sdo_attempt_ = 0; // retries of the write in flight
     Phase phase_ = Phase::Idle;
     std::string last_error_;
 
@@ -233,6 +237,7 @@ private:
     bool pp_pending_ = false; // a new set-point waits for its acknowledge
     bool homing_pending_ = false;
     bool homing_method_pending_ = false; // waiting for the 0x6098 write
+    int8_t homing_method_ = 0;
     bool homing_failed_ = false;
     int64_t now_ns_ = 0; // time of the last tick or frame
     bool rpdo_dirty_ = true;

@@ -33,6 +33,26 @@ SdoClient::Status transfer(
     return client.status();
 }
 
+// A drive 1500 counts from power-up zero with its home switch at -300.
+SimDriveOptions switch_at_minus_300()
+{
+    SimDriveOptions so;
+    so.start_position_counts = 1500;
+    so.home_switch_counts = -300;
+    return so;
+}
+
+// Steps the master alone for `ms`, and the drive misses every frame sent meanwhile.
+void drive_deaf_for(Rig& r, int ms)
+{
+    can::CanFrame f;
+    for (int i = 0; i < ms; ++i) {
+        r.t_ns += Rig::kStepNs;
+        r.master.step(r.t_ns);
+        while (r.drive_bus.receive(f) == 0) { }
+    }
+}
+
 uint16_t controlword_of(const can::CanFrame& rpdo1)
 {
     return static_cast<uint16_t>(rpdo1.data[0] | rpdo1.data[1] << 8);
@@ -75,6 +95,51 @@ TEST_CASE("NMT boot-up, configuration over SDO and heartbeat")
     r.master_bus.send(make_nmt(NmtCommand::Start, 0)); // broadcast
     r.run(30);
     CHECK(r.sim.nmt_state() == NmtState::Operational);
+}
+
+TEST_CASE("a configuration write the drive does not answer is sent again, a few times at most")
+{
+    // The drive misses every frame of the first `lost_ms` milliseconds of the configuration.
+    const auto lose_then_run = [](Rig& r, int lost_ms) {
+        r.drive.configure(r.t_ns);
+        drive_deaf_for(r, lost_ms);
+        return r.run_until([&] { return r.drive.configured() || r.drive.config_failed(); }, 2000);
+    };
+    {
+        Rig r; // one request lost: one 50 ms timeout, one retry, configured
+        REQUIRE(lose_then_run(r, 20));
+        CHECK(r.drive.configured());
+        CHECK(r.drive.counters().sdo_timeouts == 1);
+        CHECK(r.drive.counters().sdo_retries == 1);
+    }
+    {
+        Rig r; // lost for longer than the first try and both retries
+        REQUIRE(lose_then_run(r, 160));
+        CHECK(r.drive.config_failed());
+        CHECK(r.drive.counters().sdo_retries == 2);
+        CHECK(r.drive.last_error().find("timed out") != std::string::npos);
+    }
+    {
+        DriveOptions o;
+        o.sdo_retries = 0; // the first timeout fails the configuration
+        Rig r(o);
+        REQUIRE(lose_then_run(r, 20));
+        CHECK(r.drive.config_failed());
+        CHECK(r.drive.counters().sdo_retries == 0);
+    }
+}
+
+TEST_CASE("a homing-method write the drive does not answer is sent again")
+{
+    Rig r({}, switch_at_minus_300());
+    REQUIRE(r.configure());
+    REQUIRE(r.enable());
+    REQUIRE(r.drive.home(17) == 0);
+    drive_deaf_for(r, 20); // the drive misses the write
+    REQUIRE(r.run_until([&] { return r.drive.homing_attained() || r.drive.homing_failed(); }, 10000));
+    CHECK(r.drive.homing_attained());
+    CHECK(r.drive.counters().sdo_retries == 1);
+    CHECK(r.sim.position_counts() == 0);
 }
 
 TEST_CASE("SDO through the bus: expedited, segmented, aborts, timeout")
@@ -243,10 +308,7 @@ TEST_CASE("profile velocity mode")
 
 TEST_CASE("homing finds the switch and makes it position 0")
 {
-    SimDriveOptions so;
-    so.start_position_counts = 1500;
-    so.home_switch_counts = -300;
-    Rig r({}, so);
+    Rig r({}, switch_at_minus_300());
     REQUIRE(r.configure());
     REQUIRE(r.enable());
     REQUIRE(r.drive.home(17) == 0);
