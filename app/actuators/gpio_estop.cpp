@@ -38,4 +38,41 @@ int GpioEstop::read(canopen::EstopEvent& out)
     }
 }
 
+bool open_gpio_estop(
+    const Config& config, std::unique_ptr<GpioLines>* lines, std::unique_ptr<GpioEstop>* estop, std::string* why)
+{
+    lines->reset();
+    estop->reset();
+    if (config.gpio.estop_line.empty()) {
+        return true;
+    }
+    GpioOptions go;
+    go.chip = config.gpio.chip;
+    LineConfig line;
+    line.name = "estop";
+    line.line = config.gpio.estop_line;
+    line.direction = LineDirection::Input;
+    line.active_low = config.gpio.estop_active_low;
+    line.debounce = DebounceMode::Leading;
+    go.lines.push_back(line);
+    if (!config.gpio.reset_line.empty()) {
+        LineConfig reset;
+        reset.name = "reset";
+        reset.line = config.gpio.reset_line;
+        reset.direction = LineDirection::Input;
+        reset.active_low = config.gpio.reset_active_low;
+        reset.debounce = DebounceMode::Leading; // as the e-stop: a press counts at once
+        go.lines.push_back(reset);
+    }
+    if (open_gpio_lines(config.gpio.backend, go, *lines, why) < 0) {
+        *why = "gpio.estop_line \"" + config.gpio.estop_line + "\"" +
+            (config.gpio.reset_line.empty() ? "" : ", gpio.reset_line \"" + config.gpio.reset_line + "\"") + ": " +
+            *why;
+        return false;
+    }
+    *estop = std::make_unique<GpioEstop>(
+        **lines, (*lines)->find("estop"), config.gpio.reset_line.empty() ? -1 : (*lines)->find("reset"));
+    return true;
+}
+
 } // namespace ocellus

@@ -7,10 +7,13 @@
 // CANopen thread only, except pressed() and the counters, which any thread may read.
 
 #include "canopen/supervisor.h"
+#include "config/config.h"
 #include "gpio/gpio.h"
 
 #include <atomic>
 #include <cstdint>
+#include <memory>
+#include <string>
 
 namespace ocellus {
 
@@ -32,5 +35,10 @@ private:
     std::atomic<uint64_t> other_events_ {0};
     std::atomic<uint64_t> reset_presses_ {0};
 };
+
+// The lines named "estop" (gpio.estop_line) and, with gpio.reset_line, "reset" on gpio.backend and
+// gpio.chip, and a GpioEstop reading them. Without gpio.estop_line: true, nothing opened.
+bool open_gpio_estop(
+    const Config& config, std::unique_ptr<GpioLines>* lines, std::unique_ptr<GpioEstop>* estop, std::string* why);
 
 } // namespace ocellus

@@ -30,15 +30,11 @@ can::VirtualCanOptions sim_bus_options()
 const char* short_state(canopen::DriveState s)
 {
     switch (s) {
-    case canopen::DriveState::OperationEnabled:
-        return "OE";
-    case canopen::DriveState::QuickStopActive:
-        return "QS";
+    case canopen::DriveState::OperationEnabled: return "OE";
+    case canopen::DriveState::QuickStopActive: return "QS";
     case canopen::DriveState::Fault:
-    case canopen::DriveState::FaultReactionActive:
-        return "F";
-    default:
-        return "-";
+    case canopen::DriveState::FaultReactionActive: return "F";
+    default: return "-";
     }
 }
 } // namespace
@@ -110,35 +106,13 @@ bool WheelDrives::configure(const Config& config, std::string* why)
     d.node = static_cast<uint8_t>(config.canopen.right_node);
     right_ = std::make_unique<canopen::Cia402Drive>(*master_bus_, d);
 
-    if (!config.gpio.estop_line.empty()) {
-        GpioOptions go;
-        go.chip = config.gpio.chip;
-        LineConfig line;
-        line.name = "estop";
-        line.line = config.gpio.estop_line;
-        line.direction = LineDirection::Input;
-        line.active_low = config.gpio.estop_active_low;
-        line.debounce = DebounceMode::Leading;
-        go.lines.push_back(line);
-        if (!config.gpio.reset_line.empty()) {
-            LineConfig reset;
-            reset.name = "reset";
-            reset.line = config.gpio.reset_line;
-            reset.direction = LineDirection::Input;
-            reset.active_low = config.gpio.reset_active_low;
-            reset.debounce = DebounceMode::Leading; // as the e-stop: a press counts at once
-            go.lines.push_back(reset);
-        }
-        if (open_gpio_lines(config.gpio.backend, go, gpio_, why) < 0) {
-            *why = "gpio.estop_line \"" + config.gpio.estop_line + "\"" +
-                (config.gpio.reset_line.empty() ? "" : ", gpio.reset_line \"" + config.gpio.reset_line + "\"") + ": " +
-                *why;
-            return false;
-        }
-        estop_line_name_ = line.name;
+    std::unique_ptr<GpioEstop> gpio_estop;
+    if (!open_gpio_estop(config, &gpio_, &gpio_estop, why)) {
+        return false;
+    }
+    if (gpio_estop) {
+        estop_line_name_ = "estop";
         reset_line_name_ = config.gpio.reset_line.empty() ? "" : "reset";
-        auto gpio_estop = std::make_unique<GpioEstop>(
-            *gpio_, gpio_->find(line.name), reset_line_name_.empty() ? -1 : gpio_->find(reset_line_name_));
         gpio_estop_ = gpio_estop.get();
         estop_ = std::move(gpio_estop);
     } else {
@@ -392,8 +366,7 @@ nlohmann::json WheelDrives::report() const
         {"measured_radps", {s.measured.left_radps, s.measured.right_radps}}, {"can", can::format_counters(s.can)},
         {"left", canopen::format_counters(s.left)}, {"right", canopen::format_counters(s.right)},
         {"supervisor", canopen::format_counters(s.supervisor)}, {"gpio_estop", gpio_ ? "line" : "simulated"},
-        {"gpio", gpio_ ? format_counters(s.gpio) : ""},
-        {"reset_button", !reset_line_name_.empty()}};
+        {"gpio", gpio_ ? format_counters(s.gpio) : ""}, {"reset_button", !reset_line_name_.empty()}};
 }
 
 std::string WheelDrives::status_text() const
