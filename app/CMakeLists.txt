@@ -39,7 +39,7 @@ if(OCELLUS_WITH_SYSTEMD)
 endif()
 
 # The active head: joints on CiA 402 drives and the UDP command server.
-add_library(ocellus_app_head STATIC actuators/head_drives.cpp head/head_server.cpp)
+add_library(ocellus_app_head STATIC actuators/head_drives.cpp actuators/head_runner.cpp head/head_server.cpp)
 target_include_directories(ocellus_app_head PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ocellus_app_head PUBLIC ocellus_algorithms_head ocellus_drivers_canopen PRIVATE ocellus_options)
 

@@ -54,6 +54,26 @@ bool HeadDrivesOptions::valid(std::string* why) const
     return true;
 }
 
+canopen::SimDriveOptions sim_drive_options(const HeadDrivesOptions& options, Axis axis)
+{
+    const std::size_t i = index(axis);
+    const head::JointSpec& j = options.motion.model.joints[i];
+    canopen::SimDriveOptions so;
+    so.node = static_cast<uint8_t>(j.node);
+    so.max_velocity_counts_s = kSimVelocityHeadroom * j.max_velocity * j.counts_per_unit;
+    so.max_acceleration_counts_s2 = options.quick_stop_factor * j.max_acceleration * j.counts_per_unit;
+    so.home_switch_counts =
+        static_cast<int32_t>(std::lround((j.home_position - options.sim_start[i]) * j.counts_per_unit));
+    so.following_error_window_counts = static_cast<uint32_t>(0.05 * j.counts_per_unit + 100);
+    return so;
+}
+
+double sim_joint_position(const HeadDrivesOptions& options, Axis axis, double physical_counts)
+{
+    const std::size_t i = index(axis);
+    return options.sim_start[i] + physical_counts / options.motion.model.joints[i].counts_per_unit;
+}
+
 HeadDrives::HeadDrives() = default;
 HeadDrives::~HeadDrives() = default;
 
@@ -62,6 +82,27 @@ bool HeadDrives::configure(const HeadDrivesOptions& options, int64_t now_ns, std
     if (!options.valid(why)) {
         return false;
     }
+    // A second configure starts afresh: the users of the bus go before the bus, the buses before the hub.
+    master_.reset();
+    supervisor_.reset();
+    for (std::size_t i = 0; i < kAxisCount; ++i) {
+        drives_[i].reset();
+        sims_[i].reset();
+        sim_buses_[i].reset();
+    }
+    master_bus_.reset();
+    hub_.reset();
+    switches_ = {};
+    last_counts_ = {};
+    last_kind_ = {};
+    homing_request_ = {};
+    last_mode_ = {};
+    reset_tpdo_ = {};
+    enabled_ = false;
+    homing_started_ = false;
+    clear_pending_ = false;
+    shut_down_ = false;
+    counters_ = {};
     options_ = options;
     head::HeadMotionParams mp = options.motion;
     if (options.compensate_feedback_delay) {
@@ -98,21 +139,16 @@ bool HeadDrives::configure(const HeadDrivesOptions& options, int64_t now_ns, std
         }
         if (options.simulated) {
             sim_buses_[i] = std::make_unique<can::VirtualCanBus>(*hub_);
-            canopen::SimDriveOptions so;
-            so.node = d.node;
-            so.max_velocity_counts_s = kSimVelocityHeadroom * j.max_velocity * j.counts_per_unit;
-            so.max_acceleration_counts_s2 = options.quick_stop_factor * j.max_acceleration * j.counts_per_unit;
-            so.home_switch_counts =
-                static_cast<int32_t>(std::lround((j.home_position - options.sim_start[i]) * j.counts_per_unit));
-            so.following_error_window_counts = static_cast<uint32_t>(0.05 * j.counts_per_unit + 100);
-            sims_[i] = std::make_unique<canopen::SimulatedDrive>(*sim_buses_[i], so);
+            sims_[i] =
+                std::make_unique<canopen::SimulatedDrive>(*sim_buses_[i], sim_drive_options(options, axis_at(i)));
         }
         drives_[i] = std::make_unique<canopen::Cia402Drive>(*bus_, d);
         all.push_back(drives_[i].get());
     }
     canopen::SupervisorOptions so;
     so.command_timeout_ns = 0; // the head holds position on its own; no command stream to watch
-    supervisor_ = std::make_unique<canopen::SafetySupervisor>(all, &estop_, so);
+    estop_ = options.estop != nullptr ? options.estop : &sim_estop_;
+    supervisor_ = std::make_unique<canopen::SafetySupervisor>(all, estop_, so);
     canopen::MasterOptions mo;
     mo.sync_period_ns = options.sync_period_ns;
     master_ = std::make_unique<canopen::CanopenMaster>(*bus_, mo);
@@ -120,7 +156,7 @@ bool HeadDrives::configure(const HeadDrivesOptions& options, int64_t now_ns, std
         master_->add(*d);
         d->configure(now_ns);
     }
-    master_->set_supervisor(supervisor_.get(), &estop_);
+    master_->set_supervisor(supervisor_.get(), estop_);
     next_control_ns_ = now_ns;
     return true;
 }
@@ -131,7 +167,7 @@ double HeadDrives::sim_true_position(Axis axis) const
     if (!sims_[i]) {
         return NAN;
     }
-    return options_.sim_start[i] + sims_[i]->physical_counts() / options_.motion.model.joints[i].counts_per_unit;
+    return sim_joint_position(options_, axis, sims_[i]->physical_counts());
 }
 
 bool HeadDrives::ready() const
@@ -166,28 +202,39 @@ head::JointVector HeadDrives::positions() const
 
 void HeadDrives::press_estop(int64_t t_ns)
 {
-    estop_.press(t_ns);
+    sim_estop_.press(t_ns);
 }
 
 void HeadDrives::release_estop(int64_t t_ns)
 {
-    estop_.release(t_ns);
+    sim_estop_.release(t_ns);
+}
+
+void HeadDrives::shutdown()
+{
+    shut_down_ = true;
+    for (auto& d : drives_) {
+        if (d) {
+            (void)d->quick_stop();
+        }
+    }
 }
 
 int HeadDrives::reset(int64_t now_ns)
 {
-    if (!supervisor_) {
+    if (!supervisor_ || shut_down_) {
         return -EBUSY;
     }
     if (supervisor_->tripped() && supervisor_->reset(now_ns) != 0) {
         return -EBUSY;
     }
-    for (auto& d : drives_) {
-        if (d) {
+    for (std::size_t i = 0; i < kAxisCount; ++i) {
+        if (canopen::Cia402Drive* d = drives_[i].get()) {
             if (d->state() == canopen::DriveState::Fault) {
                 d->fault_reset();
             }
             (void)d->enable(); // the supervisor was reset above: not held
+            reset_tpdo_[i] = d->counters().tpdo;
         }
     }
     clear_pending_ = true;
@@ -221,7 +268,7 @@ void HeadDrives::control(int64_t now_ns)
             configured = false;
         }
     }
-    if (!configured) {
+    if (!configured || shut_down_) {
         return;
     }
     if (!enabled_) {
@@ -241,7 +288,15 @@ void HeadDrives::control(int64_t now_ns)
             (void)motion_.home_all(now_ns);
         }
     }
-    if (clear_pending_ && all_enabled) {
+    // The axes leave Fault on feedback that is newer than the reset: a TPDO from before it may still
+    // report Operation Enabled for a drive that the stop has already reached.
+    bool fresh = true;
+    for (std::size_t i = 0; i < kAxisCount; ++i) {
+        if (drives_[i] && drives_[i]->counters().tpdo <= reset_tpdo_[i]) {
+            fresh = false;
+        }
+    }
+    if (clear_pending_ && all_enabled && fresh) {
         clear_pending_ = false;
         motion_.clear_faults(now_ns);
     }
@@ -272,7 +327,8 @@ void HeadDrives::control(int64_t now_ns)
         fb.drive_homing_attained = d->homing_attained();
         fb.drive_homing_error = d->homing_failed() ||
             (d->mode() == canopen::OperationMode::Homing && (d->statusword() & canopen::sw::kHomingError) != 0);
-        fb.drive_operational = d->state() == canopen::DriveState::OperationEnabled;
+        // A trip stops every drive at once: the axes fault now, not when the drives' feedback shows it.
+        fb.drive_operational = d->state() == canopen::DriveState::OperationEnabled && !supervisor_->tripped();
         if (d->state() == canopen::DriveState::Fault || d->state() == canopen::DriveState::FaultReactionActive) {
             drive_fault = true;
         }
@@ -331,6 +387,16 @@ void HeadDrives::apply(Axis axis, const head::AxisCommand& c)
     }
 }
 
+std::string HeadDrives::config_error() const
+{
+    for (const auto& d : drives_) {
+        if (d && d->config_failed()) {
+            return d->last_error();
+        }
+    }
+    return {};
+}
+
 std::string HeadDrives::status_text() const
 {
     int present = 0, homed = 0, faulted = 0;
@@ -344,7 +410,8 @@ std::string HeadDrives::status_text() const
     char text[160];
     std::snprintf(text, sizeof text, "head %d joints, %d homed, %d faulted%s%s", present, homed, faulted,
         tripped() ? ", stop: " : "", tripped() ? canopen::to_string(stop_reason()) : "");
-    return text;
+    const std::string error = config_error();
+    return error.empty() ? std::string(text) : std::string(text) + "; " + error;
 }
 
 } // namespace ocellus

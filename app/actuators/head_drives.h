@@ -38,6 +38,7 @@ struct HeadDrivesOptions {
     head::HeadMotionParams motion;
     bool simulated = true; // VirtualCanHub + SimulatedDrive per joint
     can::CanBus* bus = nullptr; // when not simulated: the master's bus (borrowed)
+    canopen::EstopInput* estop = nullptr; // the e-stop input (borrowed); null: a simulated one (press_estop)
     int64_t sync_period_ns = 2'000'000;
     int64_t heartbeat_timeout_ns = 100'000'000;
     double drive_acceleration_factor = 1.5; // the drives' profile acceleration over the joint's
@@ -51,6 +52,11 @@ struct HeadDrivesOptions {
     double sim_limit_margin = 0.01;
     bool valid(std::string* why) const;
 };
+
+// The simulated drive of a joint, as HeadDrives builds it with `simulated` (also for simulated drives
+// elsewhere on a bus), and the joint position of its physical counts.
+canopen::SimDriveOptions sim_drive_options(const HeadDrivesOptions& options, head::Axis axis);
+double sim_joint_position(const HeadDrivesOptions& options, head::Axis axis, double physical_counts);
 
 struct SwitchLevels {
     bool home = false;
@@ -81,14 +87,21 @@ public:
     head::JointVector positions() const; // joint units, at the last control cycle
     bool ready() const; // every drive configured and operation enabled
     bool homed() const { return motion_.all_homed(); }
+    // The first drive whose configuration over SDO failed, with the drive's reason; empty while none has.
+    std::string config_error() const;
     bool tripped() const { return supervisor_ && supervisor_->tripped(); }
     canopen::StopReason stop_reason() const;
     // Clears a trip (e-stop released) and re-enables the drives; axes leave Fault once the drives are
     // back in Operation Enabled. 0 or -EBUSY while the cause is still there.
     int reset(int64_t now_ns);
 
+    // The simulated e-stop (no options.estop): a press or a release.
     void press_estop(int64_t t_ns);
     void release_estop(int64_t t_ns);
+    // The owner is done with the head: quick stop on every drive, and no more commands from the axes
+    // (step() keeps the bus going so the stop reaches the drives).
+    void shutdown();
+    bool shut_down() const { return shut_down_; }
     // Not simulated (or switches_from_owner): the switch levels read from GPIO by the owner.
     void set_switches(head::Axis axis, const SwitchLevels& levels) { switches_[head::index(axis)] = levels; }
 
@@ -116,13 +129,16 @@ private:
     std::array<uint8_t, head::kAxisCount> last_kind_ {};
     std::array<bool, head::kAxisCount> homing_request_ {};
     std::array<head::AxisMode, head::kAxisCount> last_mode_ {};
-    canopen::SimulatedEstop estop_;
+    std::array<uint64_t, head::kAxisCount> reset_tpdo_ {}; // each drive's TPDO count at the last reset()
+    canopen::SimulatedEstop sim_estop_;
+    canopen::EstopInput* estop_ = &sim_estop_;
     std::unique_ptr<canopen::SafetySupervisor> supervisor_;
     std::unique_ptr<canopen::CanopenMaster> master_;
     can::CanBus* bus_ = nullptr;
     bool enabled_ = false;
     bool homing_started_ = false;
     bool clear_pending_ = false;
+    bool shut_down_ = false;
     int64_t next_control_ns_ = 0;
     HeadDrivesCounters counters_;
 };

@@ -40,7 +40,8 @@ struct EyeAxes {
     const head::CameraPose& pose(const head::HeadPoses& p) const { return pan == Axis::LeftPan ? p.left : p.right; }
     // The eye's camera orientation (R_base_from_cam) with its pan and tilt at these values, the other
     // joints at q.
-    Eigen::Matrix3d orientation(const head::HeadModel& model, head::JointVector q, double pan_rad, double tilt_rad) const
+    Eigen::Matrix3d orientation(
+        const head::HeadModel& model, head::JointVector q, double pan_rad, double tilt_rad) const
     {
         q[head::index(pan)] = pan_rad;
         q[head::index(tilt)] = tilt_rad;
@@ -56,32 +57,9 @@ EyeAxes eye_axes(RotationEye eye)
     return {Axis::LeftPan, Axis::LeftTilt, "left", "left_eye"};
 }
 
-void advance(HeadDrives& drives, HeadSwitches& switches, int64_t* now_ns, int64_t until_ns)
+std::string hw_status(const HeadRunner& runner)
 {
-    while (*now_ns < until_ns) {
-        *now_ns += kStepNs;
-        (void)switches.poll(drives); // a failed read keeps the last levels
-        drives.step(*now_ns);
-    }
-}
-
-bool home(HeadDrives& drives, HeadSwitches& switches, int64_t* now_ns, std::string* why)
-{
-    while (!drives.homed() && *now_ns < kHomingLimitNs) {
-        advance(drives, switches, now_ns, *now_ns + kStepNs);
-        for (std::size_t i = 0; i < head::kAxisCount; ++i) {
-            const auto a = static_cast<Axis>(i);
-            if (drives.motion().present(a) && drives.motion().axis(a).homing().failed()) {
-                *why = std::string("homing failed on ") + head::to_string(a) + " (" + drives.status_text() + ")";
-                return false;
-            }
-        }
-    }
-    if (!drives.homed()) {
-        *why = "homing did not finish (" + drives.status_text() + ")";
-        return false;
-    }
-    return true;
+    return runner.with([](const HeadDrives& d, int64_t) { return d.status_text(); });
 }
 
 // The eye's pan and tilt for each scheduled orientation (the schedule is pan about the camera's y axis,
@@ -184,26 +162,22 @@ bool calibrate_head_rotation(const Config& config, Camera& camera, const Rotatio
     report->scheduled_views = static_cast<int>(schedule.size());
 
     options.home_at_start = true; // incremental encoders: the orientations mean nothing unhomed
-    HeadSwitches switches;
-    if (!open_head_switches(config, model, &switches, why)) {
-        *why = config.path + ": " + *why;
-        return false;
-    }
-    HeadDrives drives;
-    int64_t now_ns = 0;
-    if (!drives.configure(options, now_ns, why)) {
+    HeadHardware hw;
+    if (!hw.configure(config, options, why)) {
         *why = "head drives: " + *why;
         return false;
     }
-    if (!home(drives, switches, &now_ns, why)) {
+    HeadRunner& runner = hw.runner();
+    if (!hw.home(kHomingLimitNs, why)) {
         return false;
     }
+    const head::JointVector q_home = runner.with([](const HeadDrives& d, int64_t) { return d.positions(); });
     std::vector<EyeTarget> targets;
-    if (!eye_targets(model, eye, drives.positions(), schedule, &targets, why)) {
+    if (!eye_targets(model, eye, q_home, schedule, &targets, why)) {
         *why = config.path + ": " + *why;
         return false;
     }
-    const Eigen::Matrix3d R_rest = eye.orientation(model, drives.positions(), 0, 0);
+    const Eigen::Matrix3d R_rest = eye.orientation(model, q_home, 0, 0);
 
     const bool live = config.camera.backend != "replay";
     if (camera.start() < 0) {
@@ -211,27 +185,37 @@ bool calibrate_head_rotation(const Config& config, Camera& camera, const Rotatio
         return false;
     }
     std::size_t view = 0;
-    const int64_t t_start_ns = now_ns;
+    const int64_t t_start_ns = runner.now_ns();
     const calib::CaptureAt capture = [&](const Eigen::Quaterniond& target, calib::CapturedView* out,
                                          std::string* reason) {
         const EyeTarget& t = targets[view];
         const head::JointTarget move[] = {{eye.pan, t.pan_rad}, {eye.tilt, t.tilt_rad}};
-        head::HeadMotion& m = drives.motion();
-        if (m.move(move, now_ns) != head::CommandResult::Ok) {
-            *reason = "the head refused the move (" + drives.status_text() + ")";
+        const bool moving = runner.with(
+            [&](HeadDrives& d, int64_t now) { return d.motion().move(move, now) == head::CommandResult::Ok; });
+        if (!moving) {
+            *reason = "the head refused the move (" + hw_status(runner) + ")";
             return false;
         }
-        const int64_t give_up_ns = now_ns + kMoveLimitNs;
+        const int64_t give_up_ns = runner.now_ns() + kMoveLimitNs;
         int64_t settled_since_ns = -1;
+        int64_t now_ns = runner.now_ns();
+        head::JointVector q {};
         while (now_ns < give_up_ns) {
-            advance(drives, switches, &now_ns, now_ns + kStepNs);
-            if (drives.tripped() || m.any_fault()) {
-                *reason = "the head stopped: " + drives.status_text();
+            runner.advance_to(now_ns + kStepNs);
+            bool stopped = false;
+            const bool settled = runner.with([&](const HeadDrives& d, int64_t now) {
+                now_ns = now;
+                q = d.positions();
+                stopped = d.tripped() || d.motion().any_fault();
+                bool all = true;
+                for (const Axis a : {eye.pan, eye.tilt}) {
+                    all = all && d.motion().axis(a).settled(kSettleCounts / model.joint(a).counts_per_unit);
+                }
+                return all;
+            });
+            if (stopped) {
+                *reason = "the head stopped: " + hw_status(runner);
                 return false;
-            }
-            bool settled = true;
-            for (const Axis a : {eye.pan, eye.tilt}) {
-                settled = settled && m.axis(a).settled(kSettleCounts / model.joint(a).counts_per_unit);
             }
             if (!settled) {
                 settled_since_ns = -1;
@@ -242,10 +226,10 @@ bool calibrate_head_rotation(const Config& config, Camera& camera, const Rotatio
             }
         }
         if (settled_since_ns < 0 || now_ns - settled_since_ns < kDwellNs) {
-            *reason = "the head did not settle (" + drives.status_text() + ")";
+            *reason = "the head did not settle (" + hw_status(runner) + ")";
             return false;
         }
-        const Eigen::Matrix3d R = eye.pose(head::forward_kinematics(model.geometry, drives.positions())).R_base_from_cam;
+        const Eigen::Matrix3d R = eye.pose(head::forward_kinematics(model.geometry, q)).R_base_from_cam;
         out->q_world_from_camera = Eigen::Quaterniond(R).normalized();
         const double err = Eigen::AngleAxisd((R_rest.transpose() * R).transpose() * target.toRotationMatrix()).angle();
         report->max_orientation_error_deg = std::max(report->max_orientation_error_deg, err / kDegToRad);
@@ -256,7 +240,8 @@ bool calibrate_head_rotation(const Config& config, Camera& camera, const Rotatio
     params.calib.rotations_known = true;
     const bool ok = calib::run_rotation_session(schedule, capture, params, &report->session, why);
     camera.stop();
-    report->settle_s = static_cast<double>(now_ns - t_start_ns) * 1e-9;
+    runner.stop(); // real drives: quick stop
+    report->settle_s = static_cast<double>(runner.now_ns() - t_start_ns) * 1e-9;
     if (!ok) {
         return false;
     }

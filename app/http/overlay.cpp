@@ -6,7 +6,6 @@
 
 #include "http/overlay_draw.h"
 #include "http/overlay_modes.h"
-
 #include "modes/agv.h"
 #include "modes/head.h"
 #include "modes/monitor.h"
@@ -215,8 +214,8 @@ public:
             if (r.ttc_s >= 0.0) {
                 std::snprintf(ttc, sizeof ttc, "%.1f s", r.ttc_s);
             }
-            std::snprintf(line, sizeof line, "%lld %s  nearest %.2f m  ttc %s",
-                static_cast<long long>(frame_index), command, r.distance_m, ttc);
+            std::snprintf(line, sizeof line, "%lld %s  nearest %.2f m  ttc %s", static_cast<long long>(frame_index),
+                command, r.distance_m, ttc);
         } else {
             std::snprintf(line, sizeof line, "%lld %s  corridor clear  obstacles %d",
                 static_cast<long long>(frame_index), command, r.obstacles);
@@ -251,8 +250,9 @@ public:
             {"obstacles", obstacles},
             {"pose", {{"x_m", last_.pose.x_m}, {"y_m", last_.pose.y_m}, {"yaw_rad", last_.pose.yaw_rad}}},
             {"landmarks", landmarks}, {"line_found", last_.line_found},
-            {"floor", {{"fitted", floor_.fitted}, {"slope_px_per_row", floor_.slope_px_per_row},
-                          {"offset_px", floor_.offset_px}}},
+            {"floor",
+                {{"fitted", floor_.fitted}, {"slope_px_per_row", floor_.slope_px_per_row},
+                    {"offset_px", floor_.offset_px}}},
             {"drives",
                 {{"tripped", live.tripped}, {"stop_reason", canopen::to_string(live.reason)},
                     {"awaiting_reset", live.awaiting_reset}, {"resets", live.resets},
@@ -394,14 +394,13 @@ public:
 
     void latch(const ModeProcessor& /*processor*/, const FrameObservation& observation) override
     {
-        const HeadDrives& d = head_.drives();
-        const head::JointVector q = d.positions();
+        const HeadDriveState d = head_.drive_state();
         std::lock_guard lock(mutex_);
         last_ = head_.last();
         camera_ = head_.camera_model();
-        joints_ = q;
-        homed_ = d.homed();
-        tripped_ = d.tripped() || d.motion().any_fault();
+        joints_ = d.joints;
+        homed_ = d.homed;
+        tripped_ = d.tripped;
         frame_index_ = observation.frame_index;
     }
 
@@ -449,7 +448,7 @@ public:
 
     nlohmann::json results() const override
     {
-        const head::HeadModel& model = head_.drives().motion().model(); // fixed after configure
+        const head::HeadModel& model = head_.model(); // fixed after configure
         const std::string reply = head_.last_operator_reply();
         std::lock_guard lock(mutex_);
         nlohmann::json joints = nlohmann::json::object();
@@ -462,14 +461,17 @@ public:
         const HeadFrameResult& r = last_;
         const cv::Point2d g = gaze_pixel(r, camera_);
         return {{"frame_index", frame_index_}, {"t_ns", r.t_ns}, {"command", command_name(r.command)},
-            {"tracker", {{"found", r.found}, {"u_px", r.u_px}, {"v_px", r.v_px}, {"score", r.score},
-                            {"box_px", {r.u_px - kHalfTemplatePx, r.v_px - kHalfTemplatePx, kHeadTemplatePx,
-                                           kHeadTemplatePx}}}},
-            {"gaze_target", {{"pan_deg", deg(r.target_pan_rad)}, {"tilt_deg", deg(r.target_tilt_rad)},
-                                {"u_px", std::isfinite(g.x) ? g.x : -1.0}, {"v_px", std::isfinite(g.y) ? g.y : -1.0}}},
+            {"tracker",
+                {{"found", r.found}, {"u_px", r.u_px}, {"v_px", r.v_px}, {"score", r.score},
+                    {"box_px",
+                        {r.u_px - kHalfTemplatePx, r.v_px - kHalfTemplatePx, kHeadTemplatePx, kHeadTemplatePx}}}},
+            {"gaze_target",
+                {{"pan_deg", deg(r.target_pan_rad)}, {"tilt_deg", deg(r.target_tilt_rad)},
+                    {"u_px", std::isfinite(g.x) ? g.x : -1.0}, {"v_px", std::isfinite(g.y) ? g.y : -1.0}}},
             {"joints", joints}, {"homed", homed_}, {"tripped", tripped_},
-            {"camera", {{"fx_px", camera_.fx_px}, {"fy_px", camera_.fy_px}, {"cx_px", camera_.cx_px},
-                           {"cy_px", camera_.cy_px}}},
+            {"camera",
+                {{"fx_px", camera_.fx_px}, {"fy_px", camera_.fy_px}, {"cx_px", camera_.cx_px},
+                    {"cy_px", camera_.cy_px}}},
             {"last_command_reply", reply}};
     }
 
@@ -510,7 +512,8 @@ private:
     {
         const double pan = head_.camera_on_head() ? r.pan_rad : 0.0;
         const double tilt = head_.camera_on_head() ? r.tilt_rad : 0.0;
-        return {k.cx_px + k.fx_px * std::tan(pan - r.target_pan_rad), k.cy_px - k.fy_px * std::tan(r.target_tilt_rad - tilt)};
+        return {k.cx_px + k.fx_px * std::tan(pan - r.target_pan_rad),
+            k.cy_px - k.fy_px * std::tan(r.target_tilt_rad - tilt)};
     }
     ActionReply queue(const head::Request& r, const nlohmann::json& queued)
     {
@@ -527,7 +530,7 @@ private:
             if (!request["axis"].is_string() || !head::parse_axis(request["axis"].get<std::string>(), &r.axis)) {
                 return {400, {{"error", "axis: not a joint name (neck_pan, left_tilt, ...)"}}};
             }
-            if (!head_.drives().motion().present(r.axis)) {
+            if (!head_.model().joint(r.axis).present) {
                 return {400, {{"error", std::string("axis: the head has no ") + head::to_string(r.axis)}}};
             }
             r.has_axis = true;
@@ -542,7 +545,7 @@ private:
             request["targets"].empty() || request["targets"].size() > head::kAxisCount) {
             return {400, {{"error", "body: expected {\"targets\": {\"<joint>\": value, ...}}"}}};
         }
-        const head::HeadModel& model = head_.drives().motion().model();
+        const head::HeadModel& model = head_.model();
         head::Request r;
         r.verb = head::Verb::Move;
         for (const auto& [name, value] : request["targets"].items()) {
@@ -557,9 +560,11 @@ private:
             const head::JointSpec& j = model.joint(a);
             const double joint = head::to_joint_units(a, v);
             if (joint < j.min || joint > j.max) {
-                return {400, {{"error", "targets: " + name + " " + std::to_string(v) + " is outside [" +
-                                   std::to_string(head::to_protocol_units(a, j.min)) + ", " +
-                                   std::to_string(head::to_protocol_units(a, j.max)) + "]"}}};
+                return {400,
+                    {{"error",
+                        "targets: " + name + " " + std::to_string(v) + " is outside [" +
+                            std::to_string(head::to_protocol_units(a, j.min)) + ", " +
+                            std::to_string(head::to_protocol_units(a, j.max)) + "]"}}};
             }
             r.moves[r.move_count++] = {a, v};
         }

@@ -1,13 +1,15 @@
 #include "modes/head.h"
 
+#include "can/socketcan_bus.h"
+#include "gpio/sim_gpio.h"
 #include "head/head_model.h"
 #include "modes/mode_util.h"
 
 #include <opencv2/core.hpp>
 
 #include <algorithm>
-#include <chrono>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -39,9 +41,8 @@ const char* kind_name(head::GazeCommand::Kind k)
 
 bool head_drives_options(const Config& config, HeadDrivesOptions* o, std::string* why)
 {
-    if (config.can.backend != "sim") {
-        *why = "head: can.backend = \"" + config.can.backend +
-            "\": this build drives the head on simulated drives only (can.backend = \"sim\")";
+    if (config.can.backend != "sim" && config.can.backend != "socketcan") {
+        *why = "head: can.backend = \"" + config.can.backend + "\": the head runs on \"sim\" or \"socketcan\"";
         return false;
     }
     *o = HeadDrivesOptions {};
@@ -53,7 +54,7 @@ bool head_drives_options(const Config& config, HeadDrivesOptions* o, std::string
     o->motion.pid.kp = 40.0;
     o->motion.pid.ki = 2.0;
     o->motion.pid.integral_limit = 0.02;
-    o->simulated = true;
+    o->simulated = config.can.backend == "sim";
     o->sync_period_ns = static_cast<int64_t>(config.canopen.sync_period_ms) * kStepNs;
     o->heartbeat_timeout_ns = static_cast<int64_t>(config.canopen.heartbeat_timeout_ms) * kStepNs;
     if (o->heartbeat_timeout_ns <= o->sync_period_ns) {
@@ -99,6 +100,83 @@ bool open_head_switches(const Config& config, const head::HeadModel& model, Head
         return false;
     }
     return true;
+}
+
+bool HeadHardware::configure(const Config& config, const HeadDrivesOptions& options, std::string* why)
+{
+    runner_.stop();
+    bus_.reset();
+    gpio_backend_ = config.gpio.backend;
+    if (!open_head_switches(config, options.motion.model, &switches_, why) ||
+        !open_gpio_estop(config, &estop_lines_, &estop_, why)) {
+        return false;
+    }
+    HeadRunnerOptions ro;
+    ro.drives = options;
+    ro.drives.estop = estop_.get();
+    if (!options.simulated) {
+        can::SocketCanOptions so;
+        so.interface = config.can.interface;
+        auto bus = std::make_unique<can::SocketCanBus>(so);
+        if (bus->open() < 0) {
+            *why = "can.interface \"" + config.can.interface + "\": " + bus->last_error();
+            return false;
+        }
+        bus_ = std::move(bus);
+        ro.drives.bus = bus_.get();
+        ro.realtime = true;
+    }
+    ro.poll_inputs = [this](HeadDrives& d) { (void)switches_.poll(d); }; // a failed read keeps the last levels
+    if (!runner_.configure(ro, why)) {
+        return false;
+    }
+    runner_.start();
+    return true;
+}
+
+void HeadHardware::press_estop(int64_t t_ns)
+{
+    if (!estop_) {
+        runner_.with([&](HeadDrives& d, int64_t) { d.press_estop(t_ns); });
+    } else if (auto* sim = dynamic_cast<SimGpioLines*>(estop_lines_.get())) {
+        const int line = sim->find("estop");
+        (void)sim->inject("estop", !sim->line(line).active_low);
+    }
+}
+
+bool HeadHardware::home(int64_t limit_ns, std::string* why)
+{
+    const int64_t give_up_ns = runner_.now_ns() + limit_ns;
+    for (;;) {
+        std::string failed;
+        const bool homed = runner_.with([&](const HeadDrives& d, int64_t) {
+            if (const std::string error = d.config_error(); !error.empty()) {
+                failed = "a drive could not be configured: " + error;
+                return false;
+            }
+            for (std::size_t i = 0; i < head::kAxisCount; ++i) {
+                const auto a = static_cast<Axis>(i);
+                if (d.motion().present(a) && d.motion().axis(a).homing().failed()) {
+                    failed = std::string("homing failed on ") + head::to_string(a) + " (" + d.status_text() + ")";
+                }
+            }
+            return d.homed();
+        });
+        if (!failed.empty()) {
+            *why = failed;
+            return false;
+        }
+        if (homed) {
+            return true;
+        }
+        const int64_t now = runner_.now_ns();
+        if (now >= give_up_ns) {
+            *why = "homing did not finish within " + std::to_string(limit_ns / 1'000'000'000) + " s (" +
+                runner_.with([](const HeadDrives& d, int64_t) { return d.status_text(); }) + ")";
+            return false;
+        }
+        runner_.advance_to(now + kStepNs);
+    }
 }
 
 bool HeadProcessor::configure(
@@ -147,41 +225,30 @@ bool HeadProcessor::configure(
     if (!head_drives_options(config, &o, why)) {
         return false;
     }
-    if (lens_lut_on_ && (!o.motion.model.joint(Axis::LeftZoom).present || !o.motion.model.joint(Axis::LeftFocus).present)) {
+    if (lens_lut_on_ &&
+        (!o.motion.model.joint(Axis::LeftZoom).present || !o.motion.model.joint(Axis::LeftFocus).present)) {
         *why = "head.lens_model: the camera model follows left_zoom and left_focus, and head.joints removes one";
         return false;
     }
-    if (!open_head_switches(config, o.motion.model, &switches_, why)) {
-        return false;
-    }
-    head_ns_ = 0;
-    if (!drives_.configure(o, head_ns_, why)) {
+    model_ = o.motion.model;
+    if (!hw_.configure(config, o, why)) {
         *why = "head drives: " + *why;
         return false;
     }
     // Homing before the first frame (the encoders are incremental).
+    homing_failed_ = false;
+    homing_s_ = -1.0;
     if (config.head.home_at_start) {
-        while (!drives_.homed() && head_ns_ < kHomingLimitNs) {
-            advance_to(head_ns_ + kStepNs);
-            bool failed = false;
-            for (std::size_t i = 0; i < head::kAxisCount; ++i) {
-                if (drives_.motion().present(static_cast<Axis>(i)) &&
-                    drives_.motion().axis(static_cast<Axis>(i)).homing().failed()) {
-                    failed = true;
-                }
-            }
-            if (failed) {
-                homing_failed_ = true;
-                break;
-            }
-        }
-        if (!drives_.homed()) {
-            *why = "head: homing did not finish (" + drives_.status_text() + ")";
+        const int64_t t0 = hw_.runner().now_ns();
+        if (!hw_.home(kHomingLimitNs, why)) {
+            homing_failed_ = true;
+            *why = "head: " + *why;
             return false;
         }
-        homing_s_ = static_cast<double>(head_ns_) * 1e-9;
+        homing_s_ = static_cast<double>(hw_.runner().now_ns() - t0) * 1e-9;
     }
     refresh_camera_model();
+    hw_.runner().with([this](const HeadDrives& d, int64_t) { latch_state(d); });
     capacity_ = context.expected_frames > 0 ? static_cast<std::size_t>(context.expected_frames) : kLiveResultCapacity;
     frames_.clear();
     frames_.reserve(capacity_);
@@ -207,12 +274,15 @@ std::string HeadProcessor::last_operator_reply() const
 
 void HeadProcessor::refresh_camera_model()
 {
+    hw_.runner().with([this](const HeadDrives& d, int64_t) { refresh_camera_model(d.motion()); });
+}
+
+void HeadProcessor::refresh_camera_model(const head::HeadMotion& m)
+{
     if (!lens_lut_on_) {
         return;
     }
-    const head::HeadMotion& m = drives_.motion();
-    const calib::Intrinsics k =
-        lens_lut_.lookup(m.axis(Axis::LeftZoom).position(), m.axis(Axis::LeftFocus).position());
+    const calib::Intrinsics k = lens_lut_.lookup(m.axis(Axis::LeftZoom).position(), m.axis(Axis::LeftFocus).position());
     if (gaze_.set_intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px)) {
         gaze_params_.fx_px = k.fx_px;
         gaze_params_.fy_px = k.fy_px;
@@ -225,11 +295,21 @@ void HeadProcessor::refresh_camera_model()
 
 void HeadProcessor::advance_to(int64_t head_ns)
 {
-    while (head_ns_ < head_ns) {
-        head_ns_ += kStepNs;
-        (void)switches_.poll(drives_); // a failed read keeps the last levels (counted)
-        drives_.step(head_ns_);
-    }
+    hw_.runner().advance_to(head_ns);
+}
+
+void HeadProcessor::latch_state(const HeadDrives& d)
+{
+    std::lock_guard lock(state_mutex_);
+    state_.joints = d.positions();
+    state_.homed = d.homed();
+    state_.tripped = d.tripped() || d.motion().any_fault();
+}
+
+HeadDriveState HeadProcessor::drive_state() const
+{
+    std::lock_guard lock(state_mutex_);
+    return state_;
 }
 
 void HeadProcessor::start()
@@ -244,6 +324,81 @@ void HeadProcessor::start()
 void HeadProcessor::stop()
 {
     server_.close();
+    hw_.runner().stop(); // real drives: quick stop, then the thread ends
+}
+
+void HeadProcessor::decide(const head::TrackResult& tr, int64_t t_capture, std::chrono::steady_clock::time_point t0,
+    HeadDrives& drives, int64_t head_now, HeadFrameResult* r)
+{
+    head::HeadMotion& m = drives.motion();
+    r->found = tr.found;
+    r->u_px = tr.u_px;
+    r->v_px = tr.v_px;
+    r->score = tr.score;
+    r->pan_rad = m.axis(Axis::NeckPan).position();
+    r->tilt_rad = m.axis(Axis::NeckTilt).position();
+    head::GazeObservation o;
+    o.t_capture_ns = t_capture;
+    o.target_valid = tr.found;
+    o.u_px = tr.u_px;
+    o.v_px = tr.v_px;
+    o.pan_rad = camera_on_head_ ? r->pan_rad : 0.0;
+    o.tilt_rad = camera_on_head_ ? r->tilt_rad : 0.0;
+    // Real drives: decided now on their clock. Simulated: at the capture's time in a deterministic replay,
+    // live after the measured processing.
+    const int64_t now = hw_.runner().realtime() ? head_now
+        : context_.deterministic                ? t_capture
+                                                : t_capture + static_cast<int64_t>(ms_since(t0) * 1e6);
+    const head::GazeCommand c = gaze_.update(o, now, r->pan_rad, r->tilt_rad);
+    r->command = c.kind;
+    r->target_pan_rad = c.predicted_pan;
+    r->target_tilt_rad = c.predicted_tilt;
+    r->tripped = drives.tripped() || m.any_fault();
+    if (!tr.found) {
+        ++lost_frames_;
+    }
+    if (!r->tripped) {
+        if (c.kind == head::GazeCommand::Kind::Saccade) {
+            const head::JointTarget t[] = {
+                {Axis::NeckPan,
+                    std::clamp(c.pan, m.model().joint(Axis::NeckPan).min, m.model().joint(Axis::NeckPan).max)},
+                {Axis::NeckTilt,
+                    std::clamp(c.tilt, m.model().joint(Axis::NeckTilt).min, m.model().joint(Axis::NeckTilt).max)}};
+            r->refused += m.move(t, now) == head::CommandResult::Ok ? 0 : 1;
+            ++saccades_;
+        } else if (c.kind == head::GazeCommand::Kind::Pursuit) {
+            r->refused += m.move_velocity(Axis::NeckPan, c.pan, now) == head::CommandResult::Ok ? 0 : 1;
+            r->refused += m.move_velocity(Axis::NeckTilt, c.tilt, now) == head::CommandResult::Ok ? 0 : 1;
+            ++pursuit_;
+        } else if (c.kind == head::GazeCommand::Kind::Hold) {
+            // The gaze drives the neck only: a lost target leaves the eyes and the lens to their commands.
+            m.axis(Axis::NeckPan).stop(now);
+            m.axis(Axis::NeckTilt).stop(now);
+        }
+    }
+    refused_ += static_cast<uint64_t>(r->refused);
+    if (tr.found && c.kind == head::GazeCommand::Kind::Pursuit) {
+        const double pan_target = o.pan_rad - std::atan((tr.u_px - gaze_params_.cx_px) / gaze_params_.fx_px);
+        const double tilt_target = o.tilt_rad + std::atan((gaze_params_.cy_px - tr.v_px) / gaze_params_.fy_px);
+        const double e = std::hypot(pan_target - r->pan_rad, tilt_target - r->tilt_rad);
+        error_sum2_ += e * e;
+        ++error_n_;
+    }
+    {
+        // Operator commands (HTTP) on the frame thread, after the gaze decision: a move of a joint the
+        // gaze controls lasts until the next gaze command.
+        std::lock_guard lock(operator_mutex_);
+        for (std::size_t i = 0; i < operator_pending_; ++i) {
+            const std::string reply = execute_request(operator_queue_[i], drives, gaze_params_, head_now);
+            std::snprintf(operator_reply_.data(), operator_reply_.size(), "%s", reply.c_str());
+        }
+        operator_pending_ = 0;
+    }
+    if (!context_.deterministic && server_.fd() >= 0) {
+        (void)server_.poll(
+            0, [&](const head::Request& req) { return execute_request(req, drives, gaze_params_, head_now); });
+    }
+    latch_state(drives);
 }
 
 void HeadProcessor::process(int64_t frame_index, const Capture& capture)
@@ -254,16 +409,19 @@ void HeadProcessor::process(int64_t frame_index, const Capture& capture)
     }
     if (first_capture_ns_ < 0) {
         first_capture_ns_ = capture.t_ns;
-        capture_offset_ns_ = head_ns_ - capture.t_ns;
+        // On real drives a live camera's timestamps are CLOCK_MONOTONIC already, the runner's clock.
+        const bool same_clock = hw_.runner().realtime() && camera_on_head_;
+        capture_offset_ns_ = same_clock ? 0 : hw_.runner().now_ns() - capture.t_ns;
     }
-    // The head's clock follows the captures (a replay's timestamps, or the live camera's).
+    // Simulated drives follow the captures' clock (a replay's timestamps, or the live camera's); real
+    // drives run on their own, and a replay is paced to them.
     const int64_t t_capture = capture.t_ns + capture_offset_ns_;
     advance_to(t_capture);
-    head::HeadMotion& m = drives_.motion();
     const int64_t estop_frame = config_.head.sim_estop_frame;
     if (estop_frame >= 0 && frame_index == estop_frame) {
-        drives_.press_estop(head_ns_);
-        advance_to(head_ns_ + kStepNs); // the edge reaches the supervisor
+        const int64_t t = hw_.runner().now_ns();
+        hw_.press_estop(t);
+        advance_to(t + kStepNs); // the edge reaches the supervisor
     }
 
     refresh_camera_model();
@@ -288,70 +446,7 @@ void HeadProcessor::process(int64_t frame_index, const Capture& capture)
     HeadFrameResult r;
     r.t_ns = capture.t_ns;
     r.frame = frame_index;
-    r.found = tr.found;
-    r.u_px = tr.u_px;
-    r.v_px = tr.v_px;
-    r.score = tr.score;
-    r.pan_rad = m.axis(Axis::NeckPan).position();
-    r.tilt_rad = m.axis(Axis::NeckTilt).position();
-    head::GazeObservation o;
-    o.t_capture_ns = t_capture;
-    o.target_valid = tr.found;
-    o.u_px = tr.u_px;
-    o.v_px = tr.v_px;
-    o.pan_rad = camera_on_head_ ? r.pan_rad : 0.0;
-    o.tilt_rad = camera_on_head_ ? r.tilt_rad : 0.0;
-    // Decided at the capture's time in a deterministic replay; live, after the measured processing.
-    const int64_t now = context_.deterministic ? t_capture : t_capture + static_cast<int64_t>(ms_since(t0) * 1e6);
-    const head::GazeCommand c = gaze_.update(o, now, r.pan_rad, r.tilt_rad);
-    r.command = c.kind;
-    r.target_pan_rad = c.predicted_pan;
-    r.target_tilt_rad = c.predicted_tilt;
-    r.tripped = drives_.tripped() || m.any_fault();
-    if (!tr.found) {
-        ++lost_frames_;
-    }
-    if (!r.tripped) {
-        if (c.kind == head::GazeCommand::Kind::Saccade) {
-            const head::JointTarget t[] = {
-                {Axis::NeckPan,
-                    std::clamp(c.pan, m.model().joint(Axis::NeckPan).min, m.model().joint(Axis::NeckPan).max)},
-                {Axis::NeckTilt,
-                    std::clamp(c.tilt, m.model().joint(Axis::NeckTilt).min, m.model().joint(Axis::NeckTilt).max)}};
-            r.refused += m.move(t, now) == head::CommandResult::Ok ? 0 : 1;
-            ++saccades_;
-        } else if (c.kind == head::GazeCommand::Kind::Pursuit) {
-            r.refused += m.move_velocity(Axis::NeckPan, c.pan, now) == head::CommandResult::Ok ? 0 : 1;
-            r.refused += m.move_velocity(Axis::NeckTilt, c.tilt, now) == head::CommandResult::Ok ? 0 : 1;
-            ++pursuit_;
-        } else if (c.kind == head::GazeCommand::Kind::Hold) {
-            // The gaze drives the neck only: a lost target leaves the eyes and the lens to their commands.
-            m.axis(Axis::NeckPan).stop(now);
-            m.axis(Axis::NeckTilt).stop(now);
-        }
-    }
-    refused_ += static_cast<uint64_t>(r.refused);
-    if (tr.found && c.kind == head::GazeCommand::Kind::Pursuit) {
-        const double pan_target = o.pan_rad - std::atan((tr.u_px - gaze_params_.cx_px) / gaze_params_.fx_px);
-        const double tilt_target = o.tilt_rad + std::atan((gaze_params_.cy_px - tr.v_px) / gaze_params_.fy_px);
-        const double e = std::hypot(pan_target - r.pan_rad, tilt_target - r.tilt_rad);
-        error_sum2_ += e * e;
-        ++error_n_;
-    }
-    {
-        // Operator commands (HTTP) on the frame thread, after the gaze decision: a move of a joint the
-        // gaze controls lasts until the next gaze command.
-        std::lock_guard lock(operator_mutex_);
-        for (std::size_t i = 0; i < operator_pending_; ++i) {
-            const std::string reply = execute_request(operator_queue_[i], drives_, gaze_params_, head_ns_);
-            std::snprintf(operator_reply_.data(), operator_reply_.size(), "%s", reply.c_str());
-        }
-        operator_pending_ = 0;
-    }
-    if (!context_.deterministic && server_.fd() >= 0) {
-        (void)server_.poll(
-            0, [&](const head::Request& req) { return execute_request(req, drives_, gaze_params_, head_ns_); });
-    }
+    hw_.runner().with([&](HeadDrives& drives, int64_t head_now) { decide(tr, t_capture, t0, drives, head_now, &r); });
     control_ms_.record(ms_since(t0));
     last_ = r;
     if (frames_.size() < capacity_) {
@@ -395,14 +490,22 @@ nlohmann::json HeadProcessor::results() const
         {"pursuit_rms_error_deg",
             error_n_ > 0 ? std::sqrt(error_sum2_ / static_cast<double>(error_n_)) / kDegToRad : -1.0},
         {"camera_on_head", camera_on_head_}, {"lens_model", lens_lut_on_}, {"lens_rejects", lens_rejects_}};
-    const HeadDrivesCounters& k = drives_.counters();
+    HeadDrivesCounters k;
+    std::string drive_status;
+    hw_.runner().with([&](const HeadDrives& d, int64_t) {
+        k = d.counters();
+        drive_status = d.status_text();
+    });
+    const HeadRunnerCounters rc = hw_.runner().counters();
     const HeadServerCounters& s = server_.counters();
     return {{"camera",
                 {{"fx_px", gaze_params_.fx_px}, {"fy_px", gaze_params_.fy_px}, {"cx_px", gaze_params_.cx_px},
                     {"cy_px", gaze_params_.cy_px}}},
         {"totals", totals}, {"digest", digest_text}, {"frames", frames},
         {"drives",
-            {{"status", drives_.status_text()}, {"control_cycles", k.control_cycles},
+            {{"status", drive_status}, {"bus", hw_.on_bus() ? config_.can.interface : "sim"},
+                {"realtime", hw_.runner().realtime()}, {"steps", rc.steps}, {"late_steps", rc.late_steps},
+                {"max_late_ms", static_cast<double>(rc.max_late_ns) * 1e-6}, {"control_cycles", k.control_cycles},
                 {"drive_commands", k.drive_commands}, {"command_errors", k.command_errors}, {"faults", k.faults}}},
         {"server",
             {{"datagrams", s.datagrams}, {"malformed", s.malformed}, {"refused", s.refused}, {"replies", s.replies}}},
@@ -414,7 +517,7 @@ std::string HeadProcessor::status_text() const
     char text[256];
     std::snprintf(text, sizeof text, "%s, target %s, pan %.1f tilt %.1f deg; %s", kind_name(last_.command),
         last_.found ? "found" : "lost", last_.pan_rad / kDegToRad, last_.tilt_rad / kDegToRad,
-        drives_.status_text().c_str());
+        hw_.runner().with([](const HeadDrives& d, int64_t) { return d.status_text(); }).c_str());
     return text;
 }
 

@@ -6,12 +6,15 @@
 //                 HeadMotion (synchronised profiles, PID on velocity drives) -> HeadDrives (CiA 402
 //                 drives on CAN, safety supervisor, e-stop)
 //
-// The drives are stepped on the frame thread in the head's own time, 1 ms at a time up to each
-// capture's timestamp, so every command is decided on the frame thread and a replay is deterministic.
-// This build runs the head on the simulated drives only (can.backend = "sim", one SimulatedDrive per
-// joint on the virtual bus, joints powering up 5 % of their range away from home); the head homes at
-// start (head.home_at_start) before the first frame is processed. An e-stop (head.sim_estop_frame in
-// simulation) or a drive fault quick-stops every drive; gaze commands are refused from then on.
+// Who steps the drives (HeadRunner, actuators/head_runner.h): on simulated drives (can.backend =
+// "sim", one SimulatedDrive per joint on the virtual bus, joints powering up 5 % of their range away
+// from home) the frame thread steps them in the head's own time, 1 ms at a time up to each capture's
+// timestamp, so a replay is deterministic. On real drives (can.backend = "socketcan", the joints' node
+// ids on can.interface) the runner's thread steps them every millisecond on CLOCK_MONOTONIC, and the
+// frame thread decides its commands between two steps. Either way every command is decided on the
+// frame thread. The head homes at start (head.home_at_start) before the first frame is processed. An
+// e-stop (gpio.estop_line, or head.sim_estop_frame in simulation) or a drive fault quick-stops every
+// drive; gaze commands are refused from then on. When the mode stops, real drives are quick-stopped.
 //
 // Which way the camera looks: on a live camera the camera sits on the head, so the target's direction
 // is the encoder pan/tilt at capture plus its image offset. A replayed recording was taken by a camera
@@ -22,20 +25,24 @@
 // camera model follows the motorised lens: the zoom/focus look-up table (calib/zoom_focus_model.h) is
 // read at the left zoom and focus joints' positions before each frame's gaze update.
 
+#include "actuators/gpio_estop.h"
 #include "actuators/head_drives.h"
-#include "head/head_switches.h"
+#include "actuators/head_runner.h"
 #include "calib/zoom_focus_model.h"
+#include "can/can_bus.h"
 #include "head/gaze.h"
 #include "head/head_server.h"
+#include "head/head_switches.h"
 #include "head/template_tracker.h"
 #include "runtime/pipeline.h"
 
 #include <opencv2/core/mat.hpp>
 
 #include <array>
+#include <chrono>
+#include <memory>
 #include <mutex>
 #include <string>
-
 #include <vector>
 
 namespace ocellus {
@@ -46,6 +53,39 @@ bool head_drives_options(const Config& config, HeadDrivesOptions* out, std::stri
 // With head.switch_inputs = "gpio", opens the switch lines of `model` (gpio.backend, gpio.chip);
 // otherwise leaves *out unconfigured (and refuses head.limit_lines, which only GPIO reads).
 bool open_head_switches(const Config& config, const head::HeadModel& model, HeadSwitches* out, std::string* why);
+
+// What the head runs on, as the config describes it: the drives of `options` (simulated, or on the
+// SocketCAN bus can.interface), the switch inputs, the e-stop (gpio.estop_line, else a simulated one),
+// and the runner that steps them: the owner's clock on simulated drives, a real-time thread on real ones
+// (started here, so homing can follow).
+class HeadHardware {
+public:
+    bool configure(const Config& config, const HeadDrivesOptions& options, std::string* why);
+    HeadRunner& runner() { return runner_; }
+    const HeadRunner& runner() const { return runner_; }
+    HeadSwitches& switches() { return switches_; }
+    // Simulation: an e-stop press (the simulated input, or an edge on a simulated GPIO line).
+    void press_estop(int64_t t_ns);
+    // Waits (stepped: steps) until every joint is homed. False with the reason when homing fails or
+    // takes longer than limit_ns.
+    bool home(int64_t limit_ns, std::string* why);
+    bool on_bus() const { return bus_ != nullptr; }
+
+private:
+    std::string gpio_backend_;
+    std::unique_ptr<can::CanBus> bus_;
+    std::unique_ptr<GpioLines> estop_lines_;
+    std::unique_ptr<GpioEstop> estop_;
+    HeadSwitches switches_;
+    HeadRunner runner_; // last: stopped and destroyed before what it steps
+};
+
+// The drives' state for other threads, latched by the frame thread after each frame.
+struct HeadDriveState {
+    head::JointVector joints {};
+    bool homed = false;
+    bool tripped = false; // supervisor trip or an axis in fault
+};
 
 struct HeadFrameResult {
     int64_t t_ns = 0;
@@ -73,9 +113,13 @@ public:
 
     const std::vector<HeadFrameResult>& frames() const { return frames_; }
     uint64_t digest() const;
-    HeadDrives& drives() { return drives_; }
-    HeadSwitches& switches() { return switches_; }
-    int64_t head_time_ns() const { return head_ns_; }
+    // The drives themselves: for tests on simulated drives, where nothing else steps them.
+    HeadDrives& drives() { return hw_.runner().drives(); }
+    HeadSwitches& switches() { return hw_.switches(); }
+    const HeadRunner& runner() const { return hw_.runner(); }
+    int64_t head_time_ns() const { return hw_.runner().now_ns(); }
+    const head::HeadModel& model() const { return model_; }
+    HeadDriveState drive_state() const;
     // The tracking camera's pinhole intrinsics now: with head.lens_model, the zoom/focus look-up table at
     // the left zoom and focus joints' positions (refreshed every frame); else fixed.
     const head::GazeParams& camera_model() const { return gaze_params_; }
@@ -90,14 +134,21 @@ public:
 
 private:
     void advance_to(int64_t head_ns);
+    void refresh_camera_model(const head::HeadMotion& m);
+    void latch_state(const HeadDrives& d);
+    // The gaze decision and the commands of one frame, between two steps of the drives.
+    void decide(const head::TrackResult& tr, int64_t t_capture, std::chrono::steady_clock::time_point t0,
+        HeadDrives& drives, int64_t head_now, HeadFrameResult* r);
 
     Config config_;
     ProcessorContext context_;
     head::GazeParams gaze_params_;
     head::GazeController gaze_;
     head::TemplateTracker tracker_;
-    HeadDrives drives_;
-    HeadSwitches switches_;
+    head::HeadModel model_;
+    HeadHardware hw_;
+    mutable std::mutex state_mutex_;
+    HeadDriveState state_;
     static constexpr std::size_t kOperatorQueue = 8;
     mutable std::mutex operator_mutex_;
     std::array<head::Request, kOperatorQueue> operator_queue_ {};
@@ -108,7 +159,6 @@ private:
     HeadServer server_;
     bool camera_on_head_ = false;
     cv::Mat grey_;
-    int64_t head_ns_ = 0; // the head's clock
     int64_t first_capture_ns_ = -1;
     int64_t capture_offset_ns_ = 0; // head time = capture time + offset
     double homing_s_ = -1.0;

@@ -5,6 +5,7 @@ ocellus_add_test(test_head_motion SOURCES test_head_motion.cpp LIBS ocellus_algo
 ocellus_add_test(test_head_gaze SOURCES test_head_gaze.cpp LIBS ocellus_algorithms_head LABELS unit)
 ocellus_add_test(test_head_protocol SOURCES test_head_protocol.cpp LIBS ocellus_algorithms_head LABELS unit)
 ocellus_add_test(test_head_closed_loop SOURCES test_head_closed_loop.cpp LIBS ocellus_app_head LABELS unit)
+ocellus_add_test(test_head_runner SOURCES test_head_runner.cpp LIBS ocellus_app_head LABELS "unit;threaded")
 ocellus_add_test(test_head_server SOURCES test_head_server.cpp LIBS ocellus_app_head LABELS unit)
 ocellus_add_test(test_head_tracker SOURCES test_head_tracker.cpp LIBS ocellus_algorithms_head opencv_imgcodecs LABELS unit)
 # `ocellus calibrate rotation` on the simulated head with a rendered camera (tests/calib/rotation_set.h).

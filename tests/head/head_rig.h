@@ -1,7 +1,8 @@
 #pragma once
 // A head on simulated CiA 402 drives over the virtual CAN bus, stepped in simulated time (1 ms per
-// step): neck pan, neck tilt and the two eye pans of the ISR head, other joints off.
+// step): the four joints of four_joints.h.
 #include "actuators/head_drives.h"
+#include "four_joints.h"
 #include "head/head_model.h"
 
 #include <doctest/doctest.h>
@@ -14,22 +15,11 @@ namespace head_rig {
 using namespace ocellus;
 using namespace ocellus::head;
 
-inline constexpr const char* kFourJoints = "neck_swing:off; left_tilt:off; right_tilt:off; baseline:off; "
-                                           "left_oca:off; right_oca:off; left_zoom:off; left_focus:off; "
-                                           "left_iris:off; right_zoom:off; right_focus:off; right_iris:off";
-
 inline HeadDrivesOptions four_joints(const char* extra = "")
 {
     HeadDrivesOptions o;
-    o.motion.model = isr_head_model();
     std::string why;
-    REQUIRE_MESSAGE(parse_joints(kFourJoints, &o.motion.model, &why), why);
-    if (extra[0] != '\0') {
-        REQUIRE_MESSAGE(parse_joints(extra, &o.motion.model, &why), why);
-    }
-    o.motion.pid.kp = 40;
-    o.motion.pid.ki = 2;
-    o.motion.pid.integral_limit = 0.02;
+    REQUIRE_MESSAGE(four_joint_options(&o, &why, extra), why);
     return o;
 }
 

@@ -7,10 +7,10 @@
 
 #include "camera/replay_camera.h"
 #include "config/config.h"
+#include "mode_replay.h"
 #include "modes/head.h"
 #include "runtime/pipeline.h"
 #include "runtime/signals.h"
-#include "mode_replay.h"
 
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
@@ -110,7 +110,7 @@ TEST_CASE("head mode: a simulated e-stop quick-stops the head and gaze commands 
     CHECK(run.results["drives"]["status"].get<std::string>().find("stop: e-stop") != std::string::npos);
 }
 
-TEST_CASE("head mode refuses real CAN in this build and a bad joint table, naming the key")
+TEST_CASE("head mode refuses a CAN interface that is not there and a bad joint table, naming the key")
 {
     Config config = head_config();
     ReplayOptions options;
@@ -123,6 +123,15 @@ TEST_CASE("head mode refuses real CAN in this build and a bad joint table, namin
     {
         Config c = config;
         c.can.backend = "socketcan";
+        c.can.interface = "nocan7";
+        HeadProcessor p;
+        CHECK_FALSE(p.configure(c, camera->info(), context, &why));
+        MESSAGE(why);
+        CHECK(why.find("can.interface \"nocan7\"") != std::string::npos);
+    }
+    {
+        Config c = config;
+        c.can.backend = "pcan";
         HeadProcessor p;
         CHECK_FALSE(p.configure(c, camera->info(), context, &why));
         CHECK(why.find("can.backend") != std::string::npos);

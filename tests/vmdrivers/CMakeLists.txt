@@ -1,8 +1,10 @@
-# Real-kernel driver tests (label vm): SocketCAN on vcan, DRM on bochs-drm, libgpiod on the PL061 and
-# the e-stop path from a PL061 edge to a quick-stop frame on vcan, each in a QEMU guest booted with Debian's kernel by tests/vm/ocellus-vm.py. The guest programs are
-# built by tests/can, tests/display and tests/gpio (test_estop_pl061 here); the guest scripts here load the modules, set the
-# devices up and carry the host-side steps (`#vm:` lines: monitor commands on a console marker, a host
-# check of the screendump). Missing QEMU or kernel: skipped (77).
+# Real-kernel driver tests (label vm): SocketCAN on vcan, the head's CANopen master on vcan, DRM on
+# bochs-drm, libgpiod on the PL061 and the e-stop path from a PL061 edge to a quick-stop frame on vcan,
+# each in a QEMU guest booted with Debian's kernel by tests/vm/ocellus-vm.py. The guest programs are
+# built by tests/can, tests/display and tests/gpio (test_estop_pl061 and test_head_vcan here); the
+# guest scripts here load the modules, set the devices up and carry the host-side steps (`#vm:` lines:
+# monitor commands on a console marker, a host check of the screendump). Missing QEMU or kernel:
+# skipped (77).
 
 # ocellus_add_vm_test reads these from the calling directory (tests/vm sets them for its own).
 set(OCELLUS_VM_RUNNER ${CMAKE_SOURCE_DIR}/tests/vm/ocellus-vm.py)
@@ -49,3 +51,12 @@ if(TARGET test_gpio_pl061)
     ocellus_add_vm_test(vm_estop_pl061 SCRIPT estop_pl061.sh ARCH arm64 BINARIES test_estop_pl061
         MODULES can-raw vcan TIMEOUT 60)
 endif()
+
+# The head on real SocketCAN: the head mode's real-time runner and CANopen master on vcan0, four
+# simulated drives on sockets of their own (tests/head/runner_scenario.h).
+add_executable(test_head_vcan test_head_vcan.cpp)
+target_include_directories(test_head_vcan PRIVATE ${CMAKE_SOURCE_DIR}/tests/head)
+target_link_libraries(test_head_vcan PRIVATE ocellus_options ocellus_app_head ocellus_drivers_can)
+target_link_options(test_head_vcan PRIVATE -Wl,--as-needed)
+set_target_properties(test_head_vcan PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests/vm)
+ocellus_add_vm_test(vm_head_vcan SCRIPT head_vcan.sh BINARIES test_head_vcan MODULES can-raw vcan TIMEOUT 90)
