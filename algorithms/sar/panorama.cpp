@@ -33,25 +33,6 @@ cv::Point2f apply(const cv::Matx33d& H, cv::Point2d p, double* depth)
     return {static_cast<float>(q[0] / q[2]), static_cast<float>(q[1] / q[2])};
 }
 
-// The frame's corners under H; false when one falls behind the homography's horizon or the outline
-// is not a convex quadrilateral.
-bool frame_outline(const cv::Matx33d& H, cv::Size frame, std::array<cv::Point2f, 4>* c)
-{
-    const double w = frame.width - 1;
-    const double h = frame.height - 1;
-    const cv::Point2d src[4] = {{0, 0}, {w, 0}, {w, h}, {0, h}};
-    double first = 0;
-    for (int i = 0; i < 4; ++i) {
-        double depth = 0;
-        (*c)[static_cast<std::size_t>(i)] = apply(H, src[i], &depth);
-        if (!std::isfinite(depth) || std::abs(depth) < kMinDepth || (i > 0 && (depth > 0) != (first > 0))) {
-            return false;
-        }
-        first = i == 0 ? depth : first;
-    }
-    return convex_quad(*c);
-}
-
 cv::Rect2f bounds(const std::array<cv::Point2f, 4>& c)
 {
     float x0 = c[0].x;
@@ -146,6 +127,23 @@ cv::Matx33d mosaic_from_cam(const cv::Matx33d& H_cam_from_obj, cv::Size mosaic_s
     return translation(0.5 * mosaic_size.width, 0.5 * mosaic_size.height) * H_cam_from_obj.inv();
 }
 
+bool frame_outline(const cv::Matx33d& H, cv::Size frame, std::array<cv::Point2f, 4>* c)
+{
+    const double w = frame.width - 1;
+    const double h = frame.height - 1;
+    const cv::Point2d src[4] = {{0, 0}, {w, 0}, {w, h}, {0, h}};
+    double first = 0;
+    for (int i = 0; i < 4; ++i) {
+        double depth = 0;
+        (*c)[static_cast<std::size_t>(i)] = apply(H, src[i], &depth);
+        if (!std::isfinite(depth) || std::abs(depth) < kMinDepth || (i > 0 && (depth > 0) != (first > 0))) {
+            return false;
+        }
+        first = i == 0 ? depth : first;
+    }
+    return convex_quad(*c);
+}
+
 bool blend_frame(const Mosaic& mosaic, const cv::Mat& frame, const cv::Matx33d& H_mosaic_from_frame,
     const PanoramaParams& params, BlendOutcome* out, std::string* why)
 {
@@ -161,7 +159,7 @@ bool blend_frame(const Mosaic& mosaic, const cv::Mat& frame, const cv::Matx33d& 
         *why = "the frame to blend is not a BGR image of at least 16x16";
         return false;
     }
-    std::array<cv::Point2f, 4> corners{};
+    std::array<cv::Point2f, 4> corners {};
     if (!frame_outline(H_mosaic_from_frame, frame.size(), &corners)) {
         *why = "the homography does not map the frame to a convex outline in front of the mosaic";
         return false;
@@ -196,7 +194,8 @@ bool blend_frame(const Mosaic& mosaic, const cv::Mat& frame, const cv::Matx33d& 
             cv::INTER_NEAREST, cv::BORDER_CONSTANT);
         if (params.border_px > 0) {
             cv::erode(warped_mask, warped_mask,
-                cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * params.border_px + 1, 2 * params.border_px + 1)));
+                cv::getStructuringElement(
+                    cv::MORPH_RECT, cv::Size(2 * params.border_px + 1, 2 * params.border_px + 1)));
         }
         const int frame_pixels = cv::countNonZero(warped_mask);
         if (frame_pixels == 0) {
@@ -270,7 +269,8 @@ bool blend_frame(const Mosaic& mosaic, const cv::Mat& frame, const cv::Matx33d& 
             cv::resize(*full[i], f, s, 0, 0, cv::INTER_AREA);
             f.convertTo(small[i], CV_32FC3);
             cv::resize(*full_masks[i], small_masks[i], s, 0, 0, cv::INTER_NEAREST);
-            small_tl[i] = cv::Point(static_cast<int>(std::lround(tl[i].x * scale)), static_cast<int>(std::lround(tl[i].y * scale)));
+            small_tl[i] = cv::Point(
+                static_cast<int>(std::lround(tl[i].x * scale)), static_cast<int>(std::lround(tl[i].y * scale)));
         }
         make_seam_finder(params.seam)->find(small, small_tl, small_masks);
         cv::Mat seam_masks[2];
@@ -317,19 +317,21 @@ bool blend_frame(const Mosaic& mosaic, const cv::Mat& frame, const cv::Matx33d& 
     return true;
 }
 
-bool build_mosaic_model(const Mosaic& mosaic, const DetectorParams& params, double frame_area_px,
-    ObjectModel* model, std::string* why)
+bool build_mosaic_model(
+    const Mosaic& mosaic, const DetectorParams& params, double frame_area_px, ObjectModel* model, std::string* why)
 {
     if (mosaic.empty()) {
         *why = "the mosaic is empty";
         return false;
     }
     DetectorParams p = params;
-    const double growth = std::clamp(cv::countNonZero(mosaic.mask) / std::max(frame_area_px, 1.0), 1.0, kMaxFeatureGrowth);
+    const double growth =
+        std::clamp(cv::countNonZero(mosaic.mask) / std::max(frame_area_px, 1.0), 1.0, kMaxFeatureGrowth);
     p.object_features = static_cast<int>(std::lround(params.object_features * growth));
     p.object_corners = static_cast<int>(std::lround(params.object_corners * growth));
     cv::Mat inner;
-    cv::erode(mosaic.mask, inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * kModelRimPx + 1, 2 * kModelRimPx + 1)),
+    cv::erode(mosaic.mask, inner,
+        cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * kModelRimPx + 1, 2 * kModelRimPx + 1)),
         cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
     return build_object_model(mosaic.image, p, model, why, inner);
 }
@@ -379,7 +381,7 @@ void PanoramaPreview::render(const cv::Mat& frame_bgr, const cv::Matx33d* H_mosa
         return;
     }
     const cv::Matx33d P = cv::Matx33d(scale_, 0, offset_.x, 0, scale_, offset_.y, 0, 0, 1) * *H_mosaic_from_frame;
-    std::array<cv::Point2f, 4> c{};
+    std::array<cv::Point2f, 4> c {};
     if (!frame_outline(P, frame_bgr.size(), &c)) {
         return;
     }
@@ -392,8 +394,8 @@ void PanoramaPreview::render(const cv::Mat& frame_bgr, const cv::Matx33d* H_mosa
         return;
     }
     cv::Mat roi = out(box);
-    cv::warpPerspective(frame_bgr, roi, translation(-box.x, -box.y) * P, box.size(), cv::INTER_LINEAR,
-        cv::BORDER_TRANSPARENT);
+    cv::warpPerspective(
+        frame_bgr, roi, translation(-box.x, -box.y) * P, box.size(), cv::INTER_LINEAR, cv::BORDER_TRANSPARENT);
     const cv::Scalar outline(0, 220, 255);
     for (std::size_t i = 0; i < 4; ++i) {
         cv::line(out, c[i], c[(i + 1) % 4], outline, 2, cv::LINE_AA);

@@ -5,14 +5,13 @@
 // preview draws the live frame over the mosaic with it on every frame. When the user selects a frame (a
 // button, a command), blend_frame() blends it into the mosaic with OpenCV's stitching detail API (after
 // Brown and Lowe's automatic stitcher, the paper's [31]): the frame warped into mosaic pixels by the
-// live homography, gain compensation of the frame to the mosaic over their overlap (optional), a seam between them found on
-// downscaled images (dynamic programming by default; Voronoi or graph cut) and multi-band blending across
-// the seam. The canvas grows to hold the frame (the shift of the old pixels is returned, for the
-// tracker's rebase), up to max_canvas_side. It is slow (tens to hundreds of ms) and allocates: the app
-// runs it on a blending thread and builds the new object model there too (build_mosaic_model()).
-// PanoramaPreview is the per-frame part: the mosaic scaled once per blend into a view that leaves half
-// a frame of room around it, and the live frame warped over it within its own bounding box.
-// Errors: bool with the reason; a homography that does not map the frame to a convex quadrilateral in
+// live homography, gain compensation of the frame to the mosaic over their overlap (optional), a seam between them
+// found on downscaled images (dynamic programming by default; Voronoi or graph cut) and multi-band blending across the
+// seam. The canvas grows to hold the frame (the shift of the old pixels is returned, for the tracker's rebase), up to
+// max_canvas_side. It is slow (tens to hundreds of ms) and allocates: the app runs it on a blending thread and builds
+// the new object model there too (build_mosaic_model()). PanoramaPreview is the per-frame part: the mosaic scaled once
+// per blend into a view that leaves half a frame of room around it, and the live frame warped over it within its own
+// bounding box. Errors: bool with the reason; a homography that does not map the frame to a convex quadrilateral in
 // front of the mosaic, one that would make the canvas larger than max_canvas_side, or one under which
 // the frame does not match the mosaic where they overlap (max_overlap_residual), is refused and the
 // mosaic is kept.
@@ -69,7 +68,7 @@ struct BlendTimes {
 struct BlendOutcome {
     Mosaic mosaic;
     cv::Point shift_px; // new mosaic pixel = old mosaic pixel + shift_px (the canvas grew left/up)
-    std::array<cv::Point2f, 4> frame_corners_px{}; // the blended frame's outline in the new mosaic
+    std::array<cv::Point2f, 4> frame_corners_px {}; // the blended frame's outline in the new mosaic
     double gain = 1; // applied to the frame (gain compensation)
     double overlap_fraction = 0; // of the frame's footprint already in the mosaic
     double overlap_residual = 0; // mean absolute grey difference of frame and mosaic there, after the gain
@@ -83,12 +82,17 @@ bool blend_frame(const Mosaic& mosaic, const cv::Mat& frame, const cv::Matx33d& 
 // The tracker's object model of a mosaic: ORB features and corners only where the mosaic has content,
 // away from its rim (whose edge against the empty canvas is no feature of the scene). Feature counts
 // grow with the mosaic's area relative to `frame_area_px` (up to 4x the params').
-bool build_mosaic_model(const Mosaic& mosaic, const DetectorParams& params, double frame_area_px,
-    ObjectModel* model, std::string* why);
+bool build_mosaic_model(
+    const Mosaic& mosaic, const DetectorParams& params, double frame_area_px, ObjectModel* model, std::string* why);
 
 // The planar tracker's object homography (object pixels with the origin at the mosaic's centre, as
 // ObjectModel::p_w) as H_mosaic_from_cam, mosaic pixels from camera pixels.
 cv::Matx33d mosaic_from_cam(const cv::Matx33d& H_cam_from_obj, cv::Size mosaic_size);
+
+// A frame's corners (top left, top right, bottom right, bottom left) under H; false when one falls
+// behind the homography's horizon (the corners after it are then left as they were) or the outline is
+// not a convex quadrilateral.
+bool frame_outline(const cv::Matx33d& H, cv::Size frame, std::array<cv::Point2f, 4>* corners);
 
 // The per-frame preview.
 class PanoramaPreview {

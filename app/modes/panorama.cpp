@@ -5,6 +5,8 @@
 #include "modes/sar.h"
 #include "sar/threshold.h"
 
+#include <system_error>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -15,7 +17,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <optional>
-#include <system_error>
 
 namespace ocellus {
 
@@ -205,10 +206,7 @@ void PanoramaProcessor::stop()
     }
     if (display_) {
         display_->stop();
-        const DisplayWorkerCounters c = display_->counters();
-        counters_.display_frames = c.shown;
-        counters_.display_errors = c.errors;
-        counters_.display_dropped = c.dropped;
+        latch_display_counters();
     }
 }
 
@@ -223,8 +221,8 @@ PanoramaProcessor::BlendDone PanoramaProcessor::run_blend(const BlendJob& job) c
     next->generation = job.generation;
     if (job.start) {
         next->mosaic = sar::start_mosaic(job.frame_bgr);
-    } else if (sar::blend_frame(job.base->mosaic, job.frame_bgr, job.H_mosaic_from_frame, panorama_params_, &d.outcome,
-                   &d.error)) {
+    } else if (sar::blend_frame(
+                   job.base->mosaic, job.frame_bgr, job.H_mosaic_from_frame, panorama_params_, &d.outcome, &d.error)) {
         next->mosaic = std::move(d.outcome.mosaic);
         d.outcome.mosaic = {};
     } else {
@@ -377,13 +375,8 @@ void PanoramaProcessor::process(int64_t frame_index, const Capture& capture)
     cv::Matx33d H = cv::Matx33d::eye();
     if (tracking) {
         H = sar::mosaic_from_cam(r->H_cam_from_obj, current_->mosaic.image.size());
-        const double w = camera_.width - 1;
-        const double h = camera_.height - 1;
-        const cv::Vec3d c[4] = {{0, 0, 1}, {w, 0, 1}, {w, h, 1}, {0, h, 1}};
-        for (std::size_t i = 0; i < 4; ++i) {
-            const cv::Vec3d q = H * c[i];
-            rec.outline_px[i] = cv::Point2f(static_cast<float>(q[0] / q[2]), static_cast<float>(q[1] / q[2]));
-        }
+        // Reported as it falls, convex or not (the tracker accepted the pose).
+        (void)sar::frame_outline(H, cv::Size(camera_.width, camera_.height), &rec.outline_px);
     }
 
     // A capture: the schedule, a command, the button.
@@ -464,6 +457,11 @@ void PanoramaProcessor::show_preview()
     if (display_->submit() != 0) {
         last_error_ = display_->last_error();
     }
+    latch_display_counters();
+}
+
+void PanoramaProcessor::latch_display_counters()
+{
     const DisplayWorkerCounters c = display_->counters();
     counters_.display_frames = c.shown;
     counters_.display_errors = c.errors;

@@ -121,6 +121,7 @@ public:
     const std::string& last_error() const { return last_error_; }
 
 private:
+    void latch_display_counters(); // the display worker's counters into counters_ (display_ set)
     // A mosaic and what tracks it. The detector is used by the detection worker only (one detection in
     // flight at most per mosaic).
     struct MosaicModel {
