@@ -87,6 +87,12 @@ void HeadRunner::advance_to(int64_t t_ns)
     }
 }
 
+std::string HeadRunner::status_text() const
+{
+    std::lock_guard lock(mutex_);
+    return drives_.status_text();
+}
+
 HeadRunnerCounters HeadRunner::counters() const
 {
     std::lock_guard lock(mutex_);

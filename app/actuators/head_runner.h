@@ -74,6 +74,7 @@ public:
         std::lock_guard lock(mutex_);
         return f(static_cast<const HeadDrives&>(drives_), now_locked());
     }
+    std::string status_text() const; // HeadDrives::status_text() between two steps
     HeadDrives& drives() { return drives_; }
     const HeadDrives& drives() const { return drives_; }
     HeadRunnerCounters counters() const;

@@ -57,11 +57,6 @@ EyeAxes eye_axes(RotationEye eye)
     return {Axis::LeftPan, Axis::LeftTilt, "left", "left_eye"};
 }
 
-std::string hw_status(const HeadRunner& runner)
-{
-    return runner.with([](const HeadDrives& d, int64_t) { return d.status_text(); });
-}
-
 // The eye's pan and tilt for each scheduled orientation (the schedule is pan about the camera's y axis,
 // then tilt about the panned x axis: Q = Ry(a) Rx(b)), checked against the forward kinematics.
 bool eye_targets(const head::HeadModel& model, const EyeAxes& eye, const head::JointVector& q_now,
@@ -193,7 +188,7 @@ bool calibrate_head_rotation(const Config& config, Camera& camera, const Rotatio
         const bool moving = runner.with(
             [&](HeadDrives& d, int64_t now) { return d.motion().move(move, now) == head::CommandResult::Ok; });
         if (!moving) {
-            *reason = "the head refused the move (" + hw_status(runner) + ")";
+            *reason = "the head refused the move (" + runner.status_text() + ")";
             return false;
         }
         const int64_t give_up_ns = runner.now_ns() + kMoveLimitNs;
@@ -214,7 +209,7 @@ bool calibrate_head_rotation(const Config& config, Camera& camera, const Rotatio
                 return all;
             });
             if (stopped) {
-                *reason = "the head stopped: " + hw_status(runner);
+                *reason = "the head stopped: " + runner.status_text();
                 return false;
             }
             if (!settled) {
@@ -226,7 +221,7 @@ bool calibrate_head_rotation(const Config& config, Camera& camera, const Rotatio
             }
         }
         if (settled_since_ns < 0 || now_ns - settled_since_ns < kDwellNs) {
-            *reason = "the head did not settle (" + hw_status(runner) + ")";
+            *reason = "the head did not settle (" + runner.status_text() + ")";
             return false;
         }
         const Eigen::Matrix3d R = eye.pose(head::forward_kinematics(model.geometry, q)).R_base_from_cam;

@@ -105,8 +105,11 @@ bool open_head_switches(const Config& config, const head::HeadModel& model, Head
 bool HeadHardware::configure(const Config& config, const HeadDrivesOptions& options, std::string* why)
 {
     runner_.stop();
-    bus_.reset();
-    gpio_backend_ = config.gpio.backend;
+    // A second configure: the old bus and e-stop stay alive until the runner has rebuilt the drives
+    // that refer to them.
+    const std::unique_ptr<can::CanBus> old_bus = std::move(bus_);
+    const std::unique_ptr<GpioLines> old_estop_lines = std::move(estop_lines_);
+    const std::unique_ptr<GpioEstop> old_estop = std::move(estop_);
     if (!open_head_switches(config, options.motion.model, &switches_, why) ||
         !open_gpio_estop(config, &estop_lines_, &estop_, why)) {
         return false;
@@ -172,7 +175,7 @@ bool HeadHardware::home(int64_t limit_ns, std::string* why)
         const int64_t now = runner_.now_ns();
         if (now >= give_up_ns) {
             *why = "homing did not finish within " + std::to_string(limit_ns / 1'000'000'000) + " s (" +
-                runner_.with([](const HeadDrives& d, int64_t) { return d.status_text(); }) + ")";
+                runner_.status_text() + ")";
             return false;
         }
         runner_.advance_to(now + kStepNs);
@@ -517,7 +520,7 @@ std::string HeadProcessor::status_text() const
     char text[256];
     std::snprintf(text, sizeof text, "%s, target %s, pan %.1f tilt %.1f deg; %s", kind_name(last_.command),
         last_.found ? "found" : "lost", last_.pan_rad / kDegToRad, last_.tilt_rad / kDegToRad,
-        hw_.runner().with([](const HeadDrives& d, int64_t) { return d.status_text(); }).c_str());
+        hw_.runner().status_text().c_str());
     return text;
 }
 

@@ -72,7 +72,6 @@ public:
     bool on_bus() const { return bus_ != nullptr; }
 
 private:
-    std::string gpio_backend_;
     std::unique_ptr<can::CanBus> bus_;
     std::unique_ptr<GpioLines> estop_lines_;
     std::unique_ptr<GpioEstop> estop_;

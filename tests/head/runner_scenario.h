@@ -80,7 +80,7 @@ inline bool run(HeadRunner& runner, const DriveSide& side, Result* r)
         }
     });
     const auto fail = [&](const std::string& what) {
-        r->failure = what + " (" + runner.with([](const HeadDrives& d, int64_t) { return d.status_text(); }) + ")";
+        r->failure = what + " (" + runner.status_text() + ")";
         for (const Axis a : kJoints) {
             r->failure += std::string("; ") + head::to_string(a) + ": drive " + canopen::to_string(side.state(a)) +
                 ", master sees " + runner.with([a](HeadDrives& d, int64_t) {
