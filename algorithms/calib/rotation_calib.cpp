@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <utility>
 
@@ -28,7 +29,6 @@ constexpr double kMadToSigma = 1.4826;
 constexpr double kMinOutlierPx = 1.0; // never call a residual below this an outlier (noise-free data)
 constexpr double kMinTranslationDir = 1e-6; // |t| per unit offset below which a pair is skipped
 constexpr double kParallaxOutlierSigma = 6.0;
-constexpr double kGolden = 0.6180339887498949; // (sqrt(5) - 1) / 2
 
 Eigen::Matrix3d skew_exp(const Eigen::Vector3d& w)
 {
@@ -99,7 +99,9 @@ struct Problem {
     int image_a(std::size_t k) const { return set->tracks[static_cast<std::size_t>(index[k].first)].obs.front().image; }
     int image_b(std::size_t k) const
     {
-        return set->tracks[static_cast<std::size_t>(index[k].first)].obs[static_cast<std::size_t>(index[k].second)].image;
+        return set->tracks[static_cast<std::size_t>(index[k].first)]
+            .obs[static_cast<std::size_t>(index[k].second)]
+            .image;
     }
 
     // Scalar on purpose: this is the inner loop of the numeric Jacobian and must stay quick unoptimised.
@@ -122,7 +124,7 @@ struct Problem {
 
     static Rot relative(const Eigen::Matrix3d& R_wb, const Eigen::Matrix3d& R_wa)
     {
-        Rot out{};
+        Rot out {};
         for (int r = 0; r < 3; ++r) {
             for (int c = 0; c < 3; ++c) {
                 out[3 * static_cast<std::size_t>(r) + static_cast<std::size_t>(c)] =
@@ -184,7 +186,8 @@ struct Problem {
                 const Intrinsics ip = intrinsics_of(xp);
                 const Intrinsics im = intrinsics_of(xm);
                 for (std::size_t k = 0; k < index.size(); ++k) {
-                    const Rot& Rba = table[static_cast<std::size_t>(image_b(k)) * n + static_cast<std::size_t>(image_a(k))];
+                    const Rot& Rba =
+                        table[static_cast<std::size_t>(image_b(k)) * n + static_cast<std::size_t>(image_a(k))];
                     residual_of(ip, Rba, k, rp);
                     residual_of(im, Rba, k, rm);
                     jc[2 * k] = (rp[0] - rm[0]) / (2 * h);
@@ -217,8 +220,8 @@ struct Problem {
 };
 
 // Levenberg-Marquardt with Marquardt's diagonal scaling; `free` marks the parameters that move.
-int levenberg_marquardt(const Problem& p, const std::vector<char>& free, int max_iterations, double tolerance,
-    Eigen::VectorXd* x)
+int levenberg_marquardt(
+    const Problem& p, const std::vector<char>& free, int max_iterations, double tolerance, Eigen::VectorXd* x)
 {
     const Eigen::Index n = x->size();
     std::vector<Eigen::Index> cols;
@@ -325,7 +328,8 @@ bool chain_rotations(int images, const std::vector<PairHomography>& hs, const In
         if (!best) {
             for (int i = 0; i < images; ++i) {
                 if (!done[static_cast<std::size_t>(i)]) {
-                    *why = "image " + std::to_string(i) + " shares too few tracks with the others to estimate its rotation";
+                    *why = "image " + std::to_string(i) +
+                        " shares too few tracks with the others to estimate its rotation";
                     return false;
                 }
             }
@@ -413,7 +417,8 @@ bool RotationSet::valid(std::string* why) const
     for (std::size_t i = 0; i < q_world_from_camera.size(); ++i) {
         const double n = q_world_from_camera[i].norm();
         if (!(std::abs(n - 1) < 1e-3)) {
-            *why = "rotation of image " + std::to_string(i) + " is not a unit quaternion (norm " + std::to_string(n) + ")";
+            *why =
+                "rotation of image " + std::to_string(i) + " is not a unit quaternion (norm " + std::to_string(n) + ")";
             return false;
         }
     }
@@ -463,11 +468,13 @@ std::vector<PairHomography> pair_homographies(
     const double cx = (set.image_width - 1) / 2.0;
     const double cy = (set.image_height - 1) / 2.0;
     const double r2_max = central_fraction * central_fraction * (cx * cx + cy * cy);
-    const auto central = [&](const cv::Point2d& q) { return (q.x - cx) * (q.x - cx) + (q.y - cy) * (q.y - cy) <= r2_max; };
+    const auto central = [&](const cv::Point2d& q) {
+        return (q.x - cx) * (q.x - cx) + (q.y - cy) * (q.y - cy) <= r2_max;
+    };
     std::vector<PairHomography> out;
     // Per image, the track positions, for the pairwise intersection.
-    std::vector<std::vector<cv::Point2d>> at(static_cast<std::size_t>(set.images),
-        std::vector<cv::Point2d>(set.tracks.size(), cv::Point2d(NAN, NAN)));
+    std::vector<std::vector<cv::Point2d>> at(
+        static_cast<std::size_t>(set.images), std::vector<cv::Point2d>(set.tracks.size(), cv::Point2d(NAN, NAN)));
     for (std::size_t t = 0; t < set.tracks.size(); ++t) {
         for (const TrackObservation& o : set.tracks[t].obs) {
             at[static_cast<std::size_t>(o.image)][t] = o.px;
@@ -534,8 +541,8 @@ std::vector<PairHomography> pair_homographies(
     return out;
 }
 
-bool hartley_linear(const std::vector<PairHomography>& hs, int image_width, int image_height, Intrinsics* out,
-    std::string* why)
+bool hartley_linear(
+    const std::vector<PairHomography>& hs, int image_width, int image_height, Intrinsics* out, std::string* why)
 {
     if (hs.size() < 2) {
         *why = "Hartley's method needs at least 2 homographies, have " + std::to_string(hs.size());
@@ -609,9 +616,11 @@ std::vector<cv::Point2d> rotation_residuals(
             continue;
         }
         const Eigen::Vector3d ray = ray_of(in, t.obs.front().px);
-        const Eigen::Matrix3d R_wa = q_world_from_camera[static_cast<std::size_t>(t.obs.front().image)].toRotationMatrix();
+        const Eigen::Matrix3d R_wa =
+            q_world_from_camera[static_cast<std::size_t>(t.obs.front().image)].toRotationMatrix();
         for (std::size_t k = 1; k < t.obs.size(); ++k) {
-            const Eigen::Matrix3d R_wb = q_world_from_camera[static_cast<std::size_t>(t.obs[k].image)].toRotationMatrix();
+            const Eigen::Matrix3d R_wb =
+                q_world_from_camera[static_cast<std::size_t>(t.obs[k].image)].toRotationMatrix();
             const cv::Point2d p = project_ray(in, R_wb.transpose() * R_wa * ray);
             out.push_back(p - t.obs[k].px);
         }
@@ -629,7 +638,8 @@ bool calibrate_rotation(
         *why = "rotations_known is set but the set has no rotations";
         return false;
     }
-    const std::vector<PairHomography> hs = pair_homographies(set, params.min_pair_points, params.ransac_px, params.init_central_fraction);
+    const std::vector<PairHomography> hs =
+        pair_homographies(set, params.min_pair_points, params.ransac_px, params.init_central_fraction);
     Intrinsics init;
     if (!hartley_linear(hs, set.image_width, set.image_height, &init, why)) {
         return false;
@@ -852,40 +862,139 @@ bool check_parallax(const RotationSet& set, const Intrinsics& in,
     return true;
 }
 
-bool adjust_optical_centre(const std::function<double(double)>& parallax, double lo_mm, double hi_mm,
-    double tolerance_mm, int max_evaluations, OcaSearchResult* out, std::string* why)
+OcaSample oca_sample(const ParallaxResult& p)
 {
-    if (!parallax || !(hi_mm > lo_mm) || !(tolerance_mm > 0) || max_evaluations < 3) {
-        *why = "optical-centre search wants a function, lo_mm < hi_mm, tolerance_mm > 0, max_evaluations >= 3";
+    OcaSample m;
+    m.score_px2 = p.ms_along_px2 - p.ms_across_px2;
+    // Each mean square is a mean of n scaled chi^2(1): variance 2 ms^2 / n (the along side larger
+    // with parallax, which this over-estimates a little).
+    const double n = std::max(p.points, 1);
+    m.score_se_px2 = std::sqrt(2.0 * (p.ms_along_px2 * p.ms_along_px2 + p.ms_across_px2 * p.ms_across_px2) / n);
+    m.z = p.z;
+    m.flag = p.flag;
+    return m;
+}
+
+bool OcaSearchParams::valid(std::string* why) const
+{
+    if (!(hi_mm > lo_mm) || !std::isfinite(lo_mm) || !std::isfinite(hi_mm)) {
+        *why = "optical-centre search: the lens range needs lo < hi";
         return false;
     }
-    double a = lo_mm;
-    double b = hi_mm;
-    double x1 = b - kGolden * (b - a);
-    double x2 = a + kGolden * (b - a);
-    double f1 = parallax(x1);
-    double f2 = parallax(x2);
-    int evals = 2;
-    while (b - a > tolerance_mm && evals < max_evaluations) {
-        if (f1 <= f2) {
-            b = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = b - kGolden * (b - a);
-            f1 = parallax(x1);
-        } else {
-            a = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = a + kGolden * (b - a);
-            f2 = parallax(x2);
-        }
-        ++evals;
+    if (!(start_mm >= lo_mm && start_mm <= hi_mm)) {
+        *why = "optical-centre search: the start position is outside the lens range";
+        return false;
     }
-    out->position_mm = f1 <= f2 ? x1 : x2;
-    out->score = std::min(f1, f2);
-    out->evaluations = evals;
+    if (!(probe_mm > 0) || 2 * probe_mm > hi_mm - lo_mm) {
+        *why = "optical-centre search: the probe step must be > 0 and at most half the lens range";
+        return false;
+    }
+    if (!(tolerance_mm > 0) || max_sweeps < 4 || !(min_curvature_z > 0)) {
+        *why = "optical-centre search: wants tolerance_mm > 0, max_sweeps >= 4 and min_curvature_z > 0";
+        return false;
+    }
     return true;
+}
+
+bool adjust_optical_centre(
+    const OcaMeasure& measure, const OcaSearchParams& params, OcaSearchResult* out, std::string* why)
+{
+    if (!params.valid(why)) {
+        return false;
+    }
+    if (!measure) {
+        *why = "optical-centre search: no measurement";
+        return false;
+    }
+    *out = {};
+    const auto sample_at = [&](double x_mm) {
+        OcaSample m;
+        std::string reason;
+        if (!measure(x_mm, &m, &reason)) {
+            *why = "lens at " + std::to_string(x_mm) + " mm: " + reason;
+            return false;
+        }
+        m.position_mm = x_mm;
+        if (!(m.score_se_px2 > 0) || !std::isfinite(m.score_px2)) {
+            *why = "lens at " + std::to_string(x_mm) + " mm: the parallax score has no finite noise level";
+            return false;
+        }
+        out->samples.push_back(m);
+        return true;
+    };
+    // Three positions about the start, shifted inside the range.
+    const double first = std::clamp(params.start_mm, params.lo_mm + params.probe_mm, params.hi_mm - params.probe_mm);
+    for (const double x :
+        {params.start_mm, first == params.start_mm ? first - params.probe_mm : first, first + params.probe_mm}) {
+        if (!sample_at(x)) {
+            return false;
+        }
+    }
+    double last = std::numeric_limits<double>::quiet_NaN(); // the previous vertex
+    for (;;) {
+        // Weighted least squares for score = c0 + c1 x + c2 x^2 (x relative to the start, for conditioning),
+        // and for the line score = c0 + c1 x.
+        Eigen::Matrix3d N = Eigen::Matrix3d::Zero();
+        Eigen::Vector3d r = Eigen::Vector3d::Zero();
+        double lo_seen = params.hi_mm;
+        double hi_seen = params.lo_mm;
+        for (const OcaSample& m : out->samples) {
+            const double x = m.position_mm - params.start_mm;
+            const Eigen::Vector3d row(1.0, x, x * x);
+            const double w = 1.0 / (m.score_se_px2 * m.score_se_px2);
+            N += w * row * row.transpose();
+            r += w * m.score_px2 * row;
+            lo_seen = std::min(lo_seen, m.position_mm);
+            hi_seen = std::max(hi_seen, m.position_mm);
+        }
+        const Eigen::LDLT<Eigen::Matrix3d> ldlt(N);
+        const Eigen::LDLT<Eigen::Matrix2d> ldlt_line(N.topLeftCorner<2, 2>());
+        if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-14) || ldlt_line.info() != Eigen::Success) {
+            *why = "optical-centre search: the parallax against the lens position is not determined";
+            return false;
+        }
+        const Eigen::Vector3d c = ldlt.solve(r);
+        const double c2_se = std::sqrt(ldlt.solve(Eigen::Vector3d::UnitZ()).z());
+        const Eigen::Vector2d line = ldlt_line.solve(r.head<2>());
+        const double slope_se = std::sqrt(ldlt_line.solve(Eigen::Vector2d::UnitY()).y());
+        out->curvature_px2_per_mm2 = c.z();
+        out->curvature_z = c.z() / c2_se;
+        // Never further than two probe steps beyond what was measured, nor outside the range.
+        const double step_lo = std::max(params.lo_mm, lo_seen - 2 * params.probe_mm);
+        const double step_hi = std::min(params.hi_mm, hi_seen + 2 * params.probe_mm);
+        double next = 0;
+        bool at_vertex = false; // next is the parabola's vertex, inside the range
+        if (out->curvature_z >= params.min_curvature_z) {
+            const double vertex = params.start_mm - c.y() / (2.0 * c.z());
+            next = std::clamp(vertex, step_lo, step_hi);
+            out->beyond_range = vertex < params.lo_mm || vertex > params.hi_mm;
+            at_vertex = next == vertex;
+        } else if (std::abs(line.y()) >= params.min_curvature_z * slope_se) {
+            // All samples on one side of the vertex: downhill as far as allowed.
+            next = line.y() < 0 ? step_hi : step_lo;
+            out->beyond_range = next == (line.y() < 0 ? params.hi_mm : params.lo_mm);
+        } else {
+            *why = "optical-centre search: the parallax does not change with the lens position (curvature " +
+                std::to_string(c.z()) + " +- " + std::to_string(c2_se) + " px^2/mm^2, slope " +
+                std::to_string(line.y()) + " +- " + std::to_string(slope_se) +
+                " px^2/mm): the scene needs objects near and far, or a larger probe step";
+            return false;
+        }
+        out->position_mm = next;
+        const bool measured = std::any_of(
+            out->samples.begin(), out->samples.end(), [&](const OcaSample& m) { return m.position_mm == next; });
+        if (std::abs(next - last) <= params.tolerance_mm || (measured && out->beyond_range)) { // false while NaN
+            out->converged = at_vertex && std::abs(next - last) <= params.tolerance_mm;
+            return true;
+        }
+        if (static_cast<int>(out->samples.size()) >= params.max_sweeps) {
+            return true; // out of sweeps: the latest vertex, not converged
+        }
+        if (!sample_at(next)) {
+            return false;
+        }
+        last = next;
+    }
 }
 
 } // namespace ocellus::calib

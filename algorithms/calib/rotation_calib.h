@@ -33,8 +33,7 @@
 // variation). Using every observation, not only a track's two ends, is what separates a 5 mm offset
 // from noise. The flag is a one-sided test on log(F), F = ms_along / ms_across (F(n, n) under pure
 // rotation, n tracks). A lateral offset is seen only through its component along these
-// directions. adjust_optical_centre() is the OCA loop: a golden-section search of the lens position
-// that minimises a measured parallax score.
+// directions. adjust_optical_centre() is the OCA loop on the parallax score.
 //
 // Limits: one distortion coefficient (k1) as in the paper; no skew; the encoder-to-camera rotation
 // (hand-eye) is assumed identity in the known-rotation mode; tracks must be short enough that KLT drift
@@ -103,8 +102,8 @@ std::vector<PairHomography> pair_homographies(
     const RotationSet& set, int min_points, double ransac_px, double central_fraction = 1.0);
 
 // Hartley's linear method. Needs at least two homographies of rotations about different axes.
-bool hartley_linear(const std::vector<PairHomography>& hs, int image_width, int image_height, Intrinsics* out,
-    std::string* why);
+bool hartley_linear(
+    const std::vector<PairHomography>& hs, int image_width, int image_height, Intrinsics* out, std::string* why);
 
 // Rotations of all images relative to image 0 from the homographies, R_ji = K^-1 H_ji K projected onto
 // SO(3), chained over a maximum spanning tree of the image pairs (by shared points).
@@ -163,15 +162,47 @@ bool check_parallax(const RotationSet& set, const Intrinsics& in,
     const std::vector<Eigen::Quaterniond>& q_world_from_camera, const ParallaxParams& params, ParallaxResult* out,
     std::string* why);
 
-// Optical-centre adjustment (section 3.3): golden-section search of the lens position in
-// [lo_mm, hi_mm] that minimises parallax(position_mm) (e.g. ms_along - ms_across measured after moving the
-// lens there and rotating). Stops when the bracket is narrower than tolerance_mm or after max_evaluations.
-struct OcaSearchResult {
-    double position_mm = 0;
-    double score = 0;
-    int evaluations = 0;
+// Optical-centre adjustment (section 3.3): the lens position x0 at which the centre of projection is
+// on the rotation axis. The score ms_along - ms_across of the parallax check estimates the variance of
+// the parallax over the tracks, d^2 Var(1/Z) with d = x - x0: a parabola in the lens position with its
+// vertex at x0 (a signed estimate of d is not available: its depth-independent part is what the
+// calibration absorbs into the focal length). The search measures the score at the start and one probe
+// step either side of it, fits a parabola through every sample by least squares weighted by their
+// standard errors, moves to its vertex (at most two probe steps beyond what was measured, within the
+// range) and measures again, until the vertex moves less than tolerance_mm or max_sweeps are spent. A
+// curvature that is not significant (no depth variation in the scene, or a probe step too small to
+// raise the parallax above the noise) is refused.
+struct OcaSample {
+    double position_mm = 0; // set by the search
+    double score_px2 = 0; // ms_along - ms_across
+    double score_se_px2 = 0; // its standard error
+    double z = 0; // the parallax check's statistic and flag, for the report
+    bool flag = false;
 };
-bool adjust_optical_centre(const std::function<double(double)>& parallax, double lo_mm, double hi_mm,
-    double tolerance_mm, int max_evaluations, OcaSearchResult* out, std::string* why);
+OcaSample oca_sample(const ParallaxResult& parallax);
+// Moves the lens to position_mm, sweeps and checks: false with a reason.
+using OcaMeasure = std::function<bool(double position_mm, OcaSample* out, std::string* why)>;
+
+struct OcaSearchParams {
+    double lo_mm = 0; // the lens joint's range
+    double hi_mm = 0;
+    double start_mm = 0; // where the lens is
+    double probe_mm = 8; // the first samples lie this far either side of the start
+    double tolerance_mm = 0.5;
+    int max_sweeps = 7; // measurements in all
+    double min_curvature_z = 4; // the parabola's curvature must exceed its standard error this many times
+    bool valid(std::string* why) const;
+};
+
+struct OcaSearchResult {
+    double position_mm = 0; // the last vertex (clamped to the range)
+    double curvature_px2_per_mm2 = 0;
+    double curvature_z = 0; // curvature over its standard error
+    bool converged = false; // the vertex moved less than the tolerance and lies in the range
+    bool beyond_range = false; // the vertex lies outside the range; position_mm is the nearer end
+    std::vector<OcaSample> samples; // in the order measured
+};
+bool adjust_optical_centre(
+    const OcaMeasure& measure, const OcaSearchParams& params, OcaSearchResult* out, std::string* why);
 
 } // namespace ocellus::calib

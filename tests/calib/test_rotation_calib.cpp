@@ -30,7 +30,7 @@ void check_close(const Intrinsics& e, const Intrinsics& t, double f_pct, double 
 
 TEST_CASE("undistortion inverts distortion")
 {
-    const Intrinsics in{500, 505, 320, 240, -0.2};
+    const Intrinsics in {500, 505, 320, 240, -0.2};
     for (const cv::Point2d xy : {cv::Point2d(0, 0), cv::Point2d(0.3, -0.2), cv::Point2d(-0.6, 0.45)}) {
         const cv::Point2d back = normalise_undistort(in, distort_project(in, xy));
         CHECK(std::abs(back.x - xy.x) < 1e-12);
@@ -99,7 +99,7 @@ TEST_CASE("0.5 px noise: known and unknown rotations meet the goals")
         const char* name;
         bool known;
     };
-    for (const Case c : {Case{"known", true}, Case{"unknown", false}}) {
+    for (const Case c : {Case {"known", true}, Case {"unknown", false}}) {
         CAPTURE(c.name);
         RotationSet s = set;
         if (!c.known) {
@@ -132,16 +132,16 @@ TEST_CASE("parallax check: pure rotation passes, an axis offset is flagged")
         double offset_m;
         bool flag;
     };
-    for (const Case c : {Case{0.0, false}, Case{0.005, true}, Case{0.02, true}}) {
+    for (const Case c : {Case {0.0, false}, Case {0.005, true}, Case {0.02, true}}) {
         CAPTURE(c.offset_m);
         synth::SynthParams p;
         p.axis_offset_m = c.offset_m;
         const RotationSet set = synth::project_rotation_set(p, 800);
         RotationCalibResult r;
         std::string why;
-        REQUIRE_MESSAGE(calibrate_rotation(set, RotationCalibParams{}, &r, &why), why);
+        REQUIRE_MESSAGE(calibrate_rotation(set, RotationCalibParams {}, &r, &why), why);
         ParallaxResult pr;
-        REQUIRE_MESSAGE(check_parallax(set, r.K, r.q_world_from_camera, ParallaxParams{}, &pr, &why), why);
+        REQUIRE_MESSAGE(check_parallax(set, r.K, r.q_world_from_camera, ParallaxParams {}, &pr, &why), why);
         CAPTURE(pr.z);
         CAPTURE(pr.parallax_rms_px);
         CHECK(pr.flag == c.flag);
@@ -155,29 +155,136 @@ TEST_CASE("parallax check: pure rotation passes, an axis offset is flagged")
     }
 }
 
-TEST_CASE("optical-centre adjustment finds the lens position of least parallax")
-{
-    // The lens sits 12 mm ahead of the rotation axis at position 0; moving it back by x mm leaves an
-    // offset of 12 - x mm. The score is measured as the head would: rotate, track, check.
-    const double true_mm = 12.0;
+namespace {
+
+// The lens sits true_mm behind the position where the centre of projection is on the rotation axis:
+// at lens position x the offset is x - true_mm. Measured as the head would: rotate (9 views, +-10
+// degrees), calibrate, check.
+struct LensBench {
+    double true_mm = 23.0;
+    bool near_panels = true;
     int calls = 0;
-    const auto score = [&](double x_mm) {
+    bool measure(double x_mm, OcaSample* out, std::string* why)
+    {
         ++calls;
         synth::SynthParams p;
-        p.axis_offset_m = (true_mm - x_mm) / 1000.0;
+        p.schedule.pan_max_deg = 10;
+        p.schedule.tilt_max_deg = 10;
+        p.schedule.pan_steps = 3;
+        p.schedule.tilt_steps = 3;
+        p.schedule.roll_deg = 0;
+        p.near_panels = near_panels;
+        p.axis_offset_m = (x_mm - true_mm) / 1000.0;
         p.seed = static_cast<std::uint64_t>(calls);
-        const RotationSet set = synth::project_rotation_set(p, 250);
+        const RotationSet set = synth::project_rotation_set(p, 300);
+        RotationCalibParams cp;
+        cp.rotations_known = true;
+        RotationCalibResult r;
         ParallaxResult pr;
+        if (!calibrate_rotation(set, cp, &r, why) ||
+            !check_parallax(set, r.K, set.q_world_from_camera, ParallaxParams {}, &pr, why)) {
+            return false;
+        }
+        *out = oca_sample(pr);
+        return true;
+    }
+};
+
+} // namespace
+
+TEST_CASE("optical-centre adjustment finds the lens position of least parallax")
+{
+    for (const double true_mm : {23.0, 4.0, 61.0}) {
+        CAPTURE(true_mm);
+        LensBench bench;
+        bench.true_mm = true_mm;
+        OcaSearchParams sp;
+        sp.lo_mm = 0;
+        sp.hi_mm = 80;
+        sp.start_mm = 10;
+        OcaSearchResult r;
         std::string why;
-        REQUIRE(check_parallax(set, p.K_true, set.q_world_from_camera, ParallaxParams{}, &pr, &why));
-        return pr.ms_along_px2 - pr.ms_across_px2;
-    };
-    OcaSearchResult r;
+        REQUIRE_MESSAGE(
+            adjust_optical_centre(
+                [&](double x, OcaSample* m, std::string* w) { return bench.measure(x, m, w); }, sp, &r, &why),
+            why);
+        MESSAGE("true " << true_mm << " mm: found " << r.position_mm << " mm in " << r.samples.size()
+                        << " sweeps, curvature z " << r.curvature_z);
+        CHECK(r.converged);
+        CHECK_FALSE(r.beyond_range);
+        CHECK(std::abs(r.position_mm - true_mm) < 1.0);
+        CHECK(static_cast<int>(r.samples.size()) == bench.calls);
+        CHECK(r.samples.size() <= 7);
+        // The search started where the parallax check flags the offset.
+        CHECK(r.samples.front().flag == (std::abs(sp.start_mm - true_mm) > 5.0));
+    }
+}
+
+TEST_CASE("optical-centre adjustment: the range's end, too few sweeps, a scene without depth, bad parameters")
+{
+    OcaSearchParams sp;
+    sp.lo_mm = 0;
+    sp.hi_mm = 40;
+    sp.start_mm = 20;
     std::string why;
-    REQUIRE(adjust_optical_centre(score, 0.0, 40.0, 1.0, 30, &r, &why));
-    CHECK(std::abs(r.position_mm - true_mm) < 3.0);
-    CHECK(r.evaluations == calls);
-    CHECK_FALSE(adjust_optical_centre(score, 5.0, 5.0, 0.5, 30, &r, &why));
+    const auto with = [](LensBench& b) {
+        return [&b](double x, OcaSample* m, std::string* w) { return b.measure(x, m, w); };
+    };
+    SUBCASE("the centre of projection beyond the range: the nearer end, not converged")
+    {
+        LensBench bench;
+        bench.true_mm = 55;
+        OcaSearchResult r;
+        REQUIRE_MESSAGE(adjust_optical_centre(with(bench), sp, &r, &why), why);
+        CHECK(r.beyond_range);
+        CHECK_FALSE(r.converged);
+        CHECK(r.position_mm == 40.0);
+    }
+    SUBCASE("out of sweeps: not converged")
+    {
+        LensBench bench;
+        sp.max_sweeps = 4;
+        sp.tolerance_mm = 1e-6;
+        OcaSearchResult r;
+        REQUIRE_MESSAGE(adjust_optical_centre(with(bench), sp, &r, &why), why);
+        CHECK_FALSE(r.converged);
+        CHECK(r.samples.size() == 4);
+    }
+    SUBCASE("only the distant scene: no depth variation, refused")
+    {
+        LensBench bench;
+        bench.near_panels = false;
+        OcaSearchResult r;
+        CHECK_FALSE(adjust_optical_centre(with(bench), sp, &r, &why));
+        CHECK(why.find("objects near and far") != std::string::npos);
+    }
+    SUBCASE("a failed measurement names the lens position")
+    {
+        OcaSearchResult r;
+        const OcaMeasure fails = [](double x, OcaSample* m, std::string* w) {
+            *w = "the head stopped";
+            m->score_px2 = 0.1;
+            m->score_se_px2 = 0.01;
+            return x < 25;
+        };
+        CHECK_FALSE(adjust_optical_centre(fails, sp, &r, &why));
+        CHECK(why.find("lens at 28.000000 mm: the head stopped") != std::string::npos);
+    }
+    SUBCASE("bad parameters")
+    {
+        LensBench bench;
+        OcaSearchResult r;
+        for (auto spoil : {+[](OcaSearchParams* q) { q->hi_mm = q->lo_mm; },
+                 +[](OcaSearchParams* q) { q->start_mm = -1; }, +[](OcaSearchParams* q) { q->probe_mm = 30; },
+                 +[](OcaSearchParams* q) { q->max_sweeps = 3; }, +[](OcaSearchParams* q) { q->tolerance_mm = 0; }}) {
+            OcaSearchParams bad = sp;
+            spoil(&bad);
+            CHECK_FALSE(adjust_optical_centre(with(bench), bad, &r, &why));
+            CHECK(why.find("optical-centre search") != std::string::npos);
+        }
+        CHECK(bench.calls == 0);
+        CHECK_FALSE(adjust_optical_centre(OcaMeasure {}, sp, &r, &why));
+    }
 }
 
 TEST_CASE("bad input is refused with a reason")
@@ -202,13 +309,13 @@ TEST_CASE("bad input is refused with a reason")
         c.spoil(&s);
         RotationCalibResult r;
         std::string why;
-        CHECK_FALSE(calibrate_rotation(s, RotationCalibParams{}, &r, &why));
+        CHECK_FALSE(calibrate_rotation(s, RotationCalibParams {}, &r, &why));
         CHECK(why.find(c.reason) != std::string::npos);
     }
     RotationSet none = good;
     none.q_world_from_camera.clear();
     RotationCalibResult r;
     std::string why;
-    CHECK_FALSE(calibrate_rotation(none, RotationCalibParams{}, &r, &why));
+    CHECK_FALSE(calibrate_rotation(none, RotationCalibParams {}, &r, &why));
     CHECK(why.find("no rotations") != std::string::npos);
 }
