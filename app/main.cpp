@@ -53,6 +53,12 @@ commands:
                                                 (left by default; right: a stereo camera's second stream):
                                                 the eye pans and tilts through head.calib_*; exit 1 when
                                                 the parallax check flags a translation (--force: write anyway)
+  calibrate oca --config FILE [--eye left|right] [--output FILE.yml] [--ros-camera-info FILE.yaml] [--force]
+                                                optical-centre adjustment: the eye's lens moves along its axis
+                                                to the position of least parallax (one rotation sweep per
+                                                position), then the rotation calibration there; prints the
+                                                head.left_oca_mm / right_oca_mm to set; exit 1 when it does
+                                                not converge or parallax remains (--force: write anyway)
   calibrate projector --config FILE --capture DIR/POSE --projector WxH [--settle-ms N] [--force]
                                                 one pose on the device: every pattern shown on the configured
                                                 display (the projector), the camera frame exposed N ms (250)
@@ -257,11 +263,18 @@ int cmd_list_cameras()
     return kExitOk;
 }
 
-// `ocellus calibrate rotation`.
-int calibrate_rotation_target(const std::vector<std::string>& args, std::size_t i, std::optional<LogLevel> forced)
+// The arguments `ocellus calibrate rotation` and `calibrate oca` share, the config loaded and the
+// camera opened; kExitOk to go on, else the exit code.
+struct EyeCalibrationSetup {
+    Config config;
+    RotationCalibrationRequest request;
+    std::unique_ptr<Camera> camera;
+};
+int setup_eye_calibration(const char* target, const std::vector<std::string>& args, std::size_t i,
+    std::optional<LogLevel> forced, EyeCalibrationSetup* out)
 {
     std::string config_path;
-    RotationCalibrationRequest request;
+    RotationCalibrationRequest& request = out->request;
     bool output_given = false;
     for (; i < args.size(); ++i) {
         const std::string& a = args[i];
@@ -279,12 +292,12 @@ int calibrate_rotation_target(const std::vector<std::string>& args, std::size_t 
             std::string eye;
             ok = take_value(args, &i, &eye);
             if (ok && eye != "left" && eye != "right") {
-                std::fprintf(stderr, "ocellus calibrate rotation: --eye %s: want left or right\n", eye.c_str());
+                std::fprintf(stderr, "ocellus calibrate %s: --eye %s: want left or right\n", target, eye.c_str());
                 return kExitUsage;
             }
             request.eye = eye == "right" ? RotationEye::Right : RotationEye::Left;
         } else {
-            std::fprintf(stderr, "ocellus calibrate rotation: unknown argument %s\n%s", a.c_str(), kUsage);
+            std::fprintf(stderr, "ocellus calibrate %s: unknown argument %s\n%s", target, a.c_str(), kUsage);
             return kExitUsage;
         }
         if (!ok) {
@@ -292,28 +305,27 @@ int calibrate_rotation_target(const std::vector<std::string>& args, std::size_t 
         }
     }
     if (config_path.empty()) {
-        std::fprintf(stderr, "ocellus calibrate rotation: --config FILE is required\n");
+        std::fprintf(stderr, "ocellus calibrate %s: --config FILE is required\n", target);
         return kExitUsage;
     }
-    Config config;
-    if (!load(config_path, &config)) {
+    if (!load(config_path, &out->config)) {
         return kExitUsage;
     }
-    apply_log_level(config, forced);
+    apply_log_level(out->config, forced);
     if (!output_given) {
-        request.yaml_path = config.head.calib_output;
+        request.yaml_path = out->config.head.calib_output;
     }
     std::string why;
-    std::unique_ptr<Camera> camera = open_camera(config, &why);
-    if (!camera) {
-        std::fprintf(stderr, "ocellus calibrate rotation: %s\n", why.c_str());
+    out->camera = open_camera(out->config, &why);
+    if (!out->camera) {
+        std::fprintf(stderr, "ocellus calibrate %s: %s\n", target, why.c_str());
         return kExitFailure;
     }
-    RotationCalibrationReport r;
-    if (!calibrate_head_rotation(config, *camera, request, &r, &why)) {
-        std::fprintf(stderr, "ocellus calibrate rotation: %s\n", why.c_str());
-        return kExitFailure;
-    }
+    return kExitOk;
+}
+
+void print_eye_calibration(const RotationCalibrationReport& r, const RotationCalibrationRequest& request)
+{
     const calib::Intrinsics& k = r.session.calib.K;
     const calib::ParallaxResult& p = r.session.parallax;
     std::printf("views %d, tracks %d, observations %d (%d outliers), head moved for %.1f s, reached the schedule "
@@ -333,13 +345,64 @@ int calibrate_rotation_target(const std::vector<std::string>& args, std::size_t 
             std::printf("camera_info written to %s\n", request.ros_camera_info_path.c_str());
         }
     }
-    if (p.flag && !request.force) {
+}
+
+// `ocellus calibrate rotation`.
+int calibrate_rotation_target(const std::vector<std::string>& args, std::size_t i, std::optional<LogLevel> forced)
+{
+    EyeCalibrationSetup setup;
+    if (const int rc = setup_eye_calibration("rotation", args, i, forced, &setup); rc != kExitOk) {
+        return rc;
+    }
+    RotationCalibrationReport r;
+    std::string why;
+    if (!calibrate_head_rotation(setup.config, *setup.camera, setup.request, &r, &why)) {
+        std::fprintf(stderr, "ocellus calibrate rotation: %s\n", why.c_str());
+        return kExitFailure;
+    }
+    print_eye_calibration(r, setup.request);
+    if (r.session.parallax.flag && !setup.request.force) {
         std::fprintf(stderr,
             "ocellus calibrate rotation: parallax flagged: the camera does not rotate about its centre of projection "
             "(adjust the optical centre, or --force to write the calibration anyway); nothing written\n");
         return kExitFailure;
     }
     return kExitOk;
+}
+
+// `ocellus calibrate oca`.
+int calibrate_oca_target(const std::vector<std::string>& args, std::size_t i, std::optional<LogLevel> forced)
+{
+    EyeCalibrationSetup setup;
+    if (const int rc = setup_eye_calibration("oca", args, i, forced, &setup); rc != kExitOk) {
+        return rc;
+    }
+    OcaCalibrationReport r;
+    std::string why;
+    if (!calibrate_head_oca(setup.config, *setup.camera, setup.request, &r, &why)) {
+        std::fprintf(stderr, "ocellus calibrate oca: %s\n", why.c_str());
+        return kExitFailure;
+    }
+    for (const calib::OcaSample& m : r.search.samples) {
+        std::printf("lens %8.3f mm: parallax score %8.4f +- %.4f px^2 (z %.2f%s)\n", m.position_mm, m.score_px2,
+            m.score_se_px2, m.z, m.flag ? ", flagged" : "");
+    }
+    const char* verdict = r.search.converged ? "converged"
+        : r.search.beyond_range              ? "BEYOND THE RANGE: the lens stops at its end"
+                                             : "NOT CONVERGED within head.oca_max_sweeps";
+    std::printf("least parallax at %.3f mm (%s; started at %.3f mm, curvature %.4f px^2/mm^2, z %.1f)\n", r.lens_mm,
+        verdict, r.start_mm, r.search.curvature_px2_per_mm2, r.search.curvature_z);
+    std::printf("check at the result: ");
+    print_eye_calibration(r.at_result, setup.request);
+    const bool good = r.search.converged && !r.at_result.session.parallax.flag;
+    if (good) {
+        std::printf("set in the config: %s = %.3f\n", r.key, r.lens_mm);
+        return kExitOk;
+    }
+    std::fprintf(stderr, "ocellus calibrate oca: %s%s\n",
+        r.at_result.session.parallax.flag ? "parallax still flagged at the result" : "the search did not converge",
+        r.at_result.written ? " (written: --force)" : "; nothing written");
+    return setup.request.force ? kExitOk : kExitFailure;
 }
 
 // Parses "WxH" (positive integers) for `option`.
@@ -349,7 +412,8 @@ bool parse_size(const std::string& option, const std::string& text, cv::Size* ou
     int64_t w = 0;
     int64_t h = 0;
     if (x == std::string::npos || !parse_count(option, text.substr(0, x), &w) ||
-        !parse_count(option, text.substr(x + 1), &h) || w < 1 || h < 1 || w > std::numeric_limits<int>::max() || h > std::numeric_limits<int>::max()) {
+        !parse_count(option, text.substr(x + 1), &h) || w < 1 || h < 1 || w > std::numeric_limits<int>::max() ||
+        h > std::numeric_limits<int>::max()) {
         std::fprintf(stderr, "ocellus: %s: '%s' is not WIDTHxHEIGHT\n", option.c_str(), text.c_str());
         return false;
     }
@@ -413,17 +477,19 @@ int calibrate_projector_target(const std::vector<std::string>& args, std::size_t
             return kExitUsage;
         }
     }
-    const int steps = (patterns_dir.empty() ? 0 : 1) + (request.captures_dir.empty() ? 0 : 1) +
-        (capture.pose_dir.empty() ? 0 : 1);
+    const int steps =
+        (patterns_dir.empty() ? 0 : 1) + (request.captures_dir.empty() ? 0 : 1) + (capture.pose_dir.empty() ? 0 : 1);
     if (steps != 1 || request.projector_size.area() == 0) {
-        std::fprintf(stderr, "ocellus calibrate projector: one of --patterns DIR, --capture DIR (with --config) or "
-                             "--captures DIR, and --projector WxH, are required\n");
+        std::fprintf(stderr,
+            "ocellus calibrate projector: one of --patterns DIR, --capture DIR (with --config) or "
+            "--captures DIR, and --projector WxH, are required\n");
         return kExitUsage;
     }
     std::string why;
     if (!capture.pose_dir.empty()) {
         if (config_path.empty()) {
-            std::fprintf(stderr, "ocellus calibrate projector: --capture needs --config FILE (its camera and display)\n");
+            std::fprintf(
+                stderr, "ocellus calibrate projector: --capture needs --config FILE (its camera and display)\n");
             return kExitUsage;
         }
         Config config;
@@ -441,13 +507,15 @@ int calibrate_projector_target(const std::vector<std::string>& args, std::size_t
             return kExitFailure;
         }
         if (!display) {
-            std::fprintf(stderr, "ocellus calibrate projector: display.backend = \"none\": the patterns need the "
-                                 "projector (file or drm)\n");
+            std::fprintf(stderr,
+                "ocellus calibrate projector: display.backend = \"none\": the patterns need the "
+                "projector (file or drm)\n");
             return kExitFailure;
         }
         std::unique_ptr<Camera> camera = open_camera(config, &why);
         if (!camera || camera->start() != 0) {
-            std::fprintf(stderr, "ocellus calibrate projector: %s\n", camera ? camera->last_error().c_str() : why.c_str());
+            std::fprintf(
+                stderr, "ocellus calibrate projector: %s\n", camera ? camera->last_error().c_str() : why.c_str());
             return kExitFailure;
         }
         int written = 0;
@@ -473,8 +541,9 @@ int calibrate_projector_target(const std::vector<std::string>& args, std::size_t
         return kExitOk;
     }
     if (request.board_inner_corners.area() == 0 || !(request.square_size_m > 0) || request.output_path.empty()) {
-        std::fprintf(stderr, "ocellus calibrate projector: --captures needs --board COLSxROWS, --square M and "
-                             "--output FILE.yaml\n");
+        std::fprintf(stderr,
+            "ocellus calibrate projector: --captures needs --board COLSxROWS, --square M and "
+            "--output FILE.yaml\n");
         return kExitUsage;
     }
     calib::ProjectorCalibration r;
@@ -489,8 +558,8 @@ int calibrate_projector_target(const std::vector<std::string>& args, std::size_t
     const cv::Matx33d& Kc = r.camera.camera_matrix;
     const cv::Matx33d& Kp = r.projector_matrix;
     const cv::Matx44d& X = r.T_proj_from_cam;
-    std::printf("camera (%s) fx %.3f fy %.3f cx %.3f cy %.3f px, rms %.3f px\n",
-        r.camera_given ? "given" : "Zhang", Kc(0, 0), Kc(1, 1), Kc(0, 2), Kc(1, 2), r.camera.rms_px);
+    std::printf("camera (%s) fx %.3f fy %.3f cx %.3f cy %.3f px, rms %.3f px\n", r.camera_given ? "given" : "Zhang",
+        Kc(0, 0), Kc(1, 1), Kc(0, 2), Kc(1, 2), r.camera.rms_px);
     std::printf("projector %dx%d fx %.3f fy %.3f cx %.3f cy %.3f px, rms %.3f px\n", r.projector_width,
         r.projector_height, Kp(0, 0), Kp(1, 1), Kp(0, 2), Kp(1, 2), r.projector_rms_px);
     std::printf("T_proj_from_cam t %.1f %.1f %.1f mm, stereo rms %.3f px\n", X(0, 3) * 1e3, X(1, 3) * 1e3,
@@ -506,6 +575,7 @@ struct CalibrateTarget {
 };
 constexpr CalibrateTarget kCalibrateTargets[] = {
     {"rotation", calibrate_rotation_target},
+    {"oca", calibrate_oca_target},
     {"projector", calibrate_projector_target},
 };
 
@@ -518,8 +588,9 @@ int cmd_calibrate(const std::vector<std::string>& args, std::size_t i, std::opti
             return t.run(args, i + 1, forced);
         }
     }
-    std::fprintf(stderr, "ocellus calibrate: %s%s (targets: %s)\n", i < args.size() ? "unknown target " : "a target is required",
-        i < args.size() ? args[i].c_str() : "", names.c_str());
+    std::fprintf(stderr, "ocellus calibrate: %s%s (targets: %s)\n",
+        i < args.size() ? "unknown target " : "a target is required", i < args.size() ? args[i].c_str() : "",
+        names.c_str());
     return kExitUsage;
 }
 

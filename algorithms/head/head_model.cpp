@@ -185,7 +185,7 @@ bool JointSpec::valid(std::string* why) const
 
 bool HeadGeometry::valid(std::string* why) const
 {
-    for (double v : {tilt_forward_m, tilt_up_m, eye_forward_m, eye_up_m}) {
+    for (double v : {tilt_forward_m, tilt_up_m, eye_forward_m, eye_up_m, left_oca_centred_m, right_oca_centred_m}) {
         if (!std::isfinite(v) || std::abs(v) > 2.0) {
             *why = "head geometry offsets must be finite and under 2 m";
             return false;

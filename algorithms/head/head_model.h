@@ -75,6 +75,10 @@ struct HeadGeometry {
     double eye_forward_m = 0.0;
     double eye_up_m = 0.0;
     double default_baseline_m = 0.137; // used when the head has no baseline joint
+    // The left_oca and right_oca positions at which each camera's centre of projection is on its eye's
+    // rotation centre (the optical-centre adjustment measures them); it sits (q - these) ahead of it.
+    double left_oca_centred_m = 0.0;
+    double right_oca_centred_m = 0.0;
     bool valid(std::string* why) const;
 };
 

@@ -83,8 +83,10 @@ HeadPoses forward_kinematics(const HeadGeometry& geometry, const JointVector& q)
     const NeckFrame n = neck(geometry, q);
     const double half = 0.5 * baseline_m(geometry, q);
     HeadPoses h;
-    h.left = eye(geometry, n, half, q[index(Axis::LeftPan)], q[index(Axis::LeftTilt)], q[index(Axis::LeftOca)]);
-    h.right = eye(geometry, n, -half, q[index(Axis::RightPan)], q[index(Axis::RightTilt)], q[index(Axis::RightOca)]);
+    h.left = eye(geometry, n, half, q[index(Axis::LeftPan)], q[index(Axis::LeftTilt)],
+        q[index(Axis::LeftOca)] - geometry.left_oca_centred_m);
+    h.right = eye(geometry, n, -half, q[index(Axis::RightPan)], q[index(Axis::RightTilt)],
+        q[index(Axis::RightOca)] - geometry.right_oca_centred_m);
     return h;
 }
 

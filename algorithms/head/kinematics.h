@@ -6,10 +6,11 @@
 // Frames. Base: origin where the pan and swing axes cross, x forward, y left, z up. The chain is
 // base -Rz(pan)-> -Rx(swing)-> translate (tilt_forward_m, 0, tilt_up_m) -> Ry(-tilt) (positive tilt
 // looks up) -> translate (eye_forward_m, +-baseline/2, eye_up_m) to the left (+y) and right eye's
-// rotation centre -> Rz(eye pan) (positive turns left) -> Ry(-eye tilt) -> translate (oca, 0, 0) along
-// the optical axis to the centre of projection -> the camera's optical frame (x right, y down, z along
-// the optical axis). The OCA joint value is the distance of the centre of projection ahead of the eye's
-// rotation centre (0: pure rotation about it).
+// rotation centre -> Rz(eye pan) (positive turns left) -> Ry(-eye tilt) -> translate (oca - oca_centred,
+// 0, 0) along the optical axis to the centre of projection -> the camera's optical frame (x right, y
+// down, z along the optical axis). The OCA joint value less the geometry's *_oca_centred_m (measured by
+// the optical-centre adjustment) is the distance of the centre of projection ahead of the eye's rotation
+// centre (0: pure rotation about it).
 //
 // Inverse (fixate): the neck pan, neck tilt and both eye pans that put a 3D point on both optical axes
 // with the swing and eye tilts held. With swing 0 and zero eye tilt this has a closed form (pan from the

@@ -541,8 +541,9 @@ const std::vector<KeySpec>& schema()
             .doc = "Move the head to its home position at start."},
         {.path = "head.joints",
             .field = &field<&Config::head, &HeadConfig::joints>,
-            .doc = "Joint overrides of the ISR head table, \"name:min,max,vmax,amax,counts[,node[,home_line[,home_pos]]]; "
-                   "...\" in degrees, mm or 0..1 (lens); \"name:off\" removes a joint; empty: the paper's table."},
+            .doc =
+                "Joint overrides of the ISR head table, \"name:min,max,vmax,amax,counts[,node[,home_line[,home_pos]]]; "
+                "...\" in degrees, mm or 0..1 (lens); \"name:off\" removes a joint; empty: the paper's table."},
         {.path = "head.focal_px",
             .field = &field<&Config::head, &HeadConfig::focal_px>,
             .range = Range {0, 1e5, true, false},
@@ -558,7 +559,8 @@ const std::vector<KeySpec>& schema()
         {.path = "head.command_latency_ms",
             .field = &field<&Config::head, &HeadConfig::command_latency_ms>,
             .range = Range {0, 1000, false, true},
-            .doc = "Delay from a gaze command to motion, added to the measured capture-to-command time for prediction."},
+            .doc =
+                "Delay from a gaze command to motion, added to the measured capture-to-command time for prediction."},
         {.path = "head.sim_estop_frame",
             .field = &field<&Config::head, &HeadConfig::sim_estop_frame>,
             .range = Range {-1, 1e12},
@@ -582,7 +584,32 @@ const std::vector<KeySpec>& schema()
         {.path = "head.calib_output",
             .field = &field<&Config::head, &HeadConfig::calib_output>,
             .is_path = true,
-            .doc = "OpenCV FileStorage YAML that `ocellus calibrate rotation` writes (--output overrides); empty: none."},
+            .doc =
+                "OpenCV FileStorage YAML that `ocellus calibrate rotation` writes (--output overrides); empty: none."},
+        {.path = "head.left_oca_mm",
+            .field = &field<&Config::head, &HeadConfig::left_oca_mm>,
+            .range = Range {-1000, 1000},
+            .doc =
+                "Position of the left lens (left_oca joint), in mm, at which its centre of projection is on the eye's "
+                "rotation centre (`ocellus calibrate oca` measures it); the lens moves there after homing."},
+        {.path = "head.right_oca_mm",
+            .field = &field<&Config::head, &HeadConfig::right_oca_mm>,
+            .range = Range {-1000, 1000},
+            .doc = "The same for the right lens (right_oca joint)."},
+        {.path = "head.oca_probe_mm",
+            .field = &field<&Config::head, &HeadConfig::oca_probe_mm>,
+            .range = Range {0, 1000, true, false},
+            .doc = "`ocellus calibrate oca`: the first rotation sweeps put the lens this far either side of its start, "
+                   "in mm."},
+        {.path = "head.oca_tolerance_mm",
+            .field = &field<&Config::head, &HeadConfig::oca_tolerance_mm>,
+            .range = Range {0, 100, true, false},
+            .doc =
+                "`ocellus calibrate oca`: done when the lens position of least parallax moves less than this, in mm."},
+        {.path = "head.oca_max_sweeps",
+            .field = &field<&Config::head, &HeadConfig::oca_max_sweeps>,
+            .range = Range {4, 50},
+            .doc = "`ocellus calibrate oca`: rotation sweeps at most, before the check at the result."},
         {.path = "head.switch_inputs",
             .field = &field<&Config::head, &HeadConfig::switch_inputs>,
             .choices = {"sim", "gpio"},
@@ -845,7 +872,8 @@ const std::vector<Rule>& rules()
             [](const Config& c) -> std::string {
                 const std::string& p = c.gpio.projector_line;
                 if (!p.empty() && (p == c.gpio.estop_line || p == c.gpio.reset_line)) {
-                    return "gpio.projector_line = \"" + p + "\" is already an input (gpio.estop_line or gpio.reset_line)";
+                    return "gpio.projector_line = \"" + p +
+                        "\" is already an input (gpio.estop_line or gpio.reset_line)";
                 }
                 return {};
             }},

@@ -192,6 +192,11 @@ struct HeadConfig {
     int calib_pan_views = 5; // views per row
     int calib_tilt_views = 4; // rows
     std::string calib_output; // calibration YAML written by `ocellus calibrate rotation` ("": none)
+    double left_oca_mm = 0.0; // lens position with the centre of projection on the eye's rotation centre
+    double right_oca_mm = 0.0;
+    double oca_probe_mm = 8.0; // `ocellus calibrate oca`: first samples this far either side of the start
+    double oca_tolerance_mm = 0.5; // stop when the estimate moves less than this
+    int oca_max_sweeps = 7; // rotation sweeps in all (the check at the result not counted)
     std::string switch_inputs = "sim"; // sim: from the simulated drives | gpio: read from GPIO lines
     std::string limit_lines; // "joint:negative_line,positive_line; ..." limit switches on GPIO
     bool switches_active_low = true; // home and limit switch lines read 0 when the switch is closed

@@ -17,11 +17,8 @@ namespace {
 using head::Axis;
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;
-constexpr int64_t kStepNs = 1'000'000; // the drives' simulation step
+constexpr double kMm = 1e-3; // joint units (m) per millimetre
 constexpr int64_t kHomingLimitNs = 20'000'000'000; // give up homing after this long
-constexpr int64_t kMoveLimitNs = 10'000'000'000; // give up one move after this long
-constexpr int64_t kDwellNs = 50'000'000; // stay settled this long before the capture
-constexpr double kSettleCounts = 2.0; // settled within this many encoder counts of the set-point
 constexpr double kScheduleCheckRad = 1e-9; // the eye's kinematics must reproduce the schedule to this
 constexpr int kCaptureTimeoutMs = 2000;
 constexpr int kLiveDrainFrames = 3; // frames a live camera may have buffered while the head moved
@@ -35,6 +32,7 @@ struct EyeTarget {
 struct EyeAxes {
     Axis pan;
     Axis tilt;
+    Axis oca; // the optical-centre adjustment (lens along the optical axis)
     const char* name; // "left", "right"
     const char* ros_camera_name;
     const head::CameraPose& pose(const head::HeadPoses& p) const { return pan == Axis::LeftPan ? p.left : p.right; }
@@ -52,9 +50,9 @@ struct EyeAxes {
 EyeAxes eye_axes(RotationEye eye)
 {
     if (eye == RotationEye::Right) {
-        return {Axis::RightPan, Axis::RightTilt, "right", "right_eye"};
+        return {Axis::RightPan, Axis::RightTilt, Axis::RightOca, "right", "right_eye"};
     }
-    return {Axis::LeftPan, Axis::LeftTilt, "left", "left_eye"};
+    return {Axis::LeftPan, Axis::LeftTilt, Axis::LeftOca, "left", "left_eye"};
 }
 
 // The eye's pan and tilt for each scheduled orientation (the schedule is pan about the camera's y axis,
@@ -112,6 +110,165 @@ bool take_frame(Camera& camera, bool live, std::size_t stream, cv::Mat* grey, st
     return true;
 }
 
+// The head homed and the camera streaming, for one eye: sweeps of the rotation schedule, lens moves.
+class EyeSession {
+public:
+    EyeSession(const Config& config, Camera& camera, const RotationCalibrationRequest& request) :
+        config_(config), camera_(camera), request_(request), eye_(eye_axes(request.eye))
+    {
+    }
+    EyeSession(const EyeSession&) = delete;
+    EyeSession& operator=(const EyeSession&) = delete;
+    ~EyeSession() { finish(); }
+
+    // lens: the eye's optical-centre joint must be present too.
+    bool start(const char* what, bool lens, std::string* why)
+    {
+        if (config_.general.mode != "head") {
+            *why = config_.path + ": general.mode is \"" + config_.general.mode + "\": no head is configured (the " +
+                what + " needs general.mode = \"head\")";
+            return false;
+        }
+        HeadDrivesOptions options;
+        if (!head_drives_options(config_, &options, why)) {
+            *why = config_.path + ": " + *why;
+            return false;
+        }
+        const head::HeadModel& model = options.motion.model;
+        for (const Axis a : {eye_.pan, eye_.tilt, eye_.oca}) {
+            if (!model.joint(a).present && (a != eye_.oca || lens)) {
+                *why = config_.path + ": head.joints: the " + what + " " + (a == eye_.oca ? "moves" : "turns") +
+                    " the " + eye_.name + " eye" + (a == eye_.oca ? "'s lens" : "") + ", and this head has no " +
+                    head::to_string(a) + " joint";
+                return false;
+            }
+        }
+        // A stereo camera gives the right eye its second stream; a single camera is the calibrated eye's.
+        stream_ = request_.eye == RotationEye::Right && camera_.info().cameras > 1 ? 1 : 0;
+        const calib::ScheduleParams schedule_params = rotation_schedule_from(config_.head);
+        if (!schedule_params.valid(why)) {
+            *why = config_.path + ": head.calib_*: " + *why;
+            return false;
+        }
+        schedule_ = calib::make_rotation_schedule(schedule_params);
+
+        options.home_at_start = true; // incremental encoders: the orientations mean nothing unhomed
+        if (!hw_.configure(config_, options, why)) {
+            *why = "head drives: " + *why;
+            return false;
+        }
+        configured_ = true;
+        if (!hw_.home(kHomingLimitNs, why)) {
+            return false;
+        }
+        const head::JointVector q_home = hw_.runner().with([](const HeadDrives& d, int64_t) { return d.positions(); });
+        if (!eye_targets(hw_.model(), eye_, q_home, schedule_, &targets_, why)) {
+            *why = config_.path + ": " + *why;
+            return false;
+        }
+        R_rest_ = eye_.orientation(hw_.model(), q_home, 0, 0);
+        live_ = config_.camera.backend != "replay";
+        if (camera_.start() < 0) {
+            *why = "camera " + camera_.info().name + ": " + camera_.last_error();
+            return false;
+        }
+        streaming_ = true;
+        t_start_ns_ = hw_.runner().now_ns();
+        return true;
+    }
+
+    // One sweep of the schedule, calibrated and checked for parallax.
+    bool sweep(calib::RotationSessionResult* out, std::string* why)
+    {
+        std::size_t view = 0;
+        const calib::CaptureAt capture = [&](const Eigen::Quaterniond& target, calib::CapturedView* v,
+                                             std::string* reason) {
+            const EyeTarget& t = targets_[view++];
+            const head::JointTarget move[] = {{eye_.pan, t.pan_rad}, {eye_.tilt, t.tilt_rad}};
+            head::JointVector q {};
+            if (!hw_.move_and_settle(move, &q, reason)) {
+                return false;
+            }
+            const Eigen::Matrix3d R = eye_.pose(head::forward_kinematics(hw_.model().geometry, q)).R_base_from_cam;
+            v->q_world_from_camera = Eigen::Quaterniond(R).normalized();
+            const double err =
+                Eigen::AngleAxisd((R_rest_.transpose() * R).transpose() * target.toRotationMatrix()).angle();
+            max_orientation_error_deg_ = std::max(max_orientation_error_deg_, err / kDegToRad);
+            if (request_.before_capture) {
+                request_.before_capture(q);
+            }
+            return take_frame(camera_, live_, stream_, &v->grey, reason);
+        };
+        calib::RotationSessionParams params;
+        params.calib.rotations_known = true;
+        return calib::run_rotation_session(schedule_, capture, params, out, why);
+    }
+
+    // Moves the eye's lens (optical-centre joint) to position_mm.
+    bool move_lens(double position_mm, std::string* why)
+    {
+        const head::JointTarget move[] = {{eye_.oca, position_mm * kMm}};
+        head::JointVector q {};
+        return hw_.move_and_settle(move, &q, why);
+    }
+
+    // Camera stopped, drives quick-stopped (real drives); the report's figures. Idempotent.
+    void finish()
+    {
+        if (streaming_) {
+            camera_.stop();
+            streaming_ = false;
+        }
+        if (configured_) {
+            hw_.runner().stop();
+            settle_s_ = static_cast<double>(hw_.runner().now_ns() - t_start_ns_) * 1e-9;
+            configured_ = false;
+        }
+    }
+
+    bool write(const calib::RotationSessionResult& session, std::string* why) const
+    {
+        const calib::CameraCalibration c =
+            calib::to_calibration(session.calib.K, camera_.info().width, camera_.info().height, session.calib.rms_px);
+        if (!request_.yaml_path.empty() && !calib::write_calibration_yaml(request_.yaml_path, c, why)) {
+            return false;
+        }
+        return request_.ros_camera_info_path.empty() ||
+            calib::write_ros_camera_info(request_.ros_camera_info_path, c, eye_.ros_camera_name, why);
+    }
+
+    void fill(RotationCalibrationReport* r) const
+    {
+        r->scheduled_views = static_cast<int>(schedule_.size());
+        r->settle_s = settle_s_;
+        r->max_orientation_error_deg = max_orientation_error_deg_;
+    }
+    const head::JointSpec& lens_joint() const { return hw_.model().joint(eye_.oca); }
+    double lens_start_mm() const
+    {
+        const auto& g = hw_.model().geometry;
+        return (eye_.oca == Axis::LeftOca ? g.left_oca_centred_m : g.right_oca_centred_m) / kMm;
+    }
+    const char* lens_key() const { return eye_.oca == Axis::LeftOca ? "head.left_oca_mm" : "head.right_oca_mm"; }
+
+private:
+    const Config& config_;
+    Camera& camera_;
+    const RotationCalibrationRequest& request_;
+    EyeAxes eye_;
+    HeadHardware hw_;
+    std::vector<Eigen::Quaterniond> schedule_;
+    std::vector<EyeTarget> targets_;
+    Eigen::Matrix3d R_rest_ = Eigen::Matrix3d::Identity();
+    std::size_t stream_ = 0;
+    bool live_ = false;
+    bool configured_ = false;
+    bool streaming_ = false;
+    int64_t t_start_ns_ = 0;
+    double settle_s_ = 0;
+    double max_orientation_error_deg_ = 0;
+};
+
 } // namespace
 
 calib::ScheduleParams rotation_schedule_from(const HeadConfig& h)
@@ -128,133 +285,77 @@ calib::ScheduleParams rotation_schedule_from(const HeadConfig& h)
 bool calibrate_head_rotation(const Config& config, Camera& camera, const RotationCalibrationRequest& request,
     RotationCalibrationReport* report, std::string* why)
 {
-    if (config.general.mode != "head") {
-        *why = config.path + ": general.mode is \"" + config.general.mode +
-            "\": no head is configured (the rotation calibration needs general.mode = \"head\")";
+    *report = {};
+    EyeSession session(config, camera, request);
+    if (!session.start("rotation calibration", false, why)) {
+        session.fill(report);
         return false;
     }
-    HeadDrivesOptions options;
-    if (!head_drives_options(config, &options, why)) {
-        *why = config.path + ": " + *why;
-        return false;
-    }
-    const head::HeadModel& model = options.motion.model;
-    const EyeAxes eye = eye_axes(request.eye);
-    if (!model.joint(eye.pan).present || !model.joint(eye.tilt).present) {
-        *why = config.path + ": head.joints: the rotation calibration turns the " + eye.name +
-            " eye, and this head has no " + head::to_string(model.joint(eye.pan).present ? eye.tilt : eye.pan) +
-            " joint";
-        return false;
-    }
-    // A stereo camera gives the right eye its second stream; a single camera is the calibrated eye's.
-    const std::size_t stream = request.eye == RotationEye::Right && camera.info().cameras > 1 ? 1 : 0;
-    const calib::ScheduleParams schedule_params = rotation_schedule_from(config.head);
-    if (!schedule_params.valid(why)) {
-        *why = config.path + ": head.calib_*: " + *why;
-        return false;
-    }
-    const std::vector<Eigen::Quaterniond> schedule = calib::make_rotation_schedule(schedule_params);
-    report->scheduled_views = static_cast<int>(schedule.size());
-
-    options.home_at_start = true; // incremental encoders: the orientations mean nothing unhomed
-    HeadHardware hw;
-    if (!hw.configure(config, options, why)) {
-        *why = "head drives: " + *why;
-        return false;
-    }
-    HeadRunner& runner = hw.runner();
-    if (!hw.home(kHomingLimitNs, why)) {
-        return false;
-    }
-    const head::JointVector q_home = runner.with([](const HeadDrives& d, int64_t) { return d.positions(); });
-    std::vector<EyeTarget> targets;
-    if (!eye_targets(model, eye, q_home, schedule, &targets, why)) {
-        *why = config.path + ": " + *why;
-        return false;
-    }
-    const Eigen::Matrix3d R_rest = eye.orientation(model, q_home, 0, 0);
-
-    const bool live = config.camera.backend != "replay";
-    if (camera.start() < 0) {
-        *why = "camera " + camera.info().name + ": " + camera.last_error();
-        return false;
-    }
-    std::size_t view = 0;
-    const int64_t t_start_ns = runner.now_ns();
-    const calib::CaptureAt capture = [&](const Eigen::Quaterniond& target, calib::CapturedView* out,
-                                         std::string* reason) {
-        const EyeTarget& t = targets[view];
-        const head::JointTarget move[] = {{eye.pan, t.pan_rad}, {eye.tilt, t.tilt_rad}};
-        const bool moving = runner.with(
-            [&](HeadDrives& d, int64_t now) { return d.motion().move(move, now) == head::CommandResult::Ok; });
-        if (!moving) {
-            *reason = "the head refused the move (" + runner.status_text() + ")";
-            return false;
-        }
-        const int64_t give_up_ns = runner.now_ns() + kMoveLimitNs;
-        int64_t settled_since_ns = -1;
-        int64_t now_ns = runner.now_ns();
-        head::JointVector q {};
-        while (now_ns < give_up_ns) {
-            runner.advance_to(now_ns + kStepNs);
-            bool stopped = false;
-            const bool settled = runner.with([&](const HeadDrives& d, int64_t now) {
-                now_ns = now;
-                q = d.positions();
-                stopped = d.tripped() || d.motion().any_fault();
-                bool all = true;
-                for (const Axis a : {eye.pan, eye.tilt}) {
-                    all = all && d.motion().axis(a).settled(kSettleCounts / model.joint(a).counts_per_unit);
-                }
-                return all;
-            });
-            if (stopped) {
-                *reason = "the head stopped: " + runner.status_text();
-                return false;
-            }
-            if (!settled) {
-                settled_since_ns = -1;
-            } else if (settled_since_ns < 0) {
-                settled_since_ns = now_ns;
-            } else if (now_ns - settled_since_ns >= kDwellNs) {
-                break;
-            }
-        }
-        if (settled_since_ns < 0 || now_ns - settled_since_ns < kDwellNs) {
-            *reason = "the head did not settle (" + runner.status_text() + ")";
-            return false;
-        }
-        const Eigen::Matrix3d R = eye.pose(head::forward_kinematics(model.geometry, q)).R_base_from_cam;
-        out->q_world_from_camera = Eigen::Quaterniond(R).normalized();
-        const double err = Eigen::AngleAxisd((R_rest.transpose() * R).transpose() * target.toRotationMatrix()).angle();
-        report->max_orientation_error_deg = std::max(report->max_orientation_error_deg, err / kDegToRad);
-        ++view;
-        return take_frame(camera, live, stream, &out->grey, reason);
-    };
-    calib::RotationSessionParams params;
-    params.calib.rotations_known = true;
-    const bool ok = calib::run_rotation_session(schedule, capture, params, &report->session, why);
-    camera.stop();
-    runner.stop(); // real drives: quick stop
-    report->settle_s = static_cast<double>(runner.now_ns() - t_start_ns) * 1e-9;
+    const bool ok = session.sweep(&report->session, why);
+    session.finish();
+    session.fill(report);
     if (!ok) {
         return false;
     }
     if (report->session.parallax.flag && !request.force) {
         return true; // nothing written: the caller reports the verdict
     }
-    const int width = camera.info().width;
-    const int height = camera.info().height;
-    const calib::CameraCalibration c =
-        calib::to_calibration(report->session.calib.K, width, height, report->session.calib.rms_px);
-    if (!request.yaml_path.empty() && !calib::write_calibration_yaml(request.yaml_path, c, why)) {
-        return false;
-    }
-    if (!request.ros_camera_info_path.empty() &&
-        !calib::write_ros_camera_info(request.ros_camera_info_path, c, eye.ros_camera_name, why)) {
+    if (!session.write(report->session, why)) {
         return false;
     }
     report->written = true;
+    return true;
+}
+
+bool calibrate_head_oca(const Config& config, Camera& camera, const RotationCalibrationRequest& request,
+    OcaCalibrationReport* report, std::string* why)
+{
+    *report = {};
+    EyeSession session(config, camera, request);
+    if (!session.start("optical-centre adjustment", true, why)) {
+        return false;
+    }
+    const head::JointSpec& lens = session.lens_joint();
+    calib::OcaSearchParams sp;
+    sp.lo_mm = lens.min / kMm;
+    sp.hi_mm = lens.max / kMm;
+    sp.start_mm = session.lens_start_mm();
+    sp.probe_mm = config.head.oca_probe_mm;
+    sp.tolerance_mm = config.head.oca_tolerance_mm;
+    sp.max_sweeps = config.head.oca_max_sweeps;
+    report->key = session.lens_key();
+    report->start_mm = sp.start_mm;
+    if (!sp.valid(why)) {
+        *why = config.path + ": head.oca_probe_mm, head.oca_tolerance_mm, head.oca_max_sweeps: " + *why;
+        return false;
+    }
+    const calib::OcaMeasure measure = [&](double x_mm, calib::OcaSample* out, std::string* reason) {
+        calib::RotationSessionResult r;
+        if (!session.move_lens(x_mm, reason) || !session.sweep(&r, reason)) {
+            return false;
+        }
+        *out = calib::oca_sample(r.parallax);
+        return true;
+    };
+    if (!calib::adjust_optical_centre(measure, sp, &report->search, why)) {
+        return false;
+    }
+    // The result checked by one more sweep with the lens there; its calibration is the eye's.
+    report->lens_mm = report->search.position_mm;
+    RotationCalibrationReport& final = report->at_result;
+    if (!session.move_lens(report->lens_mm, why) || !session.sweep(&final.session, why)) {
+        *why = "lens at " + std::to_string(report->lens_mm) + " mm (the result): " + *why;
+        return false;
+    }
+    session.finish();
+    session.fill(&final);
+    if ((final.session.parallax.flag || !report->search.converged) && !request.force) {
+        return true; // nothing written: the caller reports the verdict
+    }
+    if (!session.write(final.session, why)) {
+        return false;
+    }
+    final.written = true;
     return true;
 }
 

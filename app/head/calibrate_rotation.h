@@ -16,9 +16,12 @@
 // camera on the head. A live camera is drained of the frames it buffered while the head moved.
 // Errors: false with a message naming the config key or the view at fault.
 
+#include "calib/rotation_calib.h"
 #include "calib/rotation_session.h"
 #include "config/config.h"
+#include "head/kinematics.h"
 
+#include <functional>
 #include <string>
 
 namespace ocellus {
@@ -32,6 +35,9 @@ struct RotationCalibrationRequest {
     std::string yaml_path; // "" = not written
     std::string ros_camera_info_path; // "" = not written
     bool force = false; // write the files even when the parallax check flags a translation
+    // Called with the settled joint positions before each frame is taken (progress, or a simulated
+    // camera on the head).
+    std::function<void(const head::JointVector&)> before_capture;
 };
 
 struct RotationCalibrationReport {
@@ -46,5 +52,23 @@ calib::ScheduleParams rotation_schedule_from(const HeadConfig& head);
 
 bool calibrate_head_rotation(const Config& config, Camera& camera, const RotationCalibrationRequest& request,
     RotationCalibrationReport* report, std::string* why);
+
+// `ocellus calibrate oca`: the optical-centre adjustment of section 3.3 on the head. The eye's lens
+// (left_oca or right_oca) starts at head.left_oca_mm / right_oca_mm (where homing leaves it); for each
+// lens position calib::adjust_optical_centre() asks for, the lens moves there and the eye sweeps the
+// rotation schedule as above, and the parallax score of the check is measured; at the position of least
+// parallax one more sweep checks the result and gives the eye's calibration, written as above unless
+// the check still flags parallax or the search did not converge (force writes anyway). The position is
+// for the config (report.key); the lens is left there.
+struct OcaCalibrationReport {
+    calib::OcaSearchResult search;
+    const char* key = ""; // the config key of the result: head.left_oca_mm or head.right_oca_mm
+    double start_mm = 0;
+    double lens_mm = 0; // the result: where the lens was left
+    RotationCalibrationReport at_result; // the check at the result
+};
+
+bool calibrate_head_oca(const Config& config, Camera& camera, const RotationCalibrationRequest& request,
+    OcaCalibrationReport* report, std::string* why);
 
 } // namespace ocellus

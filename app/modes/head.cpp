@@ -13,6 +13,8 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <tuple>
+#include <vector>
 
 namespace ocellus {
 
@@ -24,8 +26,12 @@ constexpr int64_t kStepNs = 1'000'000; // the drives' simulation step
 constexpr int64_t kHomingLimitNs = 20'000'000'000; // give up homing after this long
 constexpr double kSimStartFraction = 0.05; // simulated joints power up this fraction of their range from home
 constexpr double kDegToRad = std::numbers::pi / 180.0;
+constexpr double kMm = 1e-3; // joint units (m) per millimetre
 constexpr int kLensLutSteps = 33; // zoom/focus look-up table: 33 x 33 grid
 constexpr int64_t kSwitchDebounceNs = 2'000'000; // home and limit switches: stable for 2 ms
+constexpr int64_t kDwellNs = 50'000'000; // a move has settled after this long within the window
+constexpr double kSettleCounts = 2.0; // the settle window, in encoder counts
+constexpr double kMoveMarginS = 10.0; // a move may take twice its profile time plus this
 
 const char* kind_name(head::GazeCommand::Kind k)
 {
@@ -62,6 +68,18 @@ bool head_drives_options(const Config& config, HeadDrivesOptions* o, std::string
             ") must exceed canopen.sync_period_ms (" + std::to_string(config.canopen.sync_period_ms) + ")";
         return false;
     }
+    for (const auto& [axis, mm, key] : {std::tuple {Axis::LeftOca, config.head.left_oca_mm, "head.left_oca_mm"},
+             std::tuple {Axis::RightOca, config.head.right_oca_mm, "head.right_oca_mm"}}) {
+        const head::JointSpec& j = o->motion.model.joint(axis);
+        if (j.present && (mm * kMm < j.min || mm * kMm > j.max)) {
+            *why = std::string(key) + " = " + std::to_string(mm) + " is outside the " + head::to_string(axis) +
+                " joint's range [" + std::to_string(j.min / kMm) + ", " + std::to_string(j.max / kMm) +
+                "] mm (head.joints)";
+            return false;
+        }
+    }
+    o->motion.model.geometry.left_oca_centred_m = config.head.left_oca_mm * kMm;
+    o->motion.model.geometry.right_oca_centred_m = config.head.right_oca_mm * kMm;
     o->home_at_start = config.head.home_at_start;
     o->switches_from_owner = config.head.switch_inputs == "gpio";
     for (std::size_t i = 0; i < head::kAxisCount; ++i) {
@@ -114,6 +132,7 @@ bool HeadHardware::configure(const Config& config, const HeadDrivesOptions& opti
         !open_gpio_estop(config, &estop_lines_, &estop_, why)) {
         return false;
     }
+    model_ = options.motion.model;
     HeadRunnerOptions ro;
     ro.drives = options;
     ro.drives.estop = estop_.get();
@@ -170,7 +189,7 @@ bool HeadHardware::home(int64_t limit_ns, std::string* why)
             return false;
         }
         if (homed) {
-            return true;
+            break;
         }
         const int64_t now = runner_.now_ns();
         if (now >= give_up_ns) {
@@ -180,6 +199,69 @@ bool HeadHardware::home(int64_t limit_ns, std::string* why)
         }
         runner_.advance_to(now + kStepNs);
     }
+    std::vector<head::JointTarget> lenses;
+    for (const auto& [axis, centred] : {std::pair {Axis::LeftOca, model_.geometry.left_oca_centred_m},
+             std::pair {Axis::RightOca, model_.geometry.right_oca_centred_m}}) {
+        if (model_.joint(axis).present) {
+            lenses.push_back({axis, centred});
+        }
+    }
+    head::JointVector q {};
+    if (!lenses.empty() && !move_and_settle(lenses, &q, why)) {
+        *why = "centring the lenses after homing: " + *why;
+        return false;
+    }
+    return true;
+}
+
+bool HeadHardware::move_and_settle(
+    std::span<const head::JointTarget> targets, head::JointVector* q_out, std::string* why)
+{
+    double profile_s = 0;
+    const head::JointVector q0 = runner_.with([](const HeadDrives& d, int64_t) { return d.positions(); });
+    for (const head::JointTarget& t : targets) {
+        const head::JointSpec& j = model_.joint(t.axis);
+        const double distance = std::abs(t.position - q0[head::index(t.axis)]);
+        profile_s = std::max(profile_s, distance / j.max_velocity + j.max_velocity / j.max_acceleration);
+    }
+    const bool moving = runner_.with(
+        [&](HeadDrives& d, int64_t now) { return d.motion().move(targets, now) == head::CommandResult::Ok; });
+    if (!moving) {
+        *why = "the head refused the move (" + runner_.status_text() + ")";
+        return false;
+    }
+    const int64_t limit_ns = static_cast<int64_t>((2.0 * profile_s + kMoveMarginS) * 1e9);
+    const int64_t give_up_ns = runner_.now_ns() + limit_ns;
+    int64_t settled_since_ns = -1;
+    int64_t now_ns = runner_.now_ns();
+    while (now_ns < give_up_ns) {
+        runner_.advance_to(now_ns + kStepNs);
+        bool stopped = false;
+        const bool settled = runner_.with([&](const HeadDrives& d, int64_t now) {
+            now_ns = now;
+            *q_out = d.positions();
+            stopped = d.tripped() || d.motion().any_fault();
+            bool all = true;
+            for (const head::JointTarget& t : targets) {
+                all = all && d.motion().axis(t.axis).settled(kSettleCounts / model_.joint(t.axis).counts_per_unit);
+            }
+            return all;
+        });
+        if (stopped) {
+            *why = "the head stopped: " + runner_.status_text();
+            return false;
+        }
+        if (!settled) {
+            settled_since_ns = -1;
+        } else if (settled_since_ns < 0) {
+            settled_since_ns = now_ns;
+        } else if (now_ns - settled_since_ns >= kDwellNs) {
+            return true;
+        }
+    }
+    *why = "the head did not settle within " + std::to_string(limit_ns / 1'000'000) + " ms (" + runner_.status_text() +
+        ")";
+    return false;
 }
 
 bool HeadProcessor::configure(

@@ -2,6 +2,8 @@
 
 #include "calib/klt_tracks.h"
 
+#include <sys/stat.h>
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -9,19 +11,8 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <sys/stat.h>
 
 namespace ocellus::calib::synth {
-
-namespace {
-
-constexpr const char* kTextureDir = "/usr/share/doc/opencv-doc/examples/data/";
-constexpr int kFaceTexturePx = 1024;
-constexpr double kPanelTextureScale = 1.2; // texels per image pixel at the panel's depth
-constexpr double kDegToRad = M_PI / 180.0;
-constexpr int kMarginPx = 4;
-constexpr int kPanels = 3;
-constexpr double kMaxRadius2 = 1.44; // normalised radius 1.2, beyond the image diagonal's 0.84 at k1 = -0.12
 
 struct Rect3 {
     Eigen::Vector3d o; // corner
@@ -33,6 +24,16 @@ struct Rect3 {
 struct Scene {
     std::vector<Rect3> rects;
 };
+
+namespace {
+
+constexpr const char* kTextureDir = "/usr/share/doc/opencv-doc/examples/data/";
+constexpr int kFaceTexturePx = 1024;
+constexpr double kPanelTextureScale = 1.2; // texels per image pixel at the panel's depth
+constexpr double kDegToRad = M_PI / 180.0;
+constexpr int kMarginPx = 4;
+constexpr int kPanels = 3;
+constexpr double kMaxRadius2 = 1.44; // normalised radius 1.2, beyond the image diagonal's 0.84 at k1 = -0.12
 
 bool load_texture(const std::string& name, cv::Size size, cv::Mat* out, std::string* why)
 {
@@ -89,7 +90,7 @@ bool make_scene(const SynthParams& p, Scene* s, std::string* why)
         }
     }
     for (const FaceDef& f : faces) {
-        Rect3 r{f.o, f.u, f.v, {}};
+        Rect3 r {f.o, f.u, f.v, {}};
         if (!load_texture(f.tex, face, &r.tex, why)) {
             return false;
         }
@@ -161,60 +162,79 @@ RotationSet empty_set(const SynthParams& p)
 
 std::string texture_dir()
 {
-    struct stat st {};
+    struct stat st { };
     const std::string probe = std::string(kTextureDir) + "graf1.png";
     return stat(probe.c_str(), &st) == 0 ? kTextureDir : "";
 }
 
-bool render_rotation_set(const SynthParams& p, SynthSet* out, std::string* why)
+ViewRenderer::ViewRenderer() = default;
+ViewRenderer::~ViewRenderer() = default;
+
+bool ViewRenderer::configure(const SynthParams& p, std::string* why)
 {
     if (texture_dir().empty()) {
         *why = "opencv-doc textures are not installed (" + std::string(kTextureDir) + ")";
         return false;
     }
-    if (!p.schedule.valid(why) || !p.K_true.valid(why)) {
+    if (!p.K_true.valid(why)) {
         return false;
     }
-    Scene scene;
-    if (!make_scene(p, &scene, why)) {
+    p_ = p;
+    scene_ = std::make_unique<Scene>();
+    if (!make_scene(p, scene_.get(), why)) {
+        return false;
+    }
+    rays_.resize(static_cast<std::size_t>(p.width) * static_cast<std::size_t>(p.height));
+    for (int v = 0; v < p.height; ++v) {
+        for (int u = 0; u < p.width; ++u) {
+            const cv::Point2d n = normalise_undistort(p.K_true, {static_cast<double>(u), static_cast<double>(v)});
+            rays_[static_cast<std::size_t>(v * p.width + u)] = {n.x, n.y, 1.0};
+        }
+    }
+    img_.create(p.height, p.width, CV_32F);
+    noise_.create(p.height, p.width, CV_32F);
+    return true;
+}
+
+void ViewRenderer::render(const Eigen::Matrix3d& R, const Eigen::Vector3d& C, std::uint64_t noise_seed, cv::Mat* grey)
+{
+    for (int v = 0; v < p_.height; ++v) {
+        auto* row = img_.ptr<float>(v);
+        for (int u = 0; u < p_.width; ++u) {
+            const Eigen::Vector3d d = R * rays_[static_cast<std::size_t>(v * p_.width + u)];
+            double t = 0;
+            double a = 0;
+            double b = 0;
+            const int k = intersect(*scene_, C, d, &t, &a, &b);
+            const cv::Mat& tex = scene_->rects[static_cast<std::size_t>(std::max(k, 0))].tex;
+            row[u] = k < 0 ? 0.0f : bilinear(tex, a * (tex.cols - 1), b * (tex.rows - 1));
+        }
+    }
+    cv::RNG rng(noise_seed);
+    rng.fill(noise_, cv::RNG::NORMAL, 0.0, p_.image_noise_grey);
+    cv::Mat(img_ + noise_).convertTo(*grey, CV_8U);
+}
+
+bool render_rotation_set(const SynthParams& p, SynthSet* out, std::string* why)
+{
+    if (!p.schedule.valid(why)) {
+        return false;
+    }
+    ViewRenderer renderer;
+    if (!renderer.configure(p, why)) {
         return false;
     }
     out->set = empty_set(p);
     out->images.clear();
     out->names.clear();
-    std::vector<Eigen::Vector3d> rays(static_cast<std::size_t>(p.width) * static_cast<std::size_t>(p.height));
-    for (int v = 0; v < p.height; ++v) {
-        for (int u = 0; u < p.width; ++u) {
-            const cv::Point2d n = normalise_undistort(p.K_true, {static_cast<double>(u), static_cast<double>(v)});
-            rays[static_cast<std::size_t>(v * p.width + u)] = {n.x, n.y, 1.0};
-        }
-    }
     KltTracker klt;
-    if (!klt.configure(KltParams{}, p.width, p.height, why)) {
+    if (!klt.configure(KltParams {}, p.width, p.height, why)) {
         return false;
     }
-    cv::Mat img(p.height, p.width, CV_32F);
-    cv::Mat noise(p.height, p.width, CV_32F);
     for (int i = 0; i < out->set.images; ++i) {
         const Eigen::Quaterniond& q = out->set.q_world_from_camera[static_cast<std::size_t>(i)];
-        const Eigen::Matrix3d R = q.toRotationMatrix();
-        const Eigen::Vector3d C = centre_of(p, q);
-        for (int v = 0; v < p.height; ++v) {
-            auto* row = img.ptr<float>(v);
-            for (int u = 0; u < p.width; ++u) {
-                const Eigen::Vector3d d = R * rays[static_cast<std::size_t>(v * p.width + u)];
-                double t = 0;
-                double a = 0;
-                double b = 0;
-                const int k = intersect(scene, C, d, &t, &a, &b);
-                const cv::Mat& tex = scene.rects[static_cast<std::size_t>(std::max(k, 0))].tex;
-                row[u] = k < 0 ? 0.0f : bilinear(tex, a * (tex.cols - 1), b * (tex.rows - 1));
-            }
-        }
-        cv::RNG rng(p.seed * 1000 + static_cast<std::uint64_t>(i));
-        rng.fill(noise, cv::RNG::NORMAL, 0.0, p.image_noise_grey);
         cv::Mat grey;
-        cv::Mat(img + noise).convertTo(grey, CV_8U);
+        renderer.render(q.toRotationMatrix(), centre_of(p, q), p.seed * 1000 + static_cast<std::uint64_t>(i), &grey);
         if (!klt.add_image(grey, why)) {
             return false;
         }
@@ -240,9 +260,9 @@ RotationSet project_rotation_set(const SynthParams& p, int points)
     // Geometry only: the scene without textures.
     Scene scene;
     const double D = p.far_depth_m;
-    const Eigen::Vector3d faces[][3] = {{{-D, -D, D}, {2 * D, 0, 0}, {0, 2 * D, 0}}, {{D, -D, D}, {0, 0, -2 * D}, {0, 2 * D, 0}},
-        {{-D, -D, -D}, {0, 0, 2 * D}, {0, 2 * D, 0}}, {{-D, -D, -D}, {2 * D, 0, 0}, {0, 0, 2 * D}},
-        {{-D, D, D}, {2 * D, 0, 0}, {0, 0, -2 * D}}};
+    const Eigen::Vector3d faces[][3] = {{{-D, -D, D}, {2 * D, 0, 0}, {0, 2 * D, 0}},
+        {{D, -D, D}, {0, 0, -2 * D}, {0, 2 * D, 0}}, {{-D, -D, -D}, {0, 0, 2 * D}, {0, 2 * D, 0}},
+        {{-D, -D, -D}, {2 * D, 0, 0}, {0, 0, 2 * D}}, {{-D, D, D}, {2 * D, 0, 0}, {0, 0, -2 * D}}};
     if (p.near_panels) {
         scene.rects.push_back({{-0.55, -0.10, 1.0}, {0.40, 0, 0}, {0, 0.30, 0}, {}});
         scene.rects.push_back({{0.15, -0.3075, 1.4}, {0.50, 0, 0}, {0, 0.375, 0}, {}});
@@ -291,7 +311,8 @@ RotationSet project_rotation_set(const SynthParams& p, int points)
                 continue; // beyond the image, where the radial model folds back
             }
             const cv::Point2d px = distort_project(p.K_true, {xn, yn});
-            if (px.x < kMarginPx || px.y < kMarginPx || px.x > p.width - 1 - kMarginPx || px.y > p.height - 1 - kMarginPx) {
+            if (px.x < kMarginPx || px.y < kMarginPx || px.x > p.width - 1 - kMarginPx ||
+                px.y > p.height - 1 - kMarginPx) {
                 continue;
             }
             tr.obs.push_back({i, {px.x + rng.gaussian(p.feature_noise_px), px.y + rng.gaussian(p.feature_noise_px)}});

@@ -18,6 +18,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -26,7 +27,7 @@ namespace ocellus::calib::synth {
 struct SynthParams {
     int width = 640;
     int height = 480;
-    Intrinsics K_true{520.0, 516.0, 324.5, 236.5, -0.12};
+    Intrinsics K_true {520.0, 516.0, 324.5, 236.5, -0.12};
     ScheduleParams schedule;
     double axis_offset_m = 0; // centre of projection ahead of the rotation centre
     double feature_noise_px = 0.5;
@@ -40,6 +41,29 @@ struct SynthSet {
     std::vector<cv::Mat> images; // rendered views (empty from project_rotation_set)
     std::vector<std::string> names; // view_00.png, ...
     RotationSet set; // tracks and the true rotations
+};
+
+struct Scene;
+
+// Single views of the scene of render_rotation_set() (world frame: the camera at rest, the rotation
+// centre at the origin) for any orientation and centre of projection: a simulated camera on a head.
+class ViewRenderer {
+public:
+    ViewRenderer();
+    ~ViewRenderer();
+    ViewRenderer(const ViewRenderer&) = delete;
+    ViewRenderer& operator=(const ViewRenderer&) = delete;
+    bool configure(const SynthParams& p, std::string* why); // loads the textures
+    // An 8-bit view with R_world_from_camera R and the centre of projection at C_world_m; the image
+    // noise is drawn from noise_seed.
+    void render(const Eigen::Matrix3d& R, const Eigen::Vector3d& C_world_m, std::uint64_t noise_seed, cv::Mat* grey);
+
+private:
+    SynthParams p_;
+    std::unique_ptr<Scene> scene_;
+    std::vector<Eigen::Vector3d> rays_; // per pixel, undistorted, z = 1
+    cv::Mat img_;
+    cv::Mat noise_;
 };
 
 // The directory of the opencv-doc textures; empty when they are not installed.

@@ -20,3 +20,9 @@ add_test(NAME calibrate_rotation_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cali
 set_tests_properties(calibrate_rotation_cli PROPERTIES LABELS system TIMEOUT 600 SKIP_RETURN_CODE 77)
 ocellus_add_test(test_head_switches SOURCES test_head_switches.cpp LIBS ocellus_app_runtime LABELS unit)
 ocellus_add_test(test_head_lens SOURCES test_head_lens.cpp LIBS ocellus_app_runtime LABELS unit)
+# `ocellus calibrate oca` in process: a camera on the simulated head renders the scene from the joints.
+ocellus_add_test(test_head_oca SOURCES test_head_oca.cpp ${CMAKE_SOURCE_DIR}/tests/calib/rotation_set.cpp
+    LIBS ocellus_app_runtime LABELS unit)
+# The ray casting optimised even in the debug build (as head_rotation_views).
+set_source_files_properties(${CMAKE_SOURCE_DIR}/tests/calib/rotation_set.cpp TARGET_DIRECTORY test_head_oca
+    PROPERTIES COMPILE_OPTIONS -O2)
