@@ -2,7 +2,8 @@
 # `ocellus calibrate rotation` on the simulated head, the camera replaced by views rendered at the
 # schedule's orientations (tests/head/rotation_views.cpp): the intrinsics within the issue's goals
 # (focal 0.5 %, principal point 2 px), a 5 mm axis offset flagged (exit 1, nothing written; --force
-# writes), and the refusals: no head, too few views, unknown target.
+# writes), and the refusals: no head, too few views, unknown target; `calibrate oca`'s refusals (its
+# search runs in process in test_head_oca, where the camera follows the lens).
 set -eu
 ocellus="$1"
 views="$2"
@@ -91,6 +92,14 @@ config noeye "$dir/pure" head 'joints = "left_tilt:off"'
 expect_fail 1 "has no left_tilt joint" calibrate rotation --config "$dir/noeye.toml"
 expect_fail 1 "turns the right eye, and this head has no right_pan joint" calibrate rotation --config "$dir/pure.toml" --eye right
 expect_fail 2 "want left or right" calibrate rotation --config "$dir/pure.toml" --eye middle
+# `calibrate oca`: the lens joint is needed; a replay camera cannot follow the lens, and runs out of views
+# at the second lens position.
+expect_fail 1 "moves the left eye's lens, and this head has no left_oca joint" calibrate oca --config "$dir/pure.toml"
+lens_on='joints = "neck_swing:off; right_pan:off; right_tilt:off; baseline:off; right_oca:off; left_zoom:off; left_focus:off; left_iris:off; right_zoom:off; right_focus:off; right_iris:off"'
+config lens "$dir/offset" head "$lens_on" "calib_pan_views = 3" "calib_tilt_views = 3" "calib_pan_deg = 10" "calib_tilt_deg = 10"
+expect_fail 1 "lens at 8.000000 mm: view 0: too few views" calibrate oca --config "$dir/lens.toml"
+expect_fail 2 "calibrate oca: --eye middle: want left or right" calibrate oca --config "$dir/lens.toml" --eye middle
+expect_fail 2 "calibrate oca: --config FILE is required" calibrate oca
 expect_fail 2 "unknown target lens" calibrate lens --config "$dir/pure.toml"
 expect_fail 2 "a target is required" calibrate
 expect_fail 2 "config FILE is required" calibrate rotation
