@@ -611,6 +611,17 @@ const std::vector<KeySpec>& schema()
             .field = &field<&Config::head, &HeadConfig::oca_max_sweeps>,
             .range = Range {4, 50},
             .doc = "`ocellus calibrate oca`: rotation sweeps at most, before the check at the result."},
+        {.path = "head.target",
+            .field = &field<&Config::head, &HeadConfig::target>,
+            .choices = {"template", "sar", "mot"},
+            .doc = "What the gaze follows: the patch at the image centre of the first frame, the SAR planar tracker's "
+                   "object (sar.* keys; the centre of its outline; no projection), or a multi-target tracker's track "
+                   "(mot.* keys; the centre of its box)."},
+        {.path = "head.target_id",
+            .field = &field<&Config::head, &HeadConfig::target_id>,
+            .range = Range {0, 1000000},
+            .doc = "With head.target = \"mot\": the track id followed; 0: the oldest track, held until it is lost, "
+                   "then the oldest again."},
         {.path = "head.switch_inputs",
             .field = &field<&Config::head, &HeadConfig::switch_inputs>,
             .choices = {"sim", "gpio"},

@@ -201,6 +201,8 @@ struct HeadConfig {
     std::string limit_lines; // "joint:negative_line,positive_line; ..." limit switches on GPIO
     bool switches_active_low = true; // home and limit switch lines read 0 when the switch is closed
     std::string lens_model; // zoom/focus model file for the camera model at run time ("": none)
+    std::string target = "template"; // template | sar | mot: what the gaze follows
+    int target_id = 0; // mot: the track followed, 0 = the oldest, held until it is lost
     bool operator==(const HeadConfig&) const = default;
 };
 

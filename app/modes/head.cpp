@@ -296,6 +296,26 @@ bool HeadProcessor::configure(
         lens_lut_on_ = true;
     }
 
+    sar_.reset();
+    mot_.reset();
+    mot_locked_id_ = 0;
+    if (config.head.target == "sar") {
+        // Tracking only: the projector output and its enable line belong to the sar mode.
+        Config sar_config = config;
+        sar_config.display.backend = "none";
+        sar_config.gpio.projector_line.clear();
+        sar_ = std::make_unique<SarProcessor>();
+        if (!sar_->configure(sar_config, camera, context, why)) {
+            *why = "head.target = \"sar\": " + *why;
+            return false;
+        }
+    } else if (config.head.target == "mot") {
+        mot_ = std::make_unique<MotProcessor>();
+        if (!mot_->configure(config, camera, context, why)) {
+            *why = "head.target = \"mot\": " + *why;
+            return false;
+        }
+    }
     head::TemplateTrackerParams tp;
     tp.image_width = camera.width;
     tp.image_height = camera.height;
@@ -399,6 +419,12 @@ HeadDriveState HeadProcessor::drive_state() const
 
 void HeadProcessor::start()
 {
+    if (sar_) {
+        sar_->start();
+    }
+    if (mot_) {
+        mot_->start();
+    }
     if (!context_.deterministic) {
         if (server_.open(config_.head.bind_address, config_.head.udp_port) != 0) {
             last_error_ = server_.last_error();
@@ -410,6 +436,78 @@ void HeadProcessor::stop()
 {
     server_.close();
     hw_.runner().stop(); // real drives: quick stop, then the thread ends
+    if (sar_) {
+        sar_->stop();
+    }
+    if (mot_) {
+        mot_->stop();
+    }
+}
+
+bool HeadProcessor::find_target(int64_t frame_index, const Capture& capture, head::TrackResult* out)
+{
+    *out = {};
+    if (sar_) {
+        sar_->process(frame_index, capture);
+        const SarFrameResult& s = sar_->last();
+        if (s.tracking) {
+            // The object's centre: where the outline's diagonals cross (a homography keeps incidence).
+            const std::array<cv::Point2f, 4>& c = s.corners_px;
+            const cv::Point2f d1 = c[2] - c[0];
+            const cv::Point2f d2 = c[3] - c[1];
+            const float den = d1.x * d2.y - d1.y * d2.x;
+            if (std::abs(den) > 1e-6f) {
+                const cv::Point2f w = c[1] - c[0];
+                const float a = (w.x * d2.y - w.y * d2.x) / den;
+                out->found = true;
+                out->u_px = c[0].x + a * d1.x;
+                out->v_px = c[0].y + a * d1.y;
+                out->score = s.features;
+            }
+        }
+        return true;
+    }
+    if (mot_) {
+        mot_->process(frame_index, capture);
+        const std::span<const mot::TrackOutput> tracks = mot_->last_tracks();
+        const int wanted = config_.head.target_id > 0 ? config_.head.target_id : mot_locked_id_;
+        const mot::TrackOutput* chosen = nullptr;
+        for (const mot::TrackOutput& t : tracks) {
+            if (t.id == wanted) {
+                chosen = &t;
+            }
+        }
+        if (chosen == nullptr && config_.head.target_id == 0) {
+            for (const mot::TrackOutput& t : tracks) { // the oldest
+                if (chosen == nullptr || t.age_frames > chosen->age_frames) {
+                    chosen = &t;
+                }
+            }
+        }
+        mot_locked_id_ = chosen != nullptr ? chosen->id : 0;
+        if (chosen != nullptr) {
+            out->found = true;
+            out->u_px = chosen->left_px + 0.5 * chosen->width_px;
+            out->v_px = chosen->top_px + 0.5 * chosen->height_px;
+            out->score = chosen->id;
+        }
+        return true;
+    }
+    const ImageView& view = capture.frames[0].view();
+    const ImageView* grey = &view;
+    ImageView converted;
+    if (view.format != PixelFormat::Grey8) {
+        to_grey(view, grey_);
+        converted = view_of(grey_, view.t_ns);
+        grey = &converted;
+    }
+    if (!tracker_.initialised()) {
+        if (!tracker_.init(*grey, gaze_params_.cx_px, gaze_params_.cy_px, &last_error_)) {
+            return false;
+        }
+    }
+    *out = tracker_.track(*grey);
+    return true;
 }
 
 void HeadProcessor::decide(const head::TrackResult& tr, int64_t t_capture, std::chrono::steady_clock::time_point t0,
@@ -511,20 +609,10 @@ void HeadProcessor::process(int64_t frame_index, const Capture& capture)
 
     refresh_camera_model();
     auto t0 = std::chrono::steady_clock::now();
-    const ImageView& view = capture.frames[0].view();
-    const ImageView* grey = &view;
-    ImageView converted;
-    if (view.format != PixelFormat::Grey8) {
-        to_grey(view, grey_);
-        converted = view_of(grey_, view.t_ns);
-        grey = &converted;
+    head::TrackResult tr;
+    if (!find_target(frame_index, capture, &tr)) {
+        return;
     }
-    if (!tracker_.initialised()) {
-        if (!tracker_.init(*grey, gaze_params_.cx_px, gaze_params_.cy_px, &last_error_)) {
-            return;
-        }
-    }
-    const head::TrackResult tr = tracker_.track(*grey);
     track_ms_.record(ms_since(t0));
 
     t0 = std::chrono::steady_clock::now();

@@ -1,8 +1,10 @@
 #pragma once
 // The `head` mode: the active vision head of Batista et al. tracking a target.
 //
-//   frame thread: capture -> TemplateTracker (the target: the patch at the image centre of the first
-//                 frame) -> GazeController (saccade or smooth pursuit, latency compensated) ->
+//   frame thread: capture -> the target (head.target: TemplateTracker, the patch at the image centre
+//                 of the first frame; or the sar mode's planar tracker, the centre of the object's
+//                 outline; or the mot mode's multi-target tracker, the centre of one track's box) ->
+//                 GazeController (saccade or smooth pursuit, latency compensated) ->
 //                 HeadMotion (synchronised profiles, PID on velocity drives) -> HeadDrives (CiA 402
 //                 drives on CAN, safety supervisor, e-stop)
 //
@@ -34,6 +36,8 @@
 #include "head/head_server.h"
 #include "head/head_switches.h"
 #include "head/template_tracker.h"
+#include "modes/mot.h"
+#include "modes/sar.h"
 #include "runtime/pipeline.h"
 
 #include <opencv2/core/mat.hpp>
@@ -148,12 +152,17 @@ private:
     // The gaze decision and the commands of one frame, between two steps of the drives.
     void decide(const head::TrackResult& tr, int64_t t_capture, std::chrono::steady_clock::time_point t0,
         HeadDrives& drives, int64_t head_now, HeadFrameResult* r);
+    // The target in this frame from head.target's tracker; false when the frame cannot be tracked.
+    bool find_target(int64_t frame_index, const Capture& capture, head::TrackResult* out);
 
     Config config_;
     ProcessorContext context_;
     head::GazeParams gaze_params_;
     head::GazeController gaze_;
     head::TemplateTracker tracker_;
+    std::unique_ptr<SarProcessor> sar_; // head.target = "sar"
+    std::unique_ptr<MotProcessor> mot_; // head.target = "mot"
+    int mot_locked_id_ = 0; // the track followed (0: none yet)
     head::HeadModel model_;
     HeadHardware hw_;
     mutable std::mutex state_mutex_;

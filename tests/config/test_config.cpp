@@ -153,6 +153,8 @@ const std::vector<std::string> kAllKeys = {
     "head.limit_lines",
     "head.switches_active_low",
     "head.lens_model",
+    "head.target",
+    "head.target_id",
     "slam.sigma_u_px",
     "slam.sigma_v_px",
     "slam.sigma_d_px",
