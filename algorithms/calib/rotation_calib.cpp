@@ -29,6 +29,7 @@ constexpr double kMadToSigma = 1.4826;
 constexpr double kMinOutlierPx = 1.0; // never call a residual below this an outlier (noise-free data)
 constexpr double kMinTranslationDir = 1e-6; // |t| per unit offset below which a pair is skipped
 constexpr double kParallaxOutlierSigma = 6.0;
+constexpr double kOcaDirectionZ = 2.0; // a slope this many standard errors from 0 sets the search's direction
 
 Eigen::Matrix3d skew_exp(const Eigen::Vector3d& w)
 {
@@ -862,6 +863,19 @@ bool check_parallax(const RotationSet& set, const Intrinsics& in,
     return true;
 }
 
+namespace {
+
+double sx_mean(const std::vector<OcaSample>& samples)
+{
+    double sum = 0;
+    for (const OcaSample& m : samples) {
+        sum += m.position_mm;
+    }
+    return sum / static_cast<double>(samples.size());
+}
+
+} // namespace
+
 OcaSample oca_sample(const ParallaxResult& p)
 {
     OcaSample m;
@@ -969,10 +983,22 @@ bool adjust_optical_centre(
             next = std::clamp(vertex, step_lo, step_hi);
             out->beyond_range = vertex < params.lo_mm || vertex > params.hi_mm;
             at_vertex = next == vertex;
-        } else if (std::abs(line.y()) >= params.min_curvature_z * slope_se) {
-            // All samples on one side of the vertex: downhill as far as allowed.
+        } else if (std::abs(line.y()) >= kOcaDirectionZ * slope_se) {
+            // All samples on one side of the vertex: downhill as far as allowed (a wrong direction costs
+            // one sweep, and the next fit spans more).
             next = line.y() < 0 ? step_hi : step_lo;
             out->beyond_range = next == (line.y() < 0 ? params.hi_mm : params.lo_mm);
+        } else if (const auto best = std::min_element(out->samples.begin(), out->samples.end(),
+                       [](const OcaSample& a, const OcaSample& b) { return a.score_px2 < b.score_px2; });
+                   std::any_of(out->samples.begin(), out->samples.end(),
+                       [&](const OcaSample& m) { return m.score_px2 >= params.min_curvature_z * m.score_se_px2; })) {
+            // Parallax is there but its trend is not yet clear: on past the least-parallax sample, away
+            // from the others (towards the larger room when it lies in their middle).
+            const double mean = sx_mean(out->samples);
+            const bool up = best->position_mm > mean ||
+                (best->position_mm == mean && params.hi_mm - best->position_mm >= best->position_mm - params.lo_mm);
+            next = up ? step_hi : step_lo;
+            out->beyond_range = false;
         } else {
             *why = "optical-centre search: the parallax does not change with the lens position (curvature " +
                 std::to_string(c.z()) + " +- " + std::to_string(c2_se) + " px^2/mm^2, slope " +

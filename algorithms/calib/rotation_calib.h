@@ -169,9 +169,10 @@ bool check_parallax(const RotationSet& set, const Intrinsics& in,
 // calibration absorbs into the focal length). The search measures the score at the start and one probe
 // step either side of it, fits a parabola through every sample by least squares weighted by their
 // standard errors, moves to its vertex (at most two probe steps beyond what was measured, within the
-// range) and measures again, until the vertex moves less than tolerance_mm or max_sweeps are spent. A
-// curvature that is not significant (no depth variation in the scene, or a probe step too small to
-// raise the parallax above the noise) is refused.
+// range) and measures again, until the vertex moves less than tolerance_mm or max_sweeps are spent.
+// While the curvature is not significant it goes downhill (the slope at 2 standard errors), or, with
+// parallax but no clear trend, on past the least-parallax sample; a score that shows no parallax
+// anywhere (no depth variation in the scene, or a probe step too small) is refused.
 struct OcaSample {
     double position_mm = 0; // set by the search
     double score_px2 = 0; // ms_along - ms_across

@@ -202,6 +202,7 @@ TEST_CASE("optical-centre adjustment finds the lens position of least parallax")
         sp.lo_mm = 0;
         sp.hi_mm = 80;
         sp.start_mm = 10;
+        sp.max_sweeps = 10; // 61 mm is 51 mm from the start: up to four steps of two probes before the vertex
         OcaSearchResult r;
         std::string why;
         REQUIRE_MESSAGE(
@@ -214,7 +215,7 @@ TEST_CASE("optical-centre adjustment finds the lens position of least parallax")
         CHECK_FALSE(r.beyond_range);
         CHECK(std::abs(r.position_mm - true_mm) < 1.0);
         CHECK(static_cast<int>(r.samples.size()) == bench.calls);
-        CHECK(r.samples.size() <= 7);
+        CHECK(r.samples.size() <= 10);
         // The search started where the parallax check flags the offset.
         CHECK(r.samples.front().flag == (std::abs(sp.start_mm - true_mm) > 5.0));
     }
