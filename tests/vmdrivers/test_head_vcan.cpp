@@ -208,10 +208,22 @@ int main(int argc, char** argv)
     } else {
         // Stopping the runner quick-stopped every drive: the peer, still stepping, must see it.
         const int64_t until = can::monotonic_ns() + static_cast<int64_t>(kShutdownWaitS * 1e9);
-        while (!head_scenario::all_in(side, canopen::DriveState::QuickStopActive) && can::monotonic_ns() < until) {
+        // Quick Stop Active, or Switch On Disabled when the stop came before a drive was enabled again
+        // after the reset (CiA 402 transitions 7 and 10): either way no torque, and only the master's
+        // stop puts a drive there.
+        const auto stopped = [&] {
+            for (const Axis a : head_scenario::kJoints) {
+                const canopen::DriveState st = side.state(a);
+                if (st != canopen::DriveState::QuickStopActive && st != canopen::DriveState::SwitchOnDisabled) {
+                    return false;
+                }
+            }
+            return true;
+        };
+        while (!stopped() && can::monotonic_ns() < until) {
             std::this_thread::sleep_for(std::chrono::milliseconds(2));
         }
-        if (!head_scenario::all_in(side, canopen::DriveState::QuickStopActive)) {
+        if (!stopped()) {
             std::string states;
             for (const Axis a : head_scenario::kJoints) {
                 states += std::string(" ") + head::to_string(a) + ": " + canopen::to_string(side.state(a)) + ";";
