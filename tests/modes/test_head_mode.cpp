@@ -139,7 +139,8 @@ TEST_CASE("head mode: a simulated e-stop quick-stops the head and gaze commands 
     CHECK(run.results["drives"]["status"].get<std::string>().find("stop: e-stop") != std::string::npos);
 }
 
-TEST_CASE("head mode refuses a CAN interface that is not there and a bad joint table, naming the key")
+TEST_CASE("head mode refuses a CAN interface that is not there, a bad joint table and a target tracker it cannot "
+          "configure, naming the key")
 {
     Config config = head_config();
     ReplayOptions options;
@@ -149,6 +150,14 @@ TEST_CASE("head mode refuses a CAN interface that is not there and a bad joint t
     REQUIRE(camera);
     ProcessorContext context;
     context.deterministic = true;
+    {
+        Config c = config; // a target tracker that cannot be configured
+        c.head.target = "sar";
+        c.sar.object.clear();
+        HeadProcessor p;
+        CHECK_FALSE(p.configure(c, camera->info(), context, &why));
+        CHECK(why.find("head.target = \"sar\": sar.object") != std::string::npos);
+    }
     {
         Config c = config;
         c.can.backend = "socketcan";
@@ -273,21 +282,4 @@ TEST_CASE("head.target = \"mot\": the gaze holds one track of the multi-target t
                              << " deg, target " << last["target_deg"][0] << " deg");
     }
     std::filesystem::remove_all(dir);
-}
-
-TEST_CASE("head.target: a tracker that cannot be configured is named")
-{
-    Config config = head_config();
-    config.head.target = "sar";
-    config.sar.object.clear();
-    ReplayOptions options;
-    options.input = config.camera.input;
-    std::string why;
-    std::unique_ptr<Camera> camera = open_replay_camera(options, &why);
-    REQUIRE(camera);
-    ProcessorContext context;
-    context.deterministic = true;
-    HeadProcessor p;
-    CHECK_FALSE(p.configure(config, camera->info(), context, &why));
-    CHECK(why.find("head.target = \"sar\": sar.object") != std::string::npos);
 }
