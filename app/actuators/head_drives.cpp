@@ -97,7 +97,7 @@ bool HeadDrives::configure(const HeadDrivesOptions& options, int64_t now_ns, std
     last_kind_ = {};
     homing_request_ = {};
     last_mode_ = {};
-    reset_tpdo_ = {};
+    reset_statuswords_ = {};
     enabled_ = false;
     homing_started_ = false;
     clear_pending_ = false;
@@ -234,7 +234,7 @@ int HeadDrives::reset(int64_t now_ns)
                 d->fault_reset();
             }
             (void)d->enable(); // the supervisor was reset above: not held
-            reset_tpdo_[i] = d->counters().tpdo;
+            reset_statuswords_[i] = d->statuswords();
         }
     }
     clear_pending_ = true;
@@ -288,11 +288,12 @@ void HeadDrives::control(int64_t now_ns)
             (void)motion_.home_all(now_ns);
         }
     }
-    // The axes leave Fault on feedback that is newer than the reset: a TPDO from before it may still
-    // report Operation Enabled for a drive that the stop has already reached.
+    // The axes leave Fault on a statusword that is newer than the reset and answers the drive's last
+    // command: a TPDO from before either may still report Operation Enabled for a drive that the stop
+    // has already reached, or that the command is about to take out of it.
     bool fresh = true;
     for (std::size_t i = 0; i < kAxisCount; ++i) {
-        if (drives_[i] && drives_[i]->counters().tpdo <= reset_tpdo_[i]) {
+        if (drives_[i] && (drives_[i]->statuswords() <= reset_statuswords_[i] || !drives_[i]->command_confirmed())) {
             fresh = false;
         }
     }

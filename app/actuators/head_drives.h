@@ -129,7 +129,7 @@ private:
     std::array<uint8_t, head::kAxisCount> last_kind_ {};
     std::array<bool, head::kAxisCount> homing_request_ {};
     std::array<head::AxisMode, head::kAxisCount> last_mode_ {};
-    std::array<uint64_t, head::kAxisCount> reset_tpdo_ {}; // each drive's TPDO count at the last reset()
+    std::array<uint64_t, head::kAxisCount> reset_statuswords_ {}; // each drive's statusword count at reset()
     canopen::SimulatedEstop sim_estop_;
     canopen::EstopInput* estop_ = &sim_estop_;
     std::unique_ptr<canopen::SafetySupervisor> supervisor_;

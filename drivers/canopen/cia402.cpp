@@ -404,6 +404,7 @@ void Cia402Drive::on_frame(const can::CanFrame& f, int64_t now_ns)
             switch (en.index) {
             case od::kStatusword: {
                 statusword_ = static_cast<uint16_t>(values[i]);
+                ++statuswords_;
                 const DriveState next = decode_statusword(statusword_);
                 if (next == DriveState::Fault && state_ != DriveState::Fault) {
                     ++counters_.faults;
@@ -457,6 +458,7 @@ void Cia402Drive::send_rpdos(int64_t now_ns, const can::TxOptions& tx)
 void Cia402Drive::tick(int64_t now_ns)
 {
     now_ns_ = now_ns;
+    ++ticks_;
     can::CanFrame out;
     if (sdo_.on_tick(now_ns, &out)) {
         bus_.send(out);
@@ -510,6 +512,14 @@ void Cia402Drive::tick(int64_t now_ns)
             }
         }
     }
+    if (((next ^ controlword_) & cw::kCommandMask) != 0) {
+        if (!quick_stopped_ && !command_confirmed()) {
+            // Stepped from a state the drive may already have left: keep the command until its answer.
+            next = static_cast<uint16_t>((next & ~cw::kCommandMask) | (controlword_ & cw::kCommandMask));
+        } else {
+            new_command(ticks_); // queued behind this step's SYNC
+        }
+    }
     if (next != controlword_) {
         controlword_ = next;
         rpdo_dirty_ = true;
@@ -517,6 +527,29 @@ void Cia402Drive::tick(int64_t now_ns)
     if (rpdo_dirty_ || now_ns - last_rpdo_ns_ >= kRpdoRefreshNs) {
         send_rpdos(now_ns);
     }
+}
+
+void Cia402Drive::new_command(uint64_t tick)
+{
+    command_tick_ = tick;
+    command_ns_ = now_ns_;
+    answer_sync_sent_ = false;
+}
+
+void Cia402Drive::on_sync_sent()
+{
+    if (!answer_sync_sent_ && ticks_ != command_tick_) {
+        answer_sync_sent_ = true;
+        answer_mark_ = statuswords_;
+    }
+}
+
+bool Cia402Drive::command_confirmed() const
+{
+    constexpr int64_t kSilentNs = 100'000'000;
+    constexpr uint64_t kSilentTicks = 20;
+    return (answer_sync_sent_ && statuswords_ > answer_mark_) ||
+        (now_ns_ - command_ns_ >= kSilentNs && ticks_ - command_tick_ >= kSilentTicks);
 }
 
 int Cia402Drive::enable()
@@ -602,6 +635,9 @@ int Cia402Drive::quick_stop()
 {
     quick_stopped_ = true;
     pp_pending_ = homing_pending_ = homing_method_pending_ = false;
+    if ((controlword_ & cw::kCommandMask) != cw::kQuickStop) {
+        new_command(ticks_ - 1); // sent now at top priority, ahead of the next SYNC
+    }
     controlword_ = cw::kQuickStop;
     ++counters_.quick_stops;
     can::TxOptions urgent;

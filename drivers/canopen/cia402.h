@@ -196,6 +196,16 @@ public:
     // Feedback (from TPDOs).
     DriveState state() const { return state_; }
     uint16_t statusword() const { return statusword_; }
+    uint64_t statuswords() const { return statuswords_; } // statusword TPDOs received
+    // A statusword has come back that answers a SYNC sent after the last change of the controlword's
+    // command bits, so it shows the drive's answer to them. The TPDO that answers the SYNC of the same
+    // step may still show the state before (SYNC wins the bus arbitration over the RPDO); tick() keeps
+    // the command bits until the answer, so that it never steps the state machine from a state the
+    // drive has already left. Also true 100 ms and 20 ticks after the change, for a drive that sends
+    // its statusword only when it changes.
+    bool command_confirmed() const;
+    // Called by the master after each SYNC it sends, once every drive's tick() of that step has run.
+    void on_sync_sent();
     double position() const; // units
     double velocity() const; // units/s
     OperationMode mode() const { return static_cast<OperationMode>(mode_display_); }
@@ -213,6 +223,7 @@ public:
 private:
     enum class Phase : uint8_t { Idle, Configuring, Running, Failed };
     void send_rpdos(int64_t now_ns, const can::TxOptions& tx = {});
+    void new_command(uint64_t tick); // the command bits changed; their RPDO goes out after `tick`'s SYNC
     void run_config(int64_t now_ns);
 
     can::CanBus& bus_;
@@ -242,10 +253,17 @@ private:
     int64_t now_ns_ = 0; // time of the last tick or frame
     bool rpdo_dirty_ = true;
     int64_t last_rpdo_ns_ = -1;
+    // The last change of the command bits and the SYNC whose answer confirms it.
+    uint64_t ticks_ = 0;
+    uint64_t command_tick_ = 0;
+    int64_t command_ns_ = 0;
+    bool answer_sync_sent_ = false;
+    uint64_t answer_mark_ = 0; // statuswords_ when that SYNC was sent
 
     // Feedback.
     DriveState state_ = DriveState::Unknown;
     uint16_t statusword_ = 0;
+    uint64_t statuswords_ = 0;
     int32_t position_counts_ = 0;
     int32_t velocity_counts_ = 0;
     int8_t mode_display_ = 0;

@@ -222,6 +222,9 @@ void CanopenMaster::step(int64_t now_ns)
     can::CanFrame sync;
     if (sync_.due(now_ns, &sync)) {
         bus_.send(sync);
+        for (Cia402Drive* d : drives_) {
+            d->on_sync_sent();
+        }
     }
     bus_.flush();
 }

@@ -486,6 +486,50 @@ TEST_CASE("e-stop and command watchdog trip a quick stop")
     }
 }
 
+TEST_CASE("a reset right after an e-stop re-enables the drive without stepping from a stale statusword")
+{
+    // The drive reaches Quick Stop Active before the master has a statusword that shows it, and the
+    // reset comes in that gap, one step before a SYNC. Stepping from its stale view, the master would
+    // send Enable Operation with that SYNC; the drive answers the SYNC first (it wins the arbitration),
+    // still in Quick Stop Active, then takes transition 16 to Operation Enabled; and the master, stepping
+    // from that answer, would send Disable Voltage to a drive that is running again. It waits instead
+    // for an answer to a SYNC sent after its last command, and walks the drive up once.
+    Rig r;
+    REQUIRE(r.configure());
+    REQUIRE(r.enable());
+    r.run(100);
+    const uint64_t syncs = r.sim.counters().sync;
+    REQUIRE(r.run_until([&] { return r.sim.counters().sync > syncs; }, 20)); // one step after a SYNC
+    r.estop.press(r.t_ns);
+    r.step(); // the supervisor trips: the quick stop goes out
+    r.step(); // the drive stops
+    REQUIRE(r.sim.state() == DriveState::QuickStopActive);
+    r.estop.release(r.t_ns);
+    r.run(6); // the next SYNC goes out with the next step (MasterOptions: every 10 ms)
+    REQUIRE(r.sim.counters().sync == syncs + 1);
+    REQUIRE(r.supervisor.reset(r.t_ns) == 0);
+    REQUIRE(r.drive.state() == DriveState::OperationEnabled); // the master's view: stale
+    REQUIRE(r.drive.enable() == 0);
+    CHECK_FALSE(r.drive.command_confirmed());
+    bool running_again = false;
+    int confirmed_running = 0;
+    for (int i = 0; i < 150; ++i) {
+        r.step();
+        CAPTURE(i);
+        if (r.sim.state() == DriveState::OperationEnabled) {
+            running_again = true;
+        } else {
+            CHECK_FALSE(running_again); // once running again, it stays so
+        }
+        if (r.drive.command_confirmed() && r.drive.state() == DriveState::OperationEnabled) {
+            ++confirmed_running;
+        }
+    }
+    CHECK(r.sim.counters().sync > syncs + 1);
+    CHECK(r.sim.state() == DriveState::OperationEnabled);
+    CHECK(confirmed_running > 50);
+}
+
 TEST_CASE("bus-off holds the drive's frames until the controller restarts")
 {
     Rig r;

@@ -20,6 +20,7 @@ TEST_CASE("a head on its own thread: homes, moves, e-stops, resets and is left q
     std::string why;
     REQUIRE_MESSAGE(runner.configure(o, &why), why);
     CHECK(runner.realtime());
+    const int64_t started = runner.now_ns();
     runner.start();
     CHECK(runner.running());
     // The simulated drives live inside the runner: read them between two of its steps.
@@ -37,7 +38,13 @@ TEST_CASE("a head on its own thread: homes, moves, e-stops, resets and is left q
     REQUIRE_MESSAGE(ok, r.failure);
     CHECK_FALSE(runner.running());
     CHECK(r.reads > 100);
-    CHECK(r.counters.steps > 300); // about 0.5 s of 1 ms steps
+    // About 0.5 s of 1 ms steps. A step that wakes late is not made up by a burst of steps (the drives
+    // see the true time), so a loaded machine has fewer; never more than the time allows.
+    const double elapsed_steps = static_cast<double>(runner.now_ns() - started) / static_cast<double>(o.step_ns);
+    CHECK(static_cast<double>(r.counters.steps) <= elapsed_steps + 1);
+    if (r.counters.late_steps == 0) {
+        CHECK(r.counters.steps > 300);
+    }
     // stop() quick-stopped every drive and got it on the wire before the thread ended.
     for (const Axis a : head_scenario::kJoints) {
         CAPTURE(head::to_string(a));
