@@ -48,6 +48,11 @@ bool AxisParams::valid(std::string* why) const
         *why = "the feedback delay must be in [0, 1) s";
         return false;
     }
+    if (!std::isnan(park) && !(park >= joint.min && park <= joint.max)) {
+        *why = "the park position " + std::to_string(park) + " is outside the joint's range [" +
+            std::to_string(joint.min) + ", " + std::to_string(joint.max) + "]";
+        return false;
+    }
     return joint.valid(why) && pid.valid(why) && homing.valid(why);
 }
 
@@ -247,6 +252,11 @@ AxisCommand AxisController::step(const AxisFeedback& in)
             hold_primed_ = true;
             ff_velocity_ = want_velocity_ = 0.0;
             pid_.reset(position());
+            if (!std::isnan(params_.park)) {
+                profile_.plan(setpoint_, params_.park, params_.joint.max_velocity, params_.joint.max_acceleration);
+                profile_start_ns_ = in.t_ns;
+                mode_ = AxisMode::Profile;
+            }
         } else if (homing_.failed()) {
             mode_ = AxisMode::Unhomed;
             return {K::Velocity, 0.0};
@@ -339,6 +349,11 @@ bool HeadMotion::configure(const HeadMotionParams& params, std::string* why)
         a.pid.output_limit = j.max_velocity;
         a.require_homing = params.require_homing;
         a.feedback_delay_s = params.feedback_delay_s;
+        if (i == index(Axis::LeftOca)) {
+            a.park = model_.geometry.left_oca_centred_m;
+        } else if (i == index(Axis::RightOca)) {
+            a.park = model_.geometry.right_oca_centred_m;
+        }
         const double range = j.max - j.min;
         a.homing.search_speed = params.homing_search_fraction * j.max_velocity;
         a.homing.latch_speed = params.homing_latch_fraction * j.max_velocity;

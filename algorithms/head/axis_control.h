@@ -20,6 +20,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
 
@@ -37,6 +38,9 @@ struct AxisParams {
     HomingParams homing; // home_position and direction are taken from the joint
     bool require_homing = true; // moves are refused until homed
     double feedback_delay_s = 0.0; // age of the feedback; position() is extrapolated over it
+    // Where the axis goes on its own once homed, every time it is homed (a lens to its centred
+    // position); NaN: it holds where homing left it.
+    double park = std::numeric_limits<double>::quiet_NaN();
     bool valid(std::string* why) const;
 };
 

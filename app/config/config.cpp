@@ -591,8 +591,8 @@ const std::vector<KeySpec>& schema()
             .range = Range {-1000, 1000},
             .doc =
                 "Position of the left lens (left_oca joint), in mm, at which its centre of projection is on the eye's "
-                "rotation centre (`ocellus calibrate oca` measures it); the lens moves there after the homing at "
-                "start."},
+                "rotation centre (`ocellus calibrate oca` measures it); the lens moves there each time it is homed (at "
+                "start, and on a HOME over UDP)."},
         {.path = "head.right_oca_mm",
             .field = &field<&Config::head, &HeadConfig::right_oca_mm>,
             .range = Range {-1000, 1000},

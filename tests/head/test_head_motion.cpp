@@ -283,6 +283,50 @@ struct Ideal {
 };
 } // namespace
 
+TEST_CASE("an axis with a park position goes there every time it is homed")
+{
+    AxisParams p = pan_axis();
+    p.joint.home_position = -0.8; // drive homing: the drive reads 0 at its switch
+    p.park = 0.35;
+    AxisController ax;
+    std::string why;
+    REQUIRE_MESSAGE(ax.configure(p, &why), why);
+    Ideal drive;
+    drive.position = 0.4;
+    int64_t t = 0;
+    const auto home_and_run = [&] {
+        REQUIRE(ax.home(t) == CommandResult::Ok);
+        bool attained = false;
+        for (int i = 0; i < 3000; ++i) {
+            t += 1'000'000;
+            AxisFeedback fb;
+            fb.t_ns = t;
+            fb.encoder = drive.position;
+            fb.velocity = drive.velocity;
+            fb.drive_homing_attained = attained;
+            const AxisCommand c = ax.step(fb);
+            if (c.kind == AxisCommand::Kind::StartDriveHoming) {
+                drive = Ideal {}; // the drive homes at once and reads 0 at its switch
+                attained = true;
+            } else {
+                drive.apply(c, 1e-3);
+            }
+        }
+    };
+    home_and_run();
+    CHECK(ax.homed());
+    CHECK(ax.settled(1e-3));
+    CHECK(ax.position() == doctest::Approx(0.35).epsilon(1e-3));
+    REQUIRE(ax.move_to(-0.5, t) == CommandResult::Ok);
+    home_and_run(); // homed again from elsewhere: parked again
+    CHECK(ax.settled(1e-3));
+    CHECK(ax.position() == doctest::Approx(0.35).epsilon(1e-3));
+
+    p.park = 1.5;
+    CHECK_FALSE(ax.configure(p, &why));
+    CHECK(why == "the park position 1.500000 is outside the joint's range [-1.000000, 1.000000]");
+}
+
 TEST_CASE("axis controller: moves, soft limits, limit switches, faults")
 {
     AxisController ax;

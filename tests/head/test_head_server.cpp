@@ -46,10 +46,10 @@ struct Client {
 };
 
 struct Fixture {
-    Rig rig {four_joints()};
+    Rig rig;
     HeadServer server;
     GazeParams camera;
-    Fixture()
+    explicit Fixture(const HeadDrivesOptions& o = four_joints()) : rig(o)
     {
         REQUIRE_MESSAGE(server.open("127.0.0.1", 0) == 0, server.last_error());
         REQUIRE(server.port() > 0);
@@ -142,6 +142,33 @@ TEST_CASE("e-stop over the protocol: moves refused until release and RESET")
     CHECK(f.ask(c, "4 RESET") == "4 OK\n");
     f.rig.run(100);
     CHECK(f.ask(c, "5 MOVE neck_pan 5").rfind("5 OK", 0) == 0);
+}
+
+TEST_CASE("HOME over the protocol brings a lens back to its centred position")
+{
+    HeadDrivesOptions o = four_joints("left_oca:0,80,40,400,1000");
+    o.motion.model.geometry.left_oca_centred_m = 0.023;
+    Fixture f(o);
+    Client c(f.server.port());
+    const auto lens_at = [&](double m) { // homing from 60 mm searches at a slow speed: about 7 s
+        return f.rig.run_until(
+            [&] {
+                return f.rig.head.motion().axis(Axis::LeftOca).settled(1e-4) &&
+                    std::abs(f.rig.head.sim_true_position(Axis::LeftOca) - m) < 1e-4;
+            },
+            10000);
+    };
+    REQUIRE(f.rig.run_until([&] { return f.rig.head.homed(); }, 5000));
+    CHECK(lens_at(0.023)); // after homing at start
+    CHECK(f.ask(c, "1 MOVE left_oca 60").rfind("1 OK", 0) == 0); // mm
+    CHECK(lens_at(0.060));
+    CHECK(f.ask(c, "2 HOME left_oca") == "2 OK homing\n");
+    CHECK(lens_at(0.023));
+    CHECK(f.ask(c, "3 MOVE left_oca 5").rfind("3 OK", 0) == 0);
+    CHECK(lens_at(0.005));
+    CHECK(f.ask(c, "4 HOME") == "4 OK homing\n");
+    CHECK(lens_at(0.023));
+    CHECK(f.ask(c, "5 STATUS left_oca").find("left_oca=23.0") != std::string::npos);
 }
 
 TEST_CASE("open() names a bad address and binds to loopback by default")
