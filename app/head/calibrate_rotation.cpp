@@ -2,12 +2,14 @@
 
 #include "actuators/head_drives.h"
 #include "camera/camera.h"
+#include "can/can_bus.h"
 #include "core/image.h"
 #include "head/kinematics.h"
 #include "modes/head.h"
 
 #include <opencv2/core.hpp>
 
+#include <cerrno>
 #include <cmath>
 #include <numbers>
 
@@ -21,7 +23,8 @@ constexpr double kMm = 1e-3; // joint units (m) per millimetre
 constexpr int64_t kHomingLimitNs = 20'000'000'000; // give up homing after this long
 constexpr double kScheduleCheckRad = 1e-9; // the eye's kinematics must reproduce the schedule to this
 constexpr int kCaptureTimeoutMs = 2000;
-constexpr int kLiveDrainFrames = 3; // frames a live camera may have buffered while the head moved
+constexpr double kSettledSearchS = 2.0; // take_settled_capture(): frames of this long at most
+constexpr int64_t kUnknownPeriodNs = 100'000'000; // a frame period when neither rate nor interval is known
 
 struct EyeTarget {
     double pan_rad = 0;
@@ -93,8 +96,11 @@ bool eye_targets(const head::HeadModel& model, const EyeAxes& eye, const head::J
 bool take_frame(Camera& camera, bool live, std::size_t stream, cv::Mat* grey, std::string* why)
 {
     Capture capture;
-    for (int k = 0; k <= (live ? kLiveDrainFrames : 0); ++k) {
-        capture.reset();
+    if (live) {
+        if (take_settled_capture(camera, can::monotonic_ns(), kCaptureTimeoutMs, &capture, why) != 0) {
+            return false;
+        }
+    } else {
         const int rc = camera.next(capture, kCaptureTimeoutMs);
         if (rc == -ENODATA) {
             *why = "too few views: the camera (" + camera.info().name + ") ran out of frames";
@@ -270,6 +276,41 @@ private:
 };
 
 } // namespace
+
+int take_settled_capture(Camera& camera, int64_t settled_ns, int timeout_ms, Capture* out, std::string* why)
+{
+    const double rate_hz = camera.info().rate_hz;
+    const int max_frames = rate_hz > 0 ? static_cast<int>(std::ceil(kSettledSearchS * rate_hz)) + 4 : 64;
+    int64_t previous_ns = -1;
+    int64_t first_ns = -1;
+    for (int k = 0; k < max_frames; ++k) {
+        out->reset();
+        const int rc = camera.next(*out, timeout_ms);
+        if (rc < 0) {
+            *why = "camera " + camera.info().name + ": " +
+                (rc == -ENODATA ? std::string("ran out of frames") : camera.last_error());
+            return -1;
+        }
+        const int64_t t = out->t_ns;
+        first_ns = first_ns < 0 ? t : first_ns;
+        int64_t period_ns = kUnknownPeriodNs;
+        if (rate_hz > 0) {
+            period_ns = static_cast<int64_t>(1e9 / rate_hz);
+        } else if (previous_ns >= 0 && t > previous_ns) {
+            period_ns = t - previous_ns;
+        }
+        previous_ns = t;
+        if (t >= settled_ns + period_ns) {
+            return 0;
+        }
+    }
+    out->reset();
+    *why = "camera " + camera.info().name + ": no frame exposed after the head settled in " +
+        std::to_string(max_frames) + " frames (timestamps " + std::to_string(first_ns) + " .. " +
+        std::to_string(previous_ns) + " ns, settled at " + std::to_string(settled_ns) +
+        " ns on CLOCK_MONOTONIC): the camera must stamp its frames on CLOCK_MONOTONIC";
+    return -1;
+}
 
 calib::ScheduleParams rotation_schedule_from(const HeadConfig& h)
 {

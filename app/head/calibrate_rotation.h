@@ -13,7 +13,8 @@
 //
 // With the simulated drives the head runs in its own time (1 ms steps), so a replayed camera whose
 // frames were rendered at the schedule's orientations (tests/head/rotation_views.cpp) stands in for a
-// camera on the head. A live camera is drained of the frames it buffered while the head moved.
+// camera on the head. From a live camera the first frame exposed after the head settled is taken
+// (take_settled_capture()).
 // Errors: false with a message naming the config key or the view at fault.
 
 #include "calib/rotation_calib.h"
@@ -27,6 +28,7 @@
 namespace ocellus {
 
 class Camera;
+struct Capture;
 
 enum class RotationEye : unsigned char { Left, Right };
 
@@ -49,6 +51,15 @@ struct RotationCalibrationReport {
 };
 
 calib::ScheduleParams rotation_schedule_from(const HeadConfig& head);
+
+// The first capture of a live camera that was exposed after settled_ns (CLOCK_MONOTONIC, as V4L2 stamps
+// frames; libcamera's CLOCK_BOOTTIME is the same clock on a robot that has not been suspended). The
+// frames before it waited in the driver's queue while the head moved, or were exposed (partly) during
+// the move: a frame counts from one frame period after settled_ns (1 / camera.info().rate_hz, else the
+// interval between the frames seen), since a timestamp may mark the end of the exposure or readout.
+// Gives up after about 2 s of frames, naming the timestamps (a camera stamping on another clock).
+// Returns 0, or -1 with *why.
+int take_settled_capture(Camera& camera, int64_t settled_ns, int timeout_ms, Capture* out, std::string* why);
 
 bool calibrate_head_rotation(const Config& config, Camera& camera, const RotationCalibrationRequest& request,
     RotationCalibrationReport* report, std::string* why);

@@ -13,7 +13,9 @@
 
 #include <doctest/doctest.h>
 
+#include <cerrno>
 #include <cmath>
+#include <vector>
 
 using namespace ocellus;
 using head::Axis;
@@ -227,4 +229,95 @@ TEST_CASE("the optical-centre adjustment refuses what it cannot do, naming it")
             std::string::npos);
     }
     CHECK(camera.frames() == 0);
+}
+
+namespace {
+
+// Frames with scripted timestamps, as a live camera delivers what waited in its queue.
+class StampedCamera final : public Camera {
+public:
+    StampedCamera(std::vector<int64_t> stamps, double rate_hz) :
+        stamps_(std::move(stamps)), pool_(2, 8, 8, PixelFormat::Grey8)
+    {
+        info_.name = "/dev/video9";
+        info_.width = 8;
+        info_.height = 8;
+        info_.rate_hz = rate_hz;
+    }
+    const CameraInfo& info() const override { return info_; }
+    DeviceState state() const override { return DeviceState::Streaming; }
+    int start() override { return 0; }
+    int next(Capture& out, int /*timeout_ms*/) override
+    {
+        if (taken_ >= stamps_.size()) {
+            error_ = "VIDIOC_DQBUF: No such device";
+            return -ENODEV;
+        }
+        cv::Mat pixels;
+        out.frames[0] = pool_.acquire(&pixels, taken_, stamps_[taken_]);
+        pixels.setTo(0);
+        out.cameras = 1;
+        out.sequence = taken_;
+        out.t_ns = stamps_[taken_++];
+        return 0;
+    }
+    void stop() override { }
+    CameraCounters counters() const override { return {}; }
+    const std::string& last_error() const override { return error_; }
+    std::size_t taken() const { return taken_; }
+
+private:
+    std::vector<int64_t> stamps_;
+    FramePool pool_;
+    CameraInfo info_;
+    std::size_t taken_ = 0;
+    std::string error_;
+};
+
+constexpr int64_t kSettled = 5'000'000'000;
+constexpr int64_t kMs = 1'000'000;
+
+} // namespace
+
+TEST_CASE("a live camera gives the first frame exposed a frame period after the head settled")
+{
+    std::string why;
+    SUBCASE("nominal rate: a frame period is 1 / rate")
+    {
+        StampedCamera camera({kSettled - 100 * kMs, kSettled - 60 * kMs, kSettled - 20 * kMs, kSettled + 10 * kMs,
+                                 kSettled + 43 * kMs, kSettled + 76 * kMs},
+            30.0);
+        Capture c; // after the camera: its frames go back before the camera goes
+        REQUIRE_MESSAGE(take_settled_capture(camera, kSettled, 100, &c, &why) == 0, why);
+        CHECK(c.t_ns == kSettled + 43 * kMs); // +10 ms was (partly) exposed during the move
+        CHECK(camera.taken() == 5);
+    }
+    SUBCASE("no nominal rate: the interval between the frames seen, 100 ms before there is one")
+    {
+        StampedCamera camera({kSettled + 60 * kMs, kSettled + 110 * kMs, kSettled + 160 * kMs}, 0.0);
+        Capture c;
+        REQUIRE_MESSAGE(take_settled_capture(camera, kSettled, 100, &c, &why) == 0, why);
+        CHECK(c.t_ns == kSettled + 110 * kMs); // 60 ms < 100 ms, then 110 ms >= 50 ms
+    }
+    SUBCASE("timestamps on another clock: refused after about 2 s of frames, naming them")
+    {
+        std::vector<int64_t> stamps;
+        for (int i = 0; i < 100; ++i) {
+            stamps.push_back(i * 33 * kMs);
+        }
+        StampedCamera camera(stamps, 30.0);
+        Capture c;
+        CHECK(take_settled_capture(camera, kSettled, 100, &c, &why) == -1);
+        CHECK(camera.taken() == 64); // 2 s at 30 Hz, and 4 for the queue
+        CHECK(why ==
+            "camera /dev/video9: no frame exposed after the head settled in 64 frames (timestamps 0 .. 2079000000 ns, "
+            "settled at 5000000000 ns on CLOCK_MONOTONIC): the camera must stamp its frames on CLOCK_MONOTONIC");
+    }
+    SUBCASE("a camera error is named")
+    {
+        StampedCamera camera({kSettled - 10 * kMs}, 30.0);
+        Capture c;
+        CHECK(take_settled_capture(camera, kSettled, 100, &c, &why) == -1);
+        CHECK(why == "camera /dev/video9: VIDIOC_DQBUF: No such device");
+    }
 }
