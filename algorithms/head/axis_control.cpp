@@ -349,11 +349,7 @@ bool HeadMotion::configure(const HeadMotionParams& params, std::string* why)
         a.pid.output_limit = j.max_velocity;
         a.require_homing = params.require_homing;
         a.feedback_delay_s = params.feedback_delay_s;
-        if (i == index(Axis::LeftOca)) {
-            a.park = model_.geometry.left_oca_centred_m;
-        } else if (i == index(Axis::RightOca)) {
-            a.park = model_.geometry.right_oca_centred_m;
-        }
+        a.park = model_.geometry.oca_centred_m(static_cast<Axis>(i)); // a lens: its centred position
         const double range = j.max - j.min;
         a.homing.search_speed = params.homing_search_fraction * j.max_velocity;
         a.homing.latch_speed = params.homing_latch_fraction * j.max_velocity;

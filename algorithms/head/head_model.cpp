@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <set>
 #include <vector>
@@ -181,6 +182,15 @@ bool JointSpec::valid(std::string* why) const
         return false;
     }
     return true;
+}
+
+double HeadGeometry::oca_centred_m(Axis oca) const
+{
+    switch (oca) {
+    case Axis::LeftOca: return left_oca_centred_m;
+    case Axis::RightOca: return right_oca_centred_m;
+    default: return std::numeric_limits<double>::quiet_NaN();
+    }
 }
 
 bool HeadGeometry::valid(std::string* why) const

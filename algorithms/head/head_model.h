@@ -79,6 +79,8 @@ struct HeadGeometry {
     // rotation centre (the optical-centre adjustment measures them); it sits (q - these) ahead of it.
     double left_oca_centred_m = 0.0;
     double right_oca_centred_m = 0.0;
+    // left_oca_centred_m for Axis::LeftOca, right_oca_centred_m for Axis::RightOca, NaN for any other.
+    double oca_centred_m(Axis oca) const;
     bool valid(std::string* why) const;
 };
 

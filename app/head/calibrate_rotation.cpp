@@ -250,11 +250,7 @@ public:
         r->max_orientation_error_deg = max_orientation_error_deg_;
     }
     const head::JointSpec& lens_joint() const { return hw_.model().joint(eye_.oca); }
-    double lens_start_mm() const
-    {
-        const auto& g = hw_.model().geometry;
-        return (eye_.oca == Axis::LeftOca ? g.left_oca_centred_m : g.right_oca_centred_m) / kMm;
-    }
+    double lens_start_mm() const { return hw_.model().geometry.oca_centred_m(eye_.oca) / kMm; }
     const char* lens_key() const { return eye_.oca == Axis::LeftOca ? "head.left_oca_mm" : "head.right_oca_mm"; }
 
 private:

@@ -199,15 +199,15 @@ bool HeadHardware::home(int64_t limit_ns, std::string* why)
         }
         runner_.advance_to(now + kStepNs);
     }
+    // Each present lens parks itself at its centred position once homed (AxisParams::park).
     std::vector<head::JointTarget> lenses;
-    for (const auto& [axis, centred] : {std::pair {Axis::LeftOca, model_.geometry.left_oca_centred_m},
-             std::pair {Axis::RightOca, model_.geometry.right_oca_centred_m}}) {
+    for (const Axis axis : {Axis::LeftOca, Axis::RightOca}) {
         if (model_.joint(axis).present) {
-            lenses.push_back({axis, centred});
+            lenses.push_back({axis, model_.geometry.oca_centred_m(axis)});
         }
     }
     head::JointVector q {};
-    if (!lenses.empty() && !move_and_settle(lenses, &q, why)) {
+    if (!lenses.empty() && !settle(lenses, &q, why)) {
         *why = "centring the lenses after homing: " + *why;
         return false;
     }
@@ -217,18 +217,23 @@ bool HeadHardware::home(int64_t limit_ns, std::string* why)
 bool HeadHardware::move_and_settle(
     std::span<const head::JointTarget> targets, head::JointVector* q_out, std::string* why)
 {
+    const bool moving = runner_.with(
+        [&](HeadDrives& d, int64_t now) { return d.motion().move(targets, now) == head::CommandResult::Ok; });
+    if (!moving) {
+        *why = "the head refused the move (" + runner_.status_text() + ")";
+        return false;
+    }
+    return settle(targets, q_out, why);
+}
+
+bool HeadHardware::settle(std::span<const head::JointTarget> targets, head::JointVector* q_out, std::string* why)
+{
     double profile_s = 0;
     const head::JointVector q0 = runner_.with([](const HeadDrives& d, int64_t) { return d.positions(); });
     for (const head::JointTarget& t : targets) {
         const head::JointSpec& j = model_.joint(t.axis);
         const double distance = std::abs(t.position - q0[head::index(t.axis)]);
         profile_s = std::max(profile_s, distance / j.max_velocity + j.max_velocity / j.max_acceleration);
-    }
-    const bool moving = runner_.with(
-        [&](HeadDrives& d, int64_t now) { return d.motion().move(targets, now) == head::CommandResult::Ok; });
-    if (!moving) {
-        *why = "the head refused the move (" + runner_.status_text() + ")";
-        return false;
     }
     const int64_t limit_ns = static_cast<int64_t>((2.0 * profile_s + kMoveMarginS) * 1e9);
     const int64_t give_up_ns = runner_.now_ns() + limit_ns;

@@ -73,14 +73,17 @@ public:
     void press_estop(int64_t t_ns);
     // Waits (stepped: steps) until every joint is homed. False with the reason when homing fails or
     // takes longer than limit_ns.
-    // Homing, then each present lens (left_oca, right_oca) is moved to the position at which its centre
-    // of projection is on the eye's rotation centre (head.left_oca_mm, head.right_oca_mm).
+    // Homing, then each present lens (left_oca, right_oca) moves on its own to the position at which its
+    // centre of projection is on the eye's rotation centre (head.left_oca_mm, head.right_oca_mm): this
+    // waits until it has settled there.
     bool home(int64_t limit_ns, std::string* why);
     // Moves the joints to the targets (one synchronised move) and waits (stepped: steps) until each has
     // stayed within two encoder counts of its set-point for 50 ms; the positions then in *q_out. False
     // with the reason when the head refuses the move, stops (e-stop or a fault) or has not settled within
     // twice the move's profile time plus 10 s.
     bool move_and_settle(std::span<const head::JointTarget> targets, head::JointVector* q_out, std::string* why);
+    // The waiting half of move_and_settle(), for joints already on their way to the targets.
+    bool settle(std::span<const head::JointTarget> targets, head::JointVector* q_out, std::string* why);
     bool on_bus() const { return bus_ != nullptr; }
     const head::HeadModel& model() const { return model_; }
 
