@@ -24,6 +24,7 @@ add_library(ocellus_app_runtime STATIC
     sar/calibrate_projector.cpp
     head/head_switches.cpp
     actuators/wheel_drives.cpp
+    actuators/wheel_odometry.cpp
     actuators/gpio_estop.cpp
     modes/modes.cpp
     runtime/record.cpp

@@ -156,6 +156,11 @@ const std::vector<KeySpec>& schema()
         {.path = "camera.libcamera_id",
             .field = &field<&Config::camera, &CameraConfig::libcamera_id>,
             .doc = "Camera of the libcamera backend, by libcamera id (`cam --list`); empty: the first one."},
+        {.path = "camera.calibration",
+            .field = &field<&Config::camera, &CameraConfig::calibration>,
+            .is_path = true,
+            .doc = "Folder with cam0/sensor.yaml (and cam1/ for stereo), EuRoC layout: intrinsics and T_BS "
+                   "mounting of a live camera, replacing a recording's own; empty: none."},
 
         {.path = "replay.realtime",
             .field = &field<&Config::replay, &ReplayConfig::realtime>,

@@ -39,6 +39,7 @@ struct CameraConfig {
     std::string device_right; // stereo = "pair": the right camera's device
     double max_skew_ms = 5.0; // stereo = "pair": frames further apart are not a pair
     std::string libcamera_id; // libcamera: the camera's id ("" = the first one found)
+    std::string calibration; // folder with cam0/sensor.yaml (and cam1/): replaces the camera's own calibration
     bool operator==(const CameraConfig&) const = default;
 };
 

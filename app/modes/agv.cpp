@@ -135,13 +135,15 @@ bool AgvProcessor::configure(
         return false;
     }
     if (camera.format != PixelFormat::Grey8) {
-        *why = std::string("agv mode needs grey frames; ") + camera.name + " delivers " + std::string(to_string(camera.format));
+        *why = std::string("agv mode needs grey frames; ") + camera.name + " delivers " +
+            std::string(to_string(camera.format));
         return false;
     }
     const CameraCalibration& c0 = camera.calibration[0];
     const CameraCalibration& c1 = camera.calibration[1];
     if (!c0.known || !c1.known) {
-        *why = "agv mode needs the calibration of both cameras (sensor.yaml of cam0 and cam1 in " + camera.name + ")";
+        *why = "agv mode needs the calibration of both cameras (sensor.yaml of cam0 and cam1 in " + camera.name +
+            ", or camera.calibration for a live camera)";
         return false;
     }
     const double baseline_m = std::hypot(c1.T_BS[3] - c0.T_BS[3], c1.T_BS[7] - c0.T_BS[7], c1.T_BS[11] - c0.T_BS[11]);
@@ -279,8 +281,8 @@ void AgvProcessor::process(int64_t frame_index, const Capture& capture)
 
     t0 = std::chrono::steady_clock::now();
     agv::AgvOutput out;
-    if (!navigator_.process(capture.t_ns, left.mat(), matcher_.disparity_q4(), matcher_.validity(), odometry, &out,
-            &last_error_)) {
+    if (!navigator_.process(
+            capture.t_ns, left.mat(), matcher_.disparity_q4(), matcher_.validity(), odometry, &out, &last_error_)) {
         ++failed_frames_;
         return;
     }
@@ -315,8 +317,8 @@ void AgvProcessor::process(int64_t frame_index, const Capture& capture)
     r.yaw_corrected = out.yaw_corrected;
     r.corrections_rejected = out.corrections_rejected;
     r.odometry_samples = static_cast<int>(odometry.size());
-    r.valid_fraction = static_cast<double>(cv::countNonZero(matcher_.validity())) /
-        static_cast<double>(matcher_.validity().total());
+    r.valid_fraction =
+        static_cast<double>(cv::countNonZero(matcher_.validity())) / static_cast<double>(matcher_.validity().total());
 
     if (!drives_.command({capture.t_ns, r.v_cmd_mps, 0.0})) {
         ++commands_refused_;
@@ -353,8 +355,8 @@ uint64_t AgvProcessor::digest() const
     for (const AgvFrameResult& r : frames_) {
         const double values[] = {r.distance_m, r.ttc_s, r.v_cmd_mps, r.wheels.left_radps, r.wheels.right_radps,
             r.pose.x_m, r.pose.y_m, r.pose.yaw_rad, r.valid_fraction};
-        const int ints[] = {r.obstacles, r.in_corridor, static_cast<int>(r.command), r.estop, r.landmarks,
-            r.line_found, r.position_corrected, r.yaw_corrected, r.corrections_rejected, r.odometry_samples, r.kind};
+        const int ints[] = {r.obstacles, r.in_corridor, static_cast<int>(r.command), r.estop, r.landmarks, r.line_found,
+            r.position_corrected, r.yaw_corrected, r.corrections_rejected, r.odometry_samples, r.kind};
         fnv1a(&h, &r.t_ns, sizeof r.t_ns);
         fnv1a(&h, values, sizeof values);
         fnv1a(&h, ints, sizeof ints);
@@ -366,9 +368,9 @@ nlohmann::json AgvProcessor::results() const
 {
     nlohmann::json frames = nlohmann::json::array();
     for (const AgvFrameResult& r : frames_) {
-        frames.push_back({{"t_ns", r.t_ns}, {"frame", r.frame}, {"kind", kind_name(r.kind)},
-            {"obstacles", r.obstacles}, {"in_corridor", r.in_corridor}, {"distance_m", r.distance_m},
-            {"ttc_s", r.ttc_s}, {"command", agv::to_string(r.command)}, {"estop", r.estop}, {"v_cmd_mps", r.v_cmd_mps},
+        frames.push_back({{"t_ns", r.t_ns}, {"frame", r.frame}, {"kind", kind_name(r.kind)}, {"obstacles", r.obstacles},
+            {"in_corridor", r.in_corridor}, {"distance_m", r.distance_m}, {"ttc_s", r.ttc_s},
+            {"command", agv::to_string(r.command)}, {"estop", r.estop}, {"v_cmd_mps", r.v_cmd_mps},
             {"wheels_radps", {r.wheels.left_radps, r.wheels.right_radps}},
             {"pose", {r.pose.x_m, r.pose.y_m, r.pose.yaw_rad}}, {"landmarks", r.landmarks},
             {"line_found", r.line_found}, {"position_corrected", r.position_corrected},
@@ -379,18 +381,16 @@ nlohmann::json AgvProcessor::results() const
     std::snprintf(digest_text, sizeof digest_text, "%016llx", static_cast<unsigned long long>(digest()));
     const agv::StereoCamera& cam = params_.camera;
     nlohmann::json totals = {{"frames_seen", frames_seen_}, {"frames_kept", frames_.size()},
-        {"mono_frames", mono_frames_}, {"failed_frames", failed_frames_}, {"normal", counts_[0]},
-        {"slow", counts_[1]}, {"stop", counts_[2]}, {"estop_frames", estop_frames_},
-        {"first_slow_frame", first_slow_frame_}, {"first_stop_frame", first_stop_frame_},
-        {"position_corrections", position_corrections_}, {"yaw_corrections", yaw_corrections_},
-        {"corrections_rejected", corrections_rejected_},
+        {"mono_frames", mono_frames_}, {"failed_frames", failed_frames_}, {"normal", counts_[0]}, {"slow", counts_[1]},
+        {"stop", counts_[2]}, {"estop_frames", estop_frames_}, {"first_slow_frame", first_slow_frame_},
+        {"first_stop_frame", first_stop_frame_}, {"position_corrections", position_corrections_},
+        {"yaw_corrections", yaw_corrections_}, {"corrections_rejected", corrections_rejected_},
         {"odometry", odometry_from_file_ ? "recording" : (context_.deterministic ? "none" : "drives")}};
     return {{"camera",
                 {{"f_px", cam.f_px}, {"cx_px", cam.cx_px}, {"cy_px", cam.cy_px}, {"baseline_m", cam.baseline_m},
                     {"height_m", cam.height_m}, {"tilt_rad", cam.tilt_rad}}},
         {"simd", StereoMatcher::simd_target()}, {"totals", totals}, {"digest", digest_text}, {"frames", frames},
-        {"drives", drives_.report()}, {"commands_refused", commands_refused_},
-        {"last_error", last_error_}};
+        {"drives", drives_.report()}, {"commands_refused", commands_refused_}, {"last_error", last_error_}};
 }
 
 std::string AgvProcessor::status_text() const

@@ -29,6 +29,7 @@ constexpr double kStartSigmaXyM = 1e-3;
 constexpr double kStartSigmaPhiRad = 1e-4;
 // A step longer than this between odometry samples is a gap in the odometry, not motion.
 constexpr double kMaxPredictStepS = 1.0;
+constexpr std::size_t kLiveOdometryKeep = 4096; // used live samples kept before the vector is compacted
 
 slam::SlamMethod method_of(const std::string& name)
 {
@@ -89,21 +90,28 @@ bool SlamProcessor::configure(
     const CameraCalibration& c0 = camera.calibration[0];
     const CameraCalibration& c1 = camera.calibration[1];
     if (!c0.known || !c1.known) {
-        *why = "slam mode needs the calibration of both cameras (sensor.yaml of cam0 and cam1 in " + camera.name + ")";
+        *why = "slam mode needs the calibration of both cameras (sensor.yaml of cam0 and cam1 in " + camera.name +
+            ", or camera.calibration for a live camera)";
         return false;
     }
+    odometry_.clear();
+    live_odometry_.reset();
     if (config.camera.backend != "replay") {
-        *why = "slam mode needs wheel odometry: camera.backend = \"" + config.camera.backend +
-            "\" has none (the wheel drives' feedback needs a drive master, which the slam mode is not); replay an "
-            "ASL recording with odometry.csv";
-        return false;
-    }
-    const std::string odometry_path = config.camera.input + "/odometry.csv";
-    if (!std::filesystem::is_regular_file(odometry_path)) {
-        *why = "slam mode needs wheel odometry: " + odometry_path + " is missing (camera.input)";
-        return false;
-    }
-    {
+        // A live camera: the wheel drives' velocity TPDOs, heard listen-only on can.interface.
+        auto listener = std::make_unique<WheelOdometry>();
+        const bool ok = listen_bus_ != nullptr ? listener->configure(*listen_bus_, wheel_odometry_options(config), why)
+                                               : listener->configure(config, why);
+        if (!ok) {
+            *why = "slam mode on a live camera (camera.backend = \"" + config.camera.backend + "\"): " + *why;
+            return false;
+        }
+        live_odometry_ = std::move(listener);
+    } else {
+        const std::string odometry_path = config.camera.input + "/odometry.csv";
+        if (!std::filesystem::is_regular_file(odometry_path)) {
+            *why = "slam mode needs wheel odometry: " + odometry_path + " is missing (camera.input)";
+            return false;
+        }
         std::string text;
         if (!asl::read_text_file(odometry_path, &text, why)) {
             return false;
@@ -210,7 +218,13 @@ void SlamProcessor::start()
             .asDiagonal());
     front_end_.reset();
     grid_.clear();
+    if (live_odometry_) {
+        odometry_.clear();
+    }
     odometry_next_ = 0;
+    odometry_gap_ = false;
+    odometry_stale_frames_ = 0;
+    gap_start_frames_ = 0;
     last_odometry_ = OdometrySample {};
     started_ = false;
 }
@@ -240,6 +254,43 @@ void SlamProcessor::predict_to(int64_t t_ns, int* samples)
         ++*samples;
     }
     step(t_ns);
+}
+
+bool SlamProcessor::take_live_odometry(int64_t t_ns)
+{
+    // The samples the filter has used go; a live run keeps only what is still ahead of it.
+    if (odometry_next_ > kLiveOdometryKeep) {
+        odometry_.erase(odometry_.begin(), odometry_.begin() + static_cast<std::ptrdiff_t>(odometry_next_));
+        odometry_next_ = 0;
+    }
+    if (live_odometry_->poll(&odometry_) < 0) {
+        ++odometry_stale_frames_;
+        last_error_ = "wheel odometry: " + live_odometry_->last_error();
+        return false;
+    }
+    const std::string stale = live_odometry_->staleness(t_ns);
+    if (stale.empty()) {
+        if (odometry_gap_) {
+            // Back after a gap: the filter restarts its clock at the first sample after it, so the
+            // speed from before the gap is not held across it.
+            odometry_gap_ = false;
+            while (odometry_next_ < odometry_.size() && odometry_[odometry_next_].t_ns <= t_ns) {
+                last_odometry_ = odometry_[odometry_next_++];
+                t_filter_ns_ = std::max(t_filter_ns_, last_odometry_.t_ns);
+            }
+            OCELLUS_LOG_INFO("slam: wheel odometry is back after %llu frames without it",
+                static_cast<unsigned long long>(odometry_stale_frames_ - gap_start_frames_));
+        }
+        return true;
+    }
+    if (!odometry_gap_) {
+        OCELLUS_LOG_WARNING("slam: %s; frames wait for it (the pose holds)", stale.c_str());
+        gap_start_frames_ = odometry_stale_frames_;
+    }
+    odometry_gap_ = true;
+    ++odometry_stale_frames_;
+    last_error_ = "wheel odometry: " + stale;
+    return false;
 }
 
 int SlamProcessor::integrate_grid(const cv::Mat& disparity_px)
@@ -293,6 +344,9 @@ void SlamProcessor::process(int64_t frame_index, const Capture& capture)
     ++frames_seen_;
     if (capture.cameras < 2) {
         ++mono_frames_;
+        return;
+    }
+    if (live_odometry_ && !take_live_odometry(capture.t_ns)) {
         return;
     }
     const cv::Mat left = capture.frames[0].view().mat();
@@ -426,14 +480,15 @@ nlohmann::json SlamProcessor::results() const
     const nlohmann::json totals = {{"frames_seen", frames_seen_}, {"frames_kept", frames_.size()},
         {"mono_frames", mono_frames_}, {"failed_frames", failed_frames_}, {"landmarks", slam_.ekf().num_landmarks()},
         {"loop_closures", loop_closures_}, {"grid_occupied_cells", grid_.occupied_cells()},
-        {"grid_free_cells", grid_.free_cells()}};
+        {"grid_free_cells", grid_.free_cells()}, {"odometry_stale_frames", odometry_stale_frames_}};
     return {{"camera",
                 {{"f_px", cam.f_px}, {"cx_px", cam.cx_px}, {"cy_px", cam.cy_px}, {"baseline_m", cam.baseline_m},
                     {"t_robot_cam_m", {cam.t_robot_cam_m.x(), cam.t_robot_cam_m.y(), cam.t_robot_cam_m.z()}}}},
         {"method", config_.slam.method}, {"matcher", disparity_ ? disparity_->name() : ""},
         {"pose", {last_.pose.x(), last_.pose.y(), last_.pose.z()}},
         {"covariance_diag", {last_.P(0, 0), last_.P(1, 1), last_.P(2, 2)}}, {"totals", totals}, {"digest", digest_text},
-        {"frames", frames}, {"outputs", outputs_}, {"output_error", output_error_}, {"last_error", last_error_}};
+        {"frames", frames}, {"outputs", outputs_}, {"output_error", output_error_}, {"last_error", last_error_},
+        {"wheel_odometry", live_odometry_ ? live_odometry_->report() : nlohmann::json(nullptr)}};
 }
 
 std::string SlamProcessor::status_text() const
@@ -442,6 +497,9 @@ std::string SlamProcessor::status_text() const
     std::snprintf(text, sizeof text, "%s: x %.2f m, y %.2f m, heading %.0f deg (sigma %.2f m), %d landmarks, %d loops",
         config_.slam.method.c_str(), last_.pose.x(), last_.pose.y(), last_.pose.z() * kRadToDeg,
         std::sqrt(std::max(0.0, last_.P(0, 0) + last_.P(1, 1))), last_.landmarks, loop_closures_);
+    if (odometry_gap_) {
+        return std::string(text) + "; waiting for wheel odometry (" + last_error_ + ")";
+    }
     return text;
 }
 

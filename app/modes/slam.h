@@ -18,10 +18,15 @@
 // first frame is 0, 0, 0 with zero covariance), so the trajectory is relative to where the robot started.
 //
 // Odometry: a replay's odometry.csv (read at configure); each sample's (V, omega) holds until the next
-// sample. A live camera is refused: the wheel drives' feedback of app/actuators needs a drive master
-// commanding them, which the slam mode is not. Determinism: every result comes from the frame thread, the
-// EKF's random choices use a fixed seed, so two replays give bit-identical results.
+// sample. A live camera (calibrated by camera.calibration) takes it from the wheel drives' velocity
+// TPDOs, heard listen-only on can.interface (WheelOdometry: the robot's own controller drives the
+// wheels). While either drive has been silent longer than canopen.heartbeat_timeout_ms the frames
+// wait (counted as odometry_stale_frames, the reason in last_error and the log) and the pose holds;
+// afterwards the filter's clock restarts at the first new sample, so no speed is held across a gap.
+// Determinism: every result comes from the frame thread, the EKF's random choices use a fixed seed, so
+// two replays give bit-identical results.
 
+#include "actuators/wheel_odometry.h"
 #include "core/types.h"
 #include "runtime/pipeline.h"
 #include "slam/front_end.h"
@@ -58,6 +63,9 @@ public:
     void process(int64_t frame_index, const Capture& capture) override;
     void stop() override;
     StageTimings stage_timings() const override;
+    // Before configure(): a live camera's wheel odometry is heard on `bus` instead of can.interface
+    // (a simulated robot's bus, host tests). The bus must outlive the processor.
+    void listen_on(can::CanBus* bus) { listen_bus_ = bus; }
     nlohmann::json results() const override;
     std::string status_text() const override;
 
@@ -76,6 +84,7 @@ public:
 
 private:
     void predict_to(int64_t t_ns, int* samples);
+    bool take_live_odometry(int64_t t_ns); // false: the frame waits for odometry
     int integrate_grid(const cv::Mat& disparity_px);
     bool write_outputs(std::string* why);
 
@@ -88,6 +97,11 @@ private:
     std::vector<OdometrySample> odometry_;
     std::size_t odometry_next_ = 0;
     OdometrySample last_odometry_ {};
+    std::unique_ptr<WheelOdometry> live_odometry_; // a live camera's; null when replaying
+    can::CanBus* listen_bus_ = nullptr;
+    bool odometry_gap_ = false;
+    uint64_t odometry_stale_frames_ = 0;
+    uint64_t gap_start_frames_ = 0;
     int64_t t_filter_ns_ = 0; // the time the filter's pose is at
     bool started_ = false;
     cv::Mat disparity_px_;

@@ -6,12 +6,63 @@
 #endif
 #include "camera/v4l2_camera.h"
 #include "camera/v4l2_stereo.h"
+#include "recording/asl.h"
+
+#include <utility>
 
 namespace ocellus {
 
 namespace {
 
 constexpr double kNsPerMs = 1e6;
+
+// A camera whose calibration comes from camera.calibration instead of the device or recording.
+class CalibratedCamera final : public Camera {
+public:
+    CalibratedCamera(std::unique_ptr<Camera> camera, const CameraCalibration* calibration) :
+        camera_(std::move(camera)), info_(camera_->info())
+    {
+        for (int c = 0; c < info_.cameras && c < kMaxCameras; ++c) {
+            info_.calibration[c] = calibration[c];
+        }
+    }
+    const CameraInfo& info() const override { return info_; }
+    DeviceState state() const override { return camera_->state(); }
+    int start() override { return camera_->start(); }
+    int next(Capture& out, int timeout_ms) override { return camera_->next(out, timeout_ms); }
+    void stop() override { camera_->stop(); }
+    CameraCounters counters() const override { return camera_->counters(); }
+    const std::string& last_error() const override { return camera_->last_error(); }
+
+private:
+    std::unique_ptr<Camera> camera_;
+    CameraInfo info_;
+};
+
+// Reads <folder>/cam<N>/sensor.yaml for each of the camera's views. Each must give the intrinsics,
+// and its resolution, when it states one, must be the camera's.
+bool read_calibration(const std::string& folder, const CameraInfo& info, CameraCalibration* out, std::string* why)
+{
+    for (int c = 0; c < info.cameras && c < kMaxCameras; ++c) {
+        const std::string path = folder + "/cam" + std::to_string(c) + "/sensor.yaml";
+        std::string text;
+        asl::SensorInfo sensor;
+        if (!asl::read_text_file(path, &text, why) || !asl::parse_sensor_yaml(text, path, &sensor, why)) {
+            return false;
+        }
+        if (!sensor.calibration.known) {
+            *why = path + ": no intrinsics (camera_model pinhole with intrinsics [fu, fv, cu, cv])";
+            return false;
+        }
+        if (sensor.width > 0 && (sensor.width != info.width || sensor.height != info.height)) {
+            *why = path + ": calibrated at " + std::to_string(sensor.width) + "x" + std::to_string(sensor.height) +
+                ", but " + info.name + " delivers " + std::to_string(info.width) + "x" + std::to_string(info.height);
+            return false;
+        }
+        out[c] = sensor.calibration;
+    }
+    return true;
+}
 
 std::unique_ptr<Camera> open_v4l2(const Config& config, std::string* why)
 {
@@ -62,9 +113,7 @@ std::unique_ptr<Camera> open_v4l2(const Config& config, std::string* why)
     return camera;
 }
 
-} // namespace
-
-std::unique_ptr<Camera> open_camera(const Config& config, std::string* why)
+std::unique_ptr<Camera> open_device(const Config& config, std::string* why)
 {
     const CameraConfig& c = config.camera;
     if (c.backend == "replay") {
@@ -119,6 +168,22 @@ std::unique_ptr<Camera> open_camera(const Config& config, std::string* why)
 #endif
     *why = config.path + ": camera.backend: the \"" + c.backend + "\" capture backend is not part of this build yet";
     return nullptr;
+}
+
+} // namespace
+
+std::unique_ptr<Camera> open_camera(const Config& config, std::string* why)
+{
+    std::unique_ptr<Camera> camera = open_device(config, why);
+    if (!camera || config.camera.calibration.empty()) {
+        return camera;
+    }
+    CameraCalibration calibration[kMaxCameras];
+    if (!read_calibration(config.camera.calibration, camera->info(), calibration, why)) {
+        *why = config.path + ": camera.calibration: " + *why;
+        return nullptr;
+    }
+    return std::make_unique<CalibratedCamera>(std::move(camera), calibration);
 }
 
 bool replay_is_deterministic(const Config& config)

@@ -40,6 +40,7 @@ const std::vector<std::string> kAllKeys = {
     "camera.device_right",
     "camera.max_skew_ms",
     "camera.libcamera_id",
+    "camera.calibration",
     "replay.realtime",
     "replay.loop",
     "replay.max_frames",

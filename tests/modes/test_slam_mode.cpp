@@ -10,11 +10,13 @@
 // To re-create the expected output after an intended change:
 //   OCELLUS_UPDATE_EXPECTED=1 <build>/tests/test_slam_mode -tc="slam replay matches*"
 
+#include "actuators/wheel_drives.h"
 #include "camera/replay_camera.h"
 #include "config/config.h"
 #include "mode_replay.h"
 #include "modes/slam.h"
 #include "runtime/pipeline.h"
+#include "scripted_can_bus.h"
 #include "slam/ekf_slam.h"
 
 #include <doctest/doctest.h>
@@ -246,7 +248,8 @@ TEST_CASE("the trajectory beats odometry alone against the ground truth, and sto
     CHECK(run.results["outputs"].size() == 5);
 }
 
-TEST_CASE("slam mode refuses a mono camera, a live camera, missing odometry and an unwritable output folder")
+TEST_CASE("slam mode refuses a mono camera, a live camera without a CAN bus, missing odometry and an unwritable output "
+          "folder")
 {
     TempDir out;
     const Config config = slam_config(out.path);
@@ -273,7 +276,9 @@ TEST_CASE("slam mode refuses a mono camera, a live camera, missing odometry and 
                 }
             },
             "baseline"},
-        {"live", [](Config* c, CameraInfo*) { c->camera.backend = "v4l2"; }, "needs wheel odometry"},
+        {"live, simulated CAN", [](Config* c, CameraInfo*) { c->camera.backend = "v4l2"; },
+            "slam mode on a live camera (camera.backend = \"v4l2\"): wheel odometry is read from the wheel drives on a "
+            "real bus: can.backend = \"sim\""},
         {"no odometry.csv",
             [](Config* c, CameraInfo*) { c->camera.input = std::string(OCELLUS_TEST_DATA) + "/expected"; },
             "odometry.csv is missing"},
@@ -293,6 +298,112 @@ TEST_CASE("slam mode refuses a mono camera, a live camera, missing odometry and 
             CHECK(why.find(c.why) != std::string::npos);
         }
     }
+}
+
+TEST_CASE("on a live camera the odometry comes from the wheel drives' TPDOs; frames wait while a drive is silent")
+{
+    // The bundled recording's frames restamped onto CLOCK_MONOTONIC, as a live camera stamps them, and
+    // its odometry.csv sent as the two drives' velocity TPDOs just before each frame: up to a gap the
+    // trajectory is the replay's. For frames 20..23 the right drive is silent.
+    constexpr int kGapFirst = 20;
+    constexpr int kGapFrames = 4;
+    constexpr int64_t kMs = 1'000'000;
+    std::string dir;
+    const test::ModeRun& replay = full_run(&dir);
+    REQUIRE(replay.result.ok);
+
+    TempDir out;
+    Config config = slam_config(out.path);
+    config.camera.backend = "v4l2"; // the frames below come from the recording, the processor takes them as live
+    ReplayOptions options;
+    options.input = kRecording;
+    std::string why;
+    std::unique_ptr<Camera> camera = open_replay_camera(options, &why);
+    REQUIRE_MESSAGE(camera, why);
+    test::ScriptedCanBus bus;
+    SlamProcessor p;
+    p.listen_on(&bus);
+    ProcessorContext context;
+    context.expected_frames = 56;
+    REQUIRE_MESSAGE(p.configure(config, camera->info(), context, &why), why);
+
+    std::vector<std::array<double, 3>> odo; // t_ns, v, omega
+    std::ifstream odo_in(kRecording + "/odometry.csv");
+    std::string line;
+    while (std::getline(odo_in, line)) {
+        long long t_ns = 0;
+        double v = 0;
+        double w = 0;
+        if (std::sscanf(line.c_str(), "%lld,%lf,%lf", &t_ns, &v, &w) == 3) {
+            odo.push_back({static_cast<double>(t_ns), v, w});
+        }
+    }
+    REQUIRE(!odo.empty());
+    const auto wheel_counts = [&](double radps) {
+        return static_cast<int32_t>(
+            std::lround(radps * config.canopen.counts_per_rev / (2.0 * 3.14159265358979323846)));
+    };
+
+    p.start();
+    REQUIRE(camera->start() == 0);
+    const int64_t base = can::monotonic_ns() - 60'000 * kMs; // the run lies in the past: no time in the future
+    int64_t t_rec0 = -1;
+    Capture capture;
+    int frame = 0;
+    std::size_t next_odo = 0;
+    std::array<double, 3> speeds = odo.front();
+    bool waited_named = false;
+    while (camera->next(capture, 1000) == 0) {
+        if (t_rec0 < 0) {
+            t_rec0 = capture.t_ns;
+        }
+        while (next_odo < odo.size() && static_cast<int64_t>(odo[next_odo][0]) <= capture.t_ns) {
+            speeds = odo[next_odo++];
+        }
+        const WheelSpeeds w = wheel_speeds(speeds[1], speeds[2], config.agv.wheel_radius_m, config.agv.track_m);
+        const int64_t t = base + (capture.t_ns - t_rec0);
+        bus.push(test::velocity_tpdo(static_cast<uint8_t>(config.canopen.left_node), wheel_counts(w.left_radps)),
+            t - 2 * kMs);
+        const bool gap = frame >= kGapFirst && frame < kGapFirst + kGapFrames;
+        if (!gap) {
+            bus.push(test::velocity_tpdo(static_cast<uint8_t>(config.canopen.right_node), wheel_counts(w.right_radps)),
+                t - kMs);
+        }
+        capture.t_ns = t;
+        p.process(frame, capture);
+        if (gap) {
+            const std::string status = p.status_text();
+            CAPTURE(status);
+            waited_named =
+                status.find("waiting for wheel odometry (wheel odometry: no velocity TPDO from node 2 (0x282)") !=
+                std::string::npos;
+            CHECK(waited_named);
+        }
+        ++frame;
+    }
+    camera->stop();
+    p.stop();
+    REQUIRE(frame == 56);
+    CHECK(waited_named);
+    CHECK(bus.sends() == 0);
+
+    const nlohmann::json live = p.results();
+    CHECK(live["totals"]["odometry_stale_frames"].get<int>() == kGapFrames);
+    CHECK(live["wheel_odometry"]["samples"].get<int>() == 56 - kGapFrames);
+    const auto& frames = live["frames"];
+    REQUIRE(frames.size() == 56 - kGapFrames);
+    for (int i = 0; i < kGapFirst; ++i) {
+        CAPTURE(i);
+        const auto& a = frames[static_cast<std::size_t>(i)];
+        const auto& b = replay.results["frames"][static_cast<std::size_t>(i)];
+        CHECK(a["frame"] == b["frame"]);
+        CHECK(std::abs(a["pose"][0].get<double>() - b["pose"][0].get<double>()) < 0.01);
+        CHECK(std::abs(a["pose"][1].get<double>() - b["pose"][1].get<double>()) < 0.01);
+        CHECK(std::abs(a["pose"][2].get<double>() - b["pose"][2].get<double>()) < 0.01);
+    }
+    // After the gap the filter goes on from where it held.
+    CHECK(frames[static_cast<std::size_t>(kGapFirst)]["frame"].get<int>() == kGapFirst + kGapFrames);
+    CHECK(live["totals"]["landmarks"].get<int>() > 0);
 }
 
 TEST_CASE("slam keys are validated, naming the key")
