@@ -60,3 +60,12 @@ target_link_libraries(test_head_vcan PRIVATE ocellus_options ocellus_app_head oc
 target_link_options(test_head_vcan PRIVATE -Wl,--as-needed)
 set_target_properties(test_head_vcan PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests/vm)
 ocellus_add_vm_test(vm_head_vcan SCRIPT head_vcan.sh BINARIES test_head_vcan MODULES can-raw vcan TIMEOUT 90)
+
+# Wheel odometry heard listen-only on real SocketCAN (the slam mode on a live camera): the agv mode's
+# wheel-drive master and two simulated drives on vcan0, WheelOdometry on a socket of its own.
+add_executable(test_wheel_odometry_vcan test_wheel_odometry_vcan.cpp)
+target_link_libraries(test_wheel_odometry_vcan PRIVATE ocellus_options ocellus_app_runtime)
+target_link_options(test_wheel_odometry_vcan PRIVATE -Wl,--as-needed)
+set_target_properties(test_wheel_odometry_vcan PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests/vm)
+ocellus_add_vm_test(vm_wheel_odometry_vcan SCRIPT wheel_odometry_vcan.sh BINARIES test_wheel_odometry_vcan
+    MODULES can-raw vcan TIMEOUT 90)
