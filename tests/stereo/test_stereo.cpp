@@ -91,9 +91,10 @@ uint8_t sat(int v)
     return static_cast<uint8_t>(std::min(255, v));
 }
 
-// Scalar reference of the matcher's integer disparities (no sub-pixel, uniqueness or LR check): census
+// Scalar reference of the matcher's integer disparities (no sub-pixel or uniqueness check): census
 // Hamming costs (255 where x - d leaves the image), aggregated by box sums (zero outside the image) or
-// by 8-bit saturating SGM paths summed in the kernels' order; first minimum wins, -16 if all saturate.
+// by 8-bit saturating SGM paths summed in the kernels' order; first minimum wins, -16 if all saturate or
+// (p.lr_check) the right image's disparity from the same sums differs by more than p.lr_max_diff_px.
 cv::Mat reference_disparity(const cv::Mat& left, const cv::Mat& right, const StereoParams& p)
 {
     const int w = left.cols;
@@ -195,6 +196,26 @@ cv::Mat reference_disparity(const cv::Mat& left, const cv::Mat& right, const Ste
     const int kMax = p.aggregation == StereoAggregation::Box ? 65535 : 255;
     cv::Mat out(h, w, CV_16SC1);
     for (int y = 0; y < h; ++y) {
+        // With the LR check: each right pixel's disparity, the least sum over the left pixels xr + d; among
+        // equal sums the one the kernels visit first: they visit x in phases of stride slot + 1 (the slot
+        // is the disparity count rounded up to 64), so in the order (x mod (slot + 1), x). -1 where every
+        // sum is kMax.
+        const int stride = (nd + 63) / 64 * 64 + 1;
+        std::vector<int> right_disp(static_cast<size_t>(w), -1);
+        for (int xr = 0; xr < w; ++xr) {
+            int best_sum = kMax;
+            int best_key = 0;
+            for (int d = 0; d < nd && xr + d < w; ++d) {
+                const int x = xr + d;
+                const int key = (x % stride) * w + x;
+                const int sum = total[idx(x, y, d)];
+                if (sum < best_sum || (sum == best_sum && sum < kMax && key < best_key)) {
+                    best_sum = sum;
+                    best_key = key;
+                    right_disp[static_cast<size_t>(xr)] = d;
+                }
+            }
+        }
         for (int x = 0; x < w; ++x) {
             int best = 0;
             for (int d = 1; d < nd; ++d) {
@@ -202,7 +223,12 @@ cv::Mat reference_disparity(const cv::Mat& left, const cv::Mat& right, const Ste
                     best = d;
                 }
             }
-            out.at<int16_t>(y, x) = static_cast<int16_t>(total[idx(x, y, best)] < kMax ? best * 16 : -16);
+            bool ok = total[idx(x, y, best)] < kMax;
+            if (ok && p.lr_check) {
+                const int rd = x - best >= 0 ? right_disp[static_cast<size_t>(x - best)] : -1;
+                ok = rd >= 0 && std::abs(rd - best) <= p.lr_max_diff_px;
+            }
+            out.at<int16_t>(y, x) = static_cast<int16_t>(ok ? best * 16 : -16);
         }
     }
     return out;
@@ -319,14 +345,23 @@ TEST_CASE("the SIMD matcher equals the scalar reference on every instruction set
         int nd;
         int cw;
         int ch;
+        bool lr = false;
     };
+    // With the LR check (the right image's disparities from the same sums), at 8 and 16 bits (SGM and
+    // box sums), one to nine vectors per pixel depending on the target.
     const Case cases[] = {{StereoAggregation::Box, 16, 5, 5}, {StereoAggregation::Sgm4, 16, 5, 5},
         {StereoAggregation::Sgm4, 20, 9, 7}, {StereoAggregation::Sgm8, 16, 5, 5},
-        {StereoAggregation::Sgm8, 70 - 1, 3, 3}, {StereoAggregation::Box, 40, 7, 5}};
+        {StereoAggregation::Sgm8, 70 - 1, 3, 3}, {StereoAggregation::Box, 40, 7, 5},
+        {StereoAggregation::Box, 16, 5, 5, true}, {StereoAggregation::Box, 40, 7, 5, true},
+        {StereoAggregation::Box, 69, 5, 5, true}, {StereoAggregation::Sgm4, 20, 9, 7, true},
+        {StereoAggregation::Sgm4, 69, 5, 5, true}, {StereoAggregation::Sgm8, 48, 3, 3, true}};
     for (const Case& c : cases) {
         StereoParams p = plain_params(c.a, c.nd);
         p.census.window_width = c.cw;
         p.census.window_height = c.ch;
+        p.lr_check = c.lr;
+        p.lr_max_diff_px = 0; // the strictest check: any difference in the right disparities shows
+        CAPTURE(c.lr);
         const cv::Mat ref = reference_disparity(left, right, p);
         for_each_target([&](const char* target) {
             CAPTURE(target);
