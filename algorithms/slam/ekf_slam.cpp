@@ -161,12 +161,13 @@ bool EkfSlam::configure(const EkfSlamParams& params, std::string* why)
     const int m = 3 * params.max_observations;
     x_.setZero(n);
     P_.setZero(n, n);
+    first_.setZero(n);
     x_primary_.setZero(n);
     G_.setZero(n, 3);
     Gb_.setZero(n, m);
     Kb_.setZero(n, m);
-    Ab_.setZero(n, 2 * Eigen::Index{m});
-    Bb_.setZero(n, 2 * Eigen::Index{m});
+    Ab_.setZero(n, 2 * Eigen::Index {m});
+    Bb_.setZero(n, 2 * Eigen::Index {m});
     Sb_.setZero(m, m);
     nub_.setZero(m);
     chosen_.reserve(static_cast<std::size_t>(params.max_observations));
@@ -187,6 +188,7 @@ void EkfSlam::reset(const Vec3& pose, const Mat3& P_pose)
     x_.setZero();
     P_.setZero();
     x_.head<3>() = pose;
+    propagated_ = pose;
     P_.topLeftCorner<3, 3>() = 0.5 * (P_pose + P_pose.transpose());
     rng_.seed(params_.seed);
 }
@@ -196,6 +198,13 @@ void EkfSlam::predict(double v_mps, double omega_radps, double dt_s)
     Mat3 F;
     Eigen::Matrix<double, 3, 2> W;
     x_.head<3>() = motion(x_.head<3>(), v_mps, omega_radps, dt_s, &F, &W);
+    if (params_.first_estimate_jacobians) {
+        // From the previous propagated pose to this one (the update between them included); without an
+        // update in between it is the Jacobian above.
+        F(0, 2) = -(x_(1) - propagated_.y());
+        F(1, 2) = x_(0) - propagated_.x();
+    }
+    propagated_ = x_.head<3>();
     const Eigen::Vector2d q(
         params_.sigma_v_mps * params_.sigma_v_mps, params_.sigma_omega_radps * params_.sigma_omega_radps);
     const int n = state_size();
@@ -218,6 +227,7 @@ int EkfSlam::add_landmark(const Vec3& z_robot_m, const Mat3& R_robot_m2)
     Mat3 Gx;
     Mat3 Gz;
     x_.segment<3>(idx) = landmark_from(x_.head<3>(), z_robot_m, &Gx, &Gz);
+    first_.segment<3>(idx) = x_.segment<3>(idx);
     // eq. (4) and the cross-covariances with the whole state.
     P_.block(idx, 0, 3, n_old) = Gx * P_.block(0, 0, 3, n_old);
     P_.block(0, idx, n_old, 3) = P_.block(idx, 0, 3, n_old).transpose();
@@ -229,7 +239,11 @@ int EkfSlam::add_landmark(const Vec3& z_robot_m, const Mat3& R_robot_m2)
 
 void EkfSlam::linearise(const Eigen::VectorXd& x, const LandmarkObservation& o, Vec3* nu, Mat3* Hp, Mat3* Hl) const
 {
-    const Vec3 h = observe(x.head<3>(), x.segment<3>(kPose + 3 * o.landmark), Hp, Hl);
+    const int li = kPose + 3 * o.landmark;
+    const Vec3 h = observe(x.head<3>(), x.segment<3>(li), Hp, Hl);
+    if (params_.first_estimate_jacobians) {
+        (void)observe(x.head<3>(), first_.segment<3>(li), Hp, Hl);
+    }
     *nu = o.z_robot_m - h;
 }
 
@@ -269,16 +283,17 @@ void EkfSlam::joseph_update(const LandmarkObservation* const* obs, int count)
     for (int j = 0; j < m_obs; ++j) {
         Vec3 nu_j;
         linearise(x_, *obs[j], &nu_j, &Hp_all[j], &Hl_all[j]);
-        nu.segment<3>(3 * Eigen::Index{j}) = nu_j;
-        gain_columns(obs[j]->landmark, Hp_all[j], Hl_all[j], G.middleCols(3 * Eigen::Index{j}, 3));
+        nu.segment<3>(3 * Eigen::Index {j}) = nu_j;
+        gain_columns(obs[j]->landmark, Hp_all[j], Hl_all[j], G.middleCols(3 * Eigen::Index {j}, 3));
     }
     for (int i = 0; i < m_obs; ++i) {
         const int li = kPose + 3 * obs[i]->landmark;
         for (int j = 0; j < m_obs; ++j) {
-            S.block<3, 3>(3 * Eigen::Index{i}, 3 * Eigen::Index{j}).noalias() =
-                Hp_all[i] * G.block<3, 3>(0, 3 * Eigen::Index{j}) + Hl_all[i] * G.block<3, 3>(li, 3 * Eigen::Index{j});
+            S.block<3, 3>(3 * Eigen::Index {i}, 3 * Eigen::Index {j}).noalias() =
+                Hp_all[i] * G.block<3, 3>(0, 3 * Eigen::Index {j}) +
+                Hl_all[i] * G.block<3, 3>(li, 3 * Eigen::Index {j});
         }
-        S.block<3, 3>(3 * Eigen::Index{i}, 3 * Eigen::Index{i}) += obs[i]->R_robot_m2;
+        S.block<3, 3>(3 * Eigen::Index {i}, 3 * Eigen::Index {i}) += obs[i]->R_robot_m2;
     }
     S = 0.5 * (S + S.transpose()).eval();
     const Eigen::LLT<Eigen::MatrixXd> llt(S);

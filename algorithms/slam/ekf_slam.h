@@ -84,6 +84,11 @@ struct EkfSlamParams {
     // The chosen set must also pass the innovation gate of the prior (so validation is never looser than
     // the batch gate: a feature that only fits after a primary update that it pulled along is dropped).
     bool validation_also_gate = true;
+    // First-estimates Jacobians (Huang, Mourikis, Roumeliotis, ICRA 2008): the observation Jacobian is
+    // taken at each landmark's first estimate and the motion Jacobian from the two propagated poses, so
+    // that the linearised filter keeps the unobservable directions (world position and heading) of the
+    // true system and does not gain heading information it does not have. Off: the standard EKF.
+    bool first_estimate_jacobians = true;
     uint32_t seed = 1; // of the random choice of primary features
 
     bool valid(std::string* why) const;
@@ -145,6 +150,8 @@ private:
     int n_landmarks_ = 0;
     Eigen::VectorXd x_;
     Eigen::MatrixXd P_;
+    Eigen::VectorXd first_; // each landmark's estimate when it was added (first-estimates Jacobians)
+    Vec3 propagated_ = Vec3::Zero(); // the pose after the last predict(), before any update
     // Work space, sized in configure().
     Eigen::VectorXd x_primary_;
     Eigen::MatrixXd G_; // P H^T of the primary (validation)

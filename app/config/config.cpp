@@ -669,6 +669,11 @@ const std::vector<KeySpec>& schema()
             .field = &field<&Config::slam, &SlamConfig::accept_fraction>,
             .range = Range {0, 1, true, false},
             .doc = "Fraction of matched features that must agree for a pose update to be accepted."},
+        {.path = "slam.first_estimate_jacobians",
+            .field = &field<&Config::slam, &SlamConfig::first_estimate_jacobians>,
+            .doc = "Linearise each observation at the landmark's first estimate and the motion between the "
+                   "propagated poses (FEJ-EKF), so the filter gains no heading it cannot observe; false: the "
+                   "standard EKF of the paper."},
         {.path = "slam.features",
             .field = &field<&Config::slam, &SlamConfig::features>,
             .range = Range {1, 10000},

@@ -214,6 +214,7 @@ struct SlamConfig {
     double depth_std_max_m = 0.1;
     double gate_sigma = 0.8;
     double accept_fraction = 0.8;
+    bool first_estimate_jacobians = true; // FEJ-EKF: linearise at each landmark's first estimate
     int features = 100;
     std::string method = "slam3d"; // odometry | slam3d_batch | slam3d | slam3d_loop
     std::string matcher = "census"; // census | sgbm: the dense disparity sampled at each feature

@@ -156,6 +156,7 @@ bool SlamProcessor::configure(
     params_.ekf.sigma_omega_radps = config.slam.odometry_sigma_omega_radps;
     params_.ekf.validation_gate_sigma = config.slam.gate_sigma;
     params_.ekf.validation_conform_fraction = config.slam.accept_fraction;
+    params_.ekf.first_estimate_jacobians = config.slam.first_estimate_jacobians;
     params_.method = method_of(config.slam.method);
     params_.max_depth_std_m = config.slam.depth_std_max_m;
     params_.max_depth_m = config.slam.max_depth_m;

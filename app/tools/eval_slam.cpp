@@ -1,6 +1,7 @@
 // ocellus-eval slam: the stereo EKF SLAM (algorithms/slam/) against ground truth.
 //
-//   ocellus-eval slam --sim CONFIG|default [--frames image|features] [--max-landmarks N] [--plot PNG] --json FILE
+//   ocellus-eval slam --sim CONFIG|default [--frames image|features] [--max-landmarks N] [--ekf fej|standard]
+//                     [--plot PNG] [--steps CSV] --json FILE
 //       the simulated office of tests/slam/slam_sim.h described by a TOML file (default:
 //       tests/slam/default_world.toml). --frames features (the default) feeds the simulated front end's
 //       measurements; --frames image renders every stereo pair and runs the real front end (census SGM +
@@ -8,7 +9,8 @@
 //   ocellus-eval slam --sim CONFIG --write-asl DIR
 //       renders the simulated run as an ASL recording (cam0, cam1, sensor.yaml with T_BS, odometry.csv)
 //       with its ground truth DIR/gt.tum, then exits.
-//   ocellus-eval slam --input ASL_DIR --gt TUM_FILE [--matcher census|sgbm] [--plot PNG] --json FILE
+//   ocellus-eval slam --input ASL_DIR --gt TUM_FILE [--matcher census|sgbm] [--max-landmarks N] [--ekf fej|standard]
+//                     [--plot PNG] [--steps CSV] --json FILE
 //       an ASL recording with odometry.csv; the ground truth is the body pose in TUM format
 //       ("t x y z qx qy qz qw", t in seconds), associated with each frame by the nearest time (within 20 ms).
 //
@@ -19,6 +21,8 @@
 // 3 dof), loop_closures, update_ms_p50, landmarks. The PNG plots the x, y and heading errors of every method
 // with their 2-sigma bounds (the paper's Figs. 5, 6 and 8), next to the JSON file unless --plot says where.
 // --max-landmarks (default 400) bounds the map, and so the EKF's cost; past it no landmark is added.
+// --ekf: fej (default) linearises with first-estimates Jacobians, standard as the paper's EKF does.
+// --steps writes every method's per-frame estimate, truth, pose variances, NEES and map size as CSV.
 
 #include "../../tests/slam/slam_sim.h"
 #include "recording/asl.h"
@@ -72,7 +76,23 @@ struct Step {
     Mat3 P = Mat3::Identity();
     Vec3 truth = Vec3::Zero();
     bool has_truth = false;
+    int landmarks = 0;
+    int observed = 0;
+    int used = 0;
 };
+
+// The pose error (heading wrapped) and its NEES; false when P is not positive definite.
+bool pose_nees(const Step& s, Vec3* e, double* nees)
+{
+    *e = s.est - s.truth;
+    (*e)(2) = slam::wrap_angle((*e)(2));
+    const Eigen::LLT<Mat3> llt(s.P);
+    if (llt.info() != Eigen::Success) {
+        return false;
+    }
+    *nees = e->dot(llt.solve(*e));
+    return true;
+}
 
 struct MethodRun {
     std::string name;
@@ -82,9 +102,15 @@ struct MethodRun {
     int landmarks = 0;
 };
 
+// What the command line sets of the filter.
+struct FilterOptions {
+    int max_landmarks = 400;
+    bool first_estimates = true; // --ekf fej (default) or standard
+};
+
 // The filter settings of the evaluation.
 slam::StereoSlamParams slam_params(
-    const slam::StereoCamera& cam, int method_index, double sigma_v, double sigma_omega, int max_landmarks)
+    const slam::StereoCamera& cam, int method_index, double sigma_v, double sigma_omega, const FilterOptions& filter)
 {
     slam::StereoSlamParams p;
     p.camera = cam;
@@ -93,7 +119,8 @@ slam::StereoSlamParams slam_params(
     p.noise.sigma_d_px = kSigmaDPx;
     p.ekf.sigma_v_mps = sigma_v * kOdometryNoiseInflation;
     p.ekf.sigma_omega_radps = sigma_omega * kOdometryNoiseInflation;
-    p.ekf.max_landmarks = max_landmarks;
+    p.ekf.max_landmarks = filter.max_landmarks;
+    p.ekf.first_estimate_jacobians = filter.first_estimates;
     p.ekf.max_observations = 64;
     p.method = method_index == 0 ? slam::SlamMethod::Odometry
         : method_index == 1      ? slam::SlamMethod::Batch
@@ -121,12 +148,12 @@ nlohmann::json score(const MethodRun& r)
         if (!s.has_truth) {
             continue;
         }
-        Vec3 e = s.est - s.truth;
-        e(2) = slam::wrap_angle(e(2));
+        Vec3 e;
+        double nees = 0;
+        const bool pd = pose_nees(s, &e, &nees);
         se += e.head<2>().squaredNorm();
         ++n;
-        const Eigen::LLT<Mat3> llt(s.P);
-        in_bound += llt.info() == Eigen::Success && e.dot(llt.solve(e)) <= kChi2Pose95;
+        in_bound += pd && nees <= kChi2Pose95;
         final_err = e.head<2>().norm();
     }
     return {{"ate_rmse_m", n ? std::sqrt(se / n) : 0.0}, {"final_err_m", final_err},
@@ -205,9 +232,46 @@ std::string plot_path_for(const std::string& json, const std::string& plot_opt)
     return p.string();
 }
 
-int finish(const std::string& task, const std::string& input, const std::vector<MethodRun>& runs,
-    const std::string& json, const std::string& plot_opt, nlohmann::json extra)
+// Every method's steps as CSV: estimate, truth, pose variances, NEES, map size, observations.
+bool write_steps(const std::vector<MethodRun>& runs, const std::string& path)
 {
+    std::ofstream out(path);
+    out << "method,t_s,x_m,y_m,phi_rad,x_true_m,y_true_m,phi_true_rad,P_xx,P_yy,P_phiphi,nees,landmarks,observed,"
+           "used\n";
+    char line[400];
+    for (const MethodRun& r : runs) {
+        for (const Step& s : r.steps) {
+            if (!s.has_truth) {
+                continue;
+            }
+            Vec3 e;
+            double nees = -1;
+            (void)pose_nees(s, &e, &nees);
+            std::snprintf(line, sizeof line, "%s,%.3f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6g,%.6g,%.6g,%.4f,%d,%d,%d\n",
+                r.name.c_str(), s.t_s, s.est.x(), s.est.y(), s.est.z(), s.truth.x(), s.truth.y(), s.truth.z(),
+                s.P(0, 0), s.P(1, 1), s.P(2, 2), nees, s.landmarks, s.observed, s.used);
+            out << line;
+        }
+    }
+    return static_cast<bool>(out);
+}
+
+struct Outputs {
+    std::string json;
+    std::string plot; // empty: next to the JSON file
+    std::string steps;
+    std::string ekf = "fej"; // empty: none
+};
+
+int finish(const std::string& task, const std::string& input, const std::vector<MethodRun>& runs,
+    const Outputs& outputs, nlohmann::json extra)
+{
+    const std::string& json = outputs.json;
+    const std::string& plot_opt = outputs.plot;
+    if (!outputs.steps.empty() && !write_steps(runs, outputs.steps)) {
+        std::fprintf(stderr, "ocellus-eval slam: cannot write %s\n", outputs.steps.c_str());
+        return 1;
+    }
     nlohmann::json doc = tool_document(task, input);
     for (const MethodRun& r : runs) {
         doc["methods"][r.name] = score(r);
@@ -265,8 +329,8 @@ struct ImageFrame {
     std::vector<slam::StereoFeature> features;
 };
 
-int run_sim(const std::string& config, const std::string& frames, const std::string& write_asl, const std::string& json,
-    const std::string& plot_opt, int max_landmarks)
+int run_sim(const std::string& config, const std::string& frames, const std::string& write_asl, const Outputs& outputs,
+    const FilterOptions& filter_options)
 {
     using namespace slam::sim;
     SimParams sp;
@@ -356,7 +420,7 @@ int run_sim(const std::string& config, const std::string& frames, const std::str
     std::vector<ImageFrame> rendered;
     if (frames == "image") {
         ImagePipeline images;
-        const slam::StereoSlamParams p0 = slam_params(sim.camera(), 0, 1, 1, max_landmarks);
+        const slam::StereoSlamParams p0 = slam_params(sim.camera(), 0, 1, 1, filter_options);
         if (!images.configure(p0, sp.width, sp.height, "census", &why)) {
             std::fprintf(stderr, "ocellus-eval slam: %s\n", why.c_str());
             return 1;
@@ -374,7 +438,7 @@ int run_sim(const std::string& config, const std::string& frames, const std::str
     }
     for (int mi = 0; mi < 4; ++mi) {
         const slam::StereoSlamParams p =
-            slam_params(sim.camera(), mi, sp.odo_sigma_v_mps, sp.odo_sigma_omega_radps, max_landmarks);
+            slam_params(sim.camera(), mi, sp.odo_sigma_v_mps, sp.odo_sigma_omega_radps, filter_options);
         slam::StereoSlam filter;
         if (!filter.configure(p, &why)) {
             std::fprintf(stderr, "ocellus-eval slam: %s\n", why.c_str());
@@ -407,14 +471,17 @@ int run_sim(const std::string& config, const std::string& frames, const std::str
             s.P = filter.ekf().pose_covariance();
             s.truth = sim.true_pose(k);
             s.has_truth = true;
+            s.landmarks = filter.ekf().num_landmarks();
+            s.observed = st->observed;
+            s.used = st->used;
             run.steps.push_back(s);
         }
         run.loop_closures = filter.loop_closures();
         run.landmarks = filter.ekf().num_landmarks();
         runs.push_back(std::move(run));
     }
-    return finish("slam", path + (frames == "image" ? " (rendered images)" : " (simulated features)"), runs, json,
-        plot_opt, {{"frames", sim.frames()}, {"seed", sp.seed}, {"front_end", frames}});
+    return finish("slam", path + (frames == "image" ? " (rendered images)" : " (simulated features)"), runs, outputs,
+        {{"frames", sim.frames()}, {"seed", sp.seed}, {"front_end", frames}});
 }
 
 struct GtPose {
@@ -489,8 +556,8 @@ bool load_sensor(
     return true;
 }
 
-int run_asl(const std::string& dir, const std::string& gt_path, const std::string& matcher, const std::string& json,
-    const std::string& plot_opt, int max_landmarks)
+int run_asl(const std::string& dir, const std::string& gt_path, const std::string& matcher, const Outputs& outputs,
+    const FilterOptions& filter_options)
 {
     std::string why;
     asl::SensorInfo s0;
@@ -536,7 +603,7 @@ int run_asl(const std::string& dir, const std::string& gt_path, const std::strin
     // The front end runs once per frame; every method then sees the same features and left image.
     std::vector<ImageFrame> loaded(frames);
     {
-        const slam::StereoSlamParams p0 = slam_params(cam, 0, 1, 1, max_landmarks);
+        const slam::StereoSlamParams p0 = slam_params(cam, 0, 1, 1, filter_options);
         ImagePipeline images;
         cv::Mat probe = cv::imread(dir + "/cam0/data/" + i0.entries.front().filename, cv::IMREAD_GRAYSCALE);
         if (probe.empty()) {
@@ -569,7 +636,7 @@ int run_asl(const std::string& dir, const std::string& gt_path, const std::strin
     for (int mi = 0; mi < 4; ++mi) {
         // Odometry noise model: the evaluation's defaults (the recording does not say).
         const slam::StereoSlamParams p =
-            slam_params(cam, mi, kRecordingOdometrySigma, kRecordingOdometrySigma, max_landmarks);
+            slam_params(cam, mi, kRecordingOdometrySigma, kRecordingOdometrySigma, filter_options);
         slam::StereoSlam filter;
         if (!filter.configure(p, &why)) {
             std::fprintf(stderr, "ocellus-eval slam: %s\n", why.c_str());
@@ -609,13 +676,16 @@ int run_asl(const std::string& dir, const std::string& gt_path, const std::strin
             s.est = filter.ekf().pose();
             s.P = filter.ekf().pose_covariance();
             s.has_truth = nearest_gt(gt, static_cast<double>(t) * 1e-9, &s.truth);
+            s.landmarks = filter.ekf().num_landmarks();
+            s.observed = st.observed;
+            s.used = st.used;
             run.steps.push_back(s);
         }
         run.loop_closures = filter.loop_closures();
         run.landmarks = filter.ekf().num_landmarks();
         runs.push_back(std::move(run));
     }
-    return finish("slam", dir, runs, json, plot_opt, {{"frames", frames}, {"matcher", matcher}});
+    return finish("slam", dir, runs, outputs, {{"frames", frames}, {"matcher", matcher}});
 }
 
 } // namespace
@@ -631,6 +701,8 @@ int eval_slam(const std::vector<std::string>& args)
     std::string write_asl;
     std::string matcher = "census";
     std::string max_landmarks = "400";
+    std::string steps;
+    std::string ekf = "fej";
     for (std::size_t i = 1; i < args.size(); ++i) {
         const bool has = i + 1 < args.size();
         std::string* field = nullptr;
@@ -652,6 +724,10 @@ int eval_slam(const std::vector<std::string>& args)
             field = &matcher;
         } else if (args[i] == "--max-landmarks") {
             field = &max_landmarks;
+        } else if (args[i] == "--steps") {
+            field = &steps;
+        } else if (args[i] == "--ekf") {
+            field = &ekf;
         }
         if (!field || !has) {
             std::fprintf(stderr, "ocellus-eval slam: unknown argument or missing value: %s\n", args[i].c_str());
@@ -665,19 +741,25 @@ int eval_slam(const std::vector<std::string>& args)
         std::fprintf(stderr, "ocellus-eval slam: --max-landmarks wants 1..4000\n");
         return kExitUsage;
     }
+    if (ekf != "fej" && ekf != "standard") {
+        std::fprintf(stderr, "ocellus-eval slam: --ekf wants fej or standard, not %s\n", ekf.c_str());
+        return kExitUsage;
+    }
+    const FilterOptions filter_options {ml, ekf == "fej"};
     if (!sim.empty() && input.empty()) {
-        return run_sim(sim, frames, write_asl, json, plot_path, ml);
+        return run_sim(sim, frames, write_asl, {json, plot_path, steps}, filter_options);
     }
     if (!input.empty() && !gt.empty() && sim.empty()) {
         if (matcher != "census" && matcher != "sgbm") {
             std::fprintf(stderr, "ocellus-eval slam: --matcher wants census or sgbm\n");
             return kExitUsage;
         }
-        return run_asl(input, gt, matcher, json, plot_path, ml);
+        return run_asl(input, gt, matcher, {json, plot_path, steps}, filter_options);
     }
     std::fprintf(stderr,
         "usage: ocellus-eval slam (--sim CONFIG|default [--frames features|image] [--write-asl DIR] | "
-        "--input ASL_DIR --gt TUM [--matcher census|sgbm]) [--plot PNG] --json FILE\n");
+        "--input ASL_DIR --gt TUM [--matcher census|sgbm]) [--max-landmarks N] [--ekf fej|standard] [--plot PNG] "
+        "[--steps CSV] --json FILE\n");
     return kExitUsage;
 }
 

@@ -162,6 +162,7 @@ const std::vector<std::string> kAllKeys = {
     "slam.depth_std_max_m",
     "slam.gate_sigma",
     "slam.accept_fraction",
+    "slam.first_estimate_jacobians",
     "slam.features",
     "slam.method",
     "slam.matcher",

@@ -140,6 +140,30 @@ LandmarkObservation observation_of(const Vec3& pose, const Vec3& l, int index, d
     return o;
 }
 
+// Maps the world's first n landmarks from `truth` (the filter's start pose) with noise `sigma`.
+void map_all(EkfSlam& ekf, const Vec3& truth, const World& w, int n, double sigma, std::mt19937& rng)
+{
+    for (int i = 0; i < n; ++i) {
+        const LandmarkObservation o = observation_of(truth, w.landmarks[i], i, sigma, rng);
+        REQUIRE(ekf.add_landmark(o.z_robot_m, o.R_robot_m2) == i);
+    }
+}
+
+// One step of a drive at 0.3 m/s for 0.1 s with a yaw rate of `omega`: truth and filter move, and *obs gets
+// every `stride`-th of the n landmarks (starting at step % stride) as seen from the new truth.
+void drive_step(EkfSlam& ekf, Vec3* truth, double omega, const World& w, int n, int step, int stride, double sigma,
+    std::mt19937& rng, std::vector<LandmarkObservation>* obs)
+{
+    constexpr double kV = 0.3;
+    constexpr double kDt = 0.1;
+    *truth = motion(*truth, kV, omega, kDt);
+    ekf.predict(kV, omega, kDt);
+    obs->clear();
+    for (int i = step % stride; i < n; i += stride) {
+        obs->push_back(observation_of(*truth, w.landmarks[i], i, sigma, rng));
+    }
+}
+
 bool symmetric_pd(const Eigen::MatrixXd& P)
 {
     if (!(P - P.transpose()).isZero(0.0)) {
@@ -165,21 +189,11 @@ TEST_CASE("covariance stays symmetric and positive definite through many updates
         Vec3 truth(0, 0, 0);
         ekf.reset(truth, Mat3::Identity() * 1e-4);
         constexpr double kSigma = 0.05;
-        for (int i = 0; i < 30; ++i) {
-            const LandmarkObservation o = observation_of(truth, w.landmarks[i], i, kSigma, rng);
-            REQUIRE(ekf.add_landmark(o.z_robot_m, o.R_robot_m2) == i);
-        }
+        map_all(ekf, truth, w, 30, kSigma, rng);
         REQUIRE(symmetric_pd(ekf.covariance()));
         std::vector<LandmarkObservation> obs;
         for (int step = 0; step < 120; ++step) {
-            const double v = 0.3;
-            const double om = 0.2 * std::sin(step * 0.05);
-            truth = motion(truth, v, om, 0.1);
-            ekf.predict(v, om, 0.1);
-            obs.clear();
-            for (int i = step % 4; i < 30; i += 4) {
-                obs.push_back(observation_of(truth, w.landmarks[i], i, kSigma, rng));
-            }
+            drive_step(ekf, &truth, 0.2 * std::sin(step * 0.05), w, 30, step, 4, kSigma, rng, &obs);
             if (validated) {
                 ekf.update_validated(obs.data(), static_cast<int>(obs.size()));
             } else {
@@ -190,6 +204,43 @@ TEST_CASE("covariance stays symmetric and positive definite through many updates
         const Vec3 e = ekf.pose() - truth;
         CHECK(e.head<2>().norm() < 0.1);
     }
+}
+
+TEST_CASE("first-estimates Jacobians: the filter gains no heading information it cannot have")
+{
+    // The world heading of robot and map together is unobservable: no observation of landmarks mapped
+    // from the start can make the heading more certain than the start was. The standard EKF, linearising
+    // at estimates that move with each update, does gain such information (the inconsistency of Huang,
+    // Mourikis, Roumeliotis 2008); with first-estimates Jacobians it does not.
+    constexpr double kStartSigmaPhi = 0.02;
+    double min_ratio[2] = {0, 0};
+    for (const bool fej : {false, true}) {
+        CAPTURE(fej);
+        std::mt19937 rng(11);
+        const World w = random_world(rng, 30);
+        EkfSlamParams p;
+        p.max_landmarks = 50;
+        p.first_estimate_jacobians = fej;
+        EkfSlam ekf;
+        std::string why;
+        REQUIRE_MESSAGE(ekf.configure(p, &why), why);
+        Vec3 truth(0, 0, 0);
+        ekf.reset(truth, Vec3(1e-4, 1e-4, kStartSigmaPhi * kStartSigmaPhi).asDiagonal());
+        constexpr double kSigma = 0.05;
+        map_all(ekf, truth, w, 30, kSigma, rng);
+        double min_var = ekf.pose_covariance()(2, 2);
+        std::vector<LandmarkObservation> obs;
+        for (int step = 0; step < 200; ++step) {
+            drive_step(ekf, &truth, 0.3 * std::sin(step * 0.05), w, 30, step, 3, kSigma, rng, &obs);
+            ekf.update(obs.data(), static_cast<int>(obs.size()));
+            min_var = std::min(min_var, ekf.pose_covariance()(2, 2));
+        }
+        min_ratio[fej ? 1 : 0] = std::sqrt(min_var) / kStartSigmaPhi;
+        CHECK(symmetric_pd(ekf.covariance()));
+    }
+    MESSAGE("least heading sigma over the start's: standard " << min_ratio[0] << ", first estimates " << min_ratio[1]);
+    CHECK(min_ratio[1] > 0.99);
+    CHECK(min_ratio[0] < 0.95); // 0.91 here
 }
 
 TEST_CASE("feature validation rejects gross mismatches that the innovation gate accepts")
