@@ -167,16 +167,18 @@ HWY_INLINE void plane_rows(const MatchJob& j, int y, PlaneRows* rows)
 
 // Hamming costs of left pixel x against right pixels x - d, d < nvec * lanes; disparities at or past
 // `limit` (the row's range) or past the image's left edge cost 255.
-template <class D>
+// kPlanes > 0: the census planes as a constant (the box pass's common windows), 0: j.planes.
+template <int kPlanes = 0, class D>
 HWY_INLINE void PixelCosts(
     D d, const MatchJob& j, const PlaneRows& rows, int x, int limit, int nvec, uint8_t* HWY_RESTRICT out)
 {
     const int lanes = static_cast<int>(hn::Lanes(d));
     const size_t base = static_cast<size_t>(j.width - 1 - x);
     const int lim = std::min(x + 1, limit);
+    const int planes = kPlanes > 0 ? kPlanes : j.planes;
     for (int v = 0; v < nvec; ++v) {
         auto acc = hn::Zero(d);
-        for (int b = 0; b < j.planes; ++b) {
+        for (int b = 0; b < planes; ++b) {
             const auto r = hn::LoadU(d, rows.right[b] + base + static_cast<size_t>(v * lanes));
             acc = hn::Add(acc, hn::PopulationCount(hn::Xor(r, hn::Set(d, rows.left[b][x]))));
         }
@@ -487,8 +489,7 @@ void SgmPass(const MatchJob& j, uint8_t* sums_out_row)
                     }
                     hmin = MinU8(d, NV == 2 ? hn::Min(h0, h1) : h0);
                 } else {
-                    hmin = PathStep(
-                        d, cost, k > 0 ? line_slot[(k - 1) & 1] : nullptr, hmin, hout, nvec, slot, vp1, p2);
+                    hmin = PathStep(d, cost, k > 0 ? line_slot[(k - 1) & 1] : nullptr, hmin, hout, nvec, slot, vp1, p2);
                 }
                 uint8_t* vout = pl.at(0, cur, x);
                 pl.min(0, cur, x) = PathStep(
@@ -546,6 +547,7 @@ void SgmPass(const MatchJob& j, uint8_t* sums_out_row)
     }
 }
 
+template <int kPlanes>
 void BoxPass(const MatchJob& j)
 {
     const hn::ScalableTag<uint8_t> d;
@@ -577,7 +579,7 @@ void BoxPass(const MatchJob& j)
         const int nv16 = NV > 0 ? 2 * NV : nvec16(range);
         for (int x = 0; x < width; ++x) {
             uint8_t* c = r + static_cast<size_t>(x) * slot;
-            PixelCosts(d, j, rows, x, j.row_disp[yr], nvec, c);
+            PixelCosts<kPlanes>(d, j, rows, x, j.row_disp[yr], nvec, c);
             uint16_t* cs = col + static_cast<size_t>(x) * slot;
             for (int v = 0; v < nv16; ++v) {
                 const int o = v * lanes16;
@@ -606,7 +608,7 @@ void BoxPass(const MatchJob& j)
         const int nv16 = NV > 0 ? 2 * NV : nvec16(range);
         for (int x = 0; x < width; ++x) {
             uint8_t* c = r + static_cast<size_t>(x) * slot;
-            PixelCosts(d, j, rows, x, j.row_disp[yr], nvec, fresh);
+            PixelCosts<kPlanes>(d, j, rows, x, j.row_disp[yr], nvec, fresh);
             uint16_t* cs = col + static_cast<size_t>(x) * slot;
             for (int v = 0; v < nv16; ++v) {
                 const int o = v * lanes16;
@@ -692,7 +694,12 @@ void BoxPass(const MatchJob& j)
 void Match(const MatchJob& j)
 {
     if (j.aggregation == 0) {
-        BoxPass(j);
+        // Census 5x5 gives 3 byte planes (24 bits), 9x7 gives 8 (62 bits).
+        switch (j.planes) {
+        case 3: BoxPass<3>(j); break;
+        case 8: BoxPass<8>(j); break;
+        default: BoxPass<0>(j); break;
+        }
         return;
     }
     uint8_t* sums = static_cast<uint8_t*>(j.sums);

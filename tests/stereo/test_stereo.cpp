@@ -348,13 +348,15 @@ TEST_CASE("the SIMD matcher equals the scalar reference on every instruction set
         bool lr = false;
     };
     // With the LR check (the right image's disparities from the same sums), at 8 and 16 bits (SGM and
-    // box sums), one to nine vectors per pixel depending on the target.
+    // box sums), one to nine vectors per pixel depending on the target; box windows of 3, 5 and 8 census
+    // byte planes (5x5, 7x5, 9x7: the box pass has straight-line code for 3 and 8).
     const Case cases[] = {{StereoAggregation::Box, 16, 5, 5}, {StereoAggregation::Sgm4, 16, 5, 5},
         {StereoAggregation::Sgm4, 20, 9, 7}, {StereoAggregation::Sgm8, 16, 5, 5},
         {StereoAggregation::Sgm8, 70 - 1, 3, 3}, {StereoAggregation::Box, 40, 7, 5},
         {StereoAggregation::Box, 16, 5, 5, true}, {StereoAggregation::Box, 40, 7, 5, true},
         {StereoAggregation::Box, 69, 5, 5, true}, {StereoAggregation::Sgm4, 20, 9, 7, true},
-        {StereoAggregation::Sgm4, 69, 5, 5, true}, {StereoAggregation::Sgm8, 48, 3, 3, true}};
+        {StereoAggregation::Sgm4, 69, 5, 5, true}, {StereoAggregation::Sgm8, 48, 3, 3, true},
+        {StereoAggregation::Box, 24, 9, 7}, {StereoAggregation::Box, 24, 9, 7, true}};
     for (const Case& c : cases) {
         StereoParams p = plain_params(c.a, c.nd);
         p.census.window_width = c.cw;
