@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 
 namespace ocellus::slam {
 
@@ -75,6 +76,10 @@ bool StereoSlamParams::valid(std::string* why) const
     if (init_frames < 1 || init_frames > 100 || !(init_chi2 > 0)) {
         return fail(why, "slam: init_frames must be 1..100 and init_chi2 > 0");
     }
+    if (retire_min_observations < 0 || retire_min_observations > 1000 || !(retire_rejected_fraction >= 0) ||
+        retire_rejected_fraction >= 1) {
+        return fail(why, "slam: retire_min_observations must be 0..1000 and retire_rejected_fraction in [0, 1)");
+    }
     return true;
 }
 
@@ -95,6 +100,9 @@ bool StereoSlam::configure(const StereoSlamParams& params, std::string* why)
     init_z_.reserve(2 * n);
     init_R_.reserve(2 * n);
     last_seen_.assign(nl, 0);
+    attempts_.assign(nl, 0);
+    rejections_.assign(nl, 0);
+    retired_.assign(nl, 0);
     has_patch_.assign(nl, 0);
     patches_.assign(nl, cv::Mat());
     for (cv::Mat& p : patches_) {
@@ -115,6 +123,10 @@ void StereoSlam::reset(const Vec3& pose, const Mat3& P_pose)
     loop_closures_ = 0;
     tracks_.clear();
     std::fill(has_patch_.begin(), has_patch_.end(), uint8_t {0});
+    std::fill(attempts_.begin(), attempts_.end(), uint16_t {0});
+    std::fill(rejections_.begin(), rejections_.end(), uint16_t {0});
+    std::fill(retired_.begin(), retired_.end(), uint8_t {0});
+    retired_count_ = 0;
 }
 
 void StereoSlam::store_patch(int landmark, const StereoFeature& f, ImageWindows* windows)
@@ -149,7 +161,7 @@ bool StereoSlam::try_loop_closure(const StereoFeature& f, const Vec3& z, const M
     int matches = 0;
     for (int i = 0; i < ekf_.num_landmarks(); ++i) {
         const auto ui = static_cast<std::size_t>(i);
-        if (!has_patch_[ui] || frame_ - last_seen_[ui] < params_.loop.min_unseen_frames) {
+        if (!has_patch_[ui] || retired_[ui] || frame_ - last_seen_[ui] < params_.loop.min_unseen_frames) {
             continue;
         }
         const Vec3 diff = ekf_.landmark(i) - l_new;
@@ -226,7 +238,7 @@ const SlamStepStats& StereoSlam::update(const StereoFeature* features, int n, Im
         Mat3 R;
         robot_point(params_.camera, params_.noise, f.u_px, f.v_px, f.d_px, &z, &R);
         if (old && old->landmark >= 0) {
-            if (static_cast<double>(obs_.size()) >= max_obs) {
+            if (static_cast<double>(obs_.size()) >= max_obs || retired_[static_cast<std::size_t>(old->landmark)]) {
                 next_tracks_.push_back(*old);
                 continue;
             }
@@ -281,8 +293,19 @@ const SlamStepStats& StereoSlam::update(const StereoFeature* features, int n, Im
         }
     }
     stats_.update_ms = ms_since(t0);
-    for (const LandmarkObservation& o : obs_) {
-        last_seen_[static_cast<std::size_t>(o.landmark)] = frame_;
+    const int min_attempts = params_.retire_min_observations;
+    for (std::size_t i = 0; i < obs_.size(); ++i) {
+        const auto l = static_cast<std::size_t>(obs_[i].landmark);
+        last_seen_[l] = frame_;
+        if (params_.method == SlamMethod::Validated && min_attempts > 0) {
+            attempts_[l] = static_cast<uint16_t>(std::min<int>(attempts_[l] + 1, UINT16_MAX));
+            rejections_[l] = static_cast<uint16_t>(std::min<int>(rejections_[l] + (accepted_[i] ? 0 : 1), UINT16_MAX));
+            if (!retired_[l] && attempts_[l] >= min_attempts &&
+                rejections_[l] > params_.retire_rejected_fraction * attempts_[l]) {
+                retired_[l] = 1;
+                ++retired_count_;
+            }
+        }
     }
     // New landmarks from the updated pose.
     std::size_t ii = 0;

@@ -8,6 +8,8 @@
 //  - Update: SlamMethod::Batch gates innovations and makes one batch update (SLAM3D_batch);
 //    SlamMethod::Validated runs the feature validation of section IV.B (SLAM3D); SlamMethod::Odometry
 //    makes no update (dead reckoning, for comparison).
+//  - Map management (beyond the paper, after MonoSLAM's): with SlamMethod::Validated, a landmark the
+//    validation keeps leaving out is retired: no longer observed, no longer a loop-closure hypothesis.
 //  - Loop closure (section V): before a feature is initialised, the landmarks not seen for
 //    min_unseen_frames whose estimate lies within a bound of the new feature's estimate are hypotheses;
 //    each is tested with the KLT dissimilarity: its keyframe patch (stored when it was initialised) is
@@ -74,6 +76,13 @@ struct StereoSlamParams {
     double min_disparity_px = 1.0;
     int init_frames = 3; // delayed initialisation
     double init_chi2 = 11.34; // consistency of the world positions during it (3 dof, 99 %)
+    // Map management (SlamMethod::Validated): a landmark whose observations the validation has left out
+    // more than retire_rejected_fraction of the time, once offered retire_min_observations times, is no
+    // longer observed (nor a loop-closure hypothesis). It catches tracks locked onto a wrong match or a
+    // phantom corner, whose observations conform on some frames and bias the pose there.
+    // retire_min_observations = 0: never.
+    int retire_min_observations = 3;
+    double retire_rejected_fraction = 0.2;
     LoopClosureParams loop;
 
     bool valid(std::string* why) const;
@@ -103,6 +112,9 @@ public:
     int64_t frame() const { return frame_; }
     // Frames each landmark was last observed in.
     const std::vector<int64_t>& last_seen() const { return last_seen_; }
+    // The landmark is no longer observed (map management, see StereoSlamParams).
+    bool retired(int landmark) const { return retired_[static_cast<std::size_t>(landmark)] != 0; }
+    int retired_landmarks() const { return retired_count_; }
 
 private:
     struct Track {
@@ -128,6 +140,10 @@ private:
     std::vector<Vec3> init_z_;
     std::vector<Mat3> init_R_;
     std::vector<int64_t> last_seen_;
+    std::vector<uint16_t> attempts_; // observations offered to the validated update, per landmark
+    std::vector<uint16_t> rejections_; // of those, the ones it left out
+    std::vector<uint8_t> retired_; // rejected too often: no longer observed
+    int retired_count_ = 0;
     std::vector<cv::Mat> patches_; // keyframe patch of each landmark (empty when none)
     std::vector<uint8_t> has_patch_;
     cv::Mat search_;

@@ -481,7 +481,8 @@ nlohmann::json SlamProcessor::results() const
     const nlohmann::json totals = {{"frames_seen", frames_seen_}, {"frames_kept", frames_.size()},
         {"mono_frames", mono_frames_}, {"failed_frames", failed_frames_}, {"landmarks", slam_.ekf().num_landmarks()},
         {"loop_closures", loop_closures_}, {"grid_occupied_cells", grid_.occupied_cells()},
-        {"grid_free_cells", grid_.free_cells()}, {"odometry_stale_frames", odometry_stale_frames_}};
+        {"grid_free_cells", grid_.free_cells()}, {"odometry_stale_frames", odometry_stale_frames_},
+        {"retired_landmarks", slam_.retired_landmarks()}};
     return {{"camera",
                 {{"f_px", cam.f_px}, {"cx_px", cam.cx_px}, {"cy_px", cam.cy_px}, {"baseline_m", cam.baseline_m},
                     {"t_robot_cam_m", {cam.t_robot_cam_m.x(), cam.t_robot_cam_m.y(), cam.t_robot_cam_m.z()}}}},

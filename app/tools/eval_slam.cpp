@@ -1,7 +1,7 @@
 // ocellus-eval slam: the stereo EKF SLAM (algorithms/slam/) against ground truth.
 //
 //   ocellus-eval slam --sim CONFIG|default [--frames image|features] [--max-landmarks N] [--ekf fej|standard]
-//                     [--plot PNG] [--steps CSV] --json FILE
+//                     [--retire-after N] [--plot PNG] [--steps CSV] --json FILE
 //       the simulated office of tests/slam/slam_sim.h described by a TOML file (default:
 //       tests/slam/default_world.toml). --frames features (the default) feeds the simulated front end's
 //       measurements; --frames image renders every stereo pair and runs the real front end (census SGM +
@@ -10,7 +10,7 @@
 //       renders the simulated run as an ASL recording (cam0, cam1, sensor.yaml with T_BS, odometry.csv)
 //       with its ground truth DIR/gt.tum, then exits.
 //   ocellus-eval slam --input ASL_DIR --gt TUM_FILE [--matcher census|sgbm] [--max-landmarks N] [--ekf fej|standard]
-//                     [--plot PNG] [--steps CSV] --json FILE
+//                     [--retire-after N] [--plot PNG] [--steps CSV] --json FILE
 //       an ASL recording with odometry.csv; the ground truth is the body pose in TUM format
 //       ("t x y z qx qy qz qw", t in seconds), associated with each frame by the nearest time (within 20 ms).
 //
@@ -22,6 +22,8 @@
 // with their 2-sigma bounds (the paper's Figs. 5, 6 and 8), next to the JSON file unless --plot says where.
 // --max-landmarks (default 400) bounds the map, and so the EKF's cost; past it no landmark is added.
 // --ekf: fej (default) linearises with first-estimates Jacobians, standard as the paper's EKF does.
+// --retire-after N (default 3, 0: never): landmarks the validation leaves out more than a fifth of the
+// time, once offered N times, are no longer observed (slam3d and slam3d_loop; StereoSlamParams).
 // --steps writes every method's per-frame estimate, truth, pose variances, NEES and map size as CSV.
 
 #include "../../tests/slam/slam_sim.h"
@@ -106,6 +108,7 @@ struct MethodRun {
 struct FilterOptions {
     int max_landmarks = 400;
     bool first_estimates = true; // --ekf fej (default) or standard
+    int retire_after = 3; // --retire-after: StereoSlamParams::retire_min_observations (0: never)
 };
 
 // The filter settings of the evaluation.
@@ -121,6 +124,7 @@ slam::StereoSlamParams slam_params(
     p.ekf.sigma_omega_radps = sigma_omega * kOdometryNoiseInflation;
     p.ekf.max_landmarks = filter.max_landmarks;
     p.ekf.first_estimate_jacobians = filter.first_estimates;
+    p.retire_min_observations = filter.retire_after;
     p.ekf.max_observations = 64;
     p.method = method_index == 0 ? slam::SlamMethod::Odometry
         : method_index == 1      ? slam::SlamMethod::Batch
@@ -260,7 +264,8 @@ struct Outputs {
     std::string json;
     std::string plot; // empty: next to the JSON file
     std::string steps;
-    std::string ekf = "fej"; // empty: none
+    std::string ekf = "fej";
+    std::string retire_after = "3"; // empty: none
 };
 
 int finish(const std::string& task, const std::string& input, const std::vector<MethodRun>& runs,
@@ -703,6 +708,7 @@ int eval_slam(const std::vector<std::string>& args)
     std::string max_landmarks = "400";
     std::string steps;
     std::string ekf = "fej";
+    std::string retire_after = "3";
     for (std::size_t i = 1; i < args.size(); ++i) {
         const bool has = i + 1 < args.size();
         std::string* field = nullptr;
@@ -728,6 +734,8 @@ int eval_slam(const std::vector<std::string>& args)
             field = &steps;
         } else if (args[i] == "--ekf") {
             field = &ekf;
+        } else if (args[i] == "--retire-after") {
+            field = &retire_after;
         }
         if (!field || !has) {
             std::fprintf(stderr, "ocellus-eval slam: unknown argument or missing value: %s\n", args[i].c_str());
@@ -745,7 +753,13 @@ int eval_slam(const std::vector<std::string>& args)
         std::fprintf(stderr, "ocellus-eval slam: --ekf wants fej or standard, not %s\n", ekf.c_str());
         return kExitUsage;
     }
-    const FilterOptions filter_options {ml, ekf == "fej"};
+    char* end = nullptr;
+    const long retire = std::strtol(retire_after.c_str(), &end, 10);
+    if (retire_after.empty() || *end != '\0' || retire < 0 || retire > 1000) {
+        std::fprintf(stderr, "ocellus-eval slam: --retire-after wants 0..1000, not %s\n", retire_after.c_str());
+        return kExitUsage;
+    }
+    const FilterOptions filter_options {ml, ekf == "fej", static_cast<int>(retire)};
     if (!sim.empty() && input.empty()) {
         return run_sim(sim, frames, write_asl, {json, plot_path, steps}, filter_options);
     }
@@ -758,8 +772,8 @@ int eval_slam(const std::vector<std::string>& args)
     }
     std::fprintf(stderr,
         "usage: ocellus-eval slam (--sim CONFIG|default [--frames features|image] [--write-asl DIR] | "
-        "--input ASL_DIR --gt TUM [--matcher census|sgbm]) [--max-landmarks N] [--ekf fej|standard] [--plot PNG] "
-        "[--steps CSV] --json FILE\n");
+        "--input ASL_DIR --gt TUM [--matcher census|sgbm]) [--max-landmarks N] [--ekf fej|standard] "
+        "[--retire-after N] [--plot PNG] [--steps CSV] --json FILE\n");
     return kExitUsage;
 }
 

@@ -338,6 +338,64 @@ StereoFeature feature_at(const StereoCamera& cam, const Vec3& pose, const Vec3& 
 
 } // namespace
 
+TEST_CASE("map management: a track locked onto a wrong match is retired, the others are kept")
+{
+    // A standing robot sees 20 points 2 to 4 m ahead; from frame 5 on, track 0's disparity is 1 px too
+    // large (the matcher locked onto a wrong match), so its landmark's observations stop conforming.
+    constexpr int kPoints = 20;
+    constexpr int kFrames = 30;
+    for (const int retire_after : {3, 0}) {
+        CAPTURE(retire_after);
+        StereoSlamParams p;
+        p.method = SlamMethod::Validated;
+        p.init_frames = 1;
+        p.ekf.max_landmarks = 50;
+        p.retire_min_observations = retire_after;
+        StereoSlam slam;
+        std::string why;
+        REQUIRE_MESSAGE(slam.configure(p, &why), why);
+        slam.reset(Vec3::Zero(), Vec3(1e-4, 1e-4, 1e-6).asDiagonal());
+        std::mt19937 rng(3);
+        std::uniform_real_distribution<double> depth(2.0, 4.0);
+        std::uniform_real_distribution<double> side(-1.0, 1.0);
+        std::uniform_real_distribution<double> up(0.2, 1.2);
+        std::vector<Vec3> points;
+        for (int i = 0; i < kPoints; ++i) {
+            points.emplace_back(depth(rng), side(rng), up(rng));
+        }
+        std::normal_distribution<double> noise(0.0, 0.1);
+        const StereoCamera& cam = p.camera;
+        int last_observed = 0;
+        for (int k = 0; k < kFrames; ++k) {
+            std::vector<StereoFeature> features;
+            for (int i = 0; i < kPoints; ++i) {
+                const Vec3 uvd =
+                    uvd_from_point(cam, cam.R_robot_from_cam.transpose() * (points[i] - cam.t_robot_cam_m));
+                StereoFeature f;
+                f.track_id = i;
+                f.u_px = static_cast<float>(uvd.x() + noise(rng));
+                f.v_px = static_cast<float>(uvd.y() + noise(rng));
+                f.d_px = static_cast<float>(uvd.z() + 0.5 * noise(rng) + (i == 0 && k >= 5 ? 1.0 : 0.0));
+                f.depth_std_m = 0.01F;
+                features.push_back(f);
+            }
+            slam.predict(0.0, 0.0, 0.1);
+            last_observed = slam.update(features.data(), kPoints, nullptr).observed;
+        }
+        REQUIRE(slam.ekf().num_landmarks() == kPoints);
+        if (retire_after > 0) {
+            CHECK(slam.retired(0));
+            CHECK(slam.retired_landmarks() == 1);
+            CHECK(last_observed == kPoints - 1);
+        } else {
+            CHECK_FALSE(slam.retired(0));
+            CHECK(slam.retired_landmarks() == 0);
+            CHECK(last_observed == kPoints);
+        }
+        CHECK(slam.ekf().pose().head<2>().norm() < 0.05);
+    }
+}
+
 TEST_CASE("loop closure: a unique KLT match re-associates, dissimilar or ambiguous ones do not")
 {
     const cv::Mat tex = texture_image(3);
