@@ -4,7 +4,7 @@
 // own (stepped every millisecond by a thread), and WheelOdometry on a fourth socket with its kernel
 // filter. Checks: the body speeds heard are the commanded ones; the listener received only the two
 // velocity TPDOs (the kernel filter) and sent nothing; each sample's time, the kernel's receive time moved
-// to CLOCK_MONOTONIC, is not in the future and at most 20 ms old when polled; once the master has stopped
+// to CLOCK_MONOTONIC, is not in the future and at most 200 ms old when polled; once the master has stopped
 // (its SYNC ends, so do the drives' TPDOs) the listener says which drive went silent.
 //
 //   test_wheel_odometry_vcan [--interface vcan0]
@@ -36,7 +36,9 @@ constexpr int kSkip = 77;
 constexpr int64_t kMs = 1'000'000;
 constexpr double kV = 0.4;
 constexpr double kOmega = 0.3;
-constexpr int64_t kMaxSampleAgeNs = 20 * kMs; // poll period 10 ms plus an emulated guest's scheduling
+// The poll period is 10 ms, but a software-emulated guest on a busy host oversleeps by tens of ms (29 ms
+// seen). A wrong clock conversion would be off by the realtime-to-monotonic offset: years, or negative.
+constexpr int64_t kMaxSampleAgeNs = 200 * kMs;
 
 class DrivePeer {
 public:
@@ -176,7 +178,7 @@ int main(int argc, char** argv)
         }
     }
     if (worst_age_ns > kMaxSampleAgeNs) {
-        fail("a sample was older than 20 ms when polled: its receive time is off");
+        fail("a sample was older than 200 ms when polled: its receive time is off");
     }
     if (c.frames != c.left + c.right + c.bad) {
         fail("the kernel filter let other frames through");
