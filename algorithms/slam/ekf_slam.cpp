@@ -240,8 +240,9 @@ int EkfSlam::add_landmark(const Vec3& z_robot_m, const Mat3& R_robot_m2)
 void EkfSlam::linearise(const Eigen::VectorXd& x, const LandmarkObservation& o, Vec3* nu, Mat3* Hp, Mat3* Hl) const
 {
     const int li = kPose + 3 * o.landmark;
-    const Vec3 h = observe(x.head<3>(), x.segment<3>(li), Hp, Hl);
-    if (params_.first_estimate_jacobians) {
+    const bool fej = params_.first_estimate_jacobians;
+    const Vec3 h = observe(x.head<3>(), x.segment<3>(li), fej ? nullptr : Hp, fej ? nullptr : Hl);
+    if (fej) {
         (void)observe(x.head<3>(), first_.segment<3>(li), Hp, Hl);
     }
     *nu = o.z_robot_m - h;

@@ -193,14 +193,13 @@ std::string WheelOdometry::staleness(int64_t t_ns) const
     const uint8_t nodes[2] = {options_.left_node, options_.right_node};
     for (int w = 0; w < 2; ++w) {
         const Wheel& wheel = wheels_[w];
+        const bool never = wheel.t_ns == INT64_MIN;
+        if (!never && t_ns - wheel.t_ns <= options_.stale_ns) {
+            continue; // fresh: no text to build (this runs on every frame)
+        }
         const std::string what =
             "no velocity TPDO from node " + std::to_string(nodes[w]) + " (" + hex_id(wheel.tpdo.cob_id) + ")";
-        if (wheel.t_ns == INT64_MIN) {
-            return what + " yet";
-        }
-        if (t_ns - wheel.t_ns > options_.stale_ns) {
-            return what + " for " + std::to_string((t_ns - wheel.t_ns) / kNsPerMs) + " ms";
-        }
+        return never ? what + " yet" : what + " for " + std::to_string((t_ns - wheel.t_ns) / kNsPerMs) + " ms";
     }
     return {};
 }
