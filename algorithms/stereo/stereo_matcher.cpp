@@ -70,6 +70,7 @@ struct StereoMatcher::Buffers {
     AlignedBytes right_best;
     AlignedBytes right_disp;
     AlignedBytes row_min;
+    AlignedBytes row_best;
 };
 
 bool RowDisparityRange::valid(std::string* why) const
@@ -227,8 +228,9 @@ bool StereoMatcher::configure(const StereoParams& params, int width, int height,
     b->right_best = aligned_bytes((W + slot + 64) * sizeof(uint16_t), 255);
     b->right_disp = aligned_bytes((W + slot + 64) * sizeof(uint16_t), 255);
     b->row_min = aligned_bytes(W * sizeof(uint16_t), 255);
+    b->row_best = aligned_bytes(W * sizeof(uint16_t), 0);
     const bool ok = b->left_planes && b->right_planes && b->right_rev && b->sums && b->right_best && b->right_disp &&
-        b->row_min &&
+        b->row_min && b->row_best &&
         (params.aggregation == StereoAggregation::Box ? b->cost_ring && b->column_sums
                                                       : b->volume && b->path_rows && b->path_mins && b->line);
     if (!ok) {
@@ -378,6 +380,7 @@ bool StereoMatcher::match(const uint8_t* left, int left_stride, const uint8_t* r
     job.right_best = b.right_best.get();
     job.right_disp = b.right_disp.get();
     job.row_min = b.row_min.get();
+    job.row_best = reinterpret_cast<uint16_t*>(b.row_best.get());
     job.subpixel = static_cast<int>(params_.subpixel);
     job.uniqueness_percent = params_.uniqueness_percent;
     job.lr_check = params_.lr_check;

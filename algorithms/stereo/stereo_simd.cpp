@@ -33,6 +33,7 @@
 #include <hwy/foreach_target.h> // IWYU pragma: keep
 #include <hwy/highway.h>
 #include <limits>
+#include <utility>
 
 HWY_BEFORE_NAMESPACE();
 namespace ocellus::stereo_simd {
@@ -165,28 +166,35 @@ HWY_INLINE void plane_rows(const MatchJob& j, int y, PlaneRows* rows)
     }
 }
 
-// Hamming costs of left pixel x against right pixels x - d, d < nvec * lanes; disparities at or past
-// `limit` (the row's range) or past the image's left edge cost 255.
+// Vector v of the Hamming costs of left pixel x against right pixels x - d: lanes at or past `lim`
+// (the least of the row's range and x + 1, the image's left edge) cost 255.
 // kPlanes > 0: the census planes as a constant (the box pass's common windows), 0: j.planes.
+template <int kPlanes = 0, class D>
+HWY_INLINE hn::Vec<D> CostVec(D d, const MatchJob& j, const PlaneRows& rows, int x, int lim, int v)
+{
+    const int lanes = static_cast<int>(hn::Lanes(d));
+    const size_t at = static_cast<size_t>(j.width - 1 - x) + static_cast<size_t>(v * lanes);
+    const int planes = kPlanes > 0 ? kPlanes : j.planes;
+    auto acc = hn::Zero(d);
+    for (int b = 0; b < planes; ++b) {
+        acc = hn::Add(acc, hn::PopulationCount(hn::Xor(hn::LoadU(d, rows.right[b] + at), hn::Set(d, rows.left[b][x]))));
+    }
+    if (lim < (v + 1) * lanes) {
+        acc =
+            hn::IfThenElse(hn::Lt(hn::Iota(d, v * lanes), hn::Set(d, static_cast<uint8_t>(lim))), acc, hn::Set(d, 255));
+    }
+    return acc;
+}
+
+// The costs of left pixel x for d < nvec * lanes (CostVec) to `out`; `limit` is the row's range.
 template <int kPlanes = 0, class D>
 HWY_INLINE void PixelCosts(
     D d, const MatchJob& j, const PlaneRows& rows, int x, int limit, int nvec, uint8_t* HWY_RESTRICT out)
 {
     const int lanes = static_cast<int>(hn::Lanes(d));
-    const size_t base = static_cast<size_t>(j.width - 1 - x);
     const int lim = std::min(x + 1, limit);
-    const int planes = kPlanes > 0 ? kPlanes : j.planes;
     for (int v = 0; v < nvec; ++v) {
-        auto acc = hn::Zero(d);
-        for (int b = 0; b < planes; ++b) {
-            const auto r = hn::LoadU(d, rows.right[b] + base + static_cast<size_t>(v * lanes));
-            acc = hn::Add(acc, hn::PopulationCount(hn::Xor(r, hn::Set(d, rows.left[b][x]))));
-        }
-        if (lim < (v + 1) * lanes) {
-            acc = hn::IfThenElse(
-                hn::Lt(hn::Iota(d, v * lanes), hn::Set(d, static_cast<uint8_t>(lim))), acc, hn::Set(d, 255));
-        }
-        hn::Store(acc, d, out + static_cast<std::ptrdiff_t>(v) * lanes);
+        hn::Store(CostVec<kPlanes>(d, j, rows, x, lim, v), d, out + static_cast<std::ptrdiff_t>(v) * lanes);
     }
 }
 
@@ -293,39 +301,113 @@ HWY_INLINE V PathStepReg(D d, V cost, V prev, V below, V above, V vp1, V vpm, V 
     return hn::SaturatedAdd(cost, t);
 }
 
-// Winner search of one row of aggregated costs `sums` (width x slot, type T), with uniqueness, sub-pixel
-// refinement and the left-right check against the right disparities taken from the same sums.
-// `row_min` (nullable) holds each pixel's least sum, already found while summing. Sums past the row's
-// range are masked unless `saturated_past_range` (SGM: their costs are 255, so their sums saturate).
+// Vector v of a pixel's sums `cell`, with the lanes past the row's range `ndisp` at the maximum when
+// `mask_last` (sums there are not costs).
+template <class D>
+HWY_INLINE hn::Vec<D> LoadSums(D d, const hn::TFromD<D>* HWY_RESTRICT cell, int v, int nvec, bool mask_last, int ndisp)
+{
+    const int lanes = static_cast<int>(hn::Lanes(d));
+    auto sv = hn::Load(d, cell + v * lanes);
+    if (mask_last && v == nvec - 1) {
+        sv = hn::IfThenElse(hn::Lt(hn::Iota(d, v * lanes), hn::Set(d, static_cast<hn::TFromD<D>>(ndisp))), sv,
+            hn::Set(d, std::numeric_limits<hn::TFromD<D>>::max()));
+    }
+    return sv;
+}
+
+// Calls f(v) for v = 0 .. n - 1, unrolled when kN > 0 (then n == kN), so that vectors indexed by v can
+// stay in registers.
+template <int kN, class F>
+HWY_INLINE void ForVec(int n, const F& f)
+{
+    if constexpr (kN > 0) {
+        [&]<int... kI>(std::integer_sequence<int, kI...>)
+        {
+            (f(kI), ...);
+        }
+        (std::make_integer_sequence<int, kN> {});
+    } else {
+        for (int v = 0; v < n; ++v) {
+            f(v);
+        }
+    }
+}
+
+// The winner of one pixel: `get(v)` gives vector v of its sums (past-range lanes at the maximum) and
+// `best_cost` their least. Applies uniqueness; returns the winning index, or -1. kN > 0: nvec == kN,
+// unrolled. The left-right check and the sub-pixel fit follow per row (FinishRow).
+template <int kN, class D, class Get>
+HWY_INLINE int PickPixel(D d, const MatchJob& j, int nvec, int ndisp, hn::TFromD<D> best_cost, const Get& get)
+{
+    using T = hn::TFromD<D>;
+    constexpr T kMax = std::numeric_limits<T>::max();
+    const int lanes = static_cast<int>(hn::Lanes(d));
+    const auto vbest = hn::Set(d, best_cost);
+    int best = 0;
+    if constexpr (kN > 0) {
+        // The first lane equal to the least, without a branch per vector.
+        best = kN * lanes;
+        ForVec<kN>(nvec, [&](int v) {
+            const intptr_t i = hn::FindFirstTrue(d, hn::Eq(get(v), vbest));
+            best = best == kN * lanes && i >= 0 ? v * lanes + static_cast<int>(i) : best;
+        });
+    } else {
+        for (int v = 0; v < nvec; ++v) {
+            const intptr_t i = hn::FindFirstTrue(d, hn::Eq(get(v), vbest));
+            if (i >= 0) {
+                best = v * lanes + static_cast<int>(i);
+                break;
+            }
+        }
+    }
+    if (best_cost == kMax || best >= ndisp) {
+        return -1;
+    }
+    const int u = j.uniqueness_percent;
+    if (u > 0) {
+        const auto lo = hn::Set(d, static_cast<T>(std::max(0, best - 1)));
+        const auto hi = hn::Set(d, static_cast<T>(best + 1));
+        const auto vmax = hn::Set(d, kMax);
+        auto vsecond = vmax;
+        ForVec<kN>(nvec, [&](int v) {
+            const auto idx = hn::Iota(d, v * lanes);
+            const auto far = hn::Or(hn::Lt(idx, lo), hn::Lt(hi, idx));
+            vsecond = hn::Min(vsecond, hn::IfThenElse(far, get(v), vmax));
+        });
+        const int second = MinLanes(d, vsecond);
+        if (static_cast<int64_t>(second) * (100 - u) < static_cast<int64_t>(best_cost) * 100) {
+            return -1;
+        }
+    }
+    return best;
+}
+
+constexpr uint16_t kNoWinner = 0xFFFF;
+
+// Finishes row y, whose winners (PickPixel) are in j.row_best: the left-right check against the right
+// image's best disparities from the same sums (width x slot, type T; the right pixel x - d keeps the d of
+// least sum), then the sub-pixel fit. Sums past the row's range are masked unless `saturated_past_range`
+// (SGM: their costs are 255, so their sums saturate). Reading the sums here rather than while picking
+// keeps these narrow loads off the wide stores that just wrote them (a store-forwarding stall each).
 template <typename T>
-void WtaRow(
-    const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp, const T* row_min, bool saturated_past_range)
+void FinishRow(const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp, bool saturated_past_range)
 {
     const hn::ScalableTag<T> d;
     const int lanes = static_cast<int>(hn::Lanes(d));
     const int nvec = (ndisp + lanes - 1) / lanes;
     constexpr T kMax = std::numeric_limits<T>::max();
     const bool mask_last = nvec * lanes > ndisp && !saturated_past_range;
-    const auto vlimit = hn::Set(d, static_cast<T>(mask_last ? ndisp : 0));
-    const auto vmax = hn::Set(d, kMax);
     const int width = j.width;
     const int slot = j.slot;
-    T* right_best = static_cast<T*>(j.right_best);
     T* right_disp = static_cast<T*>(j.right_disp);
-    auto load_sums = [&](const T* cell, int v) {
-        auto sv = hn::Load(d, cell + v * lanes);
-        if (mask_last && v == nvec - 1) {
-            sv = hn::IfThenElse(hn::Lt(hn::Iota(d, v * lanes), vlimit), sv, vmax);
-        }
-        return sv;
-    };
     if (j.lr_check) {
+        T* right_best = static_cast<T*>(j.right_best);
         std::fill(right_best, right_best + width + slot, kMax);
         std::fill(right_disp, right_disp + width + slot, kMax);
-        // Pixels `slot + 1` apart update disjoint stretches of the right rows; visiting them in that
-        // order keeps each load clear of the previous unaligned store (no store-forwarding stalls), and
-        // the odd stride keeps the sums' addresses off one cache set. Ties keep the first visit, the same
-        // on every target.
+        // Pixels `slot + 1` apart update disjoint stretches of the right rows; visiting them in that order
+        // keeps each load clear of the previous unaligned store (no store-forwarding stalls), and the odd
+        // stride keeps the sums' addresses off one cache set. Ties keep the first visit, the same on every
+        // target.
         const int stride = slot + 1;
         for (int phase = 0; phase < std::min(stride, width); ++phase) {
             for (int x = phase; x < width; x += stride) {
@@ -333,7 +415,7 @@ void WtaRow(
                 T* rb = right_best + (width - 1 - x);
                 T* rd = right_disp + (width - 1 - x);
                 for (int v = 0; v < nvec; ++v) {
-                    const auto sv = load_sums(s, v);
+                    const auto sv = LoadSums(d, s, v, nvec, mask_last, ndisp);
                     const auto mv = hn::LoadU(d, rb + v * lanes);
                     const auto better = hn::Lt(sv, mv);
                     hn::StoreU(hn::Min(sv, mv), d, rb + v * lanes);
@@ -345,41 +427,9 @@ void WtaRow(
     }
     int16_t* disp = j.disparity + static_cast<size_t>(y) * j.disparity_stride;
     uint8_t* valid = j.valid + static_cast<size_t>(y) * j.valid_stride;
-    const int u = j.uniqueness_percent;
     for (int x = 0; x < width; ++x) {
-        const T* s = sums + static_cast<size_t>(x) * slot;
-        T best_cost;
-        if (row_min != nullptr) {
-            best_cost = row_min[x];
-        } else {
-            auto vmin = vmax;
-            for (int v = 0; v < nvec; ++v) {
-                vmin = hn::Min(vmin, load_sums(s, v));
-            }
-            best_cost = MinLanes(d, vmin);
-        }
-        int best = 0;
-        const auto vbest = hn::Set(d, best_cost);
-        for (int v = 0; v < nvec; ++v) {
-            const intptr_t i = hn::FindFirstTrue(d, hn::Eq(load_sums(s, v), vbest));
-            if (i >= 0) {
-                best = v * lanes + static_cast<int>(i);
-                break;
-            }
-        }
-        bool ok = best_cost < kMax && best < ndisp;
-        if (ok && u > 0) {
-            const auto lo = hn::Set(d, static_cast<T>(std::max(0, best - 1)));
-            const auto hi = hn::Set(d, static_cast<T>(best + 1));
-            auto vsecond = vmax;
-            for (int v = 0; v < nvec; ++v) {
-                const auto idx = hn::Iota(d, v * lanes);
-                const auto far = hn::Or(hn::Lt(idx, lo), hn::Lt(hi, idx));
-                vsecond = hn::Min(vsecond, hn::IfThenElse(far, load_sums(s, v), vmax));
-            }
-            const int second = MinLanes(d, vsecond);
-            ok = static_cast<int64_t>(second) * (100 - u) >= static_cast<int64_t>(best_cost) * 100;
-        }
+        const int best = j.row_best[x];
+        bool ok = best != kNoWinner;
         if (ok && j.lr_check) {
             const int xr = x - best;
             const int rd = xr >= 0 ? static_cast<int>(right_disp[width - 1 - xr]) : static_cast<int>(kMax);
@@ -389,19 +439,20 @@ void WtaRow(
         if (ok) {
             value = best * 16;
             if (j.subpixel != 0 && best > 0 && best < ndisp - 1) {
+                const T* s = sums + static_cast<size_t>(x) * slot;
                 const int c0 = s[best];
                 const int cm = s[best - 1];
                 const int cp = s[best + 1];
-                // In float: an integer division per pixel costs more than the whole winner search.
+                // In float: an integer division per pixel costs more than the whole winner search. Rounded
+                // with rint (to nearest even, as lrint), which compiles inline where lrint is a call.
                 if (j.subpixel == 1) {
                     const int denom = std::max(cm + cp - 2 * c0, 1);
-                    value +=
-                        static_cast<int>(std::lrint(static_cast<float>((cm - cp) * 8) / static_cast<float>(denom)));
+                    value += static_cast<int>(std::rint(static_cast<float>((cm - cp) * 8) / static_cast<float>(denom)));
                 } else {
                     const int rise = std::max(cm - c0, cp - c0);
                     if (rise > 0) {
                         value +=
-                            static_cast<int>(std::lrint(static_cast<float>((cm - cp) * 8) / static_cast<float>(rise)));
+                            static_cast<int>(std::rint(static_cast<float>((cm - cp) * 8) / static_cast<float>(rise)));
                     }
                 }
             }
@@ -409,6 +460,37 @@ void WtaRow(
         disp[x] = static_cast<int16_t>(value);
         valid[x] = ok ? 255 : 0;
     }
+}
+
+// Winner search of one row of aggregated costs `sums` (width x slot, type T), with uniqueness, sub-pixel
+// refinement and the left-right check. `row_min` (nullable) holds each pixel's least sum, already found
+// while summing. Sums past the row's range are masked unless `saturated_past_range` (SGM: their costs are
+// 255, so their sums saturate).
+template <typename T>
+void WtaRow(
+    const MatchJob& j, int y, const T* HWY_RESTRICT sums, int ndisp, const T* row_min, bool saturated_past_range)
+{
+    const hn::ScalableTag<T> d;
+    const int lanes = static_cast<int>(hn::Lanes(d));
+    const int nvec = (ndisp + lanes - 1) / lanes;
+    const bool mask_last = nvec * lanes > ndisp && !saturated_past_range;
+    for (int x = 0; x < j.width; ++x) {
+        const T* s = sums + static_cast<size_t>(x) * j.slot;
+        const auto get = [&](int v) { return LoadSums(d, s, v, nvec, mask_last, ndisp); };
+        T best_cost;
+        if (row_min != nullptr) {
+            best_cost = row_min[x];
+        } else {
+            auto vmin = hn::Set(d, std::numeric_limits<T>::max());
+            for (int v = 0; v < nvec; ++v) {
+                vmin = hn::Min(vmin, get(v));
+            }
+            best_cost = MinLanes(d, vmin);
+        }
+        const int best = PickPixel<0>(d, j, nvec, ndisp, best_cost, get);
+        j.row_best[x] = best >= 0 ? static_cast<uint16_t>(best) : kNoWinner;
+    }
+    FinishRow<T>(j, y, sums, ndisp, saturated_past_range);
 }
 
 struct PathLayout {
@@ -552,7 +634,11 @@ void BoxPass(const MatchJob& j)
 {
     const hn::ScalableTag<uint8_t> d;
     const hn::ScalableTag<uint16_t> d16;
+#if HWY_TARGET == HWY_SCALAR
     const hn::Rebind<uint8_t, decltype(d16)> d8h;
+#else
+    const hn::Half<decltype(d)> dh;
+#endif
     const int lanes = static_cast<int>(hn::Lanes(d));
     const int lanes16 = static_cast<int>(hn::Lanes(d16));
     const int width = j.width;
@@ -560,70 +646,83 @@ void BoxPass(const MatchJob& j)
     const int slot = j.slot;
     const int rx = j.box_width / 2;
     const int ry = j.box_height / 2;
-    const size_t row_cells = static_cast<size_t>(width) * slot;
     uint16_t* col = j.column_sums;
     uint16_t* sums = static_cast<uint16_t*>(j.sums);
     uint16_t* row_min = reinterpret_cast<uint16_t*>(j.row_min);
     const auto vmax16 = hn::Set(d16, 0xFFFF);
-    std::memset(col, 0, row_cells * sizeof(uint16_t));
+    std::memset(col, 0, static_cast<size_t>(width) * slot * sizeof(uint16_t));
     alignas(64) uint16_t acc[256 + 64];
-    PlaneRows rows {};
-    auto ring = [&](int yr) { return j.cost_ring + static_cast<size_t>(yr % j.box_height) * row_cells; };
     auto nvec16 = [&](int range) { return (range + lanes16 - 1) / lanes16; };
-    // NV > 0: the byte vectors per pixel as a constant (and twice as many 16-bit ones), so that the
-    // common row lengths compile to straight-line code; 0: any.
-    auto enter = [&]<int NV>(int yr, int range) {
-        plane_rows(j, yr, &rows);
-        uint8_t* r = ring(yr);
+    // The window's rows of costs, in a ring of box_height rows: row yr's slot is yr % box_height, so the row
+    // leaving the window and the row entering it share one.
+    auto ring = [&](int yr) {
+        return j.cost_ring + static_cast<size_t>(yr % j.box_height) * static_cast<size_t>(width) * slot;
+    };
+    // Adds row y_in's costs to the column sums and keeps them in the ring (kIn), and takes row y_out's
+    // away (kOut). NV > 0: the byte vectors per pixel as a constant (and twice as many 16-bit ones), so
+    // that the common row lengths compile to straight-line code; 0: any.
+    auto update = [&]<int NV, bool kIn, bool kOut>(int y_in, int y_out, int range) {
+        PlaneRows rows_in {};
+        if constexpr (kIn) {
+            plane_rows(j, y_in, &rows_in);
+        }
+        uint8_t* r_in = kIn ? ring(y_in) : nullptr;
+        const uint8_t* r_out = kOut ? ring(y_out) : nullptr;
         const int nvec = NV > 0 ? NV : (range + lanes - 1) / lanes;
         const int nv16 = NV > 0 ? 2 * NV : nvec16(range);
         for (int x = 0; x < width; ++x) {
-            uint8_t* c = r + static_cast<size_t>(x) * slot;
-            PixelCosts<kPlanes>(d, j, rows, x, j.row_disp[yr], nvec, c);
-            uint16_t* cs = col + static_cast<size_t>(x) * slot;
+            const size_t cell = static_cast<size_t>(x) * slot;
+            uint16_t* cs = col + cell;
+#if HWY_TARGET == HWY_SCALAR
+            alignas(64) uint8_t fresh[256 + 64];
+            if constexpr (kIn) {
+                PixelCosts<kPlanes>(d, j, rows_in, x, j.row_disp[y_in], nvec, fresh);
+            }
             for (int v = 0; v < nv16; ++v) {
                 const int o = v * lanes16;
-                hn::Store(hn::Add(hn::Load(d16, cs + o), hn::PromoteTo(d16, hn::LoadU(d8h, c + o))), d16, cs + o);
+                auto c = hn::Load(d16, cs + o);
+                if constexpr (kIn) {
+                    c = hn::Add(c, hn::PromoteTo(d16, hn::LoadU(d8h, fresh + o)));
+                }
+                if constexpr (kOut) {
+                    c = hn::Sub(c, hn::PromoteTo(d16, hn::LoadU(d8h, r_out + cell + o)));
+                }
+                hn::Store(c, d16, cs + o);
             }
-        }
-    };
-    auto leave = [&]<int NV>(int yr, int range) {
-        const uint8_t* r = ring(yr);
-        const int nv16 = NV > 0 ? 2 * NV : nvec16(range);
-        for (int x = 0; x < width; ++x) {
-            const uint8_t* c = r + static_cast<size_t>(x) * slot;
-            uint16_t* cs = col + static_cast<size_t>(x) * slot;
-            for (int v = 0; v < nv16; ++v) {
-                const int o = v * lanes16;
-                hn::Store(hn::Sub(hn::Load(d16, cs + o), hn::PromoteTo(d16, hn::LoadU(d8h, c + o))), d16, cs + o);
+            if constexpr (kIn) {
+                std::memcpy(r_in + cell, fresh, static_cast<size_t>(nvec) * lanes);
             }
-        }
-    };
-    // The row leaving the window and the row entering it share a ring slot: one pass over the column sums.
-    alignas(64) uint8_t fresh[256 + 64];
-    auto replace = [&]<int NV>(int yr, int range) {
-        plane_rows(j, yr, &rows);
-        uint8_t* r = ring(yr);
-        const int nvec = NV > 0 ? NV : (range + lanes - 1) / lanes;
-        const int nv16 = NV > 0 ? 2 * NV : nvec16(range);
-        for (int x = 0; x < width; ++x) {
-            uint8_t* c = r + static_cast<size_t>(x) * slot;
-            PixelCosts<kPlanes>(d, j, rows, x, j.row_disp[yr], nvec, fresh);
-            uint16_t* cs = col + static_cast<size_t>(x) * slot;
-            for (int v = 0; v < nv16; ++v) {
-                const int o = v * lanes16;
-                const auto add = hn::PromoteTo(d16, hn::LoadU(d8h, fresh + o));
-                const auto sub = hn::PromoteTo(d16, hn::LoadU(d8h, c + o));
-                hn::Store(hn::Sub(hn::Add(hn::Load(d16, cs + o), add), sub), d16, cs + o);
-            }
-            for (int v = 0; v < nvec; ++v) {
-                hn::Store(hn::Load(d, fresh + static_cast<std::ptrdiff_t>(v) * lanes), d,
-                    c + static_cast<std::ptrdiff_t>(v) * lanes);
-            }
+#else
+            // Both halves of each byte vector promoted in registers: reading them back from memory right
+            // after the wide store stalls on store forwarding. Past the row's range (a 16-bit vector more
+            // than nv16 needs) the column sums are never read again, since the range only shrinks.
+            (void)nv16;
+            const int lim_in = kIn ? std::min(x + 1, j.row_disp[y_in]) : 0;
+            ForVec<NV>(nvec, [&](int v) {
+                const size_t o = static_cast<size_t>(v) * lanes;
+                uint16_t* lo_at = cs + o;
+                uint16_t* hi_at = lo_at + lanes16;
+                auto lo = hn::Load(d16, lo_at);
+                auto hi = hn::Load(d16, hi_at);
+                if constexpr (kOut) {
+                    const auto c = hn::Load(d, r_out + cell + o);
+                    lo = hn::Sub(lo, hn::PromoteTo(d16, hn::LowerHalf(dh, c)));
+                    hi = hn::Sub(hi, hn::PromoteTo(d16, hn::UpperHalf(dh, c)));
+                }
+                if constexpr (kIn) {
+                    const auto c = CostVec<kPlanes>(d, j, rows_in, x, lim_in, v);
+                    lo = hn::Add(lo, hn::PromoteTo(d16, hn::LowerHalf(dh, c)));
+                    hi = hn::Add(hi, hn::PromoteTo(d16, hn::UpperHalf(dh, c)));
+                    hn::Store(c, d, r_in + cell + o);
+                }
+                hn::Store(lo, d16, lo_at);
+                hn::Store(hi, d16, hi_at);
+            });
+#endif
         }
     };
     for (int yr = height - 1; yr > height - 1 - ry && yr >= 0; --yr) {
-        enter.template operator()<0>(yr, j.row_disp[std::min(height - 1, yr + ry)]);
+        update.template operator()<0, true, false>(yr, -1, j.row_disp[std::min(height - 1, yr + ry)]);
     }
     auto row = [&]<int NV>(int y) {
         const int range = j.row_disp[y];
@@ -633,48 +732,91 @@ void BoxPass(const MatchJob& j)
         const bool leaving = y + ry + 1 <= height - 1;
         const bool entering = y - ry >= 0;
         if (leaving && entering) {
-            replace.template operator()<NV>(y - ry, range);
+            update.template operator()<NV, true, true>(y - ry, y + ry + 1, range);
         } else if (leaving) {
-            leave.template operator()<NV>(y + ry + 1, range);
+            update.template operator()<NV, false, true>(-1, y + ry + 1, range);
         } else if (entering) {
-            enter.template operator()<NV>(y - ry, range);
+            update.template operator()<NV, true, false>(y - ry, -1, range);
         }
-        for (int v = 0; v < nv16; ++v) {
-            hn::Store(hn::Zero(d16), d16, acc + static_cast<std::ptrdiff_t>(v) * lanes16);
-        }
-        for (int x = 0; x < std::min(rx, width); ++x) {
-            const uint16_t* cs = col + static_cast<size_t>(x) * slot;
-            for (int v = 0; v < nv16; ++v) {
-                const int o = v * lanes16;
-                hn::Store(hn::Add(hn::Load(d16, acc + o), hn::Load(d16, cs + o)), d16, acc + o);
+        if constexpr (NV > 0) {
+            // The running sum stays in registers and each pixel's winner is picked from them while they
+            // are there; the row of sums is stored only for the sub-pixel fit and the left-right check.
+            constexpr int kV = 2 * NV;
+            hn::Vec<decltype(d16)> a[kV];
+            ForVec<kV>(kV, [&](int v) { a[v] = hn::Zero(d16); });
+            for (int x = 0; x < std::min(rx, width); ++x) {
+                const uint16_t* cs = col + static_cast<size_t>(x) * slot;
+                ForVec<kV>(kV,
+                    [&](int v) { a[v] = hn::Add(a[v], hn::Load(d16, cs + static_cast<std::ptrdiff_t>(v) * lanes16)); });
             }
-        }
-        for (int x = 0; x < width; ++x) {
-            const int xin = x + rx;
-            const int xout = x - rx - 1;
-            const uint16_t* cin = xin < width ? col + static_cast<size_t>(xin) * slot : nullptr;
-            const uint16_t* cout = xout >= 0 ? col + static_cast<size_t>(xout) * slot : nullptr;
-            uint16_t* out = sums + static_cast<size_t>(x) * slot;
-            auto vbest = vmax16;
-            for (int v = 0; v < nv16; ++v) {
-                const int o = v * lanes16;
-                auto a = hn::Load(d16, acc + o);
-                if (cin != nullptr) {
-                    a = hn::Add(a, hn::Load(d16, cin + o));
+            const auto get = [&](int v) {
+                return v == kV - 1 && mask_last
+                    ? hn::IfThenElse(hn::Lt(hn::Iota(d16, v * lanes16), vrange), a[v], vmax16)
+                    : a[v];
+            };
+            for (int x = 0; x < width; ++x) {
+                const int xin = x + rx;
+                const int xout = x - rx - 1;
+                uint16_t* out = sums + static_cast<size_t>(x) * slot;
+                if (xin < width) {
+                    const uint16_t* cin = col + static_cast<size_t>(xin) * slot;
+                    ForVec<kV>(kV, [&](int v) {
+                        a[v] = hn::Add(a[v], hn::Load(d16, cin + static_cast<std::ptrdiff_t>(v) * lanes16));
+                    });
                 }
-                if (cout != nullptr) {
-                    a = hn::Sub(a, hn::Load(d16, cout + o));
+                if (xout >= 0) {
+                    const uint16_t* cout = col + static_cast<size_t>(xout) * slot;
+                    ForVec<kV>(kV, [&](int v) {
+                        a[v] = hn::Sub(a[v], hn::Load(d16, cout + static_cast<std::ptrdiff_t>(v) * lanes16));
+                    });
                 }
-                hn::Store(a, d16, acc + o);
-                hn::Store(a, d16, out + o);
-                if (v == nv16 - 1 && mask_last) {
-                    a = hn::IfThenElse(hn::Lt(hn::Iota(d16, o), vrange), a, vmax16);
-                }
-                vbest = hn::Min(vbest, a);
+                auto vbest = vmax16;
+                ForVec<kV>(kV, [&](int v) {
+                    hn::Store(a[v], d16, out + static_cast<std::ptrdiff_t>(v) * lanes16);
+                    vbest = hn::Min(vbest, get(v));
+                });
+                const int best = PickPixel<kV>(d16, j, kV, range, MinU16(d16, vbest), get);
+                j.row_best[x] = best >= 0 ? static_cast<uint16_t>(best) : kNoWinner;
             }
-            row_min[x] = MinU16(d16, vbest);
+            FinishRow<uint16_t>(j, y, sums, range, /*saturated_past_range=*/false);
+        } else {
+            for (int v = 0; v < nv16; ++v) {
+                hn::Store(hn::Zero(d16), d16, acc + static_cast<std::ptrdiff_t>(v) * lanes16);
+            }
+            for (int x = 0; x < std::min(rx, width); ++x) {
+                const uint16_t* cs = col + static_cast<size_t>(x) * slot;
+                for (int v = 0; v < nv16; ++v) {
+                    const int o = v * lanes16;
+                    hn::Store(hn::Add(hn::Load(d16, acc + o), hn::Load(d16, cs + o)), d16, acc + o);
+                }
+            }
+            for (int x = 0; x < width; ++x) {
+                const int xin = x + rx;
+                const int xout = x - rx - 1;
+                const uint16_t* cin = xin < width ? col + static_cast<size_t>(xin) * slot : nullptr;
+                const uint16_t* cout = xout >= 0 ? col + static_cast<size_t>(xout) * slot : nullptr;
+                uint16_t* out = sums + static_cast<size_t>(x) * slot;
+                auto vbest = vmax16;
+                for (int v = 0; v < nv16; ++v) {
+                    const int o = v * lanes16;
+                    auto a = hn::Load(d16, acc + o);
+                    if (cin != nullptr) {
+                        a = hn::Add(a, hn::Load(d16, cin + o));
+                    }
+                    if (cout != nullptr) {
+                        a = hn::Sub(a, hn::Load(d16, cout + o));
+                    }
+                    hn::Store(a, d16, acc + o);
+                    hn::Store(a, d16, out + o);
+                    if (v == nv16 - 1 && mask_last) {
+                        a = hn::IfThenElse(hn::Lt(hn::Iota(d16, o), vrange), a, vmax16);
+                    }
+                    vbest = hn::Min(vbest, a);
+                }
+                row_min[x] = MinU16(d16, vbest);
+            }
+            WtaRow<uint16_t>(j, y, sums, range, row_min, /*saturated_past_range=*/false);
         }
-        WtaRow<uint16_t>(j, y, sums, range, row_min, /*saturated_past_range=*/false);
     };
     for (int y = height - 1; y >= 0; --y) {
         const int range = j.row_disp[y];

@@ -44,6 +44,7 @@ struct MatchJob {
     void* right_best = nullptr; // width + slot + kSlotAlign of the sums' type
     void* right_disp = nullptr; // width + slot + kSlotAlign of the sums' type
     uint8_t* row_min = nullptr; // width of the sums' type: each pixel's least sum
+    uint16_t* row_best = nullptr; // width: each pixel's winning disparity, 0xFFFF for none
 
     int subpixel = 1; // 0 none, 1 parabola, 2 equiangular
     int uniqueness_percent = 0;
