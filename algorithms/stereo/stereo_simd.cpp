@@ -629,6 +629,52 @@ void SgmPass(const MatchJob& j, uint8_t* sums_out_row)
     }
 }
 
+#if HWY_TARGET != HWY_SCALAR
+// Column x of the box pass's column sums (2 * nvec 16-bit vectors at `cs`) updated for the next row: row
+// y_in's costs added and kept in its ring row `r_in` (kIn; `lim_in`: that row's range), the ring row
+// `r_out` of the row leaving the window taken away (kOut). The new sums go to `c` too (nullable). The
+// costs are widened in registers: reading a byte vector's halves back from memory right after its wide
+// store stalls on store forwarding. Past the row's range (a 16-bit vector more than the range needs)
+// the column sums are never read again, since the range only shrinks.
+template <int kPlanes, int NV, bool kIn, bool kOut, class D, class D16>
+HWY_INLINE void UpdateColumn(D d, D16 d16, const MatchJob& j, const PlaneRows& rows_in, int x, int lim_in,
+    uint8_t* r_in, const uint8_t* r_out, uint16_t* cs, int nvec, hn::Vec<D16>* c)
+{
+    const hn::Half<D> dh;
+    const size_t lanes = hn::Lanes(d);
+    const size_t lanes16 = hn::Lanes(d16);
+    const size_t cell = static_cast<size_t>(x) * j.slot;
+    const int lim = std::min(x + 1, lim_in);
+    const int n = NV > 0 ? NV : nvec;
+    // A loop, unrolled, rather than ForVec: GCC keeps a lambda this size out of line, and `c` with it.
+#pragma GCC unroll 8
+    for (int v = 0; v < n; ++v) {
+        const size_t o = static_cast<size_t>(v) * lanes;
+        auto lo = hn::Load(d16, cs + o);
+        auto hi = hn::Load(d16, cs + o + lanes16);
+        if constexpr (kOut) {
+            const auto old = hn::Load(d, r_out + cell + o);
+            lo = hn::Sub(lo, hn::PromoteTo(d16, hn::LowerHalf(dh, old)));
+            hi = hn::Sub(hi, hn::PromoteTo(d16, hn::UpperHalf(dh, old)));
+        }
+        if constexpr (kIn) {
+            const auto cost = CostVec<kPlanes>(d, j, rows_in, x, lim, v);
+            lo = hn::Add(lo, hn::PromoteTo(d16, hn::LowerHalf(dh, cost)));
+            hi = hn::Add(hi, hn::PromoteTo(d16, hn::UpperHalf(dh, cost)));
+            hn::Store(cost, d, r_in + cell + o);
+        }
+        if constexpr (kIn || kOut) {
+            hn::Store(lo, d16, cs + o);
+            hn::Store(hi, d16, cs + o + lanes16);
+        }
+        if (c != nullptr) {
+            c[2 * static_cast<size_t>(v)] = lo;
+            c[2 * static_cast<size_t>(v) + 1] = hi;
+        }
+    }
+}
+#endif
+
 template <int kPlanes>
 void BoxPass(const MatchJob& j)
 {
@@ -636,8 +682,6 @@ void BoxPass(const MatchJob& j)
     const hn::ScalableTag<uint16_t> d16;
 #if HWY_TARGET == HWY_SCALAR
     const hn::Rebind<uint8_t, decltype(d16)> d8h;
-#else
-    const hn::Half<decltype(d)> dh;
 #endif
     const int lanes = static_cast<int>(hn::Lanes(d));
     const int lanes16 = static_cast<int>(hn::Lanes(d16));
@@ -693,37 +737,67 @@ void BoxPass(const MatchJob& j)
                 std::memcpy(r_in + cell, fresh, static_cast<size_t>(nvec) * lanes);
             }
 #else
-            // Both halves of each byte vector promoted in registers: reading them back from memory right
-            // after the wide store stalls on store forwarding. Past the row's range (a 16-bit vector more
-            // than nv16 needs) the column sums are never read again, since the range only shrinks.
             (void)nv16;
-            const int lim_in = kIn ? std::min(x + 1, j.row_disp[y_in]) : 0;
-            ForVec<NV>(nvec, [&](int v) {
-                const size_t o = static_cast<size_t>(v) * lanes;
-                uint16_t* lo_at = cs + o;
-                uint16_t* hi_at = lo_at + lanes16;
-                auto lo = hn::Load(d16, lo_at);
-                auto hi = hn::Load(d16, hi_at);
-                if constexpr (kOut) {
-                    const auto c = hn::Load(d, r_out + cell + o);
-                    lo = hn::Sub(lo, hn::PromoteTo(d16, hn::LowerHalf(dh, c)));
-                    hi = hn::Sub(hi, hn::PromoteTo(d16, hn::UpperHalf(dh, c)));
-                }
-                if constexpr (kIn) {
-                    const auto c = CostVec<kPlanes>(d, j, rows_in, x, lim_in, v);
-                    lo = hn::Add(lo, hn::PromoteTo(d16, hn::LowerHalf(dh, c)));
-                    hi = hn::Add(hi, hn::PromoteTo(d16, hn::UpperHalf(dh, c)));
-                    hn::Store(c, d, r_in + cell + o);
-                }
-                hn::Store(lo, d16, lo_at);
-                hn::Store(hi, d16, hi_at);
-            });
+            UpdateColumn<kPlanes, NV, kIn, kOut>(
+                d, d16, j, rows_in, x, kIn ? j.row_disp[y_in] : 0, r_in, r_out, cs, nvec, nullptr);
 #endif
         }
     };
     for (int yr = height - 1; yr > height - 1 - ry && yr >= 0; --yr) {
         update.template operator()<0, true, false>(yr, -1, j.row_disp[std::min(height - 1, yr + ry)]);
     }
+#if HWY_TARGET != HWY_SCALAR
+    // One row with NV byte vectors per pixel: each column is updated for the row just before it enters the
+    // horizontal window, so its sums come from registers rather than a second pass over the column sums;
+    // the running horizontal sum stays in registers and each pixel's winner is picked from them. The row of
+    // sums is stored only for the left-right check and the sub-pixel fit (FinishRow).
+    auto fused = [&]<int NV, bool kIn, bool kOut>(int y_in, int y_out, int range, bool mask_last) {
+        constexpr int kV = 2 * NV;
+        PlaneRows rows_in {};
+        if constexpr (kIn) {
+            plane_rows(j, y_in, &rows_in);
+        }
+        uint8_t* r_in = kIn ? ring(y_in) : nullptr;
+        const uint8_t* r_out = kOut ? ring(y_out) : nullptr;
+        const int lim_in = kIn ? j.row_disp[y_in] : 0;
+        const auto vrange = hn::Set(d16, static_cast<uint16_t>(range));
+        hn::Vec<decltype(d16)> a[kV];
+        hn::Vec<decltype(d16)> c[kV];
+        ForVec<kV>(kV, [&](int v) { a[v] = hn::Zero(d16); });
+        for (int x = 0; x < std::min(rx, width); ++x) {
+            UpdateColumn<kPlanes, NV, kIn, kOut>(
+                d, d16, j, rows_in, x, lim_in, r_in, r_out, col + static_cast<size_t>(x) * slot, NV, c);
+            ForVec<kV>(kV, [&](int v) { a[v] = hn::Add(a[v], c[v]); });
+        }
+        const auto get = [&](int v) {
+            return v == kV - 1 && mask_last ? hn::IfThenElse(hn::Lt(hn::Iota(d16, v * lanes16), vrange), a[v], vmax16)
+                                            : a[v];
+        };
+        for (int x = 0; x < width; ++x) {
+            const int xin = x + rx;
+            const int xout = x - rx - 1;
+            if (xin < width) {
+                UpdateColumn<kPlanes, NV, kIn, kOut>(
+                    d, d16, j, rows_in, xin, lim_in, r_in, r_out, col + static_cast<size_t>(xin) * slot, NV, c);
+                ForVec<kV>(kV, [&](int v) { a[v] = hn::Add(a[v], c[v]); });
+            }
+            if (xout >= 0) {
+                const uint16_t* cout = col + static_cast<size_t>(xout) * slot;
+                ForVec<kV>(kV, [&](int v) {
+                    a[v] = hn::Sub(a[v], hn::Load(d16, cout + static_cast<std::ptrdiff_t>(v) * lanes16));
+                });
+            }
+            uint16_t* out = sums + static_cast<size_t>(x) * slot;
+            auto vbest = vmax16;
+            ForVec<kV>(kV, [&](int v) {
+                hn::Store(a[v], d16, out + static_cast<std::ptrdiff_t>(v) * lanes16);
+                vbest = hn::Min(vbest, get(v));
+            });
+            const int best = PickPixel<kV>(d16, j, kV, range, MinU16(d16, vbest), get);
+            j.row_best[x] = best >= 0 ? static_cast<uint16_t>(best) : kNoWinner;
+        }
+    };
+#endif
     auto row = [&]<int NV>(int y) {
         const int range = j.row_disp[y];
         const int nv16 = NV > 0 ? 2 * NV : nvec16(range);
@@ -731,6 +805,21 @@ void BoxPass(const MatchJob& j)
         const auto vrange = hn::Set(d16, static_cast<uint16_t>(range));
         const bool leaving = y + ry + 1 <= height - 1;
         const bool entering = y - ry >= 0;
+#if HWY_TARGET != HWY_SCALAR
+        if constexpr (NV > 0) {
+            if (leaving && entering) {
+                fused.template operator()<NV, true, true>(y - ry, y + ry + 1, range, mask_last);
+            } else if (leaving) {
+                fused.template operator()<NV, false, true>(-1, y + ry + 1, range, mask_last);
+            } else if (entering) {
+                fused.template operator()<NV, true, false>(y - ry, -1, range, mask_last);
+            } else {
+                fused.template operator()<NV, false, false>(-1, -1, range, mask_last);
+            }
+            FinishRow<uint16_t>(j, y, sums, range, /*saturated_past_range=*/false);
+            return;
+        }
+#endif
         if (leaving && entering) {
             update.template operator()<NV, true, true>(y - ry, y + ry + 1, range);
         } else if (leaving) {
@@ -738,85 +827,42 @@ void BoxPass(const MatchJob& j)
         } else if (entering) {
             update.template operator()<NV, true, false>(y - ry, -1, range);
         }
-        if constexpr (NV > 0) {
-            // The running sum stays in registers and each pixel's winner is picked from them while they
-            // are there; the row of sums is stored only for the sub-pixel fit and the left-right check.
-            constexpr int kV = 2 * NV;
-            hn::Vec<decltype(d16)> a[kV];
-            ForVec<kV>(kV, [&](int v) { a[v] = hn::Zero(d16); });
-            for (int x = 0; x < std::min(rx, width); ++x) {
-                const uint16_t* cs = col + static_cast<size_t>(x) * slot;
-                ForVec<kV>(kV,
-                    [&](int v) { a[v] = hn::Add(a[v], hn::Load(d16, cs + static_cast<std::ptrdiff_t>(v) * lanes16)); });
-            }
-            const auto get = [&](int v) {
-                return v == kV - 1 && mask_last
-                    ? hn::IfThenElse(hn::Lt(hn::Iota(d16, v * lanes16), vrange), a[v], vmax16)
-                    : a[v];
-            };
-            for (int x = 0; x < width; ++x) {
-                const int xin = x + rx;
-                const int xout = x - rx - 1;
-                uint16_t* out = sums + static_cast<size_t>(x) * slot;
-                if (xin < width) {
-                    const uint16_t* cin = col + static_cast<size_t>(xin) * slot;
-                    ForVec<kV>(kV, [&](int v) {
-                        a[v] = hn::Add(a[v], hn::Load(d16, cin + static_cast<std::ptrdiff_t>(v) * lanes16));
-                    });
-                }
-                if (xout >= 0) {
-                    const uint16_t* cout = col + static_cast<size_t>(xout) * slot;
-                    ForVec<kV>(kV, [&](int v) {
-                        a[v] = hn::Sub(a[v], hn::Load(d16, cout + static_cast<std::ptrdiff_t>(v) * lanes16));
-                    });
-                }
-                auto vbest = vmax16;
-                ForVec<kV>(kV, [&](int v) {
-                    hn::Store(a[v], d16, out + static_cast<std::ptrdiff_t>(v) * lanes16);
-                    vbest = hn::Min(vbest, get(v));
-                });
-                const int best = PickPixel<kV>(d16, j, kV, range, MinU16(d16, vbest), get);
-                j.row_best[x] = best >= 0 ? static_cast<uint16_t>(best) : kNoWinner;
-            }
-            FinishRow<uint16_t>(j, y, sums, range, /*saturated_past_range=*/false);
-        } else {
-            for (int v = 0; v < nv16; ++v) {
-                hn::Store(hn::Zero(d16), d16, acc + static_cast<std::ptrdiff_t>(v) * lanes16);
-            }
-            for (int x = 0; x < std::min(rx, width); ++x) {
-                const uint16_t* cs = col + static_cast<size_t>(x) * slot;
-                for (int v = 0; v < nv16; ++v) {
-                    const int o = v * lanes16;
-                    hn::Store(hn::Add(hn::Load(d16, acc + o), hn::Load(d16, cs + o)), d16, acc + o);
-                }
-            }
-            for (int x = 0; x < width; ++x) {
-                const int xin = x + rx;
-                const int xout = x - rx - 1;
-                const uint16_t* cin = xin < width ? col + static_cast<size_t>(xin) * slot : nullptr;
-                const uint16_t* cout = xout >= 0 ? col + static_cast<size_t>(xout) * slot : nullptr;
-                uint16_t* out = sums + static_cast<size_t>(x) * slot;
-                auto vbest = vmax16;
-                for (int v = 0; v < nv16; ++v) {
-                    const int o = v * lanes16;
-                    auto a = hn::Load(d16, acc + o);
-                    if (cin != nullptr) {
-                        a = hn::Add(a, hn::Load(d16, cin + o));
-                    }
-                    if (cout != nullptr) {
-                        a = hn::Sub(a, hn::Load(d16, cout + o));
-                    }
-                    hn::Store(a, d16, acc + o);
-                    hn::Store(a, d16, out + o);
-                    if (v == nv16 - 1 && mask_last) {
-                        a = hn::IfThenElse(hn::Lt(hn::Iota(d16, o), vrange), a, vmax16);
-                    }
-                    vbest = hn::Min(vbest, a);
-                }
-                row_min[x] = MinU16(d16, vbest);
-            }
-            WtaRow<uint16_t>(j, y, sums, range, row_min, /*saturated_past_range=*/false);
+        for (int v = 0; v < nv16; ++v) {
+            hn::Store(hn::Zero(d16), d16, acc + static_cast<std::ptrdiff_t>(v) * lanes16);
         }
+        for (int x = 0; x < std::min(rx, width); ++x) {
+            const uint16_t* cs = col + static_cast<size_t>(x) * slot;
+            for (int v = 0; v < nv16; ++v) {
+                const int o = v * lanes16;
+                hn::Store(hn::Add(hn::Load(d16, acc + o), hn::Load(d16, cs + o)), d16, acc + o);
+            }
+        }
+        for (int x = 0; x < width; ++x) {
+            const int xin = x + rx;
+            const int xout = x - rx - 1;
+            const uint16_t* cin = xin < width ? col + static_cast<size_t>(xin) * slot : nullptr;
+            const uint16_t* cout = xout >= 0 ? col + static_cast<size_t>(xout) * slot : nullptr;
+            uint16_t* out = sums + static_cast<size_t>(x) * slot;
+            auto vbest = vmax16;
+            for (int v = 0; v < nv16; ++v) {
+                const int o = v * lanes16;
+                auto a = hn::Load(d16, acc + o);
+                if (cin != nullptr) {
+                    a = hn::Add(a, hn::Load(d16, cin + o));
+                }
+                if (cout != nullptr) {
+                    a = hn::Sub(a, hn::Load(d16, cout + o));
+                }
+                hn::Store(a, d16, acc + o);
+                hn::Store(a, d16, out + o);
+                if (v == nv16 - 1 && mask_last) {
+                    a = hn::IfThenElse(hn::Lt(hn::Iota(d16, o), vrange), a, vmax16);
+                }
+                vbest = hn::Min(vbest, a);
+            }
+            row_min[x] = MinU16(d16, vbest);
+        }
+        WtaRow<uint16_t>(j, y, sums, range, row_min, /*saturated_past_range=*/false);
     };
     for (int y = height - 1; y >= 0; --y) {
         const int range = j.row_disp[y];
