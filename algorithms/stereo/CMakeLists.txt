@@ -7,6 +7,7 @@ add_library(ocellus_algorithms_stereo STATIC
 target_include_directories(ocellus_algorithms_stereo PUBLIC ${PROJECT_SOURCE_DIR}/algorithms)
 target_link_libraries(ocellus_algorithms_stereo
     PUBLIC ocellus_algorithms_core opencv_core
+    PRIVATE opencv_calib3d
     PRIVATE PkgConfig::HWY ocellus_options)
 # AVX-512 with byte popcount (Ice Lake and later, Zen 4) is opt-in in Highway 1.0; SVE is left out, NEON
 # serves arm64.

@@ -8,6 +8,8 @@
 
 #include "stereo/stereo_simd.h"
 
+#include <opencv2/calib3d.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -137,6 +139,12 @@ bool StereoParams::valid(std::string* why) const
     if (lr_max_diff_px < 0) {
         return fail(why, "lr_max_diff_px must be >= 0");
     }
+    if (speckle_window_px < 0) {
+        return fail(why, "speckle_window_px must be >= 0 (0: no speckle filter)");
+    }
+    if (!(speckle_range_px > 0.0 && speckle_range_px <= 64.0)) {
+        return fail(why, "speckle_range_px must be in (0, 64]");
+    }
     if (half_resolution && num_disparities < 4) {
         return fail(why, "half_resolution needs num_disparities >= 4");
     }
@@ -195,6 +203,10 @@ bool StereoMatcher::configure(const StereoParams& params, int width, int height,
     }
     disparity_.create(height, width, CV_16SC1);
     valid_.create(height, width, CV_8UC1);
+    if (params.speckle_window_px > 0) {
+        // cv::filterSpeckles needs 9 bytes per pixel (labels, wavefront, region types).
+        speckle_buf_.create(1, ww * wh * 9, CV_8UC1);
+    }
     disparity_.setTo(-16);
     valid_.setTo(0);
     const int rx = params.census.window_width / 2;
@@ -390,6 +402,17 @@ bool StereoMatcher::match(const uint8_t* left, int left_stride, const uint8_t* r
     job.valid = out_valid.ptr<uint8_t>(0);
     job.valid_stride = out_valid.step;
     stereo_simd::match(job);
+    if (params_.speckle_window_px > 0) {
+        const int range_q4 = std::max(1, static_cast<int>(std::lround(params_.speckle_range_px * 16.0)));
+        cv::filterSpeckles(out_disp, -16, params_.speckle_window_px, range_q4, speckle_buf_);
+        for (int y = 0; y < h; ++y) {
+            const int16_t* dr = out_disp.ptr<int16_t>(y);
+            uint8_t* vr = out_valid.ptr<uint8_t>(y);
+            for (int x = 0; x < w; ++x) {
+                vr[x] = dr[x] < 0 ? 0 : vr[x];
+            }
+        }
+    }
     searched_cells_ = 0;
     for (int d : row_disp_) {
         searched_cells_ += static_cast<int64_t>(d) * w;

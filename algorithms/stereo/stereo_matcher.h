@@ -82,6 +82,11 @@ struct StereoParams {
     int lr_max_diff_px = 2; // left and right (integer) disparities may differ by this much
     bool half_resolution = false;
     RowDisparityRange row_range;
+    // Speckle filter (cv::filterSpeckles): regions of fewer than speckle_window_px pixels (of the matched
+    // image) whose neighbours differ by at most speckle_range_px are invalidated. Isolated mismatches
+    // form such islands; on a floor they are false obstacles. 0 off.
+    int speckle_window_px = 0;
+    double speckle_range_px = 1.0;
 
     bool valid(std::string* why) const;
 };
@@ -135,6 +140,7 @@ private:
     cv::Mat work_valid_;
     cv::Mat disparity_;
     cv::Mat valid_;
+    cv::Mat speckle_buf_; // cv::filterSpeckles' work space, sized in configure()
 
     struct Buffers;
     std::unique_ptr<Buffers> buffers_;

@@ -463,6 +463,17 @@ const std::vector<KeySpec>& schema()
         {.path = "agv.lr_check",
             .field = &field<&Config::agv, &AgvConfig::lr_check>,
             .doc = "Left-right consistency check of the disparities."},
+        {.path = "agv.speckle_window_px",
+            .field = &field<&Config::agv, &AgvConfig::speckle_window_px>,
+            .range = Range {0, 1000000},
+            .doc = "Speckle filter: connected regions of the disparity image smaller than this many pixels "
+                   "(neighbours within `agv.speckle_range_px` of each other) are invalidated; isolated "
+                   "mismatches on the floor would be false obstacles. 0 turns it off."},
+        {.path = "agv.speckle_range_px",
+            .field = &field<&Config::agv, &AgvConfig::speckle_range_px>,
+            .range = Range {0, 64, true, false},
+            .doc = "Speckle filter: the largest disparity difference, in pixels, between neighbours of one "
+                   "region."},
         {.path = "agv.half_resolution",
             .field = &field<&Config::agv, &AgvConfig::half_resolution>,
             .doc = "Match a 2x2-averaged pair and scale the disparities back up (the paper's half-resolution mode)."},

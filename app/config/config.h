@@ -157,6 +157,8 @@ struct AgvConfig {
     double ttc_stop_s = 1.0;
     int uniqueness_percent = 0;
     bool lr_check = true;
+    int speckle_window_px = 200; // disparity islands smaller than this are invalidated; 0 off
+    double speckle_range_px = 1.0; // neighbours within this disparity difference form one island
     bool half_resolution = false;
     bool row_range = true; // the paper's row-dependent disparity range
     double max_object_height_m = 0.3; // row range: tallest thing near the vehicle, below the camera

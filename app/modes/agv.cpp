@@ -174,6 +174,8 @@ bool AgvProcessor::configure(
     sp.p2 = config.agv.p2;
     sp.uniqueness_percent = config.agv.uniqueness_percent;
     sp.lr_check = config.agv.lr_check;
+    sp.speckle_window_px = config.agv.speckle_window_px;
+    sp.speckle_range_px = config.agv.speckle_range_px;
     sp.half_resolution = config.agv.half_resolution;
     sp.row_range.enabled = config.agv.row_range;
     sp.row_range.camera_height_m = cam.height_m;

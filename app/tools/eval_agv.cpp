@@ -13,8 +13,9 @@
 // (`ocellus_agv_gt_disparity`). Run 3 uses the exact disparity plus 0.25 px of Gaussian noise.
 
 #include "../../tests/agv/scene_renderer.h"
-#include "core/latency.h"
 #include "agv/navigator.h"
+#include "config/config.h"
+#include "core/latency.h"
 #include "stereo/stereo_matcher.h"
 #include "tools/json_out.h"
 
@@ -43,8 +44,8 @@ constexpr int kMinBoxPixels = 150; // a box must show this many pixels to be sco
 constexpr double kLowBoxHeight_m = 0.075; // boxes below: "low" (5 cm), above: scored for recall
 constexpr int kMaxDisparity = 128;
 
-// The stereo matcher behind the evaluation: the Ocellus census SGM (4 paths, left-right check), as the
-// `agv` mode runs it.
+// The stereo matcher behind the evaluation: the Ocellus census SGM (4 paths, left-right check, speckle
+// filter), as the `agv` mode runs it.
 class DisparitySource {
 public:
     bool compute_disparity(const cv::Mat& left, const cv::Mat& right, cv::Mat* disparity_q4, cv::Mat* valid)
@@ -55,6 +56,8 @@ public:
             params.num_disparities = kMaxDisparity;
             params.aggregation = StereoAggregation::Sgm4;
             params.lr_check = true;
+            params.speckle_window_px = AgvConfig {}.speckle_window_px;
+            params.speckle_range_px = AgvConfig {}.speckle_range_px;
             if (!matcher_.configure(params, left.cols, left.rows, &why)) {
                 std::fprintf(stderr, "ocellus-eval agv-scene: stereo: %s\n", why.c_str());
                 return false;

@@ -113,6 +113,8 @@ const std::vector<std::string> kAllKeys = {
     "agv.ttc_stop_s",
     "agv.uniqueness_percent",
     "agv.lr_check",
+    "agv.speckle_window_px",
+    "agv.speckle_range_px",
     "agv.half_resolution",
     "agv.row_range",
     "agv.max_object_height_m",
@@ -375,7 +377,8 @@ const ErrorCase kErrorCases[] = {
         "camera.format = \"GRAY\" is not one of \"GREY\", \"Y16\", \"YUYV\", \"NV12\", \"MJPG\", "
         "\"BGR3\", \"auto\"; did you mean \"GREY\"?"},
     {"bad mode", "[general]\nmode = \"follow\"\n", 2, 8, "general.mode",
-        "general.mode = \"follow\" is not one of \"monitor\", \"sar\", \"panorama\", \"agv\", \"head\", \"slam\", \"mot\""},
+        "general.mode = \"follow\" is not one of \"monitor\", \"sar\", \"panorama\", \"agv\", \"head\", \"slam\", "
+        "\"mot\""},
     {"choices are case-sensitive", "[can]\nbackend = \"SocketCAN\"\n", 2, 11, "can.backend",
         "is not one of \"sim\", \"socketcan\""},
     {"p1 not below p2, p2 later", "[agv]\np1 = 50\np2 = 40\n", 3, 6, "agv.p2",

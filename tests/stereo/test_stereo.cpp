@@ -556,6 +556,68 @@ TEST_CASE("the row-dependent range follows the top plane's disparity and cuts th
     CHECK(good > 0.98 * checked);
 }
 
+TEST_CASE("the speckle filter invalidates small islands of disparity and keeps larger surfaces")
+{
+    // A textured plane at disparity 8 with two squares of another texture in front at disparity 24:
+    // 9 x 9 pixels (an island the size of a mismatch) and 25 x 25.
+    const int w = 200;
+    const int h = 100;
+    cv::Mat left;
+    cv::Mat right;
+    constant_pair(w, h, 8, &left, &right);
+    const cv::Mat front = texture(w, h, 2);
+    const cv::Rect small(60, 40, 9, 9);
+    const cv::Rect large(130, 30, 25, 25);
+    for (const cv::Rect& r : {small, large}) {
+        for (int y = r.y; y < r.y + r.height; ++y) {
+            for (int x = r.x; x < r.x + r.width; ++x) {
+                left.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(front.at<float>(y, x));
+                right.at<uint8_t>(y, x - 24) = left.at<uint8_t>(y, x);
+            }
+        }
+    }
+    auto run = [&](int window, cv::Mat* disp, cv::Mat* valid) {
+        StereoParams p;
+        p.num_disparities = 48;
+        p.speckle_window_px = window;
+        StereoMatcher m;
+        std::string why;
+        REQUIRE_MESSAGE(m.configure(p, w, h, &why), why);
+        REQUIRE_MESSAGE(m.compute(view_of(left, 0), view_of(right, 0), &why), why);
+        m.disparity_q4().copyTo(*disp);
+        m.validity().copyTo(*valid);
+    };
+    // Share of a square's inner pixels (a pixel in from its edge) found valid at disparity 24 +- 1.
+    auto found = [](const cv::Mat& disp, const cv::Mat& valid, const cv::Rect& r) {
+        const cv::Rect inner(r.x + 1, r.y + 1, r.width - 2, r.height - 2);
+        int n = 0;
+        for (int y = inner.y; y < inner.y + inner.height; ++y) {
+            for (int x = inner.x; x < inner.x + inner.width; ++x) {
+                const bool ok = valid.at<uint8_t>(y, x) != 0 && std::abs(disp.at<int16_t>(y, x) - 24 * 16) <= 16;
+                n += ok ? 1 : 0;
+            }
+        }
+        return static_cast<double>(n) / inner.area();
+    };
+    cv::Mat disp_off;
+    cv::Mat valid_off;
+    run(0, &disp_off, &valid_off);
+    cv::Mat disp_on;
+    cv::Mat valid_on;
+    run(100, &disp_on, &valid_on);
+    // Without the filter both squares are found; with it the small one is gone and the large one stays.
+    CHECK(found(disp_off, valid_off, small) > 0.5);
+    CHECK(found(disp_off, valid_off, large) > 0.9);
+    CHECK(found(disp_on, valid_on, small) == 0.0);
+    CHECK(found(disp_on, valid_on, large) > 0.9);
+    // The filter only takes pixels away, and its invalid pixels are -16 in the disparity too.
+    CHECK(cv::countNonZero(valid_on > valid_off) == 0);
+    CHECK(cv::countNonZero((valid_on == 0) & (disp_on != -16)) == 0);
+    // The plane around them keeps its disparity.
+    const cv::Rect plane(100, 70, 60, 20);
+    CHECK(cv::countNonZero(valid_on(plane)) > 0.95 * plane.area());
+}
+
 TEST_CASE("half resolution matches a 2x2-reduced pair and scales the disparities back up")
 {
     cv::Mat left;
@@ -589,6 +651,8 @@ TEST_CASE("bad parameters and inputs are refused with the reason")
         {[](StereoParams& p) { p.p2 = 3; }, "p1 <= p2"},
         {[](StereoParams& p) { p.uniqueness_percent = 100; }, "uniqueness_percent"},
         {[](StereoParams& p) { p.lr_max_diff_px = -1; }, "lr_max_diff_px"},
+        {[](StereoParams& p) { p.speckle_window_px = -1; }, "speckle_window_px"},
+        {[](StereoParams& p) { p.speckle_range_px = 0.0; }, "speckle_range_px"},
         {[](StereoParams& p) {
              p.row_range.enabled = true;
              p.row_range.max_height_m = 0.6;
@@ -637,6 +701,7 @@ TEST_CASE("compute() allocates nothing after configure()")
             p.aggregation = a;
             p.half_resolution = half;
             p.uniqueness_percent = 5;
+            p.speckle_window_px = half ? 0 : 50;
             StereoMatcher m;
             REQUIRE(m.configure(p, 200, 100, nullptr));
             const ImageView lv = view_of(left_bgr, 0);
