@@ -703,17 +703,16 @@ void BoxPass(const MatchJob& j)
         return j.cost_ring + static_cast<size_t>(yr % j.box_height) * static_cast<size_t>(width) * slot;
     };
     // Adds row y_in's costs to the column sums and keeps them in the ring (kIn), and takes row y_out's
-    // away (kOut). NV > 0: the byte vectors per pixel as a constant (and twice as many 16-bit ones), so
-    // that the common row lengths compile to straight-line code; 0: any.
-    auto update = [&]<int NV, bool kIn, bool kOut>(int y_in, int y_out, int range) {
+    // away (kOut), for any vector count (the common counts run in `fused`).
+    auto update = [&]<bool kIn, bool kOut>(int y_in, int y_out, int range) {
         PlaneRows rows_in {};
         if constexpr (kIn) {
             plane_rows(j, y_in, &rows_in);
         }
         uint8_t* r_in = kIn ? ring(y_in) : nullptr;
         const uint8_t* r_out = kOut ? ring(y_out) : nullptr;
-        const int nvec = NV > 0 ? NV : (range + lanes - 1) / lanes;
-        const int nv16 = NV > 0 ? 2 * NV : nvec16(range);
+        const int nvec = (range + lanes - 1) / lanes;
+        const int nv16 = nvec16(range);
         for (int x = 0; x < width; ++x) {
             const size_t cell = static_cast<size_t>(x) * slot;
             uint16_t* cs = col + cell;
@@ -738,13 +737,13 @@ void BoxPass(const MatchJob& j)
             }
 #else
             (void)nv16;
-            UpdateColumn<kPlanes, NV, kIn, kOut>(
+            UpdateColumn<kPlanes, 0, kIn, kOut>(
                 d, d16, j, rows_in, x, kIn ? j.row_disp[y_in] : 0, r_in, r_out, cs, nvec, nullptr);
 #endif
         }
     };
     for (int yr = height - 1; yr > height - 1 - ry && yr >= 0; --yr) {
-        update.template operator()<0, true, false>(yr, -1, j.row_disp[std::min(height - 1, yr + ry)]);
+        update.template operator()<true, false>(yr, -1, j.row_disp[std::min(height - 1, yr + ry)]);
     }
 #if HWY_TARGET != HWY_SCALAR
     // One row with NV byte vectors per pixel: each column is updated for the row just before it enters the
@@ -798,34 +797,20 @@ void BoxPass(const MatchJob& j)
         }
     };
 #endif
-    auto row = [&]<int NV>(int y) {
+    // One row with any vector count.
+    auto row = [&](int y) {
         const int range = j.row_disp[y];
-        const int nv16 = NV > 0 ? 2 * NV : nvec16(range);
+        const int nv16 = nvec16(range);
         const bool mask_last = nv16 * lanes16 > range;
         const auto vrange = hn::Set(d16, static_cast<uint16_t>(range));
         const bool leaving = y + ry + 1 <= height - 1;
         const bool entering = y - ry >= 0;
-#if HWY_TARGET != HWY_SCALAR
-        if constexpr (NV > 0) {
-            if (leaving && entering) {
-                fused.template operator()<NV, true, true>(y - ry, y + ry + 1, range, mask_last);
-            } else if (leaving) {
-                fused.template operator()<NV, false, true>(-1, y + ry + 1, range, mask_last);
-            } else if (entering) {
-                fused.template operator()<NV, true, false>(y - ry, -1, range, mask_last);
-            } else {
-                fused.template operator()<NV, false, false>(-1, -1, range, mask_last);
-            }
-            FinishRow<uint16_t>(j, y, sums, range, /*saturated_past_range=*/false);
-            return;
-        }
-#endif
         if (leaving && entering) {
-            update.template operator()<NV, true, true>(y - ry, y + ry + 1, range);
+            update.template operator()<true, true>(y - ry, y + ry + 1, range);
         } else if (leaving) {
-            update.template operator()<NV, false, true>(-1, y + ry + 1, range);
+            update.template operator()<false, true>(-1, y + ry + 1, range);
         } else if (entering) {
-            update.template operator()<NV, true, false>(y - ry, -1, range);
+            update.template operator()<true, false>(y - ry, -1, range);
         }
         for (int v = 0; v < nv16; ++v) {
             hn::Store(hn::Zero(d16), d16, acc + static_cast<std::ptrdiff_t>(v) * lanes16);
@@ -865,15 +850,34 @@ void BoxPass(const MatchJob& j)
         WtaRow<uint16_t>(j, y, sums, range, row_min, /*saturated_past_range=*/false);
     };
     for (int y = height - 1; y >= 0; --y) {
+#if HWY_TARGET != HWY_SCALAR
         const int range = j.row_disp[y];
         const int nvec = (range + lanes - 1) / lanes;
         const int nv = nvec16(range) == 2 * nvec ? nvec : 0;
+        const bool leaving = y + ry + 1 <= height - 1;
+        const bool entering = y - ry >= 0;
+        const bool mask_last = 2 * nvec * lanes16 > range;
+        // The common vector counts as constants, so that their rows compile to straight-line code.
+        auto fused_row = [&]<int NV>() {
+            if (leaving && entering) {
+                fused.template operator()<NV, true, true>(y - ry, y + ry + 1, range, mask_last);
+            } else if (leaving) {
+                fused.template operator()<NV, false, true>(-1, y + ry + 1, range, mask_last);
+            } else if (entering) {
+                fused.template operator()<NV, true, false>(y - ry, -1, range, mask_last);
+            } else {
+                fused.template operator()<NV, false, false>(-1, -1, range, mask_last);
+            }
+            FinishRow<uint16_t>(j, y, sums, range, /*saturated_past_range=*/false);
+        };
         switch (nv) {
-        case 1: row.template operator()<1>(y); break;
-        case 2: row.template operator()<2>(y); break;
-        case 4: row.template operator()<4>(y); break;
-        default: row.template operator()<0>(y); break;
+        case 1: fused_row.template operator()<1>(); continue;
+        case 2: fused_row.template operator()<2>(); continue;
+        case 4: fused_row.template operator()<4>(); continue;
+        default: break;
         }
+#endif
+        row(y);
     }
 }
 
