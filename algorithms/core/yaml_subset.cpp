@@ -247,7 +247,6 @@ bool parse(std::string_view text, Map* root, std::string* why)
     return ok;
 }
 
-
 namespace {
 
 bool whole_number(std::string_view t, long long max, long long* out)
@@ -284,7 +283,8 @@ bool check_matrix(const Entry& e, std::string* why)
         *why = e.key + ": dt (the element type) is missing";
         return false;
     }
-    if (dt->scalar.size() > 1 && !whole_number(std::string_view(dt->scalar).substr(0, dt->scalar.size() - 1), 4, &channels)) {
+    if (dt->scalar.size() > 1 &&
+        !whole_number(std::string_view(dt->scalar).substr(0, dt->scalar.size() - 1), 4, &channels)) {
         *why = e.key + ": dt \"" + dt->scalar + "\" is not an element type";
         return false;
     }
@@ -318,10 +318,17 @@ bool check_text(const std::string& text, const std::string& name, std::string* w
         return false;
     }
     for (const Entry& e : root) {
-        if (e.value.kind != Value::Kind::Mapping || e.value.tag.empty()) {
+        if (e.value.kind != Value::Kind::Mapping) {
             continue;
         }
-        if (e.value.tag != "!!opencv-matrix") {
+        // OpenCV reads a matrix from a mapping with these keys whether it is tagged or not.
+        const Map& m = e.value.map;
+        const bool matrix_keys = find(m, "rows") != nullptr || find(m, "cols") != nullptr || find(m, "dt") != nullptr ||
+            find(m, "data") != nullptr;
+        if (e.value.tag.empty() && !matrix_keys) {
+            continue;
+        }
+        if (!e.value.tag.empty() && e.value.tag != "!!opencv-matrix") {
             *why = name + ": " + e.key + ": only !!opencv-matrix is supported, not " + e.value.tag;
             return false;
         }

@@ -86,6 +86,10 @@ TEST_CASE("mangled or foreign documents are refused with the file and the line")
         {"negative cols", "K: !!opencv-matrix\n   rows: 1\n   cols: -3\n   dt: d\n   data: [ 1 ]\n", "K: rows and cols"},
         {"odd element type", "K: !!opencv-matrix\n   rows: 1\n   cols: 1\n   dt: xd\n   data: [ 1 ]\n", "not an element type"},
         {"other tag", "K: !!opencv-nd-matrix\n   sizes: [ 2 ]\n", "only !!opencv-matrix"},
+        // OpenCV reads this as a matrix too, tag or not (a fuzzer's find: cols "*3" asked for 48 GB).
+        {"untagged matrix", "K:\n   rows: 3\n   cols: *3\n   dt: d\n   data: [ 1 ]\n", "K: rows and cols"},
+        {"untagged huge matrix", "K:\n   rows: 100000\n   cols: 100000\n   dt: d\n   data: [ 1 ]\n",
+            "K: 100000x100000x1 elements but data holds 1"},
     };
     for (const Case& c : cases) {
         SUBCASE(c.name)
