@@ -17,6 +17,7 @@ constexpr int kLkIterations = 20;
 constexpr double kLkEpsilon = 0.03;
 constexpr int kRansacIterations = 500;
 constexpr double kRansacConfidence = 0.995;
+constexpr int kMinSidePx = 16;
 
 bool fail(std::string* why, const char* msg)
 {
@@ -34,11 +35,14 @@ bool CameraMotionParams::valid(std::string* why) const
         return fail(why, "camera motion: max_features >= 8, feature_quality in (0, 1), min_feature_distance_px >= 1");
     }
     if (lk_window_px < 5 || lk_levels < 0 || !(max_forward_backward_px > 0) || !(ransac_threshold_px > 0)) {
-        return fail(
-            why, "camera motion: lk_window_px >= 5, lk_levels >= 0, max_forward_backward_px and ransac_threshold_px > 0");
+        return fail(why,
+            "camera motion: lk_window_px >= 5, lk_levels >= 0, max_forward_backward_px and ransac_threshold_px > 0");
     }
     if (min_inliers < 4 || !(box_margin_px >= 0)) {
         return fail(why, "camera motion: min_inliers >= 4 (a homography), box_margin_px >= 0");
+    }
+    if (corner_level < 0 || corner_level > lk_levels) {
+        return fail(why, "camera motion: corner_level must be in 0..lk_levels");
     }
     return true;
 }
@@ -49,14 +53,22 @@ bool CameraMotionEstimator::configure(int width_px, int height_px, const CameraM
     if (!params.valid(why)) {
         return false;
     }
-    if (width_px < 16 || height_px < 16) {
-        return fail(why, "camera motion: image must be at least 16x16");
+    // cv::pyrDown's sizes: (n + 1) / 2 per level.
+    int corner_w = width_px;
+    int corner_h = height_px;
+    for (int l = 0; l < params.corner_level; ++l) {
+        corner_w = (corner_w + 1) / 2;
+        corner_h = (corner_h + 1) / 2;
+    }
+    if (corner_w < kMinSidePx || corner_h < kMinSidePx) {
+        return fail(why, "camera motion: the image must be at least 16x16 on the corner level");
     }
     p_ = params;
     width_ = width_px;
     height_ = height_px;
-    prev_.create(height_, width_, CV_8UC1);
-    mask_.create(height_, width_, CV_8UC1);
+    mask_.create(corner_h, corner_w, CV_8UC1);
+    pyr_prev_.clear();
+    pyr_cur_.clear();
     const auto n = static_cast<std::size_t>(p_.max_features);
     for (auto* v : {&pts_prev_, &pts_cur_, &pts_back_, &good_prev_, &good_cur_}) {
         v->clear();
@@ -79,33 +91,46 @@ bool CameraMotionEstimator::estimate(const cv::Mat& grey, const Box2* exclude, i
     if (!configured_ || grey.type() != CV_8UC1 || grey.cols != width_ || grey.rows != height_) {
         return false;
     }
+    const cv::Size win(p_.lk_window_px, p_.lk_window_px);
+    const int levels = cv::buildOpticalFlowPyramid(grey, pyr_cur_, win, p_.lk_levels, true);
     if (!has_prev_) {
-        grey.copyTo(prev_);
+        std::swap(pyr_prev_, pyr_cur_);
         has_prev_ = true;
         return false;
+    }
+    // The corner level (cv::pyrDown: its pixel (x, y) is the full image's (2^l x, 2^l y)); a small image
+    // may have fewer levels than asked for.
+    const int level = std::min(p_.corner_level, levels);
+    const cv::Mat& corner_image = pyr_prev_[2 * static_cast<std::size_t>(level)];
+    const double inv = std::ldexp(1.0, -level);
+    if (corner_image.size() != mask_.size()) {
+        mask_.create(corner_image.size(), CV_8UC1);
     }
     // Background only: the previous frame's tracked boxes, widened by a margin, are masked out.
     mask_.setTo(255);
     for (int i = 0; i < exclude_count; ++i) {
         const Box2& b = exclude[i];
         const double m = p_.box_margin_px;
-        const cv::Rect r(cv::Point(static_cast<int>(std::floor(b.cx_px - b.half_w_px - m)),
-                             static_cast<int>(std::floor(b.cy_px - b.half_h_px - m))),
-            cv::Point(static_cast<int>(std::ceil(b.cx_px + b.half_w_px + m)),
-                static_cast<int>(std::ceil(b.cy_px + b.half_h_px + m))));
-        const cv::Rect clipped = r & cv::Rect(0, 0, width_, height_);
+        const cv::Rect r(cv::Point(static_cast<int>(std::floor((b.cx_px - b.half_w_px - m) * inv)),
+                             static_cast<int>(std::floor((b.cy_px - b.half_h_px - m) * inv))),
+            cv::Point(static_cast<int>(std::ceil((b.cx_px + b.half_w_px + m) * inv)),
+                static_cast<int>(std::ceil((b.cy_px + b.half_h_px + m) * inv))));
+        const cv::Rect clipped = r & cv::Rect(0, 0, mask_.cols, mask_.rows);
         if (clipped.area() > 0) {
             mask_(clipped).setTo(0);
         }
     }
-    cv::goodFeaturesToTrack(
-        prev_, pts_prev_, p_.max_features, p_.feature_quality, p_.min_feature_distance_px, mask_);
+    cv::goodFeaturesToTrack(corner_image, pts_prev_, p_.max_features, p_.feature_quality,
+        std::max(1.0, p_.min_feature_distance_px * inv), mask_);
+    const auto up = static_cast<float>(std::ldexp(1.0, level));
+    for (cv::Point2f& q : pts_prev_) {
+        q *= up;
+    }
     bool ok = false;
     if (static_cast<int>(pts_prev_.size()) >= p_.min_inliers) {
-        const cv::Size win(p_.lk_window_px, p_.lk_window_px);
         const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, kLkIterations, kLkEpsilon);
-        cv::calcOpticalFlowPyrLK(prev_, grey, pts_prev_, pts_cur_, status_, err_, win, p_.lk_levels, term);
-        cv::calcOpticalFlowPyrLK(grey, prev_, pts_cur_, pts_back_, status_back_, err_, win, p_.lk_levels, term);
+        cv::calcOpticalFlowPyrLK(pyr_prev_, pyr_cur_, pts_prev_, pts_cur_, status_, err_, win, p_.lk_levels, term);
+        cv::calcOpticalFlowPyrLK(pyr_cur_, pyr_prev_, pts_cur_, pts_back_, status_back_, err_, win, p_.lk_levels, term);
         good_prev_.clear();
         good_cur_.clear();
         const double fb2 = p_.max_forward_backward_px * p_.max_forward_backward_px;
@@ -133,7 +158,7 @@ bool CameraMotionEstimator::estimate(const cv::Mat& grey, const Box2* exclude, i
         ++failures_;
         inliers_ = 0;
     }
-    grey.copyTo(prev_);
+    std::swap(pyr_prev_, pyr_cur_);
     return ok;
 }
 

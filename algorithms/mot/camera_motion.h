@@ -2,14 +2,18 @@
 // Camera-motion compensation for the multi-target tracker (Cai, de Freitas, Little, ECCV 2006, section 3.1:
 // for a panning camera the image-to-ground homography changes every frame, so that the targets' states stay
 // in ground coordinates that are consistent over time, separated from the camera's motion). The global
-// motion between two consecutive frames is a homography H_cur_from_prev estimated on background features: Shi-Tomasi corners of the previous frame
-// outside every tracked box (the targets move on their own and would bias the estimate), followed into the
-// current frame by pyramidal Lucas-Kanade, kept when the backward track returns within
+// motion between two consecutive frames is a homography H_cur_from_prev estimated on background features: Shi-Tomasi
+// corners of the previous frame outside every tracked box (the targets move on their own and would bias the estimate),
+// followed into the current frame by pyramidal Lucas-Kanade, kept when the backward track returns within
 // `max_forward_backward_px`, then fitted by RANSAC (reprojection threshold `ransac_threshold_px`). With
 // fewer than `min_inliers` inliers the motion is taken as the identity and the frame counted as failed.
 // The tracker chains it onto its ground mapping, H_ground_from_image(t) = H_ground_from_image(t-1) *
 // H_cur_from_prev^-1, so the particles (and their history, which the second-order dynamics use) need no
 // change.
+// The image pyramids (with their derivatives) are kept from one frame to the next, so each frame builds
+// one pyramid, which the forward and the backward flow share; the corners are searched on the pyramid's
+// level `corner_level` (1: the image halved), a quarter of the work of the full image per level, and
+// followed at full resolution.
 // A pure camera rotation (a pan or tilt on a fixed tripod) maps images exactly by a homography; for a
 // translating camera the background is not a plane and the fit is the dominant plane's motion.
 // Limits: OpenCV's feature detector, LK and RANSAC allocate their own temporaries, so a tracker with
@@ -35,6 +39,7 @@ struct CameraMotionParams {
     double ransac_threshold_px = 1.5;
     int min_inliers = 12;
     double box_margin_px = 4; // features this close to a tracked box are left out
+    int corner_level = 1; // pyramid level of the corner search, 0..lk_levels (0: the full image)
     bool valid(std::string* why) const;
 };
 
@@ -59,7 +64,8 @@ private:
     int height_ = 0;
     bool configured_ = false;
     bool has_prev_ = false;
-    cv::Mat prev_;
+    std::vector<cv::Mat> pyr_prev_; // image, derivatives per level (cv::buildOpticalFlowPyramid)
+    std::vector<cv::Mat> pyr_cur_;
     cv::Mat mask_;
     cv::Mat inlier_mask_;
     std::vector<cv::Point2f> pts_prev_;

@@ -13,7 +13,10 @@ namespace ocellus::mot {
 namespace {
 
 constexpr int kHueRange = 180; // OpenCV's 8-bit hue
+constexpr int kLevels = 256; // of an 8-bit channel
 constexpr int kChunk = 256; // pixels per SIMD call (stack buffers, no allocation)
+constexpr int kVectorRoom = 64; // lanes of the widest vector the SIMD kernels may read (2048-bit floats)
+constexpr int kMaxSplitBins = 1024; // the second histogram of histogram_simd on the stack
 
 bool fail(std::string* why, const char* msg)
 {
@@ -21,6 +24,24 @@ bool fail(std::string* why, const char* msg)
         *why = msg;
     }
     return false;
+}
+
+// ceil and floor to int without a libm call (the baseline x86-64 target has no rounding instruction);
+// the clamp keeps the conversion defined for a box far outside the image.
+constexpr double kIntLimit = 1e9;
+
+int ceil_int(double x)
+{
+    x = std::clamp(x, -kIntLimit, kIntLimit);
+    const int i = static_cast<int>(x);
+    return i < x ? i + 1 : i;
+}
+
+int floor_int(double x)
+{
+    x = std::clamp(x, -kIntLimit, kIntLimit);
+    const int i = static_cast<int>(x);
+    return i > x ? i - 1 : i;
 }
 
 // Pixel range of a box clipped to the image.
@@ -31,10 +52,10 @@ struct Span {
 Span clip(const Box2& b, int w, int h)
 {
     Span s;
-    s.x0 = std::max(0, static_cast<int>(std::ceil(b.cx_px - b.half_w_px)));
-    s.x1 = std::min(w - 1, static_cast<int>(std::floor(b.cx_px + b.half_w_px)));
-    s.y0 = std::max(0, static_cast<int>(std::ceil(b.cy_px - b.half_h_px)));
-    s.y1 = std::min(h - 1, static_cast<int>(std::floor(b.cy_px + b.half_h_px)));
+    s.x0 = std::max(0, ceil_int(b.cx_px - b.half_w_px));
+    s.x1 = std::min(w - 1, floor_int(b.cx_px + b.half_w_px));
+    s.y0 = std::max(0, ceil_int(b.cy_px - b.half_h_px));
+    s.y1 = std::min(h - 1, floor_int(b.cy_px + b.half_h_px));
     return s;
 }
 
@@ -44,17 +65,39 @@ Span clip(const Box2& b, int w, int h)
 void kernel_span(const Box2& b, const Span& s, int step, double ry, int* first, int* count)
 {
     const double ext = b.half_w_px * std::sqrt(1.0 - ry);
-    int lo = std::max(s.x0, static_cast<int>(std::ceil(b.cx_px - ext)));
-    const int hi = std::min(s.x1, static_cast<int>(std::floor(b.cx_px + ext)));
+    int lo = std::max(s.x0, ceil_int(b.cx_px - ext));
+    const int hi = std::min(s.x1, floor_int(b.cx_px + ext));
     lo = s.x0 + (lo - s.x0 + step - 1) / step * step;
     *first = lo;
     *count = hi >= lo ? (hi - lo) / step + 1 : 0;
+}
+
+// Scatter-adds the kernel weights of one row into two histograms, even pixels into a and odd ones into b:
+// consecutive pixels of a uniform region fall into one bin, and a single histogram would chain each
+// add on the store of the one before.
+void scatter_row(const uint16_t* px, std::ptrdiff_t step, const float* k, int n, float* a, float* b)
+{
+    int i = 0;
+    for (; i + 1 < n; i += 2) {
+        a[px[i * step]] += k[i];
+        b[px[(i + 1) * step]] += k[i + 1];
+    }
+    if (i < n) {
+        a[px[i * step]] += k[i];
+    }
 }
 
 bool histogram_simd(const cv::Mat& bins, const ColourModelParams& p, const Box2& box, const Span& s, float* hist,
     double* sum_top, double* sum_bottom)
 {
     const int half = p.bins_per_half();
+    // The odd pixels' histogram: on the stack up to kMaxSplitBins bins, else the even one takes all.
+    alignas(64) float odd_store[kMaxSplitBins];
+    const bool split = 2 * half <= kMaxSplitBins;
+    float* odd = split ? odd_store : hist;
+    if (split) {
+        std::fill(odd, odd + static_cast<std::ptrdiff_t>(2) * half, 0.0f);
+    }
     const int step = p.pixel_step;
     const double inv_h2 = 1.0 / (box.half_h_px * box.half_h_px);
     const auto inv_w2 = static_cast<float>(1.0 / (box.half_w_px * box.half_w_px));
@@ -66,7 +109,7 @@ bool histogram_simd(const cv::Mat& bins, const ColourModelParams& p, const Box2&
             continue;
         }
         const uint16_t* row = bins.ptr<uint16_t>(y);
-        float* h = hist + (dy < 0 ? 0 : half);
+        const int offset = dy < 0 ? 0 : half;
         double& sum = dy < 0 ? *sum_top : *sum_bottom;
         int first = 0;
         int count = 0;
@@ -74,15 +117,14 @@ bool histogram_simd(const cv::Mat& bins, const ColourModelParams& p, const Box2&
         for (int c0 = 0; c0 < count; c0 += kChunk) {
             const int n = std::min(kChunk, count - c0);
             const int x0 = first + c0 * step;
-            colour_simd::epanechnikov_row(static_cast<float>(x0 - box.cx_px), static_cast<float>(step), inv_w2,
-                static_cast<float>(ry), n, k);
-            float part = 0;
-            const uint16_t* px = row + x0;
-            for (int i = 0; i < n; ++i) {
-                h[px[static_cast<std::ptrdiff_t>(i) * step]] += k[i];
-                part += k[i];
-            }
-            sum += part;
+            sum += colour_simd::epanechnikov_row(
+                static_cast<float>(x0 - box.cx_px), static_cast<float>(step), inv_w2, static_cast<float>(ry), n, k);
+            scatter_row(row + x0, step, k, n, hist + offset, odd + offset);
+        }
+    }
+    if (split) {
+        for (int i = 0; i < 2 * half; ++i) {
+            hist[i] += odd[i];
         }
     }
     return true;
@@ -111,25 +153,31 @@ bool ColourModelParams::valid(std::string* why) const
 
 void compute_bin_image(const cv::Mat& hsv, const ColourModelParams& p, cv::Mat& bins)
 {
+    // Per-channel tables: the hue-saturation bin is hue_part[h] + sat_part[s] when s and v are high
+    // enough, else the value bin value_part[v].
     const int hs = p.hue_bins * p.sat_bins;
+    uint16_t hue_part[kLevels];
+    uint16_t sat_part[kLevels];
+    uint16_t value_part[kLevels];
+    bool chromatic_sat[kLevels];
+    bool chromatic_val[kLevels];
+    for (int i = 0; i < kLevels; ++i) {
+        hue_part[i] = static_cast<uint16_t>(std::min(p.hue_bins - 1, i * p.hue_bins / kHueRange) * p.sat_bins);
+        sat_part[i] = static_cast<uint16_t>(i >= p.min_saturation
+                ? std::min(p.sat_bins - 1, (i - p.min_saturation) * p.sat_bins / (256 - p.min_saturation))
+                : 0);
+        value_part[i] = static_cast<uint16_t>(hs + std::min(p.value_bins - 1, i * p.value_bins / 256));
+        chromatic_sat[i] = i >= p.min_saturation;
+        chromatic_val[i] = i >= p.min_value;
+    }
     for (int y = 0; y < hsv.rows; ++y) {
         const uint8_t* src = hsv.ptr<uint8_t>(y);
         uint16_t* dst = bins.ptr<uint16_t>(y);
         for (int x = 0; x < hsv.cols; ++x) {
             const uint8_t* px = src + static_cast<std::ptrdiff_t>(3) * x;
-            const int hue = px[0];
-            const int sat = px[1];
-            const int val = px[2];
-            int b;
-            if (sat >= p.min_saturation && val >= p.min_value) {
-                const int hb = std::min(p.hue_bins - 1, hue * p.hue_bins / kHueRange);
-                const int sb =
-                    std::min(p.sat_bins - 1, (sat - p.min_saturation) * p.sat_bins / (256 - p.min_saturation));
-                b = hb * p.sat_bins + sb;
-            } else {
-                b = hs + std::min(p.value_bins - 1, val * p.value_bins / 256);
-            }
-            dst[x] = static_cast<uint16_t>(b);
+            dst[x] = chromatic_sat[px[1]] && chromatic_val[px[2]]
+                ? static_cast<uint16_t>(hue_part[px[0]] + sat_part[px[1]])
+                : value_part[px[2]];
         }
     }
 }
@@ -222,6 +270,8 @@ bool mean_shift_step(const cv::Mat& bins, const ColourModelParams& p, const floa
                 for (int i = 0; i < n; ++i) {
                     idx[i] = offset + row[x0 + i * step];
                 }
+                // meanshift_row reads whole vectors: valid bins up to the next kVectorRoom.
+                std::fill(idx + n, idx + std::min(kChunk, (n + kVectorRoom - 1) / kVectorRoom * kVectorRoom), 0);
                 double w = 0;
                 double wdx = 0;
                 colour_simd::meanshift_row(

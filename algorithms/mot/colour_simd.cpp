@@ -38,7 +38,7 @@ float Bhattacharyya(const float* a, const float* b, int n)
     return s;
 }
 
-void EpanechnikovRow(float dx0, float step, float inv_w2, float ry, int count, float* k)
+float EpanechnikovRow(float dx0, float step, float inv_w2, float ry, int count, float* k)
 {
     const hn::ScalableTag<float> d;
     const int lanes = static_cast<int>(hn::Lanes(d));
@@ -48,20 +48,20 @@ void EpanechnikovRow(float dx0, float step, float inv_w2, float ry, int count, f
     const auto zero = hn::Zero(d);
     auto dx = hn::MulAdd(hn::Iota(d, 0.0f), vstep, hn::Set(d, dx0));
     const auto advance = hn::Set(d, step * static_cast<float>(lanes));
-    int i = 0;
-    for (; i + lanes <= count; i += lanes) {
-        hn::StoreU(hn::Max(zero, hn::NegMulAdd(hn::Mul(dx, dx), vinv, one_minus_ry)), d, k + i);
+    auto acc = zero;
+    // Whole vectors, the last one partly past count (k has room up to a multiple of the lanes; those
+    // entries are written but neither summed nor used).
+    for (int i = 0; i < count; i += lanes) {
+        const auto v = hn::Max(zero, hn::NegMulAdd(hn::Mul(dx, dx), vinv, one_minus_ry));
+        hn::StoreU(v, d, k + i);
+        acc = hn::Add(acc, hn::IfThenElseZero(hn::FirstN(d, static_cast<std::size_t>(count - i)), v));
         dx = hn::Add(dx, advance);
     }
-    for (; i < count; ++i) {
-        const float x = dx0 + static_cast<float>(i) * step;
-        const float v = 1.0f - ry - x * x * inv_w2;
-        k[i] = v > 0 ? v : 0.0f;
-    }
+    return hn::GetLane(hn::SumOfLanes(d, acc));
 }
 
-void MeanshiftRow(const int32_t* idx, const float* ref, const float* cur, float dx0, float step, int count,
-    double* sw, double* swdx)
+void MeanshiftRow(
+    const int32_t* idx, const float* ref, const float* cur, float dx0, float step, int count, double* sw, double* swdx)
 {
     const hn::ScalableTag<float> d;
     const hn::RebindToSigned<decltype(d)> di;
@@ -72,28 +72,20 @@ void MeanshiftRow(const int32_t* idx, const float* ref, const float* cur, float 
     const auto advance = hn::Set(d, step * static_cast<float>(lanes));
     auto acc_w = zero;
     auto acc_wdx = zero;
-    int i = 0;
-    for (; i + lanes <= count; i += lanes) {
+    // Whole vectors, the last one partly past count: idx holds valid bins (0) up to a multiple of the
+    // lanes, and the lanes past count are masked off.
+    for (int i = 0; i < count; i += lanes) {
         const auto vi = hn::LoadU(di, idx + i);
         const auto c = hn::GatherIndex(d, cur, vi);
         const auto r = hn::GatherIndex(d, ref, vi);
-        const auto w = hn::IfThenElseZero(hn::Gt(c, zero), hn::Sqrt(hn::Div(r, hn::Max(c, tiny))));
+        const auto live = hn::And(hn::Gt(c, zero), hn::FirstN(d, static_cast<std::size_t>(count - i)));
+        const auto w = hn::IfThenElseZero(live, hn::Sqrt(hn::Div(r, hn::Max(c, tiny))));
         acc_w = hn::Add(acc_w, w);
         acc_wdx = hn::MulAdd(w, dx, acc_wdx);
         dx = hn::Add(dx, advance);
     }
-    double s = hn::GetLane(hn::SumOfLanes(d, acc_w));
-    double sdx = hn::GetLane(hn::SumOfLanes(d, acc_wdx));
-    for (; i < count; ++i) {
-        const float c = cur[idx[i]];
-        if (c > 0) {
-            const double w = std::sqrt(static_cast<double>(ref[idx[i]]) / c);
-            s += w;
-            sdx += w * (dx0 + static_cast<float>(i) * step);
-        }
-    }
-    *sw += s;
-    *swdx += sdx;
+    *sw += hn::GetLane(hn::SumOfLanes(d, acc_w));
+    *swdx += hn::GetLane(hn::SumOfLanes(d, acc_wdx));
 }
 
 } // namespace HWY_NAMESPACE
@@ -113,9 +105,9 @@ float bhattacharyya(const float* a, const float* b, int n)
     return HWY_DYNAMIC_DISPATCH(Bhattacharyya)(a, b, n);
 }
 
-void epanechnikov_row(float dx0, float step, float inv_w2, float ry, int count, float* k)
+float epanechnikov_row(float dx0, float step, float inv_w2, float ry, int count, float* k)
 {
-    HWY_DYNAMIC_DISPATCH(EpanechnikovRow)(dx0, step, inv_w2, ry, count, k);
+    return HWY_DYNAMIC_DISPATCH(EpanechnikovRow)(dx0, step, inv_w2, ry, count, k);
 }
 
 void meanshift_row(

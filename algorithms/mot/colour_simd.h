@@ -12,11 +12,13 @@ namespace ocellus::mot::colour_simd {
 float bhattacharyya(const float* a, const float* b, int n);
 
 // Epanechnikov weights of `count` pixels on one row: k_i = max(0, 1 - ((dx0 + i step)^2 inv_w2 + ry)).
-void epanechnikov_row(float dx0, float step, float inv_w2, float ry, int count, float* k);
+// Returns their sum. k must have room for count rounded up to a multiple of 64 (whole vectors are stored).
+float epanechnikov_row(float dx0, float step, float inv_w2, float ry, int count, float* k);
 
 // Mean-shift weights (eq. 13) of `count` pixels on one row, all inside the kernel, with bin indices `idx`
 // and offsets dx0 + i step from the centre: w_i = sqrt(ref / cur) where cur > 0, else 0. Adds sum w to
-// *sw and sum w dx to *swdx.
+// *sw and sum w dx to *swdx. idx is read in whole vectors: it must hold valid bins up to count rounded
+// up to a multiple of 64.
 void meanshift_row(
     const int32_t* idx, const float* ref, const float* cur, float dx0, float step, int count, double* sw, double* swdx);
 

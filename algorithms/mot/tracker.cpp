@@ -347,6 +347,7 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det)
             if (region_histogram(bins_, p_.colour, box, cur)) {
                 rho = bhattacharyya_coefficient(cur, t.reference.data(), nb, p_.colour.simd);
             }
+            double rho_box = rho; // the coefficient of `box`, whose histogram `cur` holds (-1: none)
             if (rho < p_.meanshift_min_similarity) {
                 rho = -1; // an occluded or lost box: mean-shift would pull it into whatever is nearby
             }
@@ -374,7 +375,7 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det)
                 }
                 const double shift = std::hypot(moved.cx_px - box.cx_px, moved.cy_px - box.cy_px);
                 box = moved;
-                rho = rho_moved;
+                rho = rho_box = rho_moved;
                 std::swap(cur, next);
                 if (shift < kMeanShiftStopPx) {
                     break;
@@ -384,15 +385,21 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det)
                 double best_rho = -1;
                 double best_s = q.scale;
                 for (double f : scales) {
-                    Box2 sb = box;
-                    sb.half_w_px *= f;
-                    sb.half_h_px *= f;
-                    if (region_histogram(bins_, p_.colour, sb, hist2_.data())) {
-                        const double rho_s = bhattacharyya_coefficient(hist2_.data(), t.reference.data(), nb, p_.colour.simd);
-                        if (rho_s > best_rho) {
-                            best_rho = rho_s;
-                            best_s = q.scale * f;
+                    double rho_s = -1;
+                    if (f == 1.0) {
+                        rho_s = rho_box; // the box itself: its histogram is already taken
+                    } else {
+                        Box2 sb = box;
+                        sb.half_w_px *= f;
+                        sb.half_h_px *= f;
+                        float* h = cur == hist_.data() ? hist2_.data() : hist_.data();
+                        if (region_histogram(bins_, p_.colour, sb, h)) {
+                            rho_s = bhattacharyya_coefficient(h, t.reference.data(), nb, p_.colour.simd);
                         }
+                    }
+                    if (rho_s > best_rho) {
+                        best_rho = rho_s;
+                        best_s = q.scale * f;
                     }
                 }
                 q.scale = std::clamp(

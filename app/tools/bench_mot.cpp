@@ -167,7 +167,8 @@ int bench_mot(const std::vector<std::string>& args)
         p.particles = particles;
         p.colour.pixel_step = pixel_step;
         p.colour.simd = simd;
-        p.dynamics_sigma = 1.0;
+        p.dynamics_sigma = 0.5;
+        p.damping = 0.5;
         p.detection_sigma = 2.0;
         p.gate = 12;
         p.max_spread = 8;

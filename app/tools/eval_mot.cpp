@@ -197,7 +197,8 @@ mot::TrackerParams eval_params(const EvalSequence& seq, const Method& m, uint64_
     p.particles = 60;
     p.colour.pixel_step = 2;
     if (seq.ground_plane) {
-        p.dynamics_sigma = 1.0;
+        p.dynamics_sigma = 0.5;
+        p.damping = 0.5; // the velocity decays when no detection holds it (through an occlusion)
         p.detection_sigma = 2.0;
         p.gate = 12;
         p.max_spread = 8;

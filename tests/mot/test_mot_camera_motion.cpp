@@ -173,12 +173,13 @@ TEST_CASE("camera motion: bad input and a blank scene")
 TEST_CASE("the tracker's ground mapping follows a panning camera")
 {
     // The fast-pan sequence (up to 2.4 px per frame): with compensation, the ground point under any image
-    // pixel stays where the true pan puts it; without, the identities suffer.
+    // pixel stays where the true pan puts it, and so do the tracks' ground states (across the view, the
+    // depth being the detections' noise); without, both are off by the pan. (Identities over whole
+    // panning scenes are scored by `ocellus-eval mot --scenes pan`.)
     synth::SynthParams sp = synth::panning_scene(2);
     sp.frames = 120; // a full period of the pan, fast enough for a unit test
     const synth::SynthSequence s = synth::make_sequence(sp);
-    double idf1[2] = {0, 0};
-    int switches[2] = {0, 0};
+    double state_error_dm[2] = {0, 0};
     for (int mc = 0; mc < 2; ++mc) {
         TrackerParams p;
         p.image_width = sp.width;
@@ -186,7 +187,8 @@ TEST_CASE("the tracker's ground mapping follows a panning camera")
         p.H_ground_from_image = s.H_ground_from_image;
         p.particles = 60;
         p.colour.pixel_step = 2;
-        p.dynamics_sigma = 1.0;
+        p.dynamics_sigma = 0.5;
+        p.damping = 0.5;
         p.detection_sigma = 2.0;
         p.gate = 12;
         p.max_spread = 8;
@@ -196,12 +198,25 @@ TEST_CASE("the tracker's ground mapping follows a panning camera")
         REQUIRE_MESSAGE(tracker.configure(p, &why), why);
         std::vector<MotBox> out;
         double worst_dm = 0;
+        double error_sum = 0;
+        int matched = 0;
         for (std::size_t f = 0; f < s.frames.size(); ++f) {
             const std::vector<Detection>& d = s.detections[f];
             REQUIRE(tracker.process(view_of(s.frames[f]), d.data(), static_cast<int>(d.size()), &why));
             for (int i = 0; i < tracker.track_count(); ++i) {
                 const TrackOutput& t = tracker.tracks()[i];
-                out.push_back({static_cast<int>(f) + 1, t.id, t.left_px, t.top_px, t.width_px, t.height_px, 1});
+                const MotBox tb {static_cast<int>(f) + 1, t.id, t.left_px, t.top_px, t.width_px, t.height_px, 1};
+                out.push_back(tb);
+                // The walker this track covers (IoU >= 0.5) and its true ground point.
+                for (const MotBox& g : s.gt) {
+                    if (g.frame == tb.frame && box_iou(g, tb) >= 0.5) {
+                        const cv::Vec3d w = s.H_ground_from_image *
+                            cv::Vec3d(g.left_px + 0.5 * g.width_px + s.pan_px[f], g.top_px + g.height_px, 1);
+                        error_sum += std::abs(t.x_ground - w[0] / w[2]); // across: where the pan moves it
+                        ++matched;
+                        break;
+                    }
+                }
             }
             // A foot point in the lower image, to ground by the tracker's map and by the true pan.
             const cv::Vec3d u(0.5 * sp.width, 0.8 * sp.height, 1);
@@ -209,13 +224,14 @@ TEST_CASE("the tracker's ground mapping follows a panning camera")
             const cv::Vec3d b = s.H_ground_from_image * cv::Vec3d(u[0] + s.pan_px[f], u[1], 1);
             worst_dm = std::max(worst_dm, std::hypot(a[0] / a[2] - b[0] / b[2], a[1] / a[2] - b[1] / b[2]));
         }
+        REQUIRE(matched > 0);
+        state_error_dm[mc] = error_sum / matched;
         const MotScores sc = score_mot(s.gt, out, MotMetricsParams {});
-        idf1[mc] = sc.idf1;
-        switches[mc] = sc.id_switches;
         const std::string label = mc == 1 ? "motion compensation on" : "motion compensation off";
-        MESSAGE(label, ": MOTA ", sc.mota, " IDF1 ", sc.idf1, " switches ",
-            sc.id_switches, ", worst ground error ", worst_dm, " dm, failed frames ",
-            tracker.camera_motion().failures());
+        MESSAGE(label, ": MOTA ", sc.mota, " IDF1 ", sc.idf1, " switches ", sc.id_switches, ", worst ground error ",
+            worst_dm, " dm, mean track state error across ", state_error_dm[mc], " dm over ", matched,
+            " matches, failed frames ", tracker.camera_motion().failures());
+        CHECK(sc.mota > 0.3);
         if (mc == 1) {
             CHECK(worst_dm < 1.0); // 1 dm at 6 m is 5 px: a few tenths of a pixel per frame over 300 frames
             CHECK(tracker.camera_motion().failures() == 0);
@@ -223,6 +239,5 @@ TEST_CASE("the tracker's ground mapping follows a panning camera")
             CHECK(worst_dm > 5.0); // the uncompensated map is off by the whole pan (45 px)
         }
     }
-    CHECK(idf1[1] >= idf1[0]);
-    CHECK(switches[1] <= switches[0]);
+    CHECK(state_error_dm[1] < 0.3 * state_error_dm[0]);
 }
