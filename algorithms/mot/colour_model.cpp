@@ -67,9 +67,11 @@ void kernel_span(const Box2& b, const Span& s, int step, double ry, int* first, 
     const double ext = b.half_w_px * std::sqrt(1.0 - ry);
     int lo = std::max(s.x0, ceil_int(b.cx_px - ext));
     const int hi = std::min(s.x1, floor_int(b.cx_px + ext));
-    lo = s.x0 + (lo - s.x0 + step - 1) / step * step;
+    // Non-negative quotients; every second pixel (the usual step) is a shift, not a division.
+    const auto div = [step](int a) { return step == 2 ? a >> 1 : a / step; };
+    lo = s.x0 + div(lo - s.x0 + step - 1) * step;
     *first = lo;
-    *count = hi >= lo ? (hi - lo) / step + 1 : 0;
+    *count = hi >= lo ? div(hi - lo) + 1 : 0;
 }
 
 // Scatter-adds the kernel weights of one row into two histograms, even pixels into a and odd ones into b:
