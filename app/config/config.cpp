@@ -791,8 +791,8 @@ const std::vector<KeySpec>& schema()
             .field = &field<&Config::mot, &MotConfig::motion_compensation>,
             .doc = "Camera-motion compensation: the frame-to-frame homography of the background (corners "
                    "outside the tracks, Lucas-Kanade, RANSAC) is chained onto the ground mapping, for a "
-                   "panning camera. Off by default: a fixed camera does not need it, and it costs about a third "
-                   "of the frame time at 768x576."},
+                   "panning camera. Off by default: a fixed camera does not need it, and it costs about 2.5 ms "
+                   "a frame at 768x576 (`ocellus-bench mot`)."},
 
         {.path = "http.enabled",
             .field = &field<&Config::http, &HttpConfig::enabled>,
