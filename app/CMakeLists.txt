@@ -52,7 +52,7 @@ target_link_libraries(ocellus PRIVATE ocellus_app_runtime ocellus_app_http ocell
 # Host tools: evaluation against ground truth and benchmarks against peers. Both write JSON
 # {"task", "input", "methods": {name: {metric: value}}}.
 add_executable(ocellus-eval tools/eval_main.cpp tools/stereo_tools.cpp)
-target_link_libraries(ocellus-eval PRIVATE ocellus_app_runtime ocellus_options opencv_imgcodecs opencv_calib3d opencv_stereo)
+target_link_libraries(ocellus-eval PRIVATE ocellus_app_runtime ocellus_options opencv_imgcodecs opencv_calib3d opencv_stereo opencv_videoio)
 add_executable(ocellus-bench tools/bench_main.cpp tools/stereo_tools.cpp)
 target_link_libraries(ocellus-bench PRIVATE ocellus_app_runtime ocellus_options opencv_imgcodecs opencv_calib3d opencv_stereo)
 target_sources(ocellus-eval PRIVATE tools/eval_mot.cpp ${PROJECT_SOURCE_DIR}/tests/mot/synth_sequence.cpp)

@@ -21,6 +21,14 @@
 //       seqinfo.ini gives the image-to-ground homography (decimetres); without it the tracker runs on the
 //       image plane with its pixel defaults.
 //
+//   ocellus-eval mot --video FILE [--frames N] [--detect-scale S] [--res-dir DIR] --json FILE
+//       a video without ground truth (e.g. opencv-doc's vtest.avi): OpenCV's HOG people detector on every
+//       frame (timed apart, `detect_ms`), then `ocellus`, `bpf_no_meanshift` and `sort_like` on the same
+//       detections in the image plane. Per method: `tracks` (identities used), `mean_track_frames`,
+//       `id_changes` (a track that starts within 25 frames of another's end and within one box width
+//       of where that one was last seen: the same person under a new identity) and `fps` (the tracker
+//       alone). --res-dir writes each method's tracks as a MOTChallenge result file (<method>.txt).
+//
 //   ocellus-eval mot --write-seq DIR
 //       writes the four panning scenes in that layout (PNG frames, exact gt.txt, the noisy det.txt).
 //
@@ -30,6 +38,7 @@
 //   red tick at each identity switch.
 
 #include "../../tests/mot/synth_sequence.h"
+#include "mot/detector.h"
 #include "mot/metrics.h"
 #include "mot/sort_tracker.h"
 #include "mot/tracker.h"
@@ -37,13 +46,14 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include <algorithm>
 #include <chrono>
-#include <filesystem>
-#include <map>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -210,6 +220,28 @@ mot::TrackerParams eval_params(const EvalSequence& seq, const Method& m, uint64_
     return p;
 }
 
+// One frame through the method (the SORT-like baseline or a particle filter), its time added to *seconds;
+// false with the tracker's reason when it refuses the frame. The tracks are then method_tracks().
+bool track_frame(const Method& m, const cv::Mat& img, const std::vector<mot::Detection>& d,
+    mot::MultiTargetTracker& tracker, mot::SortTracker& sort, double* seconds, std::string* why)
+{
+    const auto t0 = std::chrono::steady_clock::now();
+    if (m.sort) {
+        sort.process(d.data(), static_cast<int>(d.size()));
+    } else if (!tracker.process(view_of(img, 0), d.data(), static_cast<int>(d.size()), why)) {
+        return false;
+    }
+    *seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return true;
+}
+
+std::vector<mot::TrackOutput> method_tracks(
+    const Method& m, const mot::MultiTargetTracker& tracker, const mot::SortTracker& sort)
+{
+    const mot::TrackOutput* t = m.sort ? sort.tracks() : tracker.tracks();
+    return {t, t + (m.sort ? sort.track_count() : tracker.track_count())};
+}
+
 // Runs every method on every sequence, sums the scores per method and adds them to doc["methods"] as
 // <method><suffix>.
 int run_methods(const std::vector<EvalSequence>& seqs, const std::vector<Method>& methods, const std::string& suffix,
@@ -233,26 +265,12 @@ int run_methods(const std::vector<EvalSequence>& seqs, const std::vector<Method>
             }
             std::vector<mot::MotBox> out;
             for (std::size_t f = 0; f < seq.frames.size(); ++f) {
-                const cv::Mat& img = seq.frames[f];
-                ImageView v;
-                v.data = img.data;
-                v.stride_bytes = static_cast<int>(img.step);
-                v.width = img.cols;
-                v.height = img.rows;
-                v.format = PixelFormat::Bgr8;
-                const std::vector<mot::Detection>& d = seq.detections[f];
-                const auto t0 = std::chrono::steady_clock::now();
-                if (m.sort) {
-                    sort.process(d.data(), static_cast<int>(d.size()));
-                } else if (!tracker.process(v, d.data(), static_cast<int>(d.size()), &why)) {
+                if (!track_frame(m, seq.frames[f], seq.detections[f], tracker, sort, &seconds, &why)) {
                     std::fprintf(stderr, "ocellus-eval mot: %s frame %zu: %s\n", seq.name.c_str(), f + 1, why.c_str());
                     return 1;
                 }
-                seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
                 ++frames;
-                const int count = m.sort ? sort.track_count() : tracker.track_count();
-                for (int i = 0; i < count; ++i) {
-                    const mot::TrackOutput& t = m.sort ? sort.tracks()[i] : tracker.tracks()[i];
+                for (const mot::TrackOutput& t : method_tracks(m, tracker, sort)) {
                     mot::MotBox b;
                     b.frame = static_cast<int>(f) + 1;
                     b.id = t.id;
@@ -594,6 +612,167 @@ int eval_sequences(const std::vector<std::string>& dirs, const std::string& json
     return write_tool_json(json, doc) ? 0 : 1;
 }
 
+// Identity changes seen without ground truth: a track that starts within kRebirthFrames of another's last
+// frame, its first box centre within one box width of that one's last, is counted once (each ended track
+// explains at most one later start, the nearest in time).
+constexpr int kRebirthFrames = 25;
+
+struct TrackSpan {
+    int first = 0;
+    int last = 0;
+    mot::MotBox first_box;
+    mot::MotBox last_box;
+    bool reborn = false; // an earlier track's end explains this start
+    bool used = false; // this track's end already explains a start
+};
+
+int count_id_changes(std::map<int, TrackSpan>& spans)
+{
+    std::vector<TrackSpan*> order;
+    order.reserve(spans.size());
+    for (auto& [id, span] : spans) {
+        order.push_back(&span);
+    }
+    std::sort(order.begin(), order.end(), [](const TrackSpan* a, const TrackSpan* b) { return a->first < b->first; });
+    int changes = 0;
+    for (TrackSpan* born : order) {
+        TrackSpan* best = nullptr;
+        for (TrackSpan* ended : order) {
+            if (ended == born || ended->used || ended->last >= born->first ||
+                born->first - ended->last > kRebirthFrames) {
+                continue;
+            }
+            const double dx = (born->first_box.left_px + 0.5 * born->first_box.width_px) -
+                (ended->last_box.left_px + 0.5 * ended->last_box.width_px);
+            const double dy = (born->first_box.top_px + 0.5 * born->first_box.height_px) -
+                (ended->last_box.top_px + 0.5 * ended->last_box.height_px);
+            const double reach = std::max(born->first_box.width_px, ended->last_box.width_px);
+            if (std::hypot(dx, dy) < reach && (!best || ended->last > best->last)) {
+                best = ended;
+            }
+        }
+        if (best) {
+            best->used = true;
+            born->reborn = true;
+            ++changes;
+        }
+    }
+    return changes;
+}
+
+int eval_video(
+    const std::string& path, int max_frames, double detect_scale, const std::string& res_dir, const std::string& json)
+{
+    cv::VideoCapture cap(path);
+    if (!cap.isOpened()) {
+        std::fprintf(stderr, "ocellus-eval mot: --video %s: cannot open\n", path.c_str());
+        return 1;
+    }
+    mot::DetectorParams dp;
+    dp.scale = detect_scale;
+    mot::PersonDetector detector;
+    std::string why;
+    if (!dp.valid(&why) || !detector.configure(dp, &why)) {
+        std::fprintf(stderr, "ocellus-eval mot: detector: %s\n", why.c_str());
+        return kExitUsage;
+    }
+    EvalSequence seq;
+    seq.name = file_stem(path);
+    double detect_seconds = 0;
+    cv::Mat frame;
+    while ((max_frames <= 0 || static_cast<int>(seq.frames.size()) < max_frames) && cap.read(frame)) {
+        if (frame.type() != CV_8UC3 || (!seq.frames.empty() && frame.size() != seq.frames[0].size())) {
+            std::fprintf(stderr, "ocellus-eval mot: --video %s: frame %zu is not 8-bit BGR of the first frame's size\n",
+                path.c_str(), seq.frames.size() + 1);
+            return 1;
+        }
+        seq.frames.push_back(frame.clone());
+        std::vector<mot::Detection> d;
+        const auto t0 = std::chrono::steady_clock::now();
+        detector.detect(seq.frames.back(), &d);
+        detect_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        seq.detections.push_back(std::move(d));
+    }
+    if (seq.frames.size() < 2) {
+        std::fprintf(stderr, "ocellus-eval mot: --video %s: fewer than two frames\n", path.c_str());
+        return 1;
+    }
+    if (!res_dir.empty()) {
+        std::error_code ec;
+        std::filesystem::create_directories(res_dir, ec);
+        if (ec) {
+            std::fprintf(stderr, "ocellus-eval mot: --res-dir %s: %s\n", res_dir.c_str(), ec.message().c_str());
+            return 1;
+        }
+    }
+    const std::size_t n = seq.frames.size();
+    std::size_t det_count = 0;
+    for (const auto& d : seq.detections) {
+        det_count += d.size();
+    }
+    nlohmann::json doc = tool_document("mot", path + " (" + std::to_string(n) + " frames, no ground truth)");
+    doc["frames"] = n;
+    doc["image_size"] = std::to_string(seq.frames[0].cols) + "x" + std::to_string(seq.frames[0].rows);
+    doc["detector"] = {{"kind", "hog"}, {"scale", detect_scale}, {"detect_ms", 1000.0 * detect_seconds / n},
+        {"detections_per_frame", static_cast<double>(det_count) / n}};
+    const std::vector<Method>& all = particle_methods();
+    for (const Method& m : all) {
+        if (std::string(m.name) == "ocellus_hungarian") {
+            continue;
+        }
+        mot::MultiTargetTracker tracker;
+        mot::SortTracker sort;
+        if (!tracker.configure(eval_params(seq, m, 1), &why) || !sort.configure(mot::SortParams {}, &why)) {
+            std::fprintf(stderr, "ocellus-eval mot: %s: %s\n", seq.name.c_str(), why.c_str());
+            return 1;
+        }
+        std::map<int, TrackSpan> spans;
+        std::string res;
+        double seconds = 0;
+        for (std::size_t f = 0; f < n; ++f) {
+            if (!track_frame(m, seq.frames[f], seq.detections[f], tracker, sort, &seconds, &why)) {
+                std::fprintf(stderr, "ocellus-eval mot: %s frame %zu: %s\n", seq.name.c_str(), f + 1, why.c_str());
+                return 1;
+            }
+            for (const mot::TrackOutput& t : method_tracks(m, tracker, sort)) {
+                const mot::MotBox b {static_cast<int>(f) + 1, t.id, t.left_px, t.top_px, t.width_px, t.height_px, 1};
+                auto [it, fresh] = spans.try_emplace(t.id);
+                if (fresh) {
+                    it->second.first = b.frame;
+                    it->second.first_box = b;
+                }
+                it->second.last = b.frame;
+                it->second.last_box = b;
+                char line[160];
+                std::snprintf(line, sizeof(line), "%d,%d,%.3f,%.3f,%.3f,%.3f,1,-1,-1,-1\n", b.frame, b.id, b.left_px,
+                    b.top_px, b.width_px, b.height_px);
+                res += line;
+            }
+        }
+        double frames_sum = 0;
+        for (const auto& [id, span] : spans) {
+            frames_sum += span.last - span.first + 1;
+        }
+        const int changes = count_id_changes(spans);
+        nlohmann::json j;
+        j["tracks"] = spans.size();
+        j["mean_track_frames"] = spans.empty() ? 0.0 : frames_sum / static_cast<double>(spans.size());
+        j["id_changes"] = changes;
+        j["fps"] = seconds > 0 ? static_cast<double>(n) / seconds : 0.0;
+        doc["methods"][m.name] = j;
+        std::fprintf(stderr, "%-20s tracks %4zu  mean length %6.1f frames  id changes %3d  %.1f fps\n", m.name,
+            spans.size(), j["mean_track_frames"].get<double>(), changes, j["fps"].get<double>());
+        if (!res_dir.empty() &&
+            !write_text(std::filesystem::path(res_dir) / (std::string(m.name) + ".txt"), res, &why)) {
+            std::fprintf(stderr, "ocellus-eval mot: %s\n", why.c_str());
+            return 1;
+        }
+    }
+    std::fprintf(stderr, "detector (HOG, scale %.2f): %.1f ms a frame, %.2f detections a frame\n", detect_scale,
+        1000.0 * detect_seconds / n, static_cast<double>(det_count) / n);
+    return write_tool_json(json, doc) ? 0 : 1;
+}
+
 } // namespace
 
 int eval_mot(const std::vector<std::string>& args)
@@ -609,9 +788,35 @@ int eval_mot(const std::vector<std::string>& args)
     std::string write_dir;
     std::vector<std::string> seq_dirs;
     std::string plot_dir;
+    std::string video;
+    std::string res_dir;
+    int video_frames = 0;
+    double detect_scale = 1.0;
     for (std::size_t i = 1; i < args.size(); ++i) {
         const bool has_value = i + 1 < args.size();
-        if (has_value && args[i] == "--gt") {
+        if (has_value && args[i] == "--video") {
+            video = args[++i];
+        } else if (has_value && args[i] == "--res-dir") {
+            res_dir = args[++i];
+        } else if (has_value && args[i] == "--frames") {
+            char* end = nullptr;
+            const long v = std::strtol(args[i + 1].c_str(), &end, 10);
+            if (end == args[i + 1].c_str() || *end != '\0' || v < 2 || v > 1000000) {
+                std::fprintf(stderr, "ocellus-eval mot: --frames wants a whole number 2..1000000, not %s\n",
+                    args[i + 1].c_str());
+                return kExitUsage;
+            }
+            video_frames = static_cast<int>(v);
+            ++i;
+        } else if (has_value && args[i] == "--detect-scale") {
+            char* end = nullptr;
+            detect_scale = std::strtod(args[i + 1].c_str(), &end);
+            if (end == args[i + 1].c_str() || *end != '\0') {
+                std::fprintf(stderr, "ocellus-eval mot: --detect-scale wants a number, not %s\n", args[i + 1].c_str());
+                return kExitUsage;
+            }
+            ++i;
+        } else if (has_value && args[i] == "--gt") {
             gt_path = args[++i];
         } else if (has_value && args[i] == "--res") {
             res_path = args[++i];
@@ -655,6 +860,9 @@ int eval_mot(const std::vector<std::string>& args)
     }
     if (!write_dir.empty()) {
         return write_sequences(write_dir);
+    }
+    if (!video.empty()) {
+        return eval_video(video, video_frames, detect_scale, res_dir, json);
     }
     if (!seq_dirs.empty()) {
         return eval_sequences(seq_dirs, json, plot_dir);
