@@ -103,9 +103,7 @@ bool CameraMotionEstimator::estimate(const cv::Mat& grey, const Box2* exclude, i
     const int level = std::min(p_.corner_level, levels);
     const cv::Mat& corner_image = pyr_prev_[2 * static_cast<std::size_t>(level)];
     const double inv = std::ldexp(1.0, -level);
-    if (corner_image.size() != mask_.size()) {
-        mask_.create(corner_image.size(), CV_8UC1);
-    }
+    mask_.create(corner_image.size(), CV_8UC1); // sized by configure(); smaller on a short pyramid
     // Background only: the previous frame's tracked boxes, widened by a margin, are masked out.
     mask_.setTo(255);
     for (int i = 0; i < exclude_count; ++i) {

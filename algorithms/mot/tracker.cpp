@@ -392,9 +392,8 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det)
                         Box2 sb = box;
                         sb.half_w_px *= f;
                         sb.half_h_px *= f;
-                        float* h = cur == hist_.data() ? hist2_.data() : hist_.data();
-                        if (region_histogram(bins_, p_.colour, sb, h)) {
-                            rho_s = bhattacharyya_coefficient(h, t.reference.data(), nb, p_.colour.simd);
+                        if (region_histogram(bins_, p_.colour, sb, next)) {
+                            rho_s = bhattacharyya_coefficient(next, t.reference.data(), nb, p_.colour.simd);
                         }
                     }
                     if (rho_s > best_rho) {

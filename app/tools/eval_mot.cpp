@@ -54,6 +54,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -166,12 +167,13 @@ bool write_identity_timeline(const std::vector<mot::MotMatch>& matches, const st
     return ok;
 }
 
-bool make_plot_dir(const std::string& dir, std::string* why)
+// Creates the folder an option names (`flag` in the message).
+bool make_dir(const char* flag, const std::string& dir, std::string* why)
 {
     std::error_code ec;
     std::filesystem::create_directories(dir, ec);
     if (ec) {
-        *why = "--plot " + dir + ": " + ec.message();
+        *why = std::string(flag) + " " + dir + ": " + ec.message();
         return false;
     }
     return true;
@@ -235,11 +237,11 @@ bool track_frame(const Method& m, const cv::Mat& img, const std::vector<mot::Det
     return true;
 }
 
-std::vector<mot::TrackOutput> method_tracks(
+std::span<const mot::TrackOutput> method_tracks(
     const Method& m, const mot::MultiTargetTracker& tracker, const mot::SortTracker& sort)
 {
-    const mot::TrackOutput* t = m.sort ? sort.tracks() : tracker.tracks();
-    return {t, t + (m.sort ? sort.track_count() : tracker.track_count())};
+    return {m.sort ? sort.tracks() : tracker.tracks(),
+        static_cast<std::size_t>(m.sort ? sort.track_count() : tracker.track_count())};
 }
 
 // Runs every method on every sequence, sums the scores per method and adds them to doc["methods"] as
@@ -618,11 +620,8 @@ int eval_sequences(const std::vector<std::string>& dirs, const std::string& json
 constexpr int kRebirthFrames = 25;
 
 struct TrackSpan {
-    int first = 0;
-    int last = 0;
-    mot::MotBox first_box;
+    mot::MotBox first_box; // its frame is the track's first
     mot::MotBox last_box;
-    bool reborn = false; // an earlier track's end explains this start
     bool used = false; // this track's end already explains a start
 };
 
@@ -633,13 +632,14 @@ int count_id_changes(std::map<int, TrackSpan>& spans)
     for (auto& [id, span] : spans) {
         order.push_back(&span);
     }
-    std::sort(order.begin(), order.end(), [](const TrackSpan* a, const TrackSpan* b) { return a->first < b->first; });
+    std::sort(order.begin(), order.end(),
+        [](const TrackSpan* a, const TrackSpan* b) { return a->first_box.frame < b->first_box.frame; });
     int changes = 0;
     for (TrackSpan* born : order) {
         TrackSpan* best = nullptr;
         for (TrackSpan* ended : order) {
-            if (ended == born || ended->used || ended->last >= born->first ||
-                born->first - ended->last > kRebirthFrames) {
+            const int gap = born->first_box.frame - ended->last_box.frame;
+            if (ended == born || ended->used || gap <= 0 || gap > kRebirthFrames) {
                 continue;
             }
             const double dx = (born->first_box.left_px + 0.5 * born->first_box.width_px) -
@@ -647,13 +647,12 @@ int count_id_changes(std::map<int, TrackSpan>& spans)
             const double dy = (born->first_box.top_px + 0.5 * born->first_box.height_px) -
                 (ended->last_box.top_px + 0.5 * ended->last_box.height_px);
             const double reach = std::max(born->first_box.width_px, ended->last_box.width_px);
-            if (std::hypot(dx, dy) < reach && (!best || ended->last > best->last)) {
+            if (std::hypot(dx, dy) < reach && (!best || ended->last_box.frame > best->last_box.frame)) {
                 best = ended;
             }
         }
         if (best) {
             best->used = true;
-            born->reborn = true;
             ++changes;
         }
     }
@@ -697,13 +696,9 @@ int eval_video(
         std::fprintf(stderr, "ocellus-eval mot: --video %s: fewer than two frames\n", path.c_str());
         return 1;
     }
-    if (!res_dir.empty()) {
-        std::error_code ec;
-        std::filesystem::create_directories(res_dir, ec);
-        if (ec) {
-            std::fprintf(stderr, "ocellus-eval mot: --res-dir %s: %s\n", res_dir.c_str(), ec.message().c_str());
-            return 1;
-        }
+    if (!res_dir.empty() && !make_dir("--res-dir", res_dir, &why)) {
+        std::fprintf(stderr, "ocellus-eval mot: %s\n", why.c_str());
+        return 1;
     }
     const std::size_t n = seq.frames.size();
     std::size_t det_count = 0;
@@ -738,10 +733,8 @@ int eval_video(
                 const mot::MotBox b {static_cast<int>(f) + 1, t.id, t.left_px, t.top_px, t.width_px, t.height_px, 1};
                 auto [it, fresh] = spans.try_emplace(t.id);
                 if (fresh) {
-                    it->second.first = b.frame;
                     it->second.first_box = b;
                 }
-                it->second.last = b.frame;
                 it->second.last_box = b;
                 char line[160];
                 std::snprintf(line, sizeof(line), "%d,%d,%.3f,%.3f,%.3f,%.3f,1,-1,-1,-1\n", b.frame, b.id, b.left_px,
@@ -751,7 +744,7 @@ int eval_video(
         }
         double frames_sum = 0;
         for (const auto& [id, span] : spans) {
-            frames_sum += span.last - span.first + 1;
+            frames_sum += span.last_box.frame - span.first_box.frame + 1;
         }
         const int changes = count_id_changes(spans);
         nlohmann::json j;
@@ -854,7 +847,7 @@ int eval_mot(const std::vector<std::string>& args)
         }
     }
     std::string why;
-    if (!plot_dir.empty() && !make_plot_dir(plot_dir, &why)) {
+    if (!plot_dir.empty() && !make_dir("--plot", plot_dir, &why)) {
         std::fprintf(stderr, "ocellus-eval mot: %s\n", why.c_str());
         return 1;
     }
