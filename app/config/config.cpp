@@ -737,6 +737,17 @@ const std::vector<KeySpec>& schema()
             .field = &field<&Config::slam, &SlamConfig::loop_min_unseen_frames>,
             .range = Range {1, 1000000},
             .doc = "Loop closure: a landmark unseen for this many frames is old (a loop-closure candidate)."},
+        {.path = "slam.retire_after",
+            .field = &field<&Config::slam, &SlamConfig::retire_after>,
+            .range = Range {0, 1000},
+            .doc = "Map management (slam3d, slam3d_loop): once a landmark has been offered to the feature "
+                   "validation this many times, it is retired (no longer observed) if the validation left out more "
+                   "than slam.retire_rejected_fraction of them; 0: never."},
+        {.path = "slam.retire_rejected_fraction",
+            .field = &field<&Config::slam, &SlamConfig::retire_rejected_fraction>,
+            .range = Range {0, 1, false, true},
+            .doc = "Map management: share of a landmark's observations the validation may leave out before the "
+                   "landmark is retired."},
         {.path = "slam.output_dir",
             .field = &field<&Config::slam, &SlamConfig::output_dir>,
             .is_path = true,
@@ -793,6 +804,29 @@ const std::vector<KeySpec>& schema()
                    "outside the tracks, Lucas-Kanade, RANSAC) is chained onto the ground mapping, for a "
                    "panning camera. Off by default: a fixed camera does not need it, and it costs about 2.5 ms "
                    "a frame at 768x576 (`ocellus-bench mot`)."},
+        {.path = "mot.dynamics_sigma",
+            .field = &field<&Config::mot, &MotConfig::dynamics_sigma>,
+            .range = Range {0, 10000, true, false},
+            .doc = "Process noise of the AR(2) dynamics per frame, in ground units (the ground homography's; pixels "
+                   "without one)."},
+        {.path = "mot.damping",
+            .field = &field<&Config::mot, &MotConfig::damping>,
+            .range = Range {0, 1},
+            .doc = "AR(2) dynamics x_t = (1 + d) x_t-1 - d x_t-2 + noise: 1 keeps the velocity (constant velocity), "
+                   "lower lets it decay through an occlusion, 0 is a random walk."},
+        {.path = "mot.detection_sigma",
+            .field = &field<&Config::mot, &MotConfig::detection_sigma>,
+            .range = Range {0, 10000, true, false},
+            .doc = "Spread of the detection-driven part of the boosted proposal, in ground units."},
+        {.path = "mot.gate",
+            .field = &field<&Config::mot, &MotConfig::gate>,
+            .range = Range {0, 100000, true, false},
+            .doc = "Association gate: a detection farther than this from a track, in ground units, does not update it "
+                   "(and may start a track)."},
+        {.path = "mot.max_spread",
+            .field = &field<&Config::mot, &MotConfig::max_spread>,
+            .range = Range {0, 100000, true, false},
+            .doc = "A track whose particles spread wider than this (standard deviation, ground units) is removed."},
 
         {.path = "http.enabled",
             .field = &field<&Config::http, &HttpConfig::enabled>,

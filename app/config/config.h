@@ -229,6 +229,8 @@ struct SlamConfig {
     double loop_bound_m = 0.75; // loop closure: hypotheses within this (plus 3 sigma) of the new feature
     double loop_max_dissimilarity = 10.0; // loop closure: KLT dissimilarity (mean absolute grey difference)
     int loop_min_unseen_frames = 40; // loop closure: a landmark is old after this many frames unseen
+    int retire_after = 3; // map management: observations before a landmark can be retired (0: never)
+    double retire_rejected_fraction = 0.2; // retired when the validation left out more than this share
     std::string output_dir = "/var/lib/ocellus/slam"; // trajectory, landmark map and grid are written here at stop
     double grid_resolution_m = 0.05; // occupancy grid cell size
     double grid_size_m = 20.0; // occupancy grid side, centred on the start pose
@@ -246,6 +248,12 @@ struct MotConfig {
     double detect_scale = 1.0; // resize before detection (above 1: smaller people)
     std::string ground_homography; // image -> ground, "h11,...,h33"; empty: the image plane
     bool motion_compensation = false; // follow a panning camera (background homography frame to frame)
+    // Dynamics and gating, in ground units (the homography's; pixels without one).
+    double dynamics_sigma = 4.0; // process noise per frame
+    double damping = 1.0; // AR(2): A = (1 + damping) I, B = -damping I; 1: constant velocity, 0: random walk
+    double detection_sigma = 3.0; // spread of the detection-driven proposal
+    double gate = 30.0; // association gate
+    double max_spread = 40.0; // a track whose particles spread wider is removed
     bool operator==(const MotConfig&) const = default;
 };
 

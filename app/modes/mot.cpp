@@ -75,6 +75,11 @@ bool MotProcessor::configure(
     params_.association =
         config.mot.association == "hungarian" ? mot::Association::Hungarian : mot::Association::NearestGated;
     params_.motion_compensation = config.mot.motion_compensation;
+    params_.dynamics_sigma = config.mot.dynamics_sigma;
+    params_.damping = config.mot.damping;
+    params_.detection_sigma = config.mot.detection_sigma;
+    params_.gate = config.mot.gate;
+    params_.max_spread = config.mot.max_spread;
     if (!parse_homography(config.mot.ground_homography, &params_.H_ground_from_image, why)) {
         return false;
     }

@@ -165,6 +165,8 @@ bool SlamProcessor::configure(
     params_.loop.bound_m = config.slam.loop_bound_m;
     params_.loop.max_dissimilarity = config.slam.loop_max_dissimilarity;
     params_.loop.min_unseen_frames = config.slam.loop_min_unseen_frames;
+    params_.retire_min_observations = config.slam.retire_after;
+    params_.retire_rejected_fraction = config.slam.retire_rejected_fraction;
     if (!slam_.configure(params_, &reason)) {
         *why = "slam filter (slam.*): " + reason;
         return false;

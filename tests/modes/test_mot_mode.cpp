@@ -106,6 +106,64 @@ TEST_CASE("detections from a det.txt drive the tracker frame by frame")
     std::filesystem::remove_all(dir);
 }
 
+TEST_CASE("mot.gate decides whether a detection 40 px from a track starts another")
+{
+    if (!have_video()) {
+        MESSAGE("opencv-doc is not installed: skipped");
+        return;
+    }
+    const std::filesystem::path dir = std::filesystem::temp_directory_path() / "ocellus_test_mot_gate";
+    std::filesystem::create_directories(dir);
+    const std::filesystem::path det = dir / "det.txt";
+    {
+        std::ofstream out(det);
+        for (int f = 1; f <= 6; ++f) { // the first walker's box jumps 40 px right after frame 4
+            out << f << ",-1," << (f <= 4 ? 100 : 140) + 2 * f << ",190,50,110,0.9,-1,-1,-1\n";
+            out << f << ",-1," << 500 + 2 * f << ",260,55,120,0.8,-1,-1,-1\n";
+        }
+    }
+    Config config = mot_config();
+    config.mot.detector = "file";
+    config.mot.detections = det.string();
+    const Run tight = replay(config, 6); // the default gate, 30 px on the image plane
+    config.mot.gate = 60.0;
+    const Run wide = replay(config, 6);
+    std::filesystem::remove_all(dir);
+    REQUIRE(tight.result.ok);
+    REQUIRE(wide.result.ok);
+    for (int i = 0; i < 4; ++i) {
+        CAPTURE(i);
+        CHECK(tight.results["frames"][i]["tracks"].size() == 2);
+        CHECK(wide.results["frames"][i]["tracks"].size() == 2);
+    }
+    // Frame 5: outside the 30 px gate the jumped box starts a third track; inside a 60 px gate it does not.
+    CHECK(tight.results["frames"][4]["tracks"].size() == 3);
+    CHECK(wide.results["frames"][4]["tracks"].size() == 2);
+}
+
+TEST_CASE("mot keys are validated, naming the key")
+{
+    struct Case {
+        const char* text;
+        const char* key;
+    };
+    const Case cases[] = {
+        {"[mot]\ndamping = 1.5\n", "mot.damping"},
+        {"[mot]\ndynamics_sigma = 0\n", "mot.dynamics_sigma"},
+        {"[mot]\ndetection_sigma = -1\n", "mot.detection_sigma"},
+        {"[mot]\ngate = 0\n", "mot.gate"},
+        {"[mot]\nmax_spread = 0\n", "mot.max_spread"},
+    };
+    for (const Case& c : cases) {
+        CAPTURE(c.text);
+        Config config;
+        std::vector<ConfigError> errors;
+        CHECK_FALSE(parse_config(c.text, "x.toml", &config, &errors));
+        REQUIRE(!errors.empty());
+        CHECK(errors.front().key == c.key);
+    }
+}
+
 TEST_CASE("the mot mode refuses what it cannot use, naming it")
 {
     CameraInfo grey;

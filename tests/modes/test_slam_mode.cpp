@@ -248,6 +248,21 @@ TEST_CASE("the trajectory beats odometry alone against the ground truth, and sto
     CHECK(run.results["outputs"].size() == 5);
 }
 
+TEST_CASE("slam.retire_after reaches the map management: 0 retires no landmark")
+{
+    std::string dir;
+    const test::ModeRun& with = full_run(&dir);
+    REQUIRE(with.result.ok);
+    CHECK(with.results["totals"]["retired_landmarks"].get<int>() > 0);
+    TempDir out;
+    Config config = slam_config(out.path);
+    config.slam.retire_after = 0;
+    const test::ModeRun without = test::replay_mode<SlamProcessor>(config);
+    REQUIRE(without.result.ok);
+    CHECK(without.results["totals"]["retired_landmarks"].get<int>() == 0);
+    CHECK(without.results["totals"]["landmarks"].get<int>() > 0);
+}
+
 TEST_CASE("slam mode refuses a mono camera, a live camera without a CAN bus, missing odometry and an unwritable output "
           "folder")
 {
@@ -421,6 +436,8 @@ TEST_CASE("slam keys are validated, naming the key")
         {"[slam]\nmax_depth_m = 0\n", "slam.max_depth_m"},
         {"[slam]\nodometry_sigma_v_mps = -1\n", "slam.odometry_sigma_v_mps"},
         {"[slam]\nloop_bound_m = 0\n", "slam.loop_bound_m"},
+        {"[slam]\nretire_after = -1\n", "slam.retire_after"},
+        {"[slam]\nretire_rejected_fraction = 1.0\n", "slam.retire_rejected_fraction"},
         {"[slam]\ngrid_resolution_m = 0.001\n", "slam.grid_resolution_m"},
         {"[slam]\ngrid_resolution_m = 0.01\ngrid_size_m = 500\n", "slam.grid_size_m"},
     };
