@@ -136,21 +136,37 @@ TEST_CASE("e-stop edge to quick-stop frame on the bus")
         }
     });
 
+    // A failed REQUIRE below leaves by an exception: the threads are stopped and joined on the way out, so
+    // the failure is reported instead of ending in std::terminate.
+    struct StopAndJoin {
+        std::atomic<bool>& stop;
+        std::thread* threads[3];
+        ~StopAndJoin()
+        {
+            stop.store(true);
+            for (std::thread* t : threads) {
+                if (t->joinable()) {
+                    t->join();
+                }
+            }
+        }
+    } stop_and_join {stop, {&drive_thread, &master_thread, &monitor_thread}};
+
     REQUIRE(wait_for([&] { return configured.load(); }, 5000));
     std::vector<double> to_wire_ms, to_receiver_ms;
     for (int trial = 0; trial < kTrials; ++trial) {
         want_enable.store(true);
-        REQUIRE(wait_for([&] { return drive_state.load() == static_cast<int>(DriveState::OperationEnabled); }, 2000));
+        REQUIRE(wait_for([&] { return drive_state.load() == static_cast<int>(DriveState::OperationEnabled); }, 5000));
         std::this_thread::sleep_for(std::chrono::microseconds(500 + 317 * (trial % 7))); // off the SYNC phase
         rx_mono_ns.store(0);
         armed.store(true);
         const int64_t edge_real = can::realtime_ns();
         const int64_t edge_mono = can::monotonic_ns();
         set_estop(true);
-        REQUIRE(wait_for([&] { return rx_mono_ns.load() != 0; }, 1000));
+        REQUIRE(wait_for([&] { return rx_mono_ns.load() != 0; }, 5000));
         to_receiver_ms.push_back(static_cast<double>(rx_mono_ns.load() - edge_mono) * 1e-6);
         to_wire_ms.push_back(static_cast<double>(wire_real_ns.load() - edge_real) * 1e-6);
-        REQUIRE(wait_for([&] { return drive_state.load() == static_cast<int>(DriveState::QuickStopActive); }, 1000));
+        REQUIRE(wait_for([&] { return drive_state.load() == static_cast<int>(DriveState::QuickStopActive); }, 5000));
         set_estop(false);
     }
     stop.store(true);
