@@ -15,8 +15,7 @@ namespace {
 constexpr int kHueRange = 180; // OpenCV's 8-bit hue
 constexpr int kLevels = 256; // of an 8-bit channel
 constexpr int kChunk = 256; // pixels per SIMD call (stack buffers, no allocation)
-constexpr int kVectorRoom = 64; // lanes of the widest vector the SIMD kernels may read (2048-bit floats)
-constexpr int kMaxSplitBins = 1024; // the second histogram of histogram_simd on the stack
+constexpr int kMaxSplitBins = 1024; // the second histogram, and the mean-shift weight table, on the stack
 
 bool fail(std::string* why, const char* msg)
 {
@@ -74,6 +73,37 @@ void kernel_span(const Box2& b, const Span& s, int step, double ry, int* first, 
     *count = hi >= lo ? div(hi - lo) + 1 : 0;
 }
 
+// The kernel spans of up to kRowBatch sampled rows from y: computed together, before any row is
+// scanned, so that their square roots overlap instead of each waiting behind the previous row's
+// mispredicted loop exit. Rows where the kernel is zero are left out.
+constexpr int kRowBatch = 64;
+
+struct RowSpan {
+    int y = 0;
+    int first = 0;
+    int count = 0;
+    double ry = 0; // normalised squared vertical distance
+};
+
+int row_spans(const Box2& b, const Span& s, int step, int y, RowSpan* out)
+{
+    const double inv_h2 = 1.0 / (b.half_h_px * b.half_h_px);
+    int n = 0;
+    for (int r = 0; r < kRowBatch && y <= s.y1; ++r, y += step) {
+        const double dy = y - b.cy_px;
+        const double ry = dy * dy * inv_h2;
+        if (ry >= 1.0) {
+            continue;
+        }
+        RowSpan& o = out[n];
+        o.y = y;
+        o.ry = ry;
+        kernel_span(b, s, step, ry, &o.first, &o.count);
+        n += o.count > 0 ? 1 : 0;
+    }
+    return n;
+}
+
 // Scatter-adds the kernel weights of one row into two histograms, even pixels into a and odd ones into b:
 // consecutive pixels of a uniform region fall into one bin, and a single histogram would chain each
 // add on the store of the one before.
@@ -101,27 +131,23 @@ bool histogram_simd(const cv::Mat& bins, const ColourModelParams& p, const Box2&
         std::fill(odd, odd + static_cast<std::ptrdiff_t>(2) * half, 0.0f);
     }
     const int step = p.pixel_step;
-    const double inv_h2 = 1.0 / (box.half_h_px * box.half_h_px);
     const auto inv_w2 = static_cast<float>(1.0 / (box.half_w_px * box.half_w_px));
     alignas(64) float k[kChunk];
-    for (int y = s.y0; y <= s.y1; y += step) {
-        const double dy = y - box.cy_px;
-        const double ry = dy * dy * inv_h2;
-        if (ry >= 1.0) {
-            continue;
-        }
-        const uint16_t* row = bins.ptr<uint16_t>(y);
-        const int offset = dy < 0 ? 0 : half;
-        double& sum = dy < 0 ? *sum_top : *sum_bottom;
-        int first = 0;
-        int count = 0;
-        kernel_span(box, s, step, ry, &first, &count);
-        for (int c0 = 0; c0 < count; c0 += kChunk) {
-            const int n = std::min(kChunk, count - c0);
-            const int x0 = first + c0 * step;
-            sum += colour_simd::epanechnikov_row(
-                static_cast<float>(x0 - box.cx_px), static_cast<float>(step), inv_w2, static_cast<float>(ry), n, k);
-            scatter_row(row + x0, step, k, n, hist + offset, odd + offset);
+    RowSpan rows[kRowBatch];
+    for (int y0 = s.y0; y0 <= s.y1; y0 += kRowBatch * step) {
+        const int nrows = row_spans(box, s, step, y0, rows);
+        for (int r = 0; r < nrows; ++r) {
+            const RowSpan& row = rows[r];
+            const uint16_t* px = bins.ptr<uint16_t>(row.y);
+            const int offset = row.y < box.cy_px ? 0 : half;
+            double& sum = row.y < box.cy_px ? *sum_top : *sum_bottom;
+            for (int c0 = 0; c0 < row.count; c0 += kChunk) {
+                const int n = std::min(kChunk, row.count - c0);
+                const int x0 = row.first + c0 * step;
+                sum += colour_simd::epanechnikov_row(static_cast<float>(x0 - box.cx_px), static_cast<float>(step),
+                    inv_w2, static_cast<float>(row.ry), n, k);
+                scatter_row(px + x0, step, k, n, hist + offset, odd + offset);
+            }
         }
     }
     if (split) {
@@ -251,39 +277,54 @@ bool mean_shift_step(const cv::Mat& bins, const ColourModelParams& p, const floa
     double sx = 0;
     double sy = 0;
     if (p.simd) {
+        // Eq. 13's weight sqrt(ref / cur) is one per bin: a table of them (Highway), then a lookup per pixel.
         const int step = p.pixel_step;
-        alignas(64) int32_t idx[kChunk];
-        for (int y = s.y0; y <= s.y1; y += step) {
-            const double dy = y - box->cy_px;
-            const double ry = dy * dy * inv_h2;
-            if (ry >= 1.0) {
-                continue;
+        const int nb = 2 * half;
+        alignas(64) float table_store[kMaxSplitBins];
+        const bool table = nb <= kMaxSplitBins;
+        if (table) {
+            colour_simd::meanshift_weights(ref, cur, nb, table_store);
+        }
+        const auto weight_of = [&](int b) {
+            if (table) {
+                return static_cast<double>(table_store[b]);
             }
-            const uint16_t* row = bins.ptr<uint16_t>(y);
-            const int offset = dy < 0 ? 0 : half;
-            int first = 0;
-            int count = 0;
-            kernel_span(*box, s, step, ry, &first, &count);
-            double row_w = 0;
-            double row_wdx = 0;
-            for (int c0 = 0; c0 < count; c0 += kChunk) {
-                const int n = std::min(kChunk, count - c0);
-                const int x0 = first + c0 * step;
-                for (int i = 0; i < n; ++i) {
-                    idx[i] = offset + row[x0 + i * step];
+            const float c = cur[b];
+            return c > 0 ? std::sqrt(static_cast<double>(ref[b]) / c) : 0.0;
+        };
+        RowSpan rows[kRowBatch];
+        for (int y0 = s.y0; y0 <= s.y1; y0 += kRowBatch * step) {
+            const int nrows = row_spans(*box, s, step, y0, rows);
+            for (int r = 0; r < nrows; ++r) {
+                const RowSpan& row = rows[r];
+                const uint16_t* px = bins.ptr<uint16_t>(row.y) + row.first;
+                const int offset = row.y < box->cy_px ? 0 : half;
+                // Two sums each (even and odd pixels), so that the adds do not chain on one register.
+                double w0 = 0;
+                double w1 = 0;
+                double i0 = 0;
+                double i1 = 0;
+                int i = 0;
+                for (; i + 1 < row.count; i += 2) {
+                    const double a = weight_of(offset + px[static_cast<std::ptrdiff_t>(i) * step]);
+                    const double b = weight_of(offset + px[static_cast<std::ptrdiff_t>(i + 1) * step]);
+                    w0 += a;
+                    w1 += b;
+                    i0 += a * i;
+                    i1 += b * (i + 1);
                 }
-                // meanshift_row reads whole vectors: valid bins up to the next kVectorRoom.
-                std::fill(idx + n, idx + std::min(kChunk, (n + kVectorRoom - 1) / kVectorRoom * kVectorRoom), 0);
-                double w = 0;
-                double wdx = 0;
-                colour_simd::meanshift_row(
-                    idx, ref, cur, static_cast<float>(x0 - box->cx_px), static_cast<float>(step), n, &w, &wdx);
-                row_w += w;
-                row_wdx += wdx;
+                if (i < row.count) {
+                    const double a = weight_of(offset + px[static_cast<std::ptrdiff_t>(i) * step]);
+                    w0 += a;
+                    i0 += a * i;
+                }
+                const double row_w = w0 + w1;
+                // sum w (x - cx) = sum w (first - cx) + step sum w i
+                const double row_wdx = row_w * (row.first - box->cx_px) + step * (i0 + i1);
+                sw += row_w;
+                sx += row_w * box->cx_px + row_wdx;
+                sy += row_w * row.y;
             }
-            sw += row_w;
-            sx += row_w * box->cx_px + row_wdx;
-            sy += row_w * y;
         }
     }
     // The pixels inside the kernel are those of kernel_span() on both paths: at the rim the kernel's

@@ -12,9 +12,10 @@
 // histogram of a candidate box only counts bin indices. Mean-shift (section 5.2) moves a box centre to
 // the weighted mean of its pixel positions with the weights of eq. 13, w = sqrt(q_ref(b) / q(b)); with
 // the Epanechnikov profile the shadow kernel is constant and drops out.
-// With `simd` (the default) the kernel weights, the mean-shift weights and the Bhattacharyya sums run on
-// Highway vectors in single precision (colour_simd.h), and each row of a box is first cut to the span where
-// the kernel is positive; the scalar double-precision loops stay as the reference (tests compare the two).
+// With `simd` (the default) the kernel weights and the Bhattacharyya sums run on Highway vectors in single
+// precision (colour_simd.h), as do the mean-shift weights, once per bin into a table that each pixel then
+// looks up. Each row of a box is first cut to the span where the kernel is positive, the spans of a batch
+// of rows computed together. The scalar double-precision loops stay as the reference (tests compare the two).
 // Limits: the histogram's scatter-add is scalar on every path; `pixel_step` subsamples rows and columns.
 
 #include <opencv2/core/mat.hpp>

@@ -1,7 +1,7 @@
-// SIMD kernels of the colour model, written once with Google Highway (see colour_simd.h). Per-pixel kernel
-// weights and mean-shift weights are computed a vector of pixels at a time (the bin lookups of the
-// mean-shift weights are gathers); the histogram's scatter-add into bins stays scalar, as no instruction
-// set below AVX-512 CD can add conflicting lanes into memory. Sums are single precision within a row and
+// SIMD kernels of the colour model, written once with Google Highway (see colour_simd.h): per-pixel kernel
+// weights a vector of pixels at a time, per-bin mean-shift weights a vector of bins at a time, and the
+// Bhattacharyya sums. The histogram's scatter-add into bins stays scalar, as no instruction set below
+// AVX-512 CD can add conflicting lanes into memory. Kernel sums are single precision within a row and
 // accumulated in double across rows.
 
 #undef HWY_TARGET_INCLUDE
@@ -60,32 +60,21 @@ float EpanechnikovRow(float dx0, float step, float inv_w2, float ry, int count, 
     return hn::GetLane(hn::SumOfLanes(d, acc));
 }
 
-void MeanshiftRow(
-    const int32_t* idx, const float* ref, const float* cur, float dx0, float step, int count, double* sw, double* swdx)
+void MeanshiftWeights(const float* ref, const float* cur, int n, float* w)
 {
     const hn::ScalableTag<float> d;
-    const hn::RebindToSigned<decltype(d)> di;
     const int lanes = static_cast<int>(hn::Lanes(d));
     const auto zero = hn::Zero(d);
     const auto tiny = hn::Set(d, 1e-30f);
-    auto dx = hn::MulAdd(hn::Iota(d, 0.0f), hn::Set(d, step), hn::Set(d, dx0));
-    const auto advance = hn::Set(d, step * static_cast<float>(lanes));
-    auto acc_w = zero;
-    auto acc_wdx = zero;
-    // Whole vectors, the last one partly past count: idx holds valid bins (0) up to a multiple of the
-    // lanes, and the lanes past count are masked off.
-    for (int i = 0; i < count; i += lanes) {
-        const auto vi = hn::LoadU(di, idx + i);
-        const auto c = hn::GatherIndex(d, cur, vi);
-        const auto r = hn::GatherIndex(d, ref, vi);
-        const auto live = hn::And(hn::Gt(c, zero), hn::FirstN(d, static_cast<std::size_t>(count - i)));
-        const auto w = hn::IfThenElseZero(live, hn::Sqrt(hn::Div(r, hn::Max(c, tiny))));
-        acc_w = hn::Add(acc_w, w);
-        acc_wdx = hn::MulAdd(w, dx, acc_wdx);
-        dx = hn::Add(dx, advance);
+    int i = 0;
+    for (; i + lanes <= n; i += lanes) {
+        const auto c = hn::LoadU(d, cur + i);
+        const auto r = hn::LoadU(d, ref + i);
+        hn::StoreU(hn::IfThenElseZero(hn::Gt(c, zero), hn::Sqrt(hn::Div(r, hn::Max(c, tiny)))), d, w + i);
     }
-    *sw += hn::GetLane(hn::SumOfLanes(d, acc_w));
-    *swdx += hn::GetLane(hn::SumOfLanes(d, acc_wdx));
+    for (; i < n; ++i) {
+        w[i] = cur[i] > 0 ? std::sqrt(ref[i] / cur[i]) : 0.0f;
+    }
 }
 
 } // namespace HWY_NAMESPACE
@@ -97,7 +86,7 @@ namespace ocellus::mot::colour_simd {
 
 HWY_EXPORT(Bhattacharyya);
 HWY_EXPORT(EpanechnikovRow);
-HWY_EXPORT(MeanshiftRow);
+HWY_EXPORT(MeanshiftWeights);
 HWY_EXPORT(TargetId);
 
 float bhattacharyya(const float* a, const float* b, int n)
@@ -110,10 +99,9 @@ float epanechnikov_row(float dx0, float step, float inv_w2, float ry, int count,
     return HWY_DYNAMIC_DISPATCH(EpanechnikovRow)(dx0, step, inv_w2, ry, count, k);
 }
 
-void meanshift_row(
-    const int32_t* idx, const float* ref, const float* cur, float dx0, float step, int count, double* sw, double* swdx)
+void meanshift_weights(const float* ref, const float* cur, int n, float* w)
 {
-    HWY_DYNAMIC_DISPATCH(MeanshiftRow)(idx, ref, cur, dx0, step, count, sw, swdx);
+    HWY_DYNAMIC_DISPATCH(MeanshiftWeights)(ref, cur, n, w);
 }
 
 const char* target_name()

@@ -15,12 +15,8 @@ float bhattacharyya(const float* a, const float* b, int n);
 // Returns their sum. k must have room for count rounded up to a multiple of 64 (whole vectors are stored).
 float epanechnikov_row(float dx0, float step, float inv_w2, float ry, int count, float* k);
 
-// Mean-shift weights (eq. 13) of `count` pixels on one row, all inside the kernel, with bin indices `idx`
-// and offsets dx0 + i step from the centre: w_i = sqrt(ref / cur) where cur > 0, else 0. Adds sum w to
-// *sw and sum w dx to *swdx. idx is read in whole vectors: it must hold valid bins up to count rounded
-// up to a multiple of 64.
-void meanshift_row(
-    const int32_t* idx, const float* ref, const float* cur, float dx0, float step, int count, double* sw, double* swdx);
+// Mean-shift weights of eq. 13 per bin: w_i = sqrt(ref_i / cur_i) where cur_i > 0, else 0.
+void meanshift_weights(const float* ref, const float* cur, int n, float* w);
 
 // The instruction set the kernels run on ("AVX2", "NEON", ...).
 const char* target_name();

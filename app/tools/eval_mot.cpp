@@ -7,8 +7,8 @@
 //
 //   ocellus-eval mot --synth [--seeds N] [--scenes crossing,crowd,pan] [--plot DIR] --json FILE
 //       the tracker on N generated crossing sequences, N crowd scenes (keys <method>@crowd) and the four
-//       300-frame panning-camera scenes (keys <method>@pan, also each particle filter without camera-motion
-//       compensation, <method>_no_motion_compensation@pan)
+//       300-frame panning-camera scenes, each tracked with N tracker seeds (keys <method>@pan, also each
+//       particle filter without camera-motion compensation, <method>_no_motion_compensation@pan)
 //       (tests/mot/synth_sequence.h, seeds 1..N) with their noisy detections, as methods `ocellus` (mean-shift, the
 //       paper's nearest gated association), `ocellus_hungarian` (one-to-one association), `bpf_no_meanshift` (Okuma et
 //       al.'s boosted particle filter) and `sort_like` (Kalman + Hungarian on IoU, sort_tracker.h). Scores are summed
@@ -244,10 +244,10 @@ std::span<const mot::TrackOutput> method_tracks(
         static_cast<std::size_t>(m.sort ? sort.track_count() : tracker.track_count())};
 }
 
-// Runs every method on every sequence, sums the scores per method and adds them to doc["methods"] as
-// <method><suffix>.
-int run_methods(const std::vector<EvalSequence>& seqs, const std::vector<Method>& methods, const std::string& suffix,
-    const std::string& plot_dir, nlohmann::json* doc)
+// Runs every method on every sequence, `runs` times with other tracker seeds (a fixed scene set scored over
+// several random streams), sums the scores per method and adds them to doc["methods"] as <method><suffix>.
+int run_methods(const std::vector<EvalSequence>& seqs, int runs, const std::vector<Method>& methods,
+    const std::string& suffix, const std::string& plot_dir, nlohmann::json* doc)
 {
     for (const Method& m : methods) {
         mot::MotScores total;
@@ -255,9 +255,10 @@ int run_methods(const std::vector<EvalSequence>& seqs, const std::vector<Method>
         double seconds = 0;
         int frames = 0;
         int mc_failures = 0;
-        for (std::size_t k = 0; k < seqs.size(); ++k) {
+        for (std::size_t run = 0; run < seqs.size() * static_cast<std::size_t>(runs); ++run) {
+            const std::size_t k = run % seqs.size();
             const EvalSequence& seq = seqs[k];
-            const mot::TrackerParams p = eval_params(seq, m, k + 1);
+            const mot::TrackerParams p = eval_params(seq, m, run + 1);
             mot::MultiTargetTracker tracker;
             mot::SortTracker sort;
             std::string why;
@@ -289,7 +290,7 @@ int run_methods(const std::vector<EvalSequence>& seqs, const std::vector<Method>
             std::vector<mot::MotMatch> matches;
             accumulate(mot::score_mot(seq.gt, out, mot::MotMetricsParams {}, plot_dir.empty() ? nullptr : &matches),
                 &total, &iou_sum);
-            if (!plot_dir.empty() && k == 0) {
+            if (!plot_dir.empty() && run == 0) {
                 const std::string title = std::string(m.name) + " on " + seq.name;
                 const std::string path = plot_dir + "/mot_" + m.name + "_" + seq.name + ".png";
                 if (!write_identity_timeline(matches, title, path, &why)) {
@@ -302,6 +303,7 @@ int run_methods(const std::vector<EvalSequence>& seqs, const std::vector<Method>
         j["fps"] = seconds > 0 ? frames / seconds : 0.0;
         j["frames"] = frames;
         j["sequences"] = seqs.size();
+        j["tracker_runs"] = runs;
         if (!m.sort) {
             j["motion_compensation"] = m.motion_compensation;
             if (m.motion_compensation) {
@@ -392,17 +394,18 @@ int eval_synth(int seeds, const std::string& scenes, const std::string& json, co
             sp.seed = static_cast<uint64_t>(seed);
             seqs.push_back(from_synth(sp, std::string(scene.name) + "_seed" + std::to_string(seed)));
         }
-        if (run_methods(seqs, particle_methods(), scene.suffix, plot_dir, &doc) != 0) {
+        if (run_methods(seqs, 1, particle_methods(), scene.suffix, plot_dir, &doc) != 0) {
             return 1;
         }
         doc["image_size"] = std::to_string(sp.width) + "x" + std::to_string(sp.height);
     }
     if (has_scene(scenes, "pan")) {
         const std::vector<EvalSequence> seqs = panning_sequences();
-        if (run_methods(seqs, with_and_without_motion_compensation(), "@pan", plot_dir, &doc) != 0) {
+        // The four scenes are fixed: --seeds sets how many tracker seeds each is run with.
+        if (run_methods(seqs, seeds, with_and_without_motion_compensation(), "@pan", plot_dir, &doc) != 0) {
             return 1;
         }
-        doc["pan_sequences"] = {{"count", seqs.size()}, {"frames_each", seqs[0].frames.size()},
+        doc["pan_sequences"] = {{"count", seqs.size()}, {"tracker_runs", seeds}, {"frames_each", seqs[0].frames.size()},
             {"image_size", std::to_string(seqs[0].frames[0].cols) + "x" + std::to_string(seqs[0].frames[0].rows)}};
     }
     return write_tool_json(json, doc) ? 0 : 1;
@@ -608,7 +611,7 @@ int eval_sequences(const std::vector<std::string>& dirs, const std::string& json
         input += (i ? " " : "") + dirs[i];
     }
     nlohmann::json doc = tool_document("mot", input);
-    if (run_methods(seqs, with_and_without_motion_compensation(), "", plot_dir, &doc) != 0) {
+    if (run_methods(seqs, 1, with_and_without_motion_compensation(), "", plot_dir, &doc) != 0) {
         return 1;
     }
     return write_tool_json(json, doc) ? 0 : 1;
