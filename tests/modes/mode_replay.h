@@ -37,6 +37,15 @@ inline Config load_mode_config(const std::string& path)
     return config;
 }
 
+// The first error of a configuration text that the test requires to be refused.
+inline ConfigError refused_config(const std::string& text, const std::string& name = "x.toml")
+{
+    std::vector<ConfigError> errors;
+    CHECK_FALSE(parse_config(text, name, nullptr, &errors));
+    REQUIRE(!errors.empty());
+    return errors.front();
+}
+
 // The committed expected output at `path`. With OCELLUS_UPDATE_EXPECTED set in the environment,
 // `results` are written there first (to re-create it after an intended change).
 inline nlohmann::json expected_output(const std::string& path, const nlohmann::json& results)

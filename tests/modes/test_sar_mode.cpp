@@ -559,10 +559,8 @@ TEST_CASE("sar keys are validated when the file is read, naming the key")
     for (const Case& c : kCases) {
         SUBCASE(c.name)
         {
-            std::vector<ConfigError> errors;
-            CHECK_FALSE(parse_config(c.text, "sar.toml", nullptr, &errors));
-            REQUIRE(!errors.empty());
-            CHECK_MESSAGE(errors.front().key == c.key, errors.front().to_string());
+            const ConfigError e = test::refused_config(c.text, "sar.toml");
+            CHECK_MESSAGE(e.key == c.key, e.to_string());
         }
     }
 }

@@ -443,11 +443,7 @@ TEST_CASE("slam keys are validated, naming the key")
     };
     for (const Case& c : cases) {
         CAPTURE(c.text);
-        Config config;
-        std::vector<ConfigError> errors;
-        CHECK_FALSE(parse_config(c.text, "x.toml", &config, &errors));
-        REQUIRE(!errors.empty());
-        CHECK(errors.front().key == c.key);
+        CHECK(test::refused_config(c.text).key == c.key);
     }
 }
 
