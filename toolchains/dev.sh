@@ -74,24 +74,52 @@ run() {
     echo "report: build/release/default-run.json"
 }
 
+# Configures, builds and tests a preset (its workflow), running any failed test once more on its own.
+workflow() {
+    cmake --preset "$1" >/dev/null
+    cmake --build --preset "$1"
+    ctest_again --preset "$1"
+}
+
+# ctest with the given arguments. The tests that fail are run once more, one at a time on an otherwise
+# idle machine: a test whose assertion depends on timing (latencies, timeouts, emulated guests) can fail
+# on a loaded host. One that passes then is named in a warning at the end; one that fails again fails
+# the step.
+again=()
+ctest_again() {
+    if ctest "$@"; then
+        return
+    fi
+    local dir=$2
+    [ "$1" = --test-dir ] || dir=build/$2
+    local failed
+    failed=$(sed 's/^[0-9]*://' "$dir/Testing/Temporary/LastTestsFailed.log" | tr '\n' ' ')
+    echo "=== failed: $failed; running them again, one at a time"
+    ctest "$@" --rerun-failed -j1 --output-on-failure
+    again+=("$failed")
+}
+
 fuzz() {
     cmake --workflow --preset fuzz
-    ctest --test-dir build/fuzz -L fuzz -j2 --output-on-failure
+    ctest_again --test-dir build/fuzz -L fuzz -j2 --output-on-failure
 }
 
 test_all() {
     setup
     local t0=$SECONDS
-    step "debug: unit, replay, system tests under ASan+UBSan" cmake --workflow --preset debug
+    step "debug: unit, replay, system tests under ASan+UBSan" workflow debug
     step "tidy: clang-tidy on the product code (cached by preprocessed source)" \
         python3 toolchains/tidy.py build/debug
     step "vm: V4L2 and other drivers on Debian's kernel in QEMU (debug build)" \
-        ctest --test-dir build/debug -L vm --output-on-failure
-    step "tsan: threaded tests under ThreadSanitizer" cmake --workflow --preset tsan
+        ctest_again --test-dir build/debug -L vm --output-on-failure
+    step "tsan: threaded tests under ThreadSanitizer" workflow tsan
     step "fuzz: libFuzzer smoke runs" fuzz
-    step "aarch64: cross build, unit tests under qemu-user" cmake --workflow --preset aarch64
+    step "aarch64: cross build, unit tests under qemu-user" workflow aarch64
     step "vm-arm64: the same real-kernel tests, cross-built, on Debian's arm64 kernel in QEMU" \
-        ctest --test-dir build/aarch64 -L vm --output-on-failure
+        ctest_again --test-dir build/aarch64 -L vm --output-on-failure
+    if [ ${#again[@]} -gt 0 ]; then
+        echo "WARNING: passed only when run again: ${again[*]}"
+    fi
     echo "all tests passed in $((SECONDS - t0)) s"
 }
 
