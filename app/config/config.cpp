@@ -480,7 +480,9 @@ const std::vector<KeySpec>& schema()
         {.path = "agv.row_range",
             .field = &field<&Config::agv, &AgvConfig::row_range>,
             .doc = "Search each row only up to the disparity of the highest object plane (paper section 3.5), from "
-                   "camera_height_m and camera_tilt_deg."},
+                   "camera_height_m and camera_tilt_deg. Off by default: walls and wall landmarks rise through that "
+                   "plane, and rows above its horizon search only 16 disparities, so a wall nearer than f B / 16 "
+                   "loses its disparity. Turn it on only where nothing near is taller."},
         {.path = "agv.max_object_height_m",
             .field = &field<&Config::agv, &AgvConfig::max_object_height_m>,
             .range = Range {0, 10, true, false},

@@ -160,7 +160,7 @@ struct AgvConfig {
     int speckle_window_px = 200; // disparity islands smaller than this are invalidated; 0 off
     double speckle_range_px = 1.0; // neighbours within this disparity difference form one island
     bool half_resolution = false;
-    bool row_range = true; // the paper's row-dependent disparity range
+    bool row_range = false; // the paper's row-dependent disparity range (clips near walls, see config.cpp)
     double max_object_height_m = 0.3; // row range: tallest thing near the vehicle, below the camera
     double min_obstacle_height_m = 0.10;
     double stop_distance_m = 0.4;

@@ -124,6 +124,32 @@ bool parse_agv_map(const std::string& landmarks, const std::string& lines, agv::
     return true;
 }
 
+StereoParams agv_stereo_params(const AgvConfig& agv, const agv::StereoCamera& cam)
+{
+    StereoParams sp;
+    sp.num_disparities = agv.max_disparity;
+    sp.census.window_width = agv.census_width;
+    sp.census.window_height = agv.census_height;
+    sp.aggregation = agv.aggregation == "wta" ? StereoAggregation::Box
+        : agv.aggregation == "sgm8"           ? StereoAggregation::Sgm8
+                                              : StereoAggregation::Sgm4;
+    sp.p1 = agv.p1;
+    sp.p2 = agv.p2;
+    sp.uniqueness_percent = agv.uniqueness_percent;
+    sp.lr_check = agv.lr_check;
+    sp.speckle_window_px = agv.speckle_window_px;
+    sp.speckle_range_px = agv.speckle_range_px;
+    sp.half_resolution = agv.half_resolution;
+    sp.row_range.enabled = agv.row_range;
+    sp.row_range.camera_height_m = cam.height_m;
+    sp.row_range.tilt_rad = cam.tilt_rad;
+    sp.row_range.focal_px = cam.f_px;
+    sp.row_range.baseline_m = cam.baseline_m;
+    sp.row_range.cy_px = cam.cy_px;
+    sp.row_range.max_height_m = agv.max_object_height_m;
+    return sp;
+}
+
 bool AgvProcessor::configure(
     const Config& config, const CameraInfo& camera, const ProcessorContext& context, std::string* why)
 {
@@ -163,27 +189,7 @@ bool AgvProcessor::configure(
         cam.tilt_rad = config.agv.camera_tilt_deg * kDegToRad;
     }
 
-    StereoParams sp;
-    sp.num_disparities = config.agv.max_disparity;
-    sp.census.window_width = config.agv.census_width;
-    sp.census.window_height = config.agv.census_height;
-    sp.aggregation = config.agv.aggregation == "wta" ? StereoAggregation::Box
-        : config.agv.aggregation == "sgm8"           ? StereoAggregation::Sgm8
-                                                     : StereoAggregation::Sgm4;
-    sp.p1 = config.agv.p1;
-    sp.p2 = config.agv.p2;
-    sp.uniqueness_percent = config.agv.uniqueness_percent;
-    sp.lr_check = config.agv.lr_check;
-    sp.speckle_window_px = config.agv.speckle_window_px;
-    sp.speckle_range_px = config.agv.speckle_range_px;
-    sp.half_resolution = config.agv.half_resolution;
-    sp.row_range.enabled = config.agv.row_range;
-    sp.row_range.camera_height_m = cam.height_m;
-    sp.row_range.tilt_rad = cam.tilt_rad;
-    sp.row_range.focal_px = cam.f_px;
-    sp.row_range.baseline_m = cam.baseline_m;
-    sp.row_range.cy_px = cam.cy_px;
-    sp.row_range.max_height_m = config.agv.max_object_height_m;
+    const StereoParams sp = agv_stereo_params(config.agv, cam);
     if (!matcher_.configure(sp, camera.width, camera.height, why)) {
         *why = "agv stereo: " + *why;
         return false;

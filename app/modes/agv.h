@@ -57,6 +57,10 @@ struct AgvFrameResult {
 // map. False with the key and the entry at fault.
 bool parse_agv_map(const std::string& landmarks, const std::string& lines, agv::AgvMap* map, std::string* why);
 
+// The stereo matcher's settings for agv.* on `camera` (its mounting bounds the row-dependent disparity
+// range): what the agv mode runs, and what `ocellus-eval agv-scene` scores.
+StereoParams agv_stereo_params(const AgvConfig& agv, const agv::StereoCamera& camera);
+
 class AgvProcessor final : public ModeProcessor {
 public:
     bool configure(

@@ -16,6 +16,7 @@
 #include "agv/navigator.h"
 #include "config/config.h"
 #include "core/latency.h"
+#include "modes/agv.h"
 #include "stereo/stereo_matcher.h"
 #include "tools/json_out.h"
 
@@ -42,23 +43,18 @@ constexpr int kObstacleScenes = 32;
 constexpr int kLandmarkScenes = 72;
 constexpr int kMinBoxPixels = 150; // a box must show this many pixels to be scored
 constexpr double kLowBoxHeight_m = 0.075; // boxes below: "low" (5 cm), above: scored for recall
-constexpr int kMaxDisparity = 128;
 
-// The stereo matcher behind the evaluation: the Ocellus census SGM (4 paths, left-right check, speckle
-// filter), as the `agv` mode runs it.
+// The stereo matcher behind the evaluation: the Ocellus census SGM with the agv mode's default settings
+// (agv_stereo_params of the default agv.* keys on the scene camera), as `ocellus run` matches.
 class DisparitySource {
 public:
+    explicit DisparitySource(const StereoCamera& camera) : camera_(camera) { }
+
     bool compute_disparity(const cv::Mat& left, const cv::Mat& right, cv::Mat* disparity_q4, cv::Mat* valid)
     {
         std::string why;
         if (matcher_.disparity_q4().size() != left.size()) {
-            StereoParams params;
-            params.num_disparities = kMaxDisparity;
-            params.aggregation = StereoAggregation::Sgm4;
-            params.lr_check = true;
-            params.speckle_window_px = AgvConfig {}.speckle_window_px;
-            params.speckle_range_px = AgvConfig {}.speckle_range_px;
-            if (!matcher_.configure(params, left.cols, left.rows, &why)) {
+            if (!matcher_.configure(agv_stereo_params(AgvConfig {}, camera_), left.cols, left.rows, &why)) {
                 std::fprintf(stderr, "ocellus-eval agv-scene: stereo: %s\n", why.c_str());
                 return false;
             }
@@ -73,6 +69,7 @@ public:
     }
 
 private:
+    StereoCamera camera_;
     StereoMatcher matcher_;
 };
 
@@ -413,7 +410,7 @@ int eval_agv_scene(const std::string& json_path)
         std::fprintf(stderr, "ocellus-eval agv-scene: %s\n", why.c_str());
         return 1;
     }
-    DisparitySource stereo;
+    DisparitySource stereo(cam);
     cv::Mat disp;
     cv::Mat valid;
     sim::RenderedPair r;

@@ -1,5 +1,5 @@
 # Pipeline modes on bundled recordings: replay with committed expected outputs, determinism, e-stop.
-ocellus_add_test(test_agv_mode SOURCES test_agv_mode.cpp LIBS ocellus_app_runtime LABELS "replay;threaded")
+ocellus_add_test(test_agv_mode SOURCES test_agv_mode.cpp LIBS ocellus_app_runtime ocellus_agv_scene LABELS "replay;threaded")
 ocellus_add_test(test_wheel_odometry SOURCES test_wheel_odometry.cpp LIBS ocellus_app_runtime LABELS unit)
 ocellus_add_test(test_wheel_drives SOURCES test_wheel_drives.cpp LIBS ocellus_app_runtime LABELS "threaded")
 ocellus_add_test(test_mot_mode SOURCES test_mot_mode.cpp LIBS ocellus_app_runtime LABELS "replay;threaded")

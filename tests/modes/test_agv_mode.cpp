@@ -8,14 +8,17 @@
 #include "actuators/wheel_drives.h"
 #include "camera/replay_camera.h"
 #include "config/config.h"
+#include "mode_replay.h"
 #include "modes/agv.h"
 #include "runtime/pipeline.h"
 #include "runtime/signals.h"
-#include "mode_replay.h"
+#include "scene_renderer.h"
 
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
+#include <cmath>
+#include <numbers>
 #include <string>
 
 using namespace ocellus;
@@ -232,4 +235,38 @@ TEST_CASE("the agv mode refuses a mono camera and a stereo pair without a baseli
     AgvProcessor q;
     CHECK_FALSE(q.configure(config, info, {}, &why));
     CHECK(why.find("baseline") != std::string::npos);
+}
+
+TEST_CASE("the default stereo settings read a wall landmark 1.2 m ahead; the row range would clip it")
+{
+    // A 640x480 camera 0.45 m high, tilted 8.6 degrees down (the evaluation's), facing landmark 6 on a wall.
+    const agv::StereoCamera cam;
+    agv::sim::Scene scene;
+    scene.seed = 17;
+    scene.min_x_m = -1.0;
+    scene.max_x_m = 1.2;
+    scene.min_y_m = -5.0;
+    scene.max_y_m = 5.0;
+    scene.map.landmarks = {agv::sim::wall_landmark(6, 1.2, 0.0, 0.5, std::numbers::pi)};
+    agv::sim::RenderedPair pair;
+    agv::sim::render(scene, cam, agv::Pose2D {}, true, &pair);
+    auto landmarks_read = [&](const AgvConfig& agv) {
+        StereoMatcher matcher;
+        std::string why;
+        REQUIRE_MESSAGE(matcher.configure(agv_stereo_params(agv, cam), cam.width_px, cam.height_px, &why), why);
+        REQUIRE_MESSAGE(matcher.compute(view_of(pair.left, 0), view_of(pair.right, 0), &why), why);
+        agv::LandmarkDetector detector;
+        REQUIRE_MESSAGE(detector.configure(cam, agv::LandmarkParams {}, &why), why);
+        int hits = 0;
+        for (const agv::LandmarkDetection& d :
+            detector.process(pair.left, matcher.disparity_q4(), matcher.validity())) {
+            hits += d.id == 6 && std::abs(d.range_m - 1.2) < 0.12 ? 1 : 0;
+        }
+        return hits;
+    };
+    CHECK(landmarks_read(AgvConfig {}) == 1);
+    // Rows above the 0.3 m plane's horizon search 16 disparities (walls from 3.9 m at f = 525 px, B = 0.12 m).
+    AgvConfig clipped;
+    clipped.row_range = true;
+    CHECK(landmarks_read(clipped) == 0);
 }
