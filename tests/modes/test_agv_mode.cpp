@@ -265,7 +265,8 @@ TEST_CASE("the default stereo settings read a wall landmark 1.2 m ahead; the row
         return hits;
     };
     CHECK(landmarks_read(AgvConfig {}) == 1);
-    // Rows above the 0.3 m plane's horizon search 16 disparities (walls from 3.9 m at f = 525 px, B = 0.12 m).
+    // Rows above the horizon search 16 disparities: a wall nearer than f B / 16 = 3.9 m (f = 525 px, B = 0.12 m)
+    // has more, and the rows below are bounded by the 0.3 m plane, which the wall rises through.
     AgvConfig clipped;
     clipped.row_range = true;
     CHECK(landmarks_read(clipped) == 0);
