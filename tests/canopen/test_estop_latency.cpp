@@ -95,6 +95,8 @@ TEST_CASE("e-stop edge to quick-stop frame on the bus")
     std::atomic<bool> want_enable {false};
     std::atomic<int> drive_state {static_cast<int>(DriveState::Unknown)};
     std::atomic<bool> configured {false};
+    std::atomic<int> stop_reason {static_cast<int>(StopReason::None)};
+    std::atomic<uint64_t> heartbeat_trips {0};
     std::atomic<bool> armed {false};
     std::atomic<int64_t> rx_mono_ns {0};
     std::atomic<int64_t> wire_real_ns {0};
@@ -110,14 +112,18 @@ TEST_CASE("e-stop edge to quick-stop frame on the bus")
         while (!stop.load()) {
             // Re-enable only once the supervisor accepted the reset: until the release of the last press
             // has been read, reset() refuses (-EBUSY), and a drive enabled anyway would make the next
-            // press a repeat of the stop still in force (not a new trip).
-            if (want_enable.load() && supervisor.reset(can::monotonic_ns()) == 0) {
-                want_enable.store(false);
+            // press a repeat of the stop still in force (not a new trip). Until the drive is enabled, as
+            // another stop may come first: on a host too busy to run the simulated drive's thread for
+            // 100 ms its heartbeat is lost, and the supervisor stops the drive for that.
+            if (want_enable.load() && drive.state() != DriveState::OperationEnabled &&
+                supervisor.reset(can::monotonic_ns()) == 0) {
                 drive.enable();
             }
             master.spin_once(2);
             configured.store(drive.configured());
             drive_state.store(static_cast<int>(drive.state()));
+            stop_reason.store(static_cast<int>(supervisor.reason()));
+            heartbeat_trips.store(supervisor.counters().heartbeat_trips);
         }
     });
     std::thread monitor_thread([&] {
@@ -156,7 +162,13 @@ TEST_CASE("e-stop edge to quick-stop frame on the bus")
     std::vector<double> to_wire_ms, to_receiver_ms;
     for (int trial = 0; trial < kTrials; ++trial) {
         want_enable.store(true);
-        REQUIRE(wait_for([&] { return drive_state.load() == static_cast<int>(DriveState::OperationEnabled); }, 5000));
+        const bool enabled =
+            wait_for([&] { return drive_state.load() == static_cast<int>(DriveState::OperationEnabled); }, 5000);
+        REQUIRE_MESSAGE(enabled,
+            "trial " << trial << ": drive " << to_string(static_cast<DriveState>(drive_state.load()))
+                     << ", stopped for " << to_string(static_cast<StopReason>(stop_reason.load())) << ", "
+                     << heartbeat_trips.load() << " heartbeat trips");
+        want_enable.store(false);
         std::this_thread::sleep_for(std::chrono::microseconds(500 + 317 * (trial % 7))); // off the SYNC phase
         rx_mono_ns.store(0);
         armed.store(true);
@@ -182,7 +194,8 @@ TEST_CASE("e-stop edge to quick-stop frame on the bus")
     std::printf("%s: e-stop edge -> quick-stop frame on the wire: median %.3f ms, p90 %.3f ms, max %.3f ms "
                 "(%d trials)\n",
         source, wire_median, wire_p90, wire_max, kTrials);
-    std::printf("e-stop edge -> frame at another node:        median %.3f ms, max %.3f ms\n", rx_median, rx_max);
+    std::printf("e-stop edge -> frame at another node:        median %.3f ms, max %.3f ms (heartbeat trips: %llu)\n",
+        rx_median, rx_max, static_cast<unsigned long long>(supervisor.counters().heartbeat_trips));
     CHECK(wire_median < kGoalMs);
     CHECK(wire_p90 < kGoalMs);
     CHECK(rx_median < kGoalMs);
