@@ -222,19 +222,36 @@ int EkfSlam::add_landmark(const Vec3& z_robot_m, const Mat3& R_robot_m2)
     if (n_landmarks_ >= params_.max_landmarks) {
         return -1;
     }
-    const int n_old = state_size();
-    const int idx = n_old;
+    const int idx = state_size();
+    ++n_landmarks_;
+    place_landmark(idx, z_robot_m, R_robot_m2);
+    return n_landmarks_ - 1;
+}
+
+int EkfSlam::replace_landmark(int slot, const Vec3& z_robot_m, const Mat3& R_robot_m2)
+{
+    if (slot < 0 || slot >= n_landmarks_) {
+        return -1;
+    }
+    place_landmark(kPose + 3 * slot, z_robot_m, R_robot_m2);
+    return slot;
+}
+
+void EkfSlam::place_landmark(int idx, const Vec3& z_robot_m, const Mat3& R_robot_m2)
+{
+    const int n = state_size();
+    // Marginalises whatever the slot held: a Gaussian's marginal drops the rows and columns.
+    P_.block(idx, 0, 3, n).setZero();
+    P_.block(0, idx, n, 3).setZero();
     Mat3 Gx;
     Mat3 Gz;
     x_.segment<3>(idx) = landmark_from(x_.head<3>(), z_robot_m, &Gx, &Gz);
     first_.segment<3>(idx) = x_.segment<3>(idx);
     // eq. (4) and the cross-covariances with the whole state.
-    P_.block(idx, 0, 3, n_old) = Gx * P_.block(0, 0, 3, n_old);
-    P_.block(0, idx, n_old, 3) = P_.block(idx, 0, 3, n_old).transpose();
+    P_.block(idx, 0, 3, n) = Gx * P_.block(0, 0, 3, n);
+    P_.block(0, idx, n, 3) = P_.block(idx, 0, 3, n).transpose();
     const Mat3 Pll = Gx * P_.topLeftCorner<3, 3>() * Gx.transpose() + Gz * R_robot_m2 * Gz.transpose();
     P_.block<3, 3>(idx, idx) = 0.5 * (Pll + Pll.transpose());
-    ++n_landmarks_;
-    return n_landmarks_ - 1;
 }
 
 void EkfSlam::linearise(const Eigen::VectorXd& x, const LandmarkObservation& o, Vec3* nu, Mat3* Hp, Mat3* Hl) const

@@ -112,6 +112,9 @@ public:
     void predict(double v_mps, double omega_radps, double dt_s);
     // Eq. (4): adds a landmark from a robot-frame point. Returns its index, -1 when the map is full.
     int add_landmark(const Vec3& z_robot_m, const Mat3& R_robot_m2);
+    // Eq. (4) into the slot of landmark `slot`: the landmark there is marginalised out (its rows and columns
+    // of the covariance dropped) and the new one takes its index. Returns `slot`, -1 when there is none.
+    int replace_landmark(int slot, const Vec3& z_robot_m, const Mat3& R_robot_m2);
 
     // Innovation nu = z - h(x) and its covariance S = H P H^T + R of one observation.
     void innovation(const LandmarkObservation& o, Vec3* nu, Mat3* S) const;
@@ -145,6 +148,8 @@ private:
     // G = P H^T (n x 3) of one observation from its Jacobian blocks.
     void gain_columns(int landmark, const Mat3& Hp, const Mat3& Hl, Eigen::Ref<Eigen::MatrixXd> G) const;
     void joseph_update(const LandmarkObservation* const* obs, int n);
+    // Eq. (4) at state index idx (inside the active state), replacing what was there.
+    void place_landmark(int idx, const Vec3& z_robot_m, const Mat3& R_robot_m2);
 
     EkfSlamParams params_;
     int n_landmarks_ = 0;

@@ -80,6 +80,9 @@ bool StereoSlamParams::valid(std::string* why) const
         retire_rejected_fraction >= 1) {
         return fail(why, "slam: retire_min_observations must be 0..1000 and retire_rejected_fraction in [0, 1)");
     }
+    if (recycle_unseen_frames < 0 || recycle_unseen_frames > 1000000) {
+        return fail(why, "slam: recycle_unseen_frames must be 0..1000000");
+    }
     return true;
 }
 
@@ -103,6 +106,8 @@ bool StereoSlam::configure(const StereoSlamParams& params, std::string* why)
     attempts_.assign(nl, 0);
     rejections_.assign(nl, 0);
     retired_.assign(nl, 0);
+    observations_.assign(nl, 0);
+    held_.assign(nl, 0);
     has_patch_.assign(nl, 0);
     patches_.assign(nl, cv::Mat());
     for (cv::Mat& p : patches_) {
@@ -126,7 +131,35 @@ void StereoSlam::reset(const Vec3& pose, const Mat3& P_pose)
     std::fill(attempts_.begin(), attempts_.end(), uint16_t {0});
     std::fill(rejections_.begin(), rejections_.end(), uint16_t {0});
     std::fill(retired_.begin(), retired_.end(), uint8_t {0});
+    std::fill(observations_.begin(), observations_.end(), uint16_t {0});
     retired_count_ = 0;
+    recycled_count_ = 0;
+}
+
+int StereoSlam::recycle_slot() const
+{
+    if (params_.recycle_unseen_frames <= 0) {
+        return -1;
+    }
+    int best = -1;
+    for (int i = 0; i < ekf_.num_landmarks(); ++i) {
+        const auto ui = static_cast<std::size_t>(i);
+        if (held_[ui]) {
+            continue;
+        }
+        if (retired_[ui]) {
+            return i;
+        }
+        if (frame_ - last_seen_[ui] < params_.recycle_unseen_frames) {
+            continue;
+        }
+        const auto b = static_cast<std::size_t>(best);
+        if (best < 0 || observations_[ui] < observations_[b] ||
+            (observations_[ui] == observations_[b] && last_seen_[ui] < last_seen_[b])) {
+            best = i;
+        }
+    }
+    return best;
 }
 
 void StereoSlam::store_patch(int landmark, const StereoFeature& f, ImageWindows* windows)
@@ -297,6 +330,7 @@ const SlamStepStats& StereoSlam::update(const StereoFeature* features, int n, Im
     for (std::size_t i = 0; i < obs_.size(); ++i) {
         const auto l = static_cast<std::size_t>(obs_[i].landmark);
         last_seen_[l] = frame_;
+        observations_[l] = static_cast<uint16_t>(std::min<int>(observations_[l] + 1, UINT16_MAX));
         if (params_.method == SlamMethod::Validated && min_attempts > 0) {
             attempts_[l] = static_cast<uint16_t>(std::min<int>(attempts_[l] + 1, UINT16_MAX));
             rejections_[l] = static_cast<uint16_t>(std::min<int>(rejections_[l] + (accepted_[i] ? 0 : 1), UINT16_MAX));
@@ -308,15 +342,37 @@ const SlamStepStats& StereoSlam::update(const StereoFeature* features, int n, Im
         }
     }
     // New landmarks from the updated pose.
+    std::fill(held_.begin(), held_.end(), uint8_t {0});
+    for (const Track& t : next_tracks_) {
+        if (t.landmark >= 0) {
+            held_[static_cast<std::size_t>(t.landmark)] = 1;
+        }
+    }
     std::size_t ii = 0;
     for (Track& t : next_tracks_) {
         if (t.landmark != -2) {
             continue;
         }
-        const int l = ekf_.add_landmark(init_z_[ii], init_R_[ii]);
+        int l = ekf_.add_landmark(init_z_[ii], init_R_[ii]);
+        if (l < 0) {
+            const int slot = recycle_slot();
+            l = slot >= 0 ? ekf_.replace_landmark(slot, init_z_[ii], init_R_[ii]) : -1;
+            if (l >= 0) {
+                const auto ul = static_cast<std::size_t>(l);
+                retired_count_ -= retired_[ul];
+                retired_[ul] = 0;
+                attempts_[ul] = 0;
+                rejections_[ul] = 0;
+                ++recycled_count_;
+                ++stats_.recycled;
+            }
+        }
         t.landmark = l;
         if (l >= 0) {
-            last_seen_[static_cast<std::size_t>(l)] = frame_;
+            const auto ul = static_cast<std::size_t>(l);
+            last_seen_[ul] = frame_;
+            observations_[ul] = 0;
+            held_[ul] = 1;
             store_patch(l, features[to_init_[ii]], windows);
             ++stats_.initialised;
         } else {

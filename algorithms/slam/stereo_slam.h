@@ -83,6 +83,11 @@ struct StereoSlamParams {
     // retire_min_observations = 0: never.
     int retire_min_observations = 3;
     double retire_rejected_fraction = 0.2;
+    // Map management: once the map holds ekf.max_landmarks, a new landmark takes the slot of a retired
+    // landmark, or else of the one with the fewest observations among those unseen for at least
+    // recycle_unseen_frames (the longest unseen among equals); the old landmark is marginalised out. No
+    // landmark a live track holds is taken. 0: a full map takes no new landmarks.
+    int recycle_unseen_frames = 40;
     LoopClosureParams loop;
 
     bool valid(std::string* why) const;
@@ -94,6 +99,7 @@ struct SlamStepStats {
     int observed = 0; // observations of mapped landmarks offered to the update
     int used = 0; // of those, used by the update
     int initialised = 0;
+    int recycled = 0; // of those, into the slot of an old landmark (map full)
     int loop_closures = 0;
     double update_ms = 0; // the EKF update (gating or validation included)
 };
@@ -115,6 +121,8 @@ public:
     // The landmark is no longer observed (map management, see StereoSlamParams).
     bool retired(int landmark) const { return retired_[static_cast<std::size_t>(landmark)] != 0; }
     int retired_landmarks() const { return retired_count_; }
+    // Landmarks marginalised out so far to make room in a full map.
+    int recycled_landmarks() const { return recycled_count_; }
 
 private:
     struct Track {
@@ -124,6 +132,8 @@ private:
         Vec3 first_world = Vec3::Zero();
     };
     bool try_loop_closure(const StereoFeature& f, const Vec3& z, const Mat3& R, ImageWindows* windows);
+    // The landmark whose slot a new one takes in a full map (recycle_unseen_frames), -1 when none may go.
+    int recycle_slot() const;
     void store_patch(int landmark, const StereoFeature& f, ImageWindows* windows);
 
     StereoSlamParams params_;
@@ -144,6 +154,9 @@ private:
     std::vector<uint16_t> rejections_; // of those, the ones it left out
     std::vector<uint8_t> retired_; // rejected too often: no longer observed
     int retired_count_ = 0;
+    std::vector<uint16_t> observations_; // per landmark, saturating
+    std::vector<uint8_t> held_; // per landmark: a live track holds it (this frame)
+    int recycled_count_ = 0;
     std::vector<cv::Mat> patches_; // keyframe patch of each landmark (empty when none)
     std::vector<uint8_t> has_patch_;
     cv::Mat search_;

@@ -713,7 +713,8 @@ const std::vector<KeySpec>& schema()
         {.path = "slam.max_landmarks",
             .field = &field<&Config::slam, &SlamConfig::max_landmarks>,
             .range = Range {1, 4000},
-            .doc = "Landmarks in the map (the EKF's size, allocated at start); past it no landmark is added."},
+            .doc = "Landmarks in the map (the EKF's size, allocated at start); past it new landmarks replace old "
+                   "ones (slam.recycle_unseen_frames)."},
         {.path = "slam.max_depth_m",
             .field = &field<&Config::slam, &SlamConfig::max_depth_m>,
             .range = Range {0, 1000, true, false},
@@ -750,6 +751,12 @@ const std::vector<KeySpec>& schema()
             .range = Range {0, 1, false, true},
             .doc = "Map management: share of a landmark's observations the validation may leave out before the "
                    "landmark is retired."},
+        {.path = "slam.recycle_unseen_frames",
+            .field = &field<&Config::slam, &SlamConfig::recycle_unseen_frames>,
+            .range = Range {0, 1000000},
+            .doc = "Map management: once the map holds slam.max_landmarks, a new landmark takes the place of a "
+                   "retired one, or else of the least observed among those unseen for this many frames (it is "
+                   "marginalised out of the filter); 0: a full map takes no new landmarks."},
         {.path = "slam.output_dir",
             .field = &field<&Config::slam, &SlamConfig::output_dir>,
             .is_path = true,

@@ -231,6 +231,7 @@ struct SlamConfig {
     int loop_min_unseen_frames = 40; // loop closure: a landmark is old after this many frames unseen
     int retire_after = 3; // map management: observations before a landmark can be retired (0: never)
     double retire_rejected_fraction = 0.2; // retired when the validation left out more than this share
+    int recycle_unseen_frames = 40; // map management: a full map reuses landmarks unseen this long (0: never)
     std::string output_dir = "/var/lib/ocellus/slam"; // trajectory, landmark map and grid are written here at stop
     double grid_resolution_m = 0.05; // occupancy grid cell size
     double grid_size_m = 20.0; // occupancy grid side, centred on the start pose

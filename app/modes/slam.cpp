@@ -167,6 +167,7 @@ bool SlamProcessor::configure(
     params_.loop.min_unseen_frames = config.slam.loop_min_unseen_frames;
     params_.retire_min_observations = config.slam.retire_after;
     params_.retire_rejected_fraction = config.slam.retire_rejected_fraction;
+    params_.recycle_unseen_frames = config.slam.recycle_unseen_frames;
     if (!slam_.configure(params_, &reason)) {
         *why = "slam filter (slam.*): " + reason;
         return false;
@@ -484,7 +485,7 @@ nlohmann::json SlamProcessor::results() const
         {"mono_frames", mono_frames_}, {"failed_frames", failed_frames_}, {"landmarks", slam_.ekf().num_landmarks()},
         {"loop_closures", loop_closures_}, {"grid_occupied_cells", grid_.occupied_cells()},
         {"grid_free_cells", grid_.free_cells()}, {"odometry_stale_frames", odometry_stale_frames_},
-        {"retired_landmarks", slam_.retired_landmarks()}};
+        {"retired_landmarks", slam_.retired_landmarks()}, {"recycled_landmarks", slam_.recycled_landmarks()}};
     return {{"camera",
                 {{"f_px", cam.f_px}, {"cx_px", cam.cx_px}, {"cy_px", cam.cy_px}, {"baseline_m", cam.baseline_m},
                     {"t_robot_cam_m", {cam.t_robot_cam_m.x(), cam.t_robot_cam_m.y(), cam.t_robot_cam_m.z()}}}},

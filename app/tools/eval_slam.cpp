@@ -1,7 +1,7 @@
 // ocellus-eval slam: the stereo EKF SLAM (algorithms/slam/) against ground truth.
 //
 //   ocellus-eval slam --sim CONFIG|default [--frames image|features] [--max-landmarks N] [--ekf fej|standard]
-//                     [--retire-after N] [--plot PNG] [--steps CSV] --json FILE
+//                     [--retire-after N] [--recycle-after N] [--plot PNG] [--steps CSV] --json FILE
 //       the simulated office of tests/slam/slam_sim.h described by a TOML file (default:
 //       tests/slam/default_world.toml). --frames features (the default) feeds the simulated front end's
 //       measurements; --frames image renders every stereo pair and runs the real front end (census SGM +
@@ -10,7 +10,7 @@
 //       renders the simulated run as an ASL recording (cam0, cam1, sensor.yaml with T_BS, odometry.csv)
 //       with its ground truth DIR/gt.tum, then exits.
 //   ocellus-eval slam --input ASL_DIR --gt TUM_FILE [--matcher census|sgbm] [--max-landmarks N] [--ekf fej|standard]
-//                     [--retire-after N] [--plot PNG] [--steps CSV] --json FILE
+//                     [--retire-after N] [--recycle-after N] [--plot PNG] [--steps CSV] --json FILE
 //       an ASL recording with odometry.csv; the ground truth is the body pose in TUM format
 //       ("t x y z qx qy qz qw", t in seconds), associated with each frame by the nearest time (within 20 ms).
 //
@@ -24,6 +24,8 @@
 // --ekf: fej (default) linearises with first-estimates Jacobians, standard as the paper's EKF does.
 // --retire-after N (default 3, 0: never): landmarks the validation leaves out more than a fifth of the
 // time, once offered N times, are no longer observed (slam3d and slam3d_loop; StereoSlamParams).
+// --recycle-after N (default 40, 0: never): in a full map, a new landmark takes the place of a retired one or
+// of the least observed one unseen for N frames (every method but odometry; StereoSlamParams).
 // --steps writes every method's per-frame estimate, truth, pose variances, NEES and map size as CSV.
 
 #include "../../tests/slam/slam_sim.h"
@@ -109,6 +111,7 @@ struct FilterOptions {
     int max_landmarks = 400;
     bool first_estimates = true; // --ekf fej (default) or standard
     int retire_after = 3; // --retire-after: StereoSlamParams::retire_min_observations (0: never)
+    int recycle_after = 40; // --recycle-after: StereoSlamParams::recycle_unseen_frames (0: never)
 };
 
 // The filter settings of the evaluation.
@@ -125,6 +128,7 @@ slam::StereoSlamParams slam_params(
     p.ekf.max_landmarks = filter.max_landmarks;
     p.ekf.first_estimate_jacobians = filter.first_estimates;
     p.retire_min_observations = filter.retire_after;
+    p.recycle_unseen_frames = filter.recycle_after;
     p.ekf.max_observations = 64;
     p.method = method_index == 0 ? slam::SlamMethod::Odometry
         : method_index == 1      ? slam::SlamMethod::Batch
@@ -709,6 +713,7 @@ int eval_slam(const std::vector<std::string>& args)
     std::string steps;
     std::string ekf = "fej";
     std::string retire_after = "3";
+    std::string recycle_after = "40";
     for (std::size_t i = 1; i < args.size(); ++i) {
         const bool has = i + 1 < args.size();
         std::string* field = nullptr;
@@ -736,6 +741,8 @@ int eval_slam(const std::vector<std::string>& args)
             field = &ekf;
         } else if (args[i] == "--retire-after") {
             field = &retire_after;
+        } else if (args[i] == "--recycle-after") {
+            field = &recycle_after;
         }
         if (!field || !has) {
             std::fprintf(stderr, "ocellus-eval slam: unknown argument or missing value: %s\n", args[i].c_str());
@@ -759,7 +766,12 @@ int eval_slam(const std::vector<std::string>& args)
         std::fprintf(stderr, "ocellus-eval slam: --retire-after wants 0..1000, not %s\n", retire_after.c_str());
         return kExitUsage;
     }
-    const FilterOptions filter_options {ml, ekf == "fej", static_cast<int>(retire)};
+    const long recycle = std::strtol(recycle_after.c_str(), &end, 10);
+    if (recycle_after.empty() || *end != '\0' || recycle < 0 || recycle > 1000000) {
+        std::fprintf(stderr, "ocellus-eval slam: --recycle-after wants 0..1000000, not %s\n", recycle_after.c_str());
+        return kExitUsage;
+    }
+    const FilterOptions filter_options {ml, ekf == "fej", static_cast<int>(retire), static_cast<int>(recycle)};
     if (!sim.empty() && input.empty()) {
         return run_sim(sim, frames, write_asl, {json, plot_path, steps}, filter_options);
     }
@@ -773,7 +785,7 @@ int eval_slam(const std::vector<std::string>& args)
     std::fprintf(stderr,
         "usage: ocellus-eval slam (--sim CONFIG|default [--frames features|image] [--write-asl DIR] | "
         "--input ASL_DIR --gt TUM [--matcher census|sgbm]) [--max-landmarks N] [--ekf fej|standard] "
-        "[--retire-after N] [--plot PNG] [--steps CSV] --json FILE\n");
+        "[--retire-after N] [--recycle-after N] [--plot PNG] [--steps CSV] --json FILE\n");
     return kExitUsage;
 }
 

@@ -179,6 +179,7 @@ const std::vector<std::string> kAllKeys = {
     "slam.loop_min_unseen_frames",
     "slam.retire_after",
     "slam.retire_rejected_fraction",
+    "slam.recycle_unseen_frames",
     "slam.output_dir",
     "slam.grid_resolution_m",
     "slam.grid_size_m",

@@ -164,6 +164,36 @@ void drive_step(EkfSlam& ekf, Vec3* truth, double omega, const World& w, int n, 
     }
 }
 
+// n points 2 to 4 m ahead of a robot at the origin, up to 1 m to either side, 0.2 to 1.2 m above the floor.
+std::vector<Vec3> points_ahead(std::mt19937& rng, int n)
+{
+    std::uniform_real_distribution<double> depth(2.0, 4.0);
+    std::uniform_real_distribution<double> side(-1.0, 1.0);
+    std::uniform_real_distribution<double> up(0.2, 1.2);
+    std::vector<Vec3> points;
+    for (int i = 0; i < n; ++i) {
+        const double x = depth(rng);
+        const double y = side(rng);
+        points.emplace_back(x, y, up(rng));
+    }
+    return points;
+}
+
+// The front end's feature of robot-frame point p from the origin: `noise` on the pixel, half of it on the
+// disparity, plus d_offset_px (a wrong match).
+StereoFeature feature_of(const StereoCamera& cam, const Vec3& p, int64_t id, double d_offset_px,
+    std::normal_distribution<double>& noise, std::mt19937& rng)
+{
+    const Vec3 uvd = uvd_from_point(cam, cam.R_robot_from_cam.transpose() * (p - cam.t_robot_cam_m));
+    StereoFeature f;
+    f.track_id = id;
+    f.u_px = static_cast<float>(uvd.x() + noise(rng));
+    f.v_px = static_cast<float>(uvd.y() + noise(rng));
+    f.d_px = static_cast<float>(uvd.z() + 0.5 * noise(rng) + d_offset_px);
+    f.depth_std_m = 0.01F;
+    return f;
+}
+
 bool symmetric_pd(const Eigen::MatrixXd& P)
 {
     if (!(P - P.transpose()).isZero(0.0)) {
@@ -356,28 +386,13 @@ TEST_CASE("map management: a track locked onto a wrong match is retired, the oth
         REQUIRE_MESSAGE(slam.configure(p, &why), why);
         slam.reset(Vec3::Zero(), Vec3(1e-4, 1e-4, 1e-6).asDiagonal());
         std::mt19937 rng(3);
-        std::uniform_real_distribution<double> depth(2.0, 4.0);
-        std::uniform_real_distribution<double> side(-1.0, 1.0);
-        std::uniform_real_distribution<double> up(0.2, 1.2);
-        std::vector<Vec3> points;
-        for (int i = 0; i < kPoints; ++i) {
-            points.emplace_back(depth(rng), side(rng), up(rng));
-        }
+        const std::vector<Vec3> points = points_ahead(rng, kPoints);
         std::normal_distribution<double> noise(0.0, 0.1);
-        const StereoCamera& cam = p.camera;
         int last_observed = 0;
         for (int k = 0; k < kFrames; ++k) {
             std::vector<StereoFeature> features;
             for (int i = 0; i < kPoints; ++i) {
-                const Vec3 uvd =
-                    uvd_from_point(cam, cam.R_robot_from_cam.transpose() * (points[i] - cam.t_robot_cam_m));
-                StereoFeature f;
-                f.track_id = i;
-                f.u_px = static_cast<float>(uvd.x() + noise(rng));
-                f.v_px = static_cast<float>(uvd.y() + noise(rng));
-                f.d_px = static_cast<float>(uvd.z() + 0.5 * noise(rng) + (i == 0 && k >= 5 ? 1.0 : 0.0));
-                f.depth_std_m = 0.01F;
-                features.push_back(f);
+                features.push_back(feature_of(p.camera, points[i], i, i == 0 && k >= 5 ? 1.0 : 0.0, noise, rng));
             }
             slam.predict(0.0, 0.0, 0.1);
             last_observed = slam.update(features.data(), kPoints, nullptr).observed;
@@ -393,6 +408,118 @@ TEST_CASE("map management: a track locked onto a wrong match is retired, the oth
             CHECK(last_observed == kPoints);
         }
         CHECK(slam.ekf().pose().head<2>().norm() < 0.05);
+    }
+}
+
+TEST_CASE("a full map: replace_landmark marginalises the old landmark and initialises the new one by eq. 4")
+{
+    std::mt19937 rng(11);
+    const World w = random_world(rng, 6);
+    EkfSlamParams p;
+    p.max_landmarks = 6;
+    EkfSlam ekf;
+    std::string why;
+    REQUIRE_MESSAGE(ekf.configure(p, &why), why);
+    Vec3 truth(0, 0, 0);
+    ekf.reset(truth, Mat3::Identity() * 1e-4);
+    constexpr double kSigma = 0.05;
+    map_all(ekf, truth, w, 6, kSigma, rng);
+    std::vector<LandmarkObservation> obs;
+    for (int step = 0; step < 10; ++step) {
+        drive_step(ekf, &truth, 0.1, w, 6, step, 1, kSigma, rng, &obs);
+        ekf.update(obs.data(), static_cast<int>(obs.size()));
+    }
+    const Vec3 z(2.0, 0.5, 1.0);
+    const Mat3 R = Mat3::Identity() * 0.01;
+    CHECK(ekf.add_landmark(z, R) == -1);
+    CHECK(ekf.replace_landmark(6, z, R) == -1);
+    CHECK(ekf.replace_landmark(-1, z, R) == -1);
+    const Eigen::MatrixXd before = ekf.covariance();
+    const Eigen::VectorXd x_before = ekf.state();
+    constexpr int kSlot = 2;
+    REQUIRE(ekf.replace_landmark(kSlot, z, R) == kSlot);
+    Mat3 Gx;
+    Mat3 Gz;
+    const Vec3 l = landmark_from(ekf.pose(), z, &Gx, &Gz);
+    CHECK((ekf.landmark(kSlot) - l).norm() < 1e-12);
+    const Eigen::MatrixXd& P = ekf.covariance();
+    constexpr int kIdx = 3 + 3 * kSlot;
+    const int n = ekf.state_size();
+    for (int j = 0; j < n; j += 3) {
+        CAPTURE(j);
+        if (j == kIdx) {
+            const Mat3 Pll = Gx * before.topLeftCorner<3, 3>() * Gx.transpose() + Gz * R * Gz.transpose();
+            CHECK(max_abs(P.block<3, 3>(kIdx, kIdx) - Pll) < 1e-12);
+            continue;
+        }
+        // The cross-covariances are those of a landmark first seen now: the old one's are gone.
+        CHECK(max_abs(P.block<3, 3>(kIdx, j) - Gx * before.block<3, 3>(0, j)) < 1e-12);
+        for (int i = 0; i < n; i += 3) {
+            if (i != kIdx) {
+                CHECK(P.block<3, 3>(i, j) == before.block<3, 3>(i, j));
+            }
+        }
+        if (j != kIdx) {
+            CHECK(ekf.state().segment<3>(j) == x_before.segment<3>(j));
+        }
+    }
+    CHECK(symmetric_pd(P));
+}
+
+TEST_CASE("map management: a full map recycles unseen landmarks, never one a live track holds")
+{
+    // A standing robot sees 10 points (tracks 0..9) for 10 frames, then 15 others (tracks 100..114), with
+    // room for 12 landmarks: two of the new points find a free slot, the others wait until the first ten
+    // have been unseen for recycle_unseen_frames.
+    constexpr int kFirst = 10;
+    constexpr int kSecond = 15;
+    constexpr int kFrames = 60;
+    constexpr int kRecycleAfter = 20;
+    for (const int recycle : {kRecycleAfter, 0}) {
+        CAPTURE(recycle);
+        StereoSlamParams p;
+        p.method = SlamMethod::Validated;
+        p.init_frames = 1;
+        p.ekf.max_landmarks = 12;
+        p.recycle_unseen_frames = recycle;
+        StereoSlam slam;
+        std::string why;
+        REQUIRE_MESSAGE(slam.configure(p, &why), why);
+        slam.reset(Vec3::Zero(), Vec3(1e-4, 1e-4, 1e-6).asDiagonal());
+        std::mt19937 rng(5);
+        const std::vector<Vec3> points = points_ahead(rng, kFirst + kSecond);
+        std::normal_distribution<double> noise(0.0, 0.1);
+        int recycled = 0;
+        int first_recycle_frame = -1;
+        SlamStepStats last;
+        for (int k = 0; k < kFrames; ++k) {
+            std::vector<StereoFeature> features;
+            const int begin = k < kFirst ? 0 : kFirst;
+            const int end = k < kFirst ? kFirst : kFirst + kSecond;
+            for (int i = begin; i < end; ++i) {
+                features.push_back(feature_of(p.camera, points[i], i < kFirst ? i : 100 + i - kFirst, 0.0, noise, rng));
+            }
+            slam.predict(0.0, 0.0, 0.1);
+            last = slam.update(features.data(), static_cast<int>(features.size()), nullptr);
+            if (last.recycled > 0 && first_recycle_frame < 0) {
+                first_recycle_frame = k;
+            }
+            recycled += last.recycled;
+        }
+        REQUIRE(slam.ekf().num_landmarks() == 12);
+        CHECK(slam.recycled_landmarks() == recycled);
+        if (recycle > 0) {
+            CHECK(recycled == kFirst);
+            // Last seen at frame kFirst - 1 (the filter counts frames from 1).
+            CHECK(first_recycle_frame == kFirst - 1 + kRecycleAfter);
+            CHECK(last.observed == 12);
+            CHECK(last.used == 12);
+        } else {
+            CHECK(recycled == 0);
+            CHECK(last.observed == 2);
+        }
+        CHECK(slam.ekf().pose().head<2>().norm() < 0.05);
+        CHECK(symmetric_pd(slam.ekf().covariance()));
     }
 }
 
