@@ -124,6 +124,20 @@ bool parse_agv_map(const std::string& landmarks, const std::string& lines, agv::
     return true;
 }
 
+agv::AgvParams agv_params(const AgvConfig& agv, const agv::StereoCamera& cam)
+{
+    agv::AgvParams p;
+    p.camera = cam;
+    p.floor.max_disparity_px = agv.max_disparity;
+    p.obstacles.min_height_m = agv.min_obstacle_height_m;
+    p.collision.corridor_width_m = agv.corridor_width_m;
+    p.collision.ttc_slow_s = agv.ttc_slow_s;
+    p.collision.ttc_stop_s = agv.ttc_stop_s;
+    p.collision.stop_distance_m = agv.stop_distance_m;
+    p.interleave = agv.interleave;
+    return p;
+}
+
 StereoParams agv_stereo_params(const AgvConfig& agv, const agv::StereoCamera& cam)
 {
     StereoParams sp;
@@ -195,15 +209,7 @@ bool AgvProcessor::configure(
         return false;
     }
 
-    params_ = agv::AgvParams {};
-    params_.camera = cam;
-    params_.floor.max_disparity_px = config.agv.max_disparity;
-    params_.obstacles.min_height_m = config.agv.min_obstacle_height_m;
-    params_.collision.corridor_width_m = config.agv.corridor_width_m;
-    params_.collision.ttc_slow_s = config.agv.ttc_slow_s;
-    params_.collision.ttc_stop_s = config.agv.ttc_stop_s;
-    params_.collision.stop_distance_m = config.agv.stop_distance_m;
-    params_.interleave = config.agv.interleave;
+    params_ = agv_params(config.agv, cam);
     agv::AgvMap map;
     if (!parse_agv_map(config.agv.landmarks, config.agv.lines, &map, why)) {
         return false;

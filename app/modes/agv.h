@@ -60,6 +60,8 @@ bool parse_agv_map(const std::string& landmarks, const std::string& lines, agv::
 // The stereo matcher's settings for agv.* on `camera` (its mounting bounds the row-dependent disparity
 // range): what the agv mode runs, and what `ocellus-eval agv-scene` scores.
 StereoParams agv_stereo_params(const AgvConfig& agv, const agv::StereoCamera& camera);
+// The detectors' and navigator's settings for agv.* on `camera` (no map): likewise shared by both.
+agv::AgvParams agv_params(const AgvConfig& agv, const agv::StereoCamera& camera);
 
 class AgvProcessor final : public ModeProcessor {
 public:

@@ -403,10 +403,11 @@ int eval_agv_scene(const std::string& json_path)
     LandmarkDetector lm_stereo;
     LandmarkDetector lm_gt;
     FloorLineDetector lines;
-    if (!det_stereo.configure(cam, FloorParams {}, ObstacleParams {}, &why) ||
-        !det_gt.configure(cam, FloorParams {}, ObstacleParams {}, &why) ||
-        !lm_stereo.configure(cam, LandmarkParams {}, &why) || !lm_gt.configure(cam, LandmarkParams {}, &why) ||
-        !lines.configure(cam, FloorLineParams {}, &why)) {
+    // The agv mode's settings for the default agv.* keys, as for the stereo matcher.
+    const AgvParams ap = agv_params(AgvConfig {}, cam);
+    if (!det_stereo.configure(cam, ap.floor, ap.obstacles, &why) ||
+        !det_gt.configure(cam, ap.floor, ap.obstacles, &why) || !lm_stereo.configure(cam, ap.landmarks, &why) ||
+        !lm_gt.configure(cam, ap.landmarks, &why) || !lines.configure(cam, ap.lines, &why)) {
         std::fprintf(stderr, "ocellus-eval agv-scene: %s\n", why.c_str());
         return 1;
     }
