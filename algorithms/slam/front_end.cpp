@@ -26,6 +26,7 @@ bool fail(std::string* why, const std::string& message)
 constexpr double kLkEpsilon = 0.01;
 constexpr int kLkIterations = 30;
 constexpr int kCornerBlockSize = 3;
+constexpr int kCandidatesPerSlot = 4; // corners asked of the detector per missing feature
 
 class CensusDisparity final : public DisparitySource {
 public:
@@ -104,6 +105,9 @@ bool FrontEndParams::valid(std::string* why) const
     if (!(f_px > 0) || !(baseline_m > 0)) {
         return fail(why, "front end: f_px and baseline_m must be > 0");
     }
+    if (!(max_depth_std_m >= 0) || drop_rejected_frames < 0) {
+        return fail(why, "front end: max_depth_std_m and drop_rejected_frames must be >= 0");
+    }
     return true;
 }
 
@@ -156,6 +160,19 @@ float patch_depth_std(const cv::Mat& disparity_px, float u_px, float v_px, doubl
     return static_cast<float>(std::sqrt(std::max(0.0, sum2 / 9.0 - mean * mean)));
 }
 
+bool StereoFrontEnd::usable(const cv::Mat& disparity_px, const cv::Point2f& p) const
+{
+    return sample_disparity(disparity_px, p.x, p.y) > 0 &&
+        patch_depth_std(disparity_px, p.x, p.y, params_.f_px, params_.baseline_m) <= params_.max_depth_std_m;
+}
+
+void StereoFrontEnd::add_track(const cv::Point2f& p, int rejected)
+{
+    points_.push_back(p);
+    ids_.push_back(next_id_++);
+    rejected_.push_back(rejected);
+}
+
 bool StereoFrontEnd::configure(const FrontEndParams& params, int width, int height, std::string* why)
 {
     if (!params.valid(why)) {
@@ -170,12 +187,14 @@ bool StereoFrontEnd::configure(const FrontEndParams& params, int width, int heig
     const auto n = static_cast<std::size_t>(params.features);
     points_.reserve(n);
     ids_.reserve(n);
+    rejected_.reserve(n);
+    fallback_.reserve(kCandidatesPerSlot * n);
     next_.reserve(n);
     back_.reserve(n);
     status_.reserve(n);
     status_back_.reserve(n);
     err_.reserve(n);
-    corners_.reserve(n);
+    corners_.reserve(kCandidatesPerSlot * n);
     mask_.create(height, width, CV_8UC1);
     prev_.create(height, width, CV_8UC1);
     reset();
@@ -186,6 +205,7 @@ void StereoFrontEnd::reset()
 {
     points_.clear();
     ids_.clear();
+    rejected_.clear();
     prev_pyr_.clear();
     next_id_ = 1;
 }
@@ -212,15 +232,25 @@ bool StereoFrontEnd::process(
             const bool inside =
                 p.x >= b && p.y >= b && p.x < static_cast<float>(width_) - b && p.y < static_cast<float>(height_) - b;
             const cv::Point2f fb = back_[i] - points_[i];
-            if (status_[i] && status_back_[i] && inside &&
-                fb.dot(fb) <= params_.max_fb_error_px * params_.max_fb_error_px) {
-                points_[kept] = p;
-                ids_[kept] = ids_[i];
-                ++kept;
+            if (!status_[i] || !status_back_[i] || !inside ||
+                fb.dot(fb) > params_.max_fb_error_px * params_.max_fb_error_px) {
+                continue;
             }
+            int rejected = 0;
+            if (params_.max_depth_std_m > 0) {
+                rejected = usable(disparity_px, p) ? 0 : rejected_[i] + 1;
+                if (params_.drop_rejected_frames > 0 && rejected >= params_.drop_rejected_frames) {
+                    continue;
+                }
+            }
+            points_[kept] = p;
+            ids_[kept] = ids_[i];
+            rejected_[kept] = rejected;
+            ++kept;
         }
         points_.resize(kept);
         ids_.resize(kept);
+        rejected_.resize(kept);
     }
     const int missing = params_.features - static_cast<int>(points_.size());
     if (missing > 0) {
@@ -233,11 +263,25 @@ bool StereoFrontEnd::process(
         for (const cv::Point2f& p : points_) {
             cv::circle(mask_, cv::Point(cvRound(p.x), cvRound(p.y)), r, cv::Scalar(0), cv::FILLED);
         }
-        cv::goodFeaturesToTrack(
-            left, corners_, missing, params_.quality, params_.min_distance_px, mask_, kCornerBlockSize, false);
+        const bool prefer = params_.max_depth_std_m > 0;
+        cv::goodFeaturesToTrack(left, corners_, prefer ? kCandidatesPerSlot * missing : missing, params_.quality,
+            params_.min_distance_px, mask_, kCornerBlockSize, false);
+        // Strongest first, those the noise filter passes before the others.
+        fallback_.clear();
+        int added = 0;
         for (const cv::Point2f& c : corners_) {
-            points_.push_back(c);
-            ids_.push_back(next_id_++);
+            if (added == missing) {
+                break;
+            }
+            if (prefer && !usable(disparity_px, c)) {
+                fallback_.push_back(c);
+                continue;
+            }
+            add_track(c, 0);
+            ++added;
+        }
+        for (std::size_t i = 0; added < missing && i < fallback_.size(); ++i, ++added) {
+            add_track(fallback_[i], 1);
         }
     }
     std::swap(prev_pyr_, pyr_);

@@ -58,6 +58,12 @@ struct FrontEndParams {
     int border_px = 8; // features nearer the image edge are dropped
     double f_px = 160.0; // for the depth of the noise filter
     double baseline_m = 0.088;
+    // The noise filter's threshold (StereoSlamParams::max_depth_std_m). New corners are taken first among
+    // those whose 3x3 depth spread is within it, and a track outside it (or without disparity) for
+    // drop_rejected_frames frames in a row is dropped, so that far or unmatched corners, which track well
+    // and would otherwise keep their slots for ever, give way to corners the filter can use. 0: neither.
+    double max_depth_std_m = 0.1;
+    int drop_rejected_frames = 5;
 
     bool valid(std::string* why) const;
 };
@@ -72,6 +78,10 @@ public:
         const cv::Mat& left_grey, const cv::Mat& disparity_px, std::vector<StereoFeature>* out, std::string* why);
 
 private:
+    // Whether the noise filter's depth spread at p is within max_depth_std_m.
+    bool usable(const cv::Mat& disparity_px, const cv::Point2f& p) const;
+    void add_track(const cv::Point2f& p, int rejected);
+
     FrontEndParams params_;
     int width_ = 0;
     int height_ = 0;
@@ -81,6 +91,8 @@ private:
     std::vector<cv::Mat> pyr_;
     std::vector<cv::Point2f> points_;
     std::vector<int64_t> ids_;
+    std::vector<int> rejected_; // consecutive frames each track was outside max_depth_std_m
+    std::vector<cv::Point2f> fallback_; // corners outside it, taken when too few are inside
     std::vector<cv::Point2f> next_;
     std::vector<cv::Point2f> back_;
     std::vector<uint8_t> status_;

@@ -188,6 +188,7 @@ bool SlamProcessor::configure(
     fp.features = config.slam.features;
     fp.f_px = cam.f_px;
     fp.baseline_m = cam.baseline_m;
+    fp.max_depth_std_m = params_.max_depth_std_m;
     if (!front_end_.configure(fp, camera.width, camera.height, &reason)) {
         *why = "slam front end (slam.features): " + reason;
         return false;

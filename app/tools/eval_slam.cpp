@@ -320,6 +320,7 @@ public:
         slam::FrontEndParams fp;
         fp.f_px = p.camera.f_px;
         fp.baseline_m = p.camera.baseline_m;
+        fp.max_depth_std_m = p.max_depth_std_m;
         return front_.configure(fp, width, height, why);
     }
     bool features(const cv::Mat& left, const cv::Mat& right, std::vector<slam::StereoFeature>* out, std::string* why)

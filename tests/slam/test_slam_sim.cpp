@@ -1,6 +1,7 @@
 // The simulated office (slam_sim.h) and the whole SLAM on it: determinism by seed, config errors naming
 // the key and line, rendered stereo pairs whose census disparity at the tracked features matches the
-// ray-cast depth, and the filter beating dead reckoning on the simulated measurements.
+// ray-cast depth, the front end giving the noise filter usable corners,
+// and the filter beating dead reckoning on the simulated measurements.
 
 #include "slam/front_end.h"
 #include "slam/stereo_slam.h"
@@ -14,6 +15,7 @@
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 using namespace ocellus;
@@ -55,6 +57,33 @@ std::string write_temp(const std::string& name, const std::string& text)
     const std::string path = std::string("/tmp/") + name;
     std::ofstream(path) << text;
     return path;
+}
+
+// The first `frames` left images of a simulated run and their census disparities (64 levels).
+void render_run(const SlamSim& sim, int frames, std::vector<cv::Mat>* lefts, std::vector<cv::Mat>* disps)
+{
+    const SimParams& sp = sim.params();
+    StereoParams stp;
+    stp.num_disparities = 64;
+    std::string why;
+    auto disparity = make_census_disparity(stp, sp.width, sp.height, &why);
+    REQUIRE_MESSAGE(disparity, why);
+    lefts->assign(static_cast<std::size_t>(frames), cv::Mat());
+    disps->assign(static_cast<std::size_t>(frames), cv::Mat());
+    cv::Mat right;
+    for (int k = 0; k < frames; ++k) {
+        const auto uk = static_cast<std::size_t>(k);
+        sim.render(k, &(*lefts)[uk], &right);
+        REQUIRE_MESSAGE(disparity->compute((*lefts)[uk], right, &(*disps)[uk], &why), why);
+    }
+}
+
+FrontEndParams front_end_for(const StereoCamera& cam)
+{
+    FrontEndParams fp;
+    fp.f_px = cam.f_px;
+    fp.baseline_m = cam.baseline_m;
+    return fp;
 }
 
 } // namespace
@@ -116,27 +145,20 @@ TEST_CASE("rendered pairs through the real front end: census disparity matches t
     std::string why;
     REQUIRE_MESSAGE(sim.build(sp, &why), why);
     const StereoCamera cam = sim.camera();
-    StereoParams stp;
-    stp.num_disparities = 64;
-    auto disparity = make_census_disparity(stp, sp.width, sp.height, &why);
-    REQUIRE_MESSAGE(disparity, why);
-    FrontEndParams fp;
-    fp.f_px = cam.f_px;
-    fp.baseline_m = cam.baseline_m;
+    const FrontEndParams fp = front_end_for(cam);
     StereoFrontEnd front;
     REQUIRE_MESSAGE(front.configure(fp, sp.width, sp.height, &why), why);
     std::vector<StereoFeature> feats;
-    cv::Mat left;
-    cv::Mat right;
-    cv::Mat disp;
+    const int frames = std::min(sim.frames(), 8);
+    std::vector<cv::Mat> lefts;
+    std::vector<cv::Mat> disps;
+    render_run(sim, frames, &lefts, &disps);
     std::vector<double> errors;
     int tracked = 0;
     int64_t last_max_id = 0;
-    const int frames = std::min(sim.frames(), 8);
     for (int k = 0; k < frames; ++k) {
-        sim.render(k, &left, &right);
-        REQUIRE(disparity->compute(left, right, &disp, &why));
-        REQUIRE_MESSAGE(front.process(left, disp, &feats, &why), why);
+        const auto uk = static_cast<std::size_t>(k);
+        REQUIRE_MESSAGE(front.process(lefts[uk], disps[uk], &feats, &why), why);
         CHECK(static_cast<int>(feats.size()) == fp.features); // held constant
         for (const StereoFeature& f : feats) {
             tracked += f.track_id <= last_max_id;
@@ -153,6 +175,63 @@ TEST_CASE("rendered pairs through the real front end: census disparity matches t
     std::nth_element(errors.begin(), errors.begin() + static_cast<std::ptrdiff_t>(errors.size() / 2), errors.end());
     CHECK(errors[errors.size() / 2] < 0.5); // median disparity error, pixels
     CHECK(tracked > (frames - 1) * fp.features / 2); // most features carried from frame to frame
+}
+
+TEST_CASE("the front end gives the noise filter usable corners: preferred when new, far ones dropped")
+{
+    // Down the first corridor the end wall is 4-10 m away: its corners track well but fail the 0.1 m depth
+    // filter. With the default settings they give way; with max_depth_std_m = 0 they keep their slots.
+    SimParams sp = short_run(1, 0.1);
+    SlamSim sim;
+    std::string why;
+    REQUIRE_MESSAGE(sim.build(sp, &why), why);
+    const int frames = std::min(sim.frames(), 60);
+    std::vector<cv::Mat> lefts;
+    std::vector<cv::Mat> disps;
+    render_run(sim, frames, &lefts, &disps);
+    double usable_share[2] = {0, 0};
+    int longest_run[2] = {0, 0};
+    for (const int on : {1, 0}) {
+        CAPTURE(on);
+        FrontEndParams fp = front_end_for(sim.camera());
+        if (!on) {
+            fp.max_depth_std_m = 0;
+        }
+        StereoFrontEnd front;
+        REQUIRE_MESSAGE(front.configure(fp, sp.width, sp.height, &why), why);
+        std::vector<StereoFeature> feats;
+        std::vector<std::pair<int64_t, int>> runs; // track id, consecutive frames outside 0.1 m
+        int usable = 0;
+        int total = 0;
+        for (int k = 0; k < frames; ++k) {
+            const auto uk = static_cast<std::size_t>(k);
+            REQUIRE_MESSAGE(front.process(lefts[uk], disps[uk], &feats, &why), why);
+            CHECK(static_cast<int>(feats.size()) == fp.features);
+            std::vector<std::pair<int64_t, int>> next;
+            for (const StereoFeature& f : feats) {
+                const bool ok = f.d_px > 0 && f.depth_std_m <= 0.1f;
+                usable += ok;
+                ++total;
+                int run = 0;
+                for (const auto& r : runs) {
+                    if (r.first == f.track_id) {
+                        run = r.second;
+                    }
+                }
+                run = ok ? 0 : run + 1;
+                longest_run[on] = std::max(longest_run[on], run);
+                next.emplace_back(f.track_id, run);
+            }
+            runs = std::move(next);
+        }
+        usable_share[on] = static_cast<double>(usable) / total;
+    }
+    MESSAGE("features within the depth filter: ", usable_share[1], " (default) against ", usable_share[0],
+        " (off); longest run outside it ", longest_run[1], " against ", longest_run[0], " frames");
+    const FrontEndParams defaults;
+    CHECK(longest_run[1] <= defaults.drop_rejected_frames - 1);
+    CHECK(longest_run[0] > 2 * defaults.drop_rejected_frames);
+    CHECK(usable_share[1] > usable_share[0] + 0.15);
 }
 
 TEST_CASE("on simulated measurements the filter beats dead reckoning")
