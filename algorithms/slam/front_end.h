@@ -7,7 +7,9 @@
 // (Ocellus's census SGM, stereo/stereo_matcher.h, or OpenCV's SGBM) and, for the noise filter of section
 // IV.A, the standard deviation of the depths f B / d over the 3x3 disparity patch around it (infinite
 // when any of the nine is invalid): a feature on a depth discontinuity (a corner formed by two far apart
-// surfaces) shows a large spread and is not a fixed point in the world.
+// surfaces) shows a large spread and is not a fixed point in the world. Beyond the paper, the front end
+// serves that filter (FrontEndParams::max_depth_std_m): new corners are taken first among those it passes,
+// and a track it rejects for drop_rejected_frames frames in a row gives its slot to a new corner.
 // Limits: grey 8-bit rectified pairs; track ids only grow; a lost track never comes back (the loop
 // closure of section V re-associates it with its old landmark instead).
 
