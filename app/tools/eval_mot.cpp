@@ -42,6 +42,7 @@
 #include "mot/metrics.h"
 #include "mot/sort_tracker.h"
 #include "mot/tracker.h"
+#include "tools/cli_args.h"
 #include "tools/json_out.h"
 
 #include <opencv2/imgcodecs.hpp>
@@ -519,13 +520,10 @@ bool read_sequence(const std::string& dir, EvalSequence* seq, std::string* why)
         if (it == ini.end()) {
             return true;
         }
-        char* end = nullptr;
-        const long v = std::strtol(it->second.c_str(), &end, 10);
-        if (end == it->second.c_str() || *end != '\0' || v < 1 || v > 1000000) {
+        if (!tools::parse_int(it->second, 1, 1000000, out)) {
             *why = (root / "seqinfo.ini").string() + ": " + key + " = \"" + it->second + "\" is not a positive whole number";
             return false;
         }
-        *out = static_cast<int>(v);
         return true;
     };
     int length = 0;
@@ -795,14 +793,11 @@ int eval_mot(const std::vector<std::string>& args)
         } else if (has_value && args[i] == "--res-dir") {
             res_dir = args[++i];
         } else if (has_value && args[i] == "--frames") {
-            char* end = nullptr;
-            const long v = std::strtol(args[i + 1].c_str(), &end, 10);
-            if (end == args[i + 1].c_str() || *end != '\0' || v < 2 || v > 1000000) {
+            if (!tools::parse_int(args[i + 1], 2, 1000000, &video_frames)) {
                 std::fprintf(stderr, "ocellus-eval mot: --frames wants a whole number 2..1000000, not %s\n",
                     args[i + 1].c_str());
                 return kExitUsage;
             }
-            video_frames = static_cast<int>(v);
             ++i;
         } else if (has_value && args[i] == "--detect-scale") {
             char* end = nullptr;

@@ -17,6 +17,7 @@
 // JSON: methods.<name> pooled over all sequences, sequences.<seq>.<name> per sequence, and goals.
 
 #include "../../tests/sar/planar_sequence.h"
+#include "tools/cli_args.h"
 #include "tools/json_out.h"
 #include "tools/planar_runner.h"
 
@@ -40,17 +41,6 @@ namespace {
 constexpr int kExitUsage = 2;
 constexpr double kGoalP99Ms = 8.0;
 constexpr double kGoalSpeedup = 10.0;
-
-bool parse_int(const std::string& s, int lo, int hi, int* out)
-{
-    char* end = nullptr;
-    const long v = std::strtol(s.c_str(), &end, 10);
-    if (end == s.c_str() || *end != '\0' || v < lo || v > hi) {
-        return false;
-    }
-    *out = static_cast<int>(v);
-    return true;
-}
 
 void write_trace(std::ofstream& out, const std::string& seq, const std::string& method, const tools::MethodRecord& r)
 {
@@ -169,12 +159,12 @@ int eval_planar(const std::vector<std::string>& args)
         } else if (has_value && args[i] == "--only") {
             only = args[++i];
         } else if (has_value && args[i] == "--frames") {
-            if (!parse_int(args[++i], 2, 100000, &frames)) {
+            if (!tools::parse_int(args[++i], 2, 100000, &frames)) {
                 std::fprintf(stderr, "ocellus-eval planar: --frames wants 2..100000, not %s\n", args[i].c_str());
                 return kExitUsage;
             }
         } else if (has_value && args[i] == "--delay") {
-            if (!parse_int(args[++i], 1, 1000, &opt.detection_delay_frames)) {
+            if (!tools::parse_int(args[++i], 1, 1000, &opt.detection_delay_frames)) {
                 std::fprintf(stderr, "ocellus-eval planar: --delay wants 1..1000 frames, not %s\n", args[i].c_str());
                 return kExitUsage;
             }

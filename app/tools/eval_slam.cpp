@@ -33,6 +33,7 @@
 #include "slam/front_end.h"
 #include "slam/stereo_slam.h"
 #include "stereo/stereo_matcher.h"
+#include "tools/cli_args.h"
 #include "tools/json_out.h"
 
 #include <Eigen/Cholesky>
@@ -761,18 +762,17 @@ int eval_slam(const std::vector<std::string>& args)
         std::fprintf(stderr, "ocellus-eval slam: --ekf wants fej or standard, not %s\n", ekf.c_str());
         return kExitUsage;
     }
-    char* end = nullptr;
-    const long retire = std::strtol(retire_after.c_str(), &end, 10);
-    if (retire_after.empty() || *end != '\0' || retire < 0 || retire > 1000) {
+    int retire = 0;
+    if (!tools::parse_int(retire_after, 0, 1000, &retire)) {
         std::fprintf(stderr, "ocellus-eval slam: --retire-after wants 0..1000, not %s\n", retire_after.c_str());
         return kExitUsage;
     }
-    const long recycle = std::strtol(recycle_after.c_str(), &end, 10);
-    if (recycle_after.empty() || *end != '\0' || recycle < 0 || recycle > 1000000) {
+    int recycle = 0;
+    if (!tools::parse_int(recycle_after, 0, 1000000, &recycle)) {
         std::fprintf(stderr, "ocellus-eval slam: --recycle-after wants 0..1000000, not %s\n", recycle_after.c_str());
         return kExitUsage;
     }
-    const FilterOptions filter_options {ml, ekf == "fej", static_cast<int>(retire), static_cast<int>(recycle)};
+    const FilterOptions filter_options {ml, ekf == "fej", retire, recycle};
     if (!sim.empty() && input.empty()) {
         return run_sim(sim, frames, write_asl, {json, plot_path, steps}, filter_options);
     }
