@@ -149,6 +149,18 @@ void map_all(EkfSlam& ekf, const Vec3& truth, const World& w, int n, double sigm
     }
 }
 
+// Configures `ekf` for max_landmarks, starts it at the origin (pose covariance 1e-4 I) and maps the
+// world's first n landmarks from there with noise `sigma`.
+void start_mapped(EkfSlam& ekf, int max_landmarks, const World& w, int n, double sigma, std::mt19937& rng)
+{
+    EkfSlamParams p;
+    p.max_landmarks = max_landmarks;
+    std::string why;
+    REQUIRE_MESSAGE(ekf.configure(p, &why), why);
+    ekf.reset(Vec3::Zero(), Mat3::Identity() * 1e-4);
+    map_all(ekf, Vec3::Zero(), w, n, sigma, rng);
+}
+
 // One step of a drive at 0.3 m/s for 0.1 s with a yaw rate of `omega`: truth and filter move, and *obs gets
 // every `stride`-th of the n landmarks (starting at step % stride) as seen from the new truth.
 void drive_step(EkfSlam& ekf, Vec3* truth, double omega, const World& w, int n, int step, int stride, double sigma,
@@ -211,15 +223,10 @@ TEST_CASE("covariance stays symmetric and positive definite through many updates
         CAPTURE(validated);
         std::mt19937 rng(7);
         const World w = random_world(rng, 30);
-        EkfSlamParams p;
-        p.max_landmarks = 50;
-        EkfSlam ekf;
-        std::string why;
-        REQUIRE_MESSAGE(ekf.configure(p, &why), why);
-        Vec3 truth(0, 0, 0);
-        ekf.reset(truth, Mat3::Identity() * 1e-4);
         constexpr double kSigma = 0.05;
-        map_all(ekf, truth, w, 30, kSigma, rng);
+        EkfSlam ekf;
+        start_mapped(ekf, 50, w, 30, kSigma, rng);
+        Vec3 truth(0, 0, 0);
         REQUIRE(symmetric_pd(ekf.covariance()));
         std::vector<LandmarkObservation> obs;
         for (int step = 0; step < 120; ++step) {
@@ -415,15 +422,10 @@ TEST_CASE("a full map: replace_landmark marginalises the old landmark and initia
 {
     std::mt19937 rng(11);
     const World w = random_world(rng, 6);
-    EkfSlamParams p;
-    p.max_landmarks = 6;
-    EkfSlam ekf;
-    std::string why;
-    REQUIRE_MESSAGE(ekf.configure(p, &why), why);
-    Vec3 truth(0, 0, 0);
-    ekf.reset(truth, Mat3::Identity() * 1e-4);
     constexpr double kSigma = 0.05;
-    map_all(ekf, truth, w, 6, kSigma, rng);
+    EkfSlam ekf;
+    start_mapped(ekf, 6, w, 6, kSigma, rng);
+    Vec3 truth(0, 0, 0);
     std::vector<LandmarkObservation> obs;
     for (int step = 0; step < 10; ++step) {
         drive_step(ekf, &truth, 0.1, w, 6, step, 1, kSigma, rng, &obs);
