@@ -78,11 +78,18 @@ bool TrackerParams::valid(std::string* why) const
         !(scale_smoothing >= 0 && scale_smoothing <= 1)) {
         return fail(why, "meanshift_iterations >= 0, scale_step in [0, 0.5), scale_smoothing in [0, 1]");
     }
-    if (!(meanshift_min_similarity >= 0 && meanshift_min_similarity <= 1)) {
-        return fail(why, "meanshift_min_similarity must be in [0, 1]");
+    if (!(meanshift_min_similarity >= 0 && meanshift_min_similarity <= 1) ||
+        !(meanshift_max_occlusion >= 0 && meanshift_max_occlusion <= 1)) {
+        return fail(why, "meanshift_min_similarity and meanshift_max_occlusion must be in [0, 1]");
     }
     if (max_missed_frames < 0) {
         return fail(why, "max_missed_frames must be >= 0");
+    }
+    if (confirm_frames < 1) {
+        return fail(why, "confirm_frames must be >= 1");
+    }
+    if (!(size_gain >= 0 && size_gain <= 1)) {
+        return fail(why, "size_gain must be in [0, 1]");
     }
     if (!(std::abs(cv::determinant(H_ground_from_image)) > 1e-12)) {
         return fail(why, "H_ground_from_image is singular");
@@ -124,6 +131,7 @@ bool MultiTargetTracker::configure(const TrackerParams& params, std::string* why
     row_to_col_.assign(p_.max_targets, -1);
     det_track_.assign(p_.max_detections, -1);
     track_det_.assign(p_.max_targets, -1);
+    meanshift_.assign(p_.max_targets, 0);
     det_ground_.assign(p_.max_detections, {});
     dets_.assign(p_.max_detections, {});
     cdf_.assign(p_.particles, 0.0);
@@ -208,7 +216,9 @@ void MultiTargetTracker::birth(const Detection& d)
     const cv::Point2d z = to_ground(d.left_px + 0.5 * d.width_px, d.top_px + d.height_px);
     Target& t = *slot;
     t.alive = true;
-    t.id = next_id_++;
+    t.confirmed = p_.confirm_frames <= 1;
+    t.id = t.confirmed ? next_id_++ : 0;
+    t.hits = 1;
     t.age = 0;
     t.missed = 0;
     t.width_px = d.width_px;
@@ -288,7 +298,7 @@ void MultiTargetTracker::associate(int n)
     }
 }
 
-void MultiTargetTracker::step_target(Target& t, const Detection* det)
+void MultiTargetTracker::step_target(Target& t, const Detection* det, bool meanshift, bool detector_ran)
 {
     const int N = p_.particles;
     const double var = p_.dynamics_sigma * p_.dynamics_sigma;
@@ -338,7 +348,7 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det)
             y = m_y + p_.dynamics_sigma * gauss();
         }
         double log_q;
-        if (p_.use_meanshift) {
+        if (meanshift) {
             // Mean-shift bias x~ = phi(x^) in the image, adaptive scale, then x ~ N(x~, meanshift_var I).
             Box2 box = box_at(t, x, y, q.scale);
             float* cur = hist_.data();
@@ -466,6 +476,47 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det)
     t.particles.swap(t.scratch);
     ++t.age;
     t.missed = det ? 0 : t.missed + 1;
+    if (det) {
+        ++t.hits;
+        // The box size follows the detections (the birth detection's size has its jitter, and a person
+        // walking in depth changes size); the particles' scale stays relative to it.
+        const double s = std::max(t.mean_scale, kMinScale);
+        t.width_px += p_.size_gain * (det->width_px / s - t.width_px);
+        t.height_px += p_.size_gain * (det->height_px / s - t.height_px);
+    }
+    if (!t.confirmed) {
+        if (!det && detector_ran) {
+            t.alive = false; // a tentative track must be supported on every frame the detector looked at
+        } else if (t.hits >= p_.confirm_frames) {
+            t.confirmed = true;
+            t.id = next_id_++;
+        }
+    }
+}
+
+double MultiTargetTracker::occluded_fraction(const Target& t) const
+{
+    const Box2 a = box_at(t, t.ex, t.ey, t.mean_scale);
+    const double foot = a.cy_px + a.half_h_px;
+    const double area = 4.0 * a.half_w_px * a.half_h_px;
+    double worst = 0;
+    for (const Target& o : targets_) {
+        if (&o == &t || !o.alive) {
+            continue;
+        }
+        const Box2 b = box_at(o, o.ex, o.ey, o.mean_scale);
+        if (b.cy_px + b.half_h_px <= foot) {
+            continue; // farther away: behind t
+        }
+        const double w = std::min(a.cx_px + a.half_w_px, b.cx_px + b.half_w_px) -
+            std::max(a.cx_px - a.half_w_px, b.cx_px - b.half_w_px);
+        const double h = std::min(a.cy_px + a.half_h_px, b.cy_px + b.half_h_px) -
+            std::max(a.cy_px - a.half_h_px, b.cy_px - b.half_h_px);
+        if (w > 0 && h > 0 && area > 0) {
+            worst = std::max(worst, w * h / area);
+        }
+    }
+    return worst;
 }
 
 void MultiTargetTracker::compensate_camera_motion(const cv::Mat& bgr)
@@ -492,7 +543,7 @@ void MultiTargetTracker::compensate_camera_motion(const cv::Mat& bgr)
 }
 
 bool MultiTargetTracker::process(
-    const ImageView& bgr, const Detection* detections, int detection_count, std::string* why)
+    const ImageView& bgr, const Detection* detections, int detection_count, std::string* why, bool detector_ran)
 {
     if (!configured_) {
         return fail(why, "tracker not configured");
@@ -525,10 +576,15 @@ bool MultiTargetTracker::process(
         }
     }
     associate(n);
+    // Occlusion from the estimates before this frame's updates, the same for every target.
+    for (int i = 0; i < p_.max_targets; ++i) {
+        meanshift_[i] =
+            targets_[i].alive && p_.use_meanshift && occluded_fraction(targets_[i]) <= p_.meanshift_max_occlusion;
+    }
     for (int i = 0; i < p_.max_targets; ++i) {
         Target& t = targets_[i];
         if (t.alive) {
-            step_target(t, track_det_[i] >= 0 ? &dets_[track_det_[i]] : nullptr);
+            step_target(t, track_det_[i] >= 0 ? &dets_[track_det_[i]] : nullptr, meanshift_[i] != 0, detector_ran);
         }
     }
     for (int j = 0; j < n; ++j) {
@@ -538,7 +594,7 @@ bool MultiTargetTracker::process(
     }
     output_count_ = 0;
     for (const Target& t : targets_) {
-        if (!t.alive) {
+        if (!t.alive || !t.confirmed) {
             continue;
         }
         const Box2 b = box_at(t, t.ex, t.ey, t.mean_scale);

@@ -19,12 +19,17 @@
 // weighting p(y|x) p(x|x_{t-1}) / q.
 // Detections outside every gate start tracks; a track is removed when its particle spread exceeds
 // max_spread or it has had no detection for max_missed_frames.
+// Beyond the paper (each can be turned off): a new track is tentative, and not reported, until it has
+// had detections on its first confirm_frames frames the detector ran on, so that a false detection does
+// not become a track (SORT's min_hits). A target whose box a nearer track's box covers by more than
+// meanshift_max_occlusion is not mean-shifted that frame: the shift would pull its particles onto the edge
+// of the person in front, and the track would then ride along with that person. The box size follows the
+// associated detections (size_gain) instead of keeping the birth detection's.
 // All buffers are sized by configure(); process() allocates nothing. Deterministic for a given seed.
 // With motion_compensation (on by default) the frame-to-frame homography of the background
 // (camera_motion.h) is chained onto the image-to-ground mapping before prediction, so a panning camera
 // does not move the targets' ground states (section 3.1, the rink coordinates consistent over time).
-// Limits: the box size in the image is the
-// birth detection's size times the per-particle scale (no perspective size model).
+// Limits: no perspective size model; between detections a box keeps its size times the per-particle scale.
 
 #include "core/image.h"
 #include "mot/assignment.h"
@@ -59,6 +64,8 @@ struct TrackerParams {
     int meanshift_iterations = 3;
     double meanshift_min_similarity =
         0.8; // no mean-shift from a box less similar (Bhattacharyya coefficient) to the reference
+    double meanshift_max_occlusion =
+        0.1; // no mean-shift for a target whose box a nearer track's box covers by more than this fraction (1: never)
     double meanshift_var = 0.3; // ground units^2, Sigma of N(x~, Sigma) (the paper's 0.3)
     double scale_step = 0.1; // adaptive scale tries (1 +- step) s
     double scale_smoothing = 0.1; // s <- (1 - g) s + g s_best
@@ -66,6 +73,10 @@ struct TrackerParams {
     Association association = Association::NearestGated;
     double max_spread = 40.0; // ground units, std of the particle positions
     int max_missed_frames = 15;
+    double size_gain = 0.2; // box size <- size + g (detection's size / scale - size) on a frame with a detection
+                            // (0: the birth detection's size)
+    int confirm_frames = 3; // a new track is reported, and gets its id, after detections on its first this many
+                            // detector frames; a tentative track that misses one is removed (1: reported at birth)
     bool motion_compensation = true; // chain the background's frame-to-frame homography onto the ground map
     CameraMotionParams camera_motion;
     uint64_t seed = 1;
@@ -98,8 +109,11 @@ public:
     bool configure(const TrackerParams& params, std::string* why);
 
     // One frame: a Bgr8 image of the configured size and its detections (at most max_detections are
-    // used). Returns false with a reason when the image does not fit the configuration.
-    bool process(const ImageView& bgr, const Detection* detections, int detection_count, std::string* why);
+    // used). detector_ran is false on a frame the detector did not look at (it runs every n-th frame):
+    // a tentative track is then not dropped for having no detection. Returns false with a reason when
+    // the image does not fit the configuration.
+    bool process(const ImageView& bgr, const Detection* detections, int detection_count, std::string* why,
+        bool detector_ran = true);
 
     const TrackOutput* tracks() const { return outputs_.data(); }
     int track_count() const { return output_count_; }
@@ -118,7 +132,9 @@ private:
     };
     struct Target {
         bool alive = false;
-        int id = 0;
+        bool confirmed = false;
+        int id = 0; // 0 until confirmed
+        int hits = 0; // frames with a detection
         int age = 0;
         int missed = 0;
         double width_px = 0;
@@ -138,8 +154,9 @@ private:
     cv::Point2d to_image(double x, double y) const;
     Box2 box_at(const Target& t, double gx, double gy, double scale) const;
     void birth(const Detection& d);
-    void step_target(Target& t, const Detection* det);
+    void step_target(Target& t, const Detection* det, bool meanshift, bool detector_ran);
     void associate(int n);
+    double occluded_fraction(const Target& t) const;
 
     void compensate_camera_motion(const cv::Mat& bgr);
 
@@ -164,6 +181,7 @@ private:
     std::vector<int> row_to_col_;
     std::vector<int> det_track_; // per detection: target index or -1 (outside all gates)
     std::vector<int> track_det_; // per target: detection index or -1
+    std::vector<uint8_t> meanshift_; // per target: mean-shift this frame (not occluded)
     std::vector<cv::Point2d> det_ground_;
     std::vector<Detection> dets_;
     std::vector<double> cdf_;

@@ -836,6 +836,13 @@ const std::vector<KeySpec>& schema()
             .field = &field<&Config::mot, &MotConfig::max_spread>,
             .range = Range {0, 100000, true, false},
             .doc = "A track whose particles spread wider than this (standard deviation, ground units) is removed."},
+        {.path = "mot.confirm_frames",
+            .field = &field<&Config::mot, &MotConfig::confirm_frames>,
+            .range = Range {1, 100},
+            .doc = "A new track is reported, and gets its identity, once the detector has found it this many times "
+                   "in a row from its first (each detector run: every mot.detect_every-th frame, every frame of a "
+                   "det.txt); one it misses before then is dropped, so a false detection does not become a track. "
+                   "1 reports every track from its first frame."},
 
         {.path = "http.enabled",
             .field = &field<&Config::http, &HttpConfig::enabled>,

@@ -255,6 +255,7 @@ struct MotConfig {
     double detection_sigma = 3.0; // spread of the detection-driven proposal
     double gate = 30.0; // association gate
     double max_spread = 40.0; // a track whose particles spread wider is removed
+    int confirm_frames = 3; // a new track is reported once detected on this many detector runs in a row
     bool operator==(const MotConfig&) const = default;
 };
 

@@ -80,6 +80,7 @@ bool MotProcessor::configure(
     params_.detection_sigma = config.mot.detection_sigma;
     params_.gate = config.mot.gate;
     params_.max_spread = config.mot.max_spread;
+    params_.confirm_frames = config.mot.confirm_frames;
     if (!parse_homography(config.mot.ground_homography, &params_.H_ground_from_image, why)) {
         return false;
     }
@@ -140,6 +141,7 @@ void MotProcessor::process(int64_t frame_index, const Capture& capture)
     ++frames_seen_;
     const Frame& frame = capture.frames[0];
     current_count_ = 0;
+    bool detector_ran = true; // a det.txt covers every frame
     if (from_file_) {
         const int mot_frame = static_cast<int>(frame_index) + 1; // MOTChallenge frames count from 1
         while (file_next_ < file_detections_.size() && file_detections_[file_next_].frame < mot_frame) {
@@ -155,7 +157,9 @@ void MotProcessor::process(int64_t frame_index, const Capture& capture)
         if (frame_index % detect_every_ == 0) {
             detect_stage_->submit(frame_index, frame.share());
         }
-        if (std::optional<std::vector<mot::Detection>> d = detect_stage_->collect(frame_index)) {
+        std::optional<std::vector<mot::Detection>> d = detect_stage_->collect(frame_index);
+        detector_ran = d.has_value();
+        if (d) {
             current_count_ = std::min(d->size(), current_.size());
             std::copy_n(d->begin(), current_count_, current_.begin());
         }
@@ -163,7 +167,8 @@ void MotProcessor::process(int64_t frame_index, const Capture& capture)
     detections_total_ += current_count_;
 
     const auto t0 = std::chrono::steady_clock::now();
-    if (!tracker_.process(frame.view(), current_.data(), static_cast<int>(current_count_), &last_error_)) {
+    if (!tracker_.process(
+            frame.view(), current_.data(), static_cast<int>(current_count_), &last_error_, detector_ran)) {
         ++failed_frames_;
         return;
     }

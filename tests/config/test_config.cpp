@@ -198,6 +198,7 @@ const std::vector<std::string> kAllKeys = {
     "mot.detection_sigma",
     "mot.gate",
     "mot.max_spread",
+    "mot.confirm_frames",
     "http.enabled",
     "http.bind_address",
     "http.port",

@@ -88,6 +88,9 @@ TEST_CASE("detections from a det.txt drive the tracker frame by frame")
         for (int f = 1; f <= 6; ++f) { // two walkers of vtest's first frames, drifting right
             out << f << ",-1," << 100 + 2 * f << ",190,50,110,0.9,-1,-1,-1\n";
             out << f << ",-1," << 500 + 2 * f << ",260,55,120,0.8,-1,-1,-1\n";
+            if (f == 2) {
+                out << f << ",-1,300,100,40,90,0.6,-1,-1,-1\n"; // a false detection, on one frame only
+            }
         }
     }
     Config config = mot_config();
@@ -99,8 +102,9 @@ TEST_CASE("detections from a det.txt drive the tracker frame by frame")
     REQUIRE(frames.size() == 6);
     for (int i = 0; i < 6; ++i) {
         CAPTURE(i);
-        CHECK(frames[i]["detections"] == 2);
-        CHECK(frames[i]["tracks"].size() == 2);
+        CHECK(frames[i]["detections"] == (i == 1 ? 3 : 2));
+        // Reported once confirmed by mot.confirm_frames (3) frames of detections; the false one never.
+        CHECK(frames[i]["tracks"].size() == (i < 2 ? 0 : 2));
     }
     CHECK(run.results["track_ids"] == 2); // the same two identities throughout
     std::filesystem::remove_all(dir);
@@ -125,6 +129,7 @@ TEST_CASE("mot.gate decides whether a detection 40 px from a track starts anothe
     Config config = mot_config();
     config.mot.detector = "file";
     config.mot.detections = det.string();
+    config.mot.confirm_frames = 1; // a new track is reported from its first frame
     const Run tight = replay(config, 6); // the default gate, 30 px on the image plane
     config.mot.gate = 60.0;
     const Run wide = replay(config, 6);
@@ -153,6 +158,7 @@ TEST_CASE("mot keys are validated, naming the key")
         {"[mot]\ndetection_sigma = -1\n", "mot.detection_sigma"},
         {"[mot]\ngate = 0\n", "mot.gate"},
         {"[mot]\nmax_spread = 0\n", "mot.max_spread"},
+        {"[mot]\nconfirm_frames = 0\n", "mot.confirm_frames"},
     };
     for (const Case& c : cases) {
         CAPTURE(c.text);

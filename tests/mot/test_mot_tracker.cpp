@@ -11,6 +11,7 @@
 #include <doctest/doctest.h>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <numeric>
 #include <string>
@@ -125,6 +126,14 @@ TEST_CASE("tracker parameters are validated")
     CHECK_FALSE(p.valid(&why));
     CHECK(why.find("alpha_max") != std::string::npos);
     p.alpha_max = 0.5;
+    p.confirm_frames = 0;
+    CHECK_FALSE(p.valid(&why));
+    CHECK(why.find("confirm_frames") != std::string::npos);
+    p.confirm_frames = 3;
+    p.meanshift_max_occlusion = 1.5;
+    CHECK_FALSE(p.valid(&why));
+    CHECK(why.find("meanshift_max_occlusion") != std::string::npos);
+    p.meanshift_max_occlusion = 0.1;
     p.H_ground_from_image = cv::Matx33d::zeros();
     CHECK_FALSE(p.valid(&why));
     CHECK(why.find("singular") != std::string::npos);
@@ -134,8 +143,8 @@ TEST_CASE("identities are kept through a crossing")
 {
     // Two people cross, the nearer one fully occluding the other for a few frames, on four seeds of
     // the sequence (noise, detection jitter, misses). Figures at the time of writing (mean MOTA, mean
-    // IDF1, switches in all): mean-shift + nearest gated 0.93, 0.96, 0; mean-shift + Hungarian 0.89,
-    // 0.95, 1; without mean-shift 0.95, 0.97, 0.
+    // IDF1, switches in all): mean-shift + nearest gated 0.91, 0.95, 0; mean-shift + Hungarian 0.91,
+    // 0.95, 0; without mean-shift 0.93, 0.96, 0.
     struct Case {
         const char* name;
         bool meanshift;
@@ -217,6 +226,53 @@ TEST_CASE("no heap allocation per frame after configure")
         CHECK(ok);
         CHECK(ocellus::test::allocation_count() == 0);
         CHECK(tracker.track_count() == 2);
+    }
+}
+
+TEST_CASE("a new track is reported once confirmed; a false detection never is")
+{
+    // The crossing's first frames, with its walkers' exact boxes as detections and one false detection on
+    // frame 2 only.
+    const synth::SynthParams sp = synth::crossing_pair();
+    const synth::SynthSequence s = synth::make_sequence(sp);
+    for (int confirm : {1, 3}) {
+        CAPTURE(confirm);
+        TrackerParams p = params_for(s, sp);
+        p.confirm_frames = confirm;
+        MultiTargetTracker tracker;
+        std::string why;
+        REQUIRE(tracker.configure(p, &why));
+        for (int f = 0; f < 8; ++f) {
+            std::vector<Detection> d;
+            for (const MotBox& g : s.gt) {
+                if (g.frame == f + 1) {
+                    d.push_back(Detection {g.left_px, g.top_px, g.width_px, g.height_px, 1});
+                }
+            }
+            const std::size_t walkers = d.size();
+            if (f == 1) {
+                d.push_back(Detection {150, 20, 20, 60, 1}); // far from both walkers
+            }
+            REQUIRE(tracker.process(view_of(s.frames[f]), d.data(), static_cast<int>(d.size()), &why));
+            CAPTURE(f);
+            if (f + 1 < confirm) {
+                CHECK(tracker.track_count() == 0); // tentative: not reported
+                continue;
+            }
+            // From the confirm_frames-th frame the walkers are reported with ids 1 and 2; the false
+            // detection only when tracks are reported at birth. No id is spent on a tentative track.
+            REQUIRE(walkers == 2);
+            if (confirm == 1) {
+                CHECK(tracker.track_count() >= (f == 0 ? 2 : 3));
+                continue;
+            }
+            CHECK(tracker.track_count() == 2);
+            int max_id = 0;
+            for (int i = 0; i < tracker.track_count(); ++i) {
+                max_id = std::max(max_id, tracker.tracks()[i].id);
+            }
+            CHECK(max_id == 2);
+        }
     }
 }
 
