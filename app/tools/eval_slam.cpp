@@ -269,8 +269,6 @@ struct Outputs {
     std::string json;
     std::string plot; // empty: next to the JSON file
     std::string steps;
-    std::string ekf = "fej";
-    std::string retire_after = "3"; // empty: none
 };
 
 int finish(const std::string& task, const std::string& input, const std::vector<MethodRun>& runs,
@@ -753,9 +751,9 @@ int eval_slam(const std::vector<std::string>& args)
         *field = args[++i];
     }
     cv::setNumThreads(1);
-    const int ml = std::atoi(max_landmarks.c_str());
-    if (ml < 1 || ml > 4000) {
-        std::fprintf(stderr, "ocellus-eval slam: --max-landmarks wants 1..4000\n");
+    int ml = 0;
+    if (!tools::parse_int(max_landmarks, 1, 4000, &ml)) {
+        std::fprintf(stderr, "ocellus-eval slam: --max-landmarks wants 1..4000, not %s\n", max_landmarks.c_str());
         return kExitUsage;
     }
     if (ekf != "fej" && ekf != "standard") {

@@ -24,4 +24,11 @@ if "$eval" slam --input "$dir/rec" --gt "$dir/missing.tum" --json "$dir/x.json" 
     echo "a missing ground truth was accepted"; exit 1
 fi
 grep -q "missing.tum" "$dir/err"
+for bad in "--max-landmarks 12x" "--max-landmarks 0" "--recycle-after -1"; do
+    # shellcheck disable=SC2086 # the flag and its value are two words
+    if "$eval" slam --sim "$world" $bad --json "$dir/x.json" 2>"$dir/err"; then
+        echo "$bad was accepted"; exit 1
+    fi
+    grep -q -- "${bad%% *} wants" "$dir/err" || { echo "$bad: no message naming the flag"; cat "$dir/err"; exit 1; }
+done
 echo ok
