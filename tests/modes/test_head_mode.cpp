@@ -274,7 +274,8 @@ TEST_CASE("head.target = \"mot\": the gaze holds one track of the multi-target t
         // The head turns towards it: left (positive pan) for the walker left of the centre.
         CHECK((last["head_deg"][0].get<double>() > 0) == (want[0] < 320));
         CHECK(std::abs(last["target_deg"][0].get<double>() - last["head_deg"][0].get<double>()) < 1.0);
-        for (std::size_t i = 3; i < frames.size(); ++i) {
+        // The second walker, detected from frame 3, is reported from frame 5 (mot.confirm_frames 3).
+        for (std::size_t i = 4; i < frames.size(); ++i) {
             CAPTURE(i);
             CHECK(frames[i]["score"].get<double>() == want_id); // held, never switched
         }
