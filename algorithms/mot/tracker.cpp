@@ -68,6 +68,9 @@ bool TrackerParams::valid(std::string* why) const
         !(max_spread > 0)) {
         return fail(why, "lambda, dynamics_sigma, detection_sigma, meanshift_var, gate and max_spread must be > 0");
     }
+    if (!(detection_likelihood_px >= 0) || !std::isfinite(detection_likelihood_px)) {
+        return fail(why, "detection_likelihood_px must be >= 0 (0: off)");
+    }
     if (!(damping >= 0 && damping <= 1)) {
         return fail(why, "damping must be in [0, 1]");
     }
@@ -87,6 +90,9 @@ bool TrackerParams::valid(std::string* why) const
     }
     if (confirm_frames < 1) {
         return fail(why, "confirm_frames must be >= 1");
+    }
+    if (!(birth_max_iou >= 0 && birth_max_iou <= 1)) {
+        return fail(why, "birth_max_iou must be in [0, 1]");
     }
     if (!(size_gain >= 0 && size_gain <= 1)) {
         return fail(why, "size_gain must be in [0, 1]");
@@ -261,7 +267,7 @@ void MultiTargetTracker::associate(int n)
         det_track_[j] = -1;
         for (int i = 0; i < T; ++i) {
             if (cost_[static_cast<std::size_t>(i) * n + j] < Assignment::kForbidden) {
-                det_track_[j] = -2; // inside some gate: never a birth
+                det_track_[j] = -2; // inside some gate: a birth only if no track takes it (birth_max_iou)
                 break;
             }
         }
@@ -431,6 +437,12 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det, bool means
             d2 = std::max(0.0, 1.0 - bhattacharyya_coefficient(hist_.data(), t.reference.data(), nb, p_.colour.simd));
         }
         q.log_w = -p_.lambda * d2 + log_normal2(x - m_x, y - m_y, var) - log_q; // eq. 14 (eq. 2 without mean-shift)
+        if (det && p_.detection_likelihood_px > 0) {
+            const cv::Point2d f = to_image(x, y);
+            const double du = f.x - (det->left_px + 0.5 * det->width_px);
+            const double dv = f.y - (det->top_px + det->height_px);
+            q.log_w -= 0.5 * (du * du + dv * dv) / (p_.detection_likelihood_px * p_.detection_likelihood_px);
+        }
         max_log_w = std::max(max_log_w, q.log_w);
     }
     // Normalise, estimate, spread.
@@ -519,6 +531,26 @@ double MultiTargetTracker::occluded_fraction(const Target& t) const
     return worst;
 }
 
+double MultiTargetTracker::max_track_iou(const Detection& d) const
+{
+    double worst = 0;
+    for (const Target& t : targets_) {
+        if (!t.alive) {
+            continue;
+        }
+        const Box2 b = box_at(t, t.ex, t.ey, t.mean_scale);
+        const double w =
+            std::min(d.left_px + d.width_px, b.cx_px + b.half_w_px) - std::max(d.left_px, b.cx_px - b.half_w_px);
+        const double h =
+            std::min(d.top_px + d.height_px, b.cy_px + b.half_h_px) - std::max(d.top_px, b.cy_px - b.half_h_px);
+        if (w > 0 && h > 0) {
+            const double inter = w * h;
+            worst = std::max(worst, inter / (d.width_px * d.height_px + 4.0 * b.half_w_px * b.half_h_px - inter));
+        }
+    }
+    return worst;
+}
+
 void MultiTargetTracker::compensate_camera_motion(const cv::Mat& bgr)
 {
     cv::cvtColor(bgr, grey_, cv::COLOR_BGR2GRAY);
@@ -587,8 +619,12 @@ bool MultiTargetTracker::process(
             step_target(t, track_det_[i] >= 0 ? &dets_[track_det_[i]] : nullptr, meanshift_[i] != 0, detector_ran);
         }
     }
+    // Births: a detection outside every gate, or one no track took that overlaps no track's box (a person
+    // walking into the gate of another's track, or back into view after their own track was lost).
     for (int j = 0; j < n; ++j) {
-        if (det_track_[j] == -1) {
+        const int i = det_track_[j];
+        const bool taken = i >= 0 && track_det_[i] == j;
+        if (i == -1 || (!taken && max_track_iou(dets_[j]) < p_.birth_max_iou)) {
             birth(dets_[j]);
         }
     }

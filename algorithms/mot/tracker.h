@@ -24,7 +24,13 @@
 // not become a track (SORT's min_hits). A target whose box a nearer track's box covers by more than
 // meanshift_max_occlusion is not mean-shifted that frame: the shift would pull its particles onto the edge
 // of the person in front, and the track would then ride along with that person. The box size follows the
-// associated detections (size_gain) instead of keeping the birth detection's.
+// associated detections (size_gain) instead of keeping the birth detection's. The associated detection is
+// also an observation (detection_likelihood_px): the weights take the Gaussian likelihood of its foot point
+// given the particle's, in the image, besides the colour likelihood. The paper uses the detection in the
+// proposal only, so the estimate is where the colour fits best, which on a person in plain clothes is a few
+// pixels either way; the detector's box is tighter. A detection inside a gate that no track takes starts a
+// track when it overlaps no track's box by birth_max_iou: in the paper's rule it never does, so a person whose
+// track was lost next to another's went untracked for as long as they walked inside that track's gate.
 // All buffers are sized by configure(); process() allocates nothing. Deterministic for a given seed.
 // With motion_compensation (on by default) the frame-to-frame homography of the background
 // (camera_motion.h) is chained onto the image-to-ground mapping before prediction, so a panning camera
@@ -59,6 +65,8 @@ struct TrackerParams {
     double damping = 1.0; // A = (1 + damping) I, B = -damping I; 1: constant velocity
     double dynamics_sigma = 4.0; // ground units per frame
     double detection_sigma = 3.0; // ground units, the detection's Gaussian in q_det
+    double detection_likelihood_px =
+        3.0; // the associated detection's foot point as an observation, N(particle's image foot; sigma^2 I) (0: off)
     double alpha_max = 0.5;
     bool use_meanshift = true;
     int meanshift_iterations = 3;
@@ -75,6 +83,8 @@ struct TrackerParams {
     int max_missed_frames = 15;
     double size_gain = 0.2; // box size <- size + g (detection's size / scale - size) on a frame with a detection
                             // (0: the birth detection's size)
+    double birth_max_iou = 0.3; // a detection inside a gate that no track takes starts a track when its box overlaps
+                                // every track's box less than this (IoU; 0: only detections outside every gate)
     int confirm_frames = 3; // a new track is reported, and gets its id, after detections on its first this many
                             // detector frames; a tentative track that misses one is removed (1: reported at birth)
     bool motion_compensation = true; // chain the background's frame-to-frame homography onto the ground map
@@ -157,6 +167,7 @@ private:
     void step_target(Target& t, const Detection* det, bool meanshift, bool detector_ran);
     void associate(int n);
     double occluded_fraction(const Target& t) const;
+    double max_track_iou(const Detection& d) const; // the largest IoU of d with a live track's box
 
     void compensate_camera_motion(const cv::Mat& bgr);
 

@@ -827,6 +827,12 @@ const std::vector<KeySpec>& schema()
             .field = &field<&Config::mot, &MotConfig::detection_sigma>,
             .range = Range {0, 10000, true, false},
             .doc = "Spread of the detection-driven part of the boosted proposal, in ground units."},
+        {.path = "mot.detection_likelihood_px",
+            .field = &field<&Config::mot, &MotConfig::detection_likelihood_px>,
+            .range = Range {0, 1000},
+            .doc = "The detection given to a track is also an observation: its foot point weights each particle by a "
+                   "Gaussian of this standard deviation in image pixels, besides the colour likelihood (about the "
+                   "detector's own box jitter). 0 uses the detection in the proposal only, as the paper does."},
         {.path = "mot.gate",
             .field = &field<&Config::mot, &MotConfig::gate>,
             .range = Range {0, 100000, true, false},
@@ -836,6 +842,14 @@ const std::vector<KeySpec>& schema()
             .field = &field<&Config::mot, &MotConfig::max_spread>,
             .range = Range {0, 100000, true, false},
             .doc = "A track whose particles spread wider than this (standard deviation, ground units) is removed."},
+        {.path = "mot.birth_max_iou",
+            .field = &field<&Config::mot, &MotConfig::birth_max_iou>,
+            .range = Range {0, 1},
+            .doc =
+                "A detection inside a track's gate that no track takes starts a new track when its box overlaps "
+                "every track's box less than this (IoU): a person walking next to another's track, or back into view "
+                "after their own was lost. 0 starts tracks only from detections outside every gate, as the paper "
+                "does."},
         {.path = "mot.confirm_frames",
             .field = &field<&Config::mot, &MotConfig::confirm_frames>,
             .range = Range {1, 100},

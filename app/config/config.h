@@ -253,8 +253,10 @@ struct MotConfig {
     double dynamics_sigma = 4.0; // process noise per frame
     double damping = 1.0; // AR(2): A = (1 + damping) I, B = -damping I; 1: constant velocity, 0: random walk
     double detection_sigma = 3.0; // spread of the detection-driven proposal
+    double detection_likelihood_px = 3.0; // the detection's foot point as an observation, image pixels (0: off)
     double gate = 30.0; // association gate
     double max_spread = 40.0; // a track whose particles spread wider is removed
+    double birth_max_iou = 0.3; // a detection no track takes starts one when it overlaps every track's box less
     int confirm_frames = 3; // a new track is reported once detected on this many detector runs in a row
     bool operator==(const MotConfig&) const = default;
 };

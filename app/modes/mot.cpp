@@ -78,8 +78,10 @@ bool MotProcessor::configure(
     params_.dynamics_sigma = config.mot.dynamics_sigma;
     params_.damping = config.mot.damping;
     params_.detection_sigma = config.mot.detection_sigma;
+    params_.detection_likelihood_px = config.mot.detection_likelihood_px;
     params_.gate = config.mot.gate;
     params_.max_spread = config.mot.max_spread;
+    params_.birth_max_iou = config.mot.birth_max_iou;
     params_.confirm_frames = config.mot.confirm_frames;
     if (!parse_homography(config.mot.ground_homography, &params_.H_ground_from_image, why)) {
         return false;

@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <string>
 #include <vector>
@@ -41,7 +42,8 @@ TrackerParams params_for(const synth::SynthSequence& s, const synth::SynthParams
     p.H_ground_from_image = s.H_ground_from_image;
     p.particles = 60;
     p.colour.pixel_step = 2;
-    p.dynamics_sigma = 1.0;
+    p.dynamics_sigma = 0.5; // the evaluation's ground-plane settings (decimetres)
+    p.damping = 0.5;
     p.detection_sigma = 2.0;
     p.gate = 12;
     p.max_spread = 8;
@@ -134,6 +136,17 @@ TEST_CASE("tracker parameters are validated")
     CHECK_FALSE(p.valid(&why));
     CHECK(why.find("meanshift_max_occlusion") != std::string::npos);
     p.meanshift_max_occlusion = 0.1;
+    p.detection_likelihood_px = -1;
+    CHECK_FALSE(p.valid(&why));
+    CHECK(why.find("detection_likelihood_px") != std::string::npos);
+    p.detection_likelihood_px = std::numeric_limits<double>::quiet_NaN();
+    CHECK_FALSE(p.valid(&why));
+    p.detection_likelihood_px = 0;
+    CHECK(p.valid(&why));
+    p.birth_max_iou = 1.5;
+    CHECK_FALSE(p.valid(&why));
+    CHECK(why.find("birth_max_iou") != std::string::npos);
+    p.birth_max_iou = 0.3;
     p.H_ground_from_image = cv::Matx33d::zeros();
     CHECK_FALSE(p.valid(&why));
     CHECK(why.find("singular") != std::string::npos);
@@ -143,8 +156,8 @@ TEST_CASE("identities are kept through a crossing")
 {
     // Two people cross, the nearer one fully occluding the other for a few frames, on four seeds of
     // the sequence (noise, detection jitter, misses). Figures at the time of writing (mean MOTA, mean
-    // IDF1, switches in all): mean-shift + nearest gated 0.91, 0.95, 0; mean-shift + Hungarian 0.91,
-    // 0.95, 0; without mean-shift 0.93, 0.96, 0.
+    // IDF1, switches in all): mean-shift + nearest gated 0.94, 0.97, 0; mean-shift + Hungarian 0.93,
+    // 0.96, 0; without mean-shift 0.91, 0.95, 0.
     struct Case {
         const char* name;
         bool meanshift;
@@ -186,6 +199,33 @@ TEST_CASE("identities are kept through a crossing")
         CHECK(switches <= 1);
         CHECK(idf1 > 0.9);
         CHECK(mota > 0.85);
+    }
+}
+
+TEST_CASE("the associated detection as an observation tightens the boxes")
+{
+    // On the crossing seeds, the boxes matched to the ground truth overlap it more (MOTP, mean IoU) when the
+    // detection's foot point also weights the particles than when it only draws them. Figures at the time
+    // of writing: mean MOTP 0.76 without, 0.84 (mean-shift) and 0.85 (without) with.
+    constexpr int kSeeds = 4;
+    const synth::SynthParams sp = synth::crossing_pair();
+    for (const bool meanshift : {true, false}) {
+        CAPTURE(meanshift);
+        double motp[2] = {0, 0};
+        for (uint64_t seed = 1; seed <= kSeeds; ++seed) {
+            synth::SynthParams q = sp;
+            q.seed = seed;
+            const synth::SynthSequence s = synth::make_sequence(q);
+            for (int k = 0; k < 2; ++k) {
+                TrackerParams p = params_for(s, sp);
+                p.use_meanshift = meanshift;
+                p.detection_likelihood_px = k == 0 ? 0.0 : 3.0;
+                p.seed = seed;
+                motp[k] += score_mot(s.gt, run(s, p), MotMetricsParams {}).motp / kSeeds;
+            }
+        }
+        MESSAGE("mean MOTP without the detection likelihood ", motp[0], ", with ", motp[1]);
+        CHECK(motp[1] > motp[0] + 0.03);
     }
 }
 
@@ -273,6 +313,39 @@ TEST_CASE("a new track is reported once confirmed; a false detection never is")
             }
             CHECK(max_id == 2);
         }
+    }
+}
+
+TEST_CASE("a person inside another's gate gets a track of their own")
+{
+    // Walker 1's exact box every frame; from frame 3 a second person's box beside it (1.2 box widths to the
+    // right: no overlap, about 6 dm away on the ground, inside the 12 dm gate of walker 1's track). Walker 1's
+    // track takes its own detection; the other, taken by no track, starts one unless births are limited to
+    // detections outside every gate (the paper's rule, birth_max_iou 0).
+    const synth::SynthParams sp = synth::crossing_pair();
+    const synth::SynthSequence s = synth::make_sequence(sp);
+    for (const double birth_max_iou : {0.0, 0.3}) {
+        CAPTURE(birth_max_iou);
+        TrackerParams p = params_for(s, sp);
+        p.birth_max_iou = birth_max_iou;
+        MultiTargetTracker tracker;
+        std::string why;
+        REQUIRE(tracker.configure(p, &why));
+        constexpr int kFrames = 10;
+        for (int f = 0; f < kFrames; ++f) {
+            std::vector<Detection> d;
+            for (const MotBox& g : s.gt) {
+                if (g.frame == f + 1 && g.id == 1) {
+                    d.push_back(Detection {g.left_px, g.top_px, g.width_px, g.height_px, 1});
+                    if (f >= 3) {
+                        d.push_back(Detection {g.left_px + 1.2 * g.width_px, g.top_px, g.width_px, g.height_px, 1});
+                    }
+                }
+            }
+            REQUIRE(tracker.process(view_of(s.frames[f]), d.data(), static_cast<int>(d.size()), &why));
+        }
+        REQUIRE(tracker.track_count() >= 1);
+        CHECK(tracker.track_count() == (birth_max_iou > 0 ? 2 : 1));
     }
 }
 
