@@ -51,6 +51,16 @@ double gaussian_overlap(double m1x, double m1y, double v1x, double v1y, double m
     return std::exp(-db);
 }
 
+// The area two boxes share (0 when apart).
+double intersection_area(const Box2& a, const Box2& b)
+{
+    const double w =
+        std::min(a.cx_px + a.half_w_px, b.cx_px + b.half_w_px) - std::max(a.cx_px - a.half_w_px, b.cx_px - b.half_w_px);
+    const double h =
+        std::min(a.cy_px + a.half_h_px, b.cy_px + b.half_h_px) - std::max(a.cy_px - a.half_h_px, b.cy_px - b.half_h_px);
+    return w > 0 && h > 0 ? w * h : 0.0;
+}
+
 } // namespace
 
 bool TrackerParams::valid(std::string* why) const
@@ -138,6 +148,7 @@ bool MultiTargetTracker::configure(const TrackerParams& params, std::string* why
     det_track_.assign(p_.max_detections, -1);
     track_det_.assign(p_.max_targets, -1);
     meanshift_.assign(p_.max_targets, 0);
+    est_box_.assign(p_.max_targets, {});
     det_ground_.assign(p_.max_detections, {});
     dets_.assign(p_.max_detections, {});
     cdf_.assign(p_.particles, 0.0);
@@ -506,46 +517,46 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det, bool means
     }
 }
 
-double MultiTargetTracker::occluded_fraction(const Target& t) const
+Box2 MultiTargetTracker::estimate_box(const Target& t) const
 {
-    const Box2 a = box_at(t, t.ex, t.ey, t.mean_scale);
+    return box_at(t, t.ex, t.ey, t.mean_scale);
+}
+
+double MultiTargetTracker::occluded_fraction(int i) const
+{
+    const Box2& a = est_box_[i];
     const double foot = a.cy_px + a.half_h_px;
     const double area = 4.0 * a.half_w_px * a.half_h_px;
+    if (!(area > 0)) {
+        return 0;
+    }
     double worst = 0;
-    for (const Target& o : targets_) {
-        if (&o == &t || !o.alive) {
-            continue;
+    for (int k = 0; k < p_.max_targets; ++k) {
+        const Box2& b = est_box_[k];
+        if (k == i || !targets_[k].alive || b.cy_px + b.half_h_px <= foot) {
+            continue; // itself, gone, or farther away (behind it)
         }
-        const Box2 b = box_at(o, o.ex, o.ey, o.mean_scale);
-        if (b.cy_px + b.half_h_px <= foot) {
-            continue; // farther away: behind t
-        }
-        const double w = std::min(a.cx_px + a.half_w_px, b.cx_px + b.half_w_px) -
-            std::max(a.cx_px - a.half_w_px, b.cx_px - b.half_w_px);
-        const double h = std::min(a.cy_px + a.half_h_px, b.cy_px + b.half_h_px) -
-            std::max(a.cy_px - a.half_h_px, b.cy_px - b.half_h_px);
-        if (w > 0 && h > 0 && area > 0) {
-            worst = std::max(worst, w * h / area);
-        }
+        worst = std::max(worst, intersection_area(a, b) / area);
     }
     return worst;
 }
 
 double MultiTargetTracker::max_track_iou(const Detection& d) const
 {
+    Box2 a;
+    a.half_w_px = 0.5 * d.width_px;
+    a.half_h_px = 0.5 * d.height_px;
+    a.cx_px = d.left_px + a.half_w_px;
+    a.cy_px = d.top_px + a.half_h_px;
     double worst = 0;
     for (const Target& t : targets_) {
         if (!t.alive) {
             continue;
         }
-        const Box2 b = box_at(t, t.ex, t.ey, t.mean_scale);
-        const double w =
-            std::min(d.left_px + d.width_px, b.cx_px + b.half_w_px) - std::max(d.left_px, b.cx_px - b.half_w_px);
-        const double h =
-            std::min(d.top_px + d.height_px, b.cy_px + b.half_h_px) - std::max(d.top_px, b.cy_px - b.half_h_px);
-        if (w > 0 && h > 0) {
-            const double inter = w * h;
-            worst = std::max(worst, inter / (d.width_px * d.height_px + 4.0 * b.half_w_px * b.half_h_px - inter));
+        const Box2 b = estimate_box(t);
+        const double inter = intersection_area(a, b);
+        if (inter > 0) {
+            worst = std::max(worst, inter / (4.0 * (a.half_w_px * a.half_h_px + b.half_w_px * b.half_h_px) - inter));
         }
     }
     return worst;
@@ -558,7 +569,7 @@ void MultiTargetTracker::compensate_camera_motion(const cv::Mat& bgr)
     int n = 0;
     for (const Target& t : targets_) {
         if (t.alive) {
-            exclude_[n++] = box_at(t, t.ex, t.ey, t.mean_scale);
+            exclude_[n++] = estimate_box(t);
         }
     }
     if (!motion_.estimate(grey_, exclude_.data(), n)) {
@@ -601,7 +612,7 @@ bool MultiTargetTracker::process(
         if (!t.alive) {
             continue;
         }
-        const Box2 b = box_at(t, t.ex, t.ey, t.mean_scale);
+        const Box2 b = estimate_box(t);
         const bool outside = b.cx_px < 0 || b.cx_px >= p_.image_width || b.cy_px < 0 || b.cy_px >= p_.image_height;
         if (t.spread > p_.max_spread || t.missed > p_.max_missed_frames || outside) {
             t.alive = false;
@@ -610,8 +621,10 @@ bool MultiTargetTracker::process(
     associate(n);
     // Occlusion from the estimates before this frame's updates, the same for every target.
     for (int i = 0; i < p_.max_targets; ++i) {
-        meanshift_[i] =
-            targets_[i].alive && p_.use_meanshift && occluded_fraction(targets_[i]) <= p_.meanshift_max_occlusion;
+        est_box_[i] = estimate_box(targets_[i]);
+    }
+    for (int i = 0; i < p_.max_targets; ++i) {
+        meanshift_[i] = targets_[i].alive && p_.use_meanshift && occluded_fraction(i) <= p_.meanshift_max_occlusion;
     }
     for (int i = 0; i < p_.max_targets; ++i) {
         Target& t = targets_[i];
@@ -633,7 +646,7 @@ bool MultiTargetTracker::process(
         if (!t.alive || !t.confirmed) {
             continue;
         }
-        const Box2 b = box_at(t, t.ex, t.ey, t.mean_scale);
+        const Box2 b = estimate_box(t);
         TrackOutput& o = outputs_[output_count_++];
         o.id = t.id;
         o.x_ground = t.ex;

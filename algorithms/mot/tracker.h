@@ -166,7 +166,8 @@ private:
     void birth(const Detection& d);
     void step_target(Target& t, const Detection* det, bool meanshift, bool detector_ran);
     void associate(int n);
-    double occluded_fraction(const Target& t) const;
+    Box2 estimate_box(const Target& t) const; // the box of the weighted-mean estimate
+    double occluded_fraction(int i) const; // the largest part of target i's box a nearer track's box covers (est_box_)
     double max_track_iou(const Detection& d) const; // the largest IoU of d with a live track's box
 
     void compensate_camera_motion(const cv::Mat& bgr);
@@ -193,6 +194,7 @@ private:
     std::vector<int> det_track_; // per detection: target index or -1 (outside all gates)
     std::vector<int> track_det_; // per target: detection index or -1
     std::vector<uint8_t> meanshift_; // per target: mean-shift this frame (not occluded)
+    std::vector<Box2> est_box_; // per target: the previous frame's estimate's box, for the occlusion test
     std::vector<cv::Point2d> det_ground_;
     std::vector<Detection> dets_;
     std::vector<double> cdf_;
