@@ -32,6 +32,9 @@
 //   ocellus-eval mot --write-seq DIR
 //       writes the four panning scenes in that layout (PNG frames, exact gt.txt, the noisy det.txt).
 //
+//   --per-sequence (with --synth or --seq) adds each sequence's scores, "sequences": {<sequence>[#run]: {<method>:
+//   scores}}, to find the sequences where two methods differ; --plot then draws every sequence.
+//
 //   --plot DIR writes an identity timeline per method (and, with --synth, per scene's first sequence):
 //   one row per ground-truth track, one column per frame, coloured by the result track it was matched
 //   to (one colour per result id), grey where it was missed, white where the target is absent, and a
@@ -247,8 +250,10 @@ std::span<const mot::TrackOutput> method_tracks(
 
 // Runs every method on every sequence, `runs` times with other tracker seeds (a fixed scene set scored over
 // several random streams), sums the scores per method and adds them to doc["methods"] as <method><suffix>.
+// With per_sequence each sequence's scores also go to doc["sequences"][<sequence>[#run]][<method>], and
+// --plot draws every sequence's first run, not only the first sequence's.
 int run_methods(const std::vector<EvalSequence>& seqs, int runs, const std::vector<Method>& methods,
-    const std::string& suffix, const std::string& plot_dir, nlohmann::json* doc)
+    const std::string& suffix, const std::string& plot_dir, bool per_sequence, nlohmann::json* doc)
 {
     for (const Method& m : methods) {
         mot::MotScores total;
@@ -289,9 +294,15 @@ int run_methods(const std::vector<EvalSequence>& seqs, int runs, const std::vect
                 mc_failures += tracker.camera_motion().failures();
             }
             std::vector<mot::MotMatch> matches;
-            accumulate(mot::score_mot(seq.gt, out, mot::MotMetricsParams {}, plot_dir.empty() ? nullptr : &matches),
-                &total, &iou_sum);
-            if (!plot_dir.empty() && run == 0) {
+            const mot::MotScores sc =
+                mot::score_mot(seq.gt, out, mot::MotMetricsParams {}, plot_dir.empty() ? nullptr : &matches);
+            accumulate(sc, &total, &iou_sum);
+            if (per_sequence) {
+                const std::string key =
+                    seq.name + suffix + (runs > 1 ? "#" + std::to_string(run / seqs.size() + 1) : "");
+                (*doc)["sequences"][key][m.name] = scores_json(sc);
+            }
+            if (!plot_dir.empty() && (run == 0 || (per_sequence && run < seqs.size()))) {
                 const std::string title = std::string(m.name) + " on " + seq.name;
                 const std::string path = plot_dir + "/mot_" + m.name + "_" + seq.name + ".png";
                 if (!write_identity_timeline(matches, title, path, &why)) {
@@ -375,7 +386,8 @@ bool has_scene(const std::string& list, const char* scene)
     return false;
 }
 
-int eval_synth(int seeds, const std::string& scenes, const std::string& json, const std::string& plot_dir)
+int eval_synth(
+    int seeds, const std::string& scenes, const std::string& json, const std::string& plot_dir, bool per_sequence)
 {
     nlohmann::json doc = tool_document("mot", "synthetic sequences (" + scenes + "), seeds 1.." + std::to_string(seeds));
     struct Scene {
@@ -395,7 +407,7 @@ int eval_synth(int seeds, const std::string& scenes, const std::string& json, co
             sp.seed = static_cast<uint64_t>(seed);
             seqs.push_back(from_synth(sp, std::string(scene.name) + "_seed" + std::to_string(seed)));
         }
-        if (run_methods(seqs, 1, particle_methods(), scene.suffix, plot_dir, &doc) != 0) {
+        if (run_methods(seqs, 1, particle_methods(), scene.suffix, plot_dir, per_sequence, &doc) != 0) {
             return 1;
         }
         doc["image_size"] = std::to_string(sp.width) + "x" + std::to_string(sp.height);
@@ -403,7 +415,8 @@ int eval_synth(int seeds, const std::string& scenes, const std::string& json, co
     if (has_scene(scenes, "pan")) {
         const std::vector<EvalSequence> seqs = panning_sequences();
         // The four scenes are fixed: --seeds sets how many tracker seeds each is run with.
-        if (run_methods(seqs, seeds, with_and_without_motion_compensation(), "@pan", plot_dir, &doc) != 0) {
+        if (run_methods(seqs, seeds, with_and_without_motion_compensation(), "@pan", plot_dir, per_sequence, &doc) !=
+            0) {
             return 1;
         }
         doc["pan_sequences"] = {{"count", seqs.size()}, {"tracker_runs", seeds}, {"frames_each", seqs[0].frames.size()},
@@ -596,7 +609,8 @@ bool read_sequence(const std::string& dir, EvalSequence* seq, std::string* why)
     return true;
 }
 
-int eval_sequences(const std::vector<std::string>& dirs, const std::string& json, const std::string& plot_dir)
+int eval_sequences(
+    const std::vector<std::string>& dirs, const std::string& json, const std::string& plot_dir, bool per_sequence)
 {
     std::vector<EvalSequence> seqs(dirs.size());
     std::string why;
@@ -609,7 +623,7 @@ int eval_sequences(const std::vector<std::string>& dirs, const std::string& json
         input += (i ? " " : "") + dirs[i];
     }
     nlohmann::json doc = tool_document("mot", input);
-    if (run_methods(seqs, 1, with_and_without_motion_compensation(), "", plot_dir, &doc) != 0) {
+    if (run_methods(seqs, 1, with_and_without_motion_compensation(), "", plot_dir, per_sequence, &doc) != 0) {
         return 1;
     }
     return write_tool_json(json, doc) ? 0 : 1;
@@ -782,6 +796,7 @@ int eval_mot(const std::vector<std::string>& args)
     std::string write_dir;
     std::vector<std::string> seq_dirs;
     std::string plot_dir;
+    bool per_sequence = false;
     std::string video;
     std::string res_dir;
     int video_frames = 0;
@@ -831,6 +846,8 @@ int eval_mot(const std::vector<std::string>& args)
             json = args[++i];
         } else if (has_value && args[i] == "--plot") {
             plot_dir = args[++i];
+        } else if (args[i] == "--per-sequence") {
+            per_sequence = true;
         } else if (has_value && args[i] == "--iou") {
             char* end = nullptr;
             params.iou_threshold = std::strtod(args[i + 1].c_str(), &end);
@@ -856,14 +873,14 @@ int eval_mot(const std::vector<std::string>& args)
         return eval_video(video, video_frames, detect_scale, res_dir, json);
     }
     if (!seq_dirs.empty()) {
-        return eval_sequences(seq_dirs, json, plot_dir);
+        return eval_sequences(seq_dirs, json, plot_dir, per_sequence);
     }
     if (synth) {
         if (!has_scene(scenes, "crossing") && !has_scene(scenes, "crowd") && !has_scene(scenes, "pan")) {
             std::fprintf(stderr, "ocellus-eval mot: --scenes wants a comma-separated list of crossing, crowd, pan\n");
             return kExitUsage;
         }
-        return eval_synth(seeds, scenes, json, plot_dir);
+        return eval_synth(seeds, scenes, json, plot_dir, per_sequence);
     }
     if (gt_path.empty() || res_path.empty()) {
         std::fprintf(stderr, "ocellus-eval mot: needs --gt FILE and --res FILE\n");

@@ -1,8 +1,8 @@
 #!/bin/sh
 # ocellus-eval mot on MOTChallenge folders, end to end: --write-seq writes the four panning scenes
 # (seqinfo.ini, img1/, gt/gt.txt, det/det.txt), the first 40 frames of one are scored with --seq by
-# every method (with and without camera-motion compensation), and broken folders are refused with the
-# file and the fault.
+# every method (with and without camera-motion compensation, and per sequence), and broken folders are
+# refused with the file and the fault.
 set -eu
 eval_bin="$1"
 dir=$(mktemp -d)
@@ -27,7 +27,7 @@ done
 sed 's/^seqLength=300$/seqLength=40/; s/^name=.*/name=pan40/' "$src/seqinfo.ini" > "$cut/seqinfo.ini"
 awk -F, '$1 <= 40' "$src/gt/gt.txt" > "$cut/gt/gt.txt"
 awk -F, '$1 <= 40' "$src/det/det.txt" > "$cut/det/det.txt"
-"$eval_bin" mot --seq "$cut" --json "$dir/out.json" 2> "$dir/eval.log"
+"$eval_bin" mot --seq "$cut" --per-sequence --json "$dir/out.json" 2> "$dir/eval.log"
 python3 - "$dir/out.json" "$cut" <<'PY'
 import json, sys
 doc = json.load(open(sys.argv[1]))
@@ -39,6 +39,12 @@ for n in names + [m + "_no_motion_compensation" for m in names if m != "sort_lik
         assert k in m, (n, k)
     # Exact ground truth and mildly noisy detections of four walkers: every method tracks them.
     assert m["mota"] > 0.5 and m["idf1"] > 0.6, (n, m)
+# --per-sequence: one folder, so its scores are the totals.
+seqs = doc["sequences"]
+assert list(seqs) == ["pan40"], list(seqs)
+for n, m in doc["methods"].items():
+    for k in ["mota", "idf1", "id_switches", "false_positives", "false_negatives", "result_tracks"]:
+        assert seqs["pan40"][n][k] == m[k], (n, k, seqs["pan40"][n][k], m[k])
 PY
 # Broken folders.
 broken="$dir/broken"
