@@ -95,8 +95,11 @@ bool TrackerParams::valid(std::string* why) const
         !(meanshift_max_occlusion >= 0 && meanshift_max_occlusion <= 1)) {
         return fail(why, "meanshift_min_similarity and meanshift_max_occlusion must be in [0, 1]");
     }
-    if (max_missed_frames < 0) {
-        return fail(why, "max_missed_frames must be >= 0");
+    if (max_missed_frames < 0 || max_occluded_frames < 0) {
+        return fail(why, "max_missed_frames and max_occluded_frames must be >= 0");
+    }
+    if (!(occluded_min_fraction > 0 && occluded_min_fraction <= 1)) {
+        return fail(why, "occluded_min_fraction must be in (0, 1]");
     }
     if (confirm_frames < 1) {
         return fail(why, "confirm_frames must be >= 1");
@@ -238,6 +241,8 @@ void MultiTargetTracker::birth(const Detection& d)
     t.hits = 1;
     t.age = 0;
     t.missed = 0;
+    t.missed_visible = 0;
+    t.occluded = false;
     t.width_px = d.width_px;
     t.height_px = d.height_px;
     t.ex = t.pex = z.x;
@@ -499,6 +504,7 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det, bool means
     t.particles.swap(t.scratch);
     ++t.age;
     t.missed = det ? 0 : t.missed + 1;
+    t.missed_visible = det ? 0 : (t.occluded ? t.missed_visible : t.missed_visible + 1);
     if (det) {
         ++t.hits;
         // The box size follows the detections (the birth detection's size has its jitter, and a person
@@ -614,7 +620,9 @@ bool MultiTargetTracker::process(
         }
         const Box2 b = estimate_box(t);
         const bool outside = b.cx_px < 0 || b.cx_px >= p_.image_width || b.cy_px < 0 || b.cy_px >= p_.image_height;
-        if (t.spread > p_.max_spread || t.missed > p_.max_missed_frames || outside) {
+        const bool unsupported = t.missed_visible > p_.max_missed_frames ||
+            t.missed > std::max(p_.max_missed_frames, p_.max_occluded_frames);
+        if (t.spread > p_.max_spread || unsupported || outside) {
             t.alive = false;
         }
     }
@@ -624,7 +632,9 @@ bool MultiTargetTracker::process(
         est_box_[i] = estimate_box(targets_[i]);
     }
     for (int i = 0; i < p_.max_targets; ++i) {
-        meanshift_[i] = targets_[i].alive && p_.use_meanshift && occluded_fraction(i) <= p_.meanshift_max_occlusion;
+        const double occ = targets_[i].alive ? occluded_fraction(i) : 0.0;
+        targets_[i].occluded = occ >= p_.occluded_min_fraction;
+        meanshift_[i] = targets_[i].alive && p_.use_meanshift && occ <= p_.meanshift_max_occlusion;
     }
     for (int i = 0; i < p_.max_targets; ++i) {
         Target& t = targets_[i];

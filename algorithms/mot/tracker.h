@@ -30,7 +30,9 @@
 // proposal only, so the estimate is where the colour fits best, which on a person in plain clothes is a few
 // pixels either way; the detector's box is tighter. A detection inside a gate that no track takes starts a
 // track when it overlaps no track's box by birth_max_iou: in the paper's rule it never does, so a person whose
-// track was lost next to another's went untracked for as long as they walked inside that track's gate.
+// track was lost next to another's went untracked for as long as they walked inside that track's gate. And a
+// target hidden behind a nearer track misses its detections for a reason: those frames do not count toward
+// max_missed_frames (up to max_occluded_frames), so the track waits for the person to come out.
 // All buffers are sized by configure(); process() allocates nothing. Deterministic for a given seed.
 // With motion_compensation (on by default) the frame-to-frame homography of the background
 // (camera_motion.h) is chained onto the image-to-ground mapping before prediction, so a panning camera
@@ -81,6 +83,10 @@ struct TrackerParams {
     Association association = Association::NearestGated;
     double max_spread = 40.0; // ground units, std of the particle positions
     int max_missed_frames = 15;
+    int max_occluded_frames = 60; // frames without a detection while a nearer track's box covers the target by at
+                                  // least occluded_min_fraction do not count toward max_missed_frames, up to this many
+                                  // in all (<= max_missed_frames: off)
+    double occluded_min_fraction = 0.3;
     double size_gain = 0.2; // box size <- size + g (detection's size / scale - size) on a frame with a detection
                             // (0: the birth detection's size)
     double birth_max_iou = 0.3; // a detection inside a gate that no track takes starts a track when its box overlaps
@@ -146,7 +152,9 @@ private:
         int id = 0; // 0 until confirmed
         int hits = 0; // frames with a detection
         int age = 0;
-        int missed = 0;
+        int missed = 0; // frames since the last detection
+        int missed_visible = 0; // of those, frames it was not occluded
+        bool occluded = false; // this frame, by a nearer track's box (occluded_min_fraction)
         double width_px = 0;
         double height_px = 0;
         double ex = 0, ey = 0; // estimate

@@ -842,6 +842,17 @@ const std::vector<KeySpec>& schema()
             .field = &field<&Config::mot, &MotConfig::max_spread>,
             .range = Range {0, 100000, true, false},
             .doc = "A track whose particles spread wider than this (standard deviation, ground units) is removed."},
+        {.path = "mot.max_missed_frames",
+            .field = &field<&Config::mot, &MotConfig::max_missed_frames>,
+            .range = Range {0, 10000},
+            .doc = "A track with no detection for more than this many frames (not counting those it is hidden behind "
+                   "a nearer track) is removed."},
+        {.path = "mot.max_occluded_frames",
+            .field = &field<&Config::mot, &MotConfig::max_occluded_frames>,
+            .range = Range {0, 10000},
+            .doc = "Frames without a detection while a nearer track's box covers at least 0.3 of a track's box do not "
+                   "count toward mot.max_missed_frames, up to this many frames without a detection in all: the track "
+                   "waits for the person to come out from behind. At or below mot.max_missed_frames: no wait."},
         {.path = "mot.birth_max_iou",
             .field = &field<&Config::mot, &MotConfig::birth_max_iou>,
             .range = Range {0, 1},

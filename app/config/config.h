@@ -256,6 +256,8 @@ struct MotConfig {
     double detection_likelihood_px = 3.0; // the detection's foot point as an observation, image pixels (0: off)
     double gate = 30.0; // association gate
     double max_spread = 40.0; // a track whose particles spread wider is removed
+    int max_missed_frames = 15; // a track without a detection for longer is removed
+    int max_occluded_frames = 60; // frames hidden behind a nearer track do not count, up to this many
     double birth_max_iou = 0.3; // a detection no track takes starts one when it overlaps every track's box less
     int confirm_frames = 3; // a new track is reported once detected on this many detector runs in a row
     bool operator==(const MotConfig&) const = default;

@@ -81,6 +81,8 @@ bool MotProcessor::configure(
     params_.detection_likelihood_px = config.mot.detection_likelihood_px;
     params_.gate = config.mot.gate;
     params_.max_spread = config.mot.max_spread;
+    params_.max_missed_frames = config.mot.max_missed_frames;
+    params_.max_occluded_frames = config.mot.max_occluded_frames;
     params_.birth_max_iou = config.mot.birth_max_iou;
     params_.confirm_frames = config.mot.confirm_frames;
     if (!parse_homography(config.mot.ground_homography, &params_.H_ground_from_image, why)) {

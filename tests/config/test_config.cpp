@@ -199,6 +199,8 @@ const std::vector<std::string> kAllKeys = {
     "mot.detection_likelihood_px",
     "mot.gate",
     "mot.max_spread",
+    "mot.max_missed_frames",
+    "mot.max_occluded_frames",
     "mot.birth_max_iou",
     "mot.confirm_frames",
     "http.enabled",

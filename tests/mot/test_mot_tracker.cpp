@@ -147,6 +147,14 @@ TEST_CASE("tracker parameters are validated")
     CHECK_FALSE(p.valid(&why));
     CHECK(why.find("birth_max_iou") != std::string::npos);
     p.birth_max_iou = 0.3;
+    p.max_occluded_frames = -1;
+    CHECK_FALSE(p.valid(&why));
+    CHECK(why.find("max_occluded_frames") != std::string::npos);
+    p.max_occluded_frames = 60;
+    p.occluded_min_fraction = 0;
+    CHECK_FALSE(p.valid(&why));
+    CHECK(why.find("occluded_min_fraction") != std::string::npos);
+    p.occluded_min_fraction = 0.3;
     p.H_ground_from_image = cv::Matx33d::zeros();
     CHECK_FALSE(p.valid(&why));
     CHECK(why.find("singular") != std::string::npos);
@@ -346,6 +354,52 @@ TEST_CASE("a person inside another's gate gets a track of their own")
         }
         REQUIRE(tracker.track_count() >= 1);
         CHECK(tracker.track_count() == (birth_max_iou > 0 ? 2 : 1));
+    }
+}
+
+TEST_CASE("a track hidden behind a nearer one waits for its person")
+{
+    // The crossing with exact boxes, the walker behind undetected while the boxes overlap, and
+    // max_missed_frames 2, shorter than the overlap. Those frames do not count while the nearer track covers
+    // it (max_occluded_frames 60): the track waits and the walker keeps their identity. Without the hold it is
+    // removed and the walker comes out under a new one.
+    const synth::SynthParams sp = synth::crossing_pair();
+    const synth::SynthSequence s = synth::make_sequence(sp);
+    for (const int max_occluded : {0, 60}) {
+        CAPTURE(max_occluded);
+        TrackerParams p = params_for(s, sp);
+        p.max_missed_frames = 2;
+        p.max_occluded_frames = max_occluded;
+        MultiTargetTracker tracker;
+        std::string why;
+        REQUIRE(tracker.configure(p, &why));
+        std::vector<int> ids;
+        int hidden_frames = 0;
+        for (int f = 0; f < sp.frames; ++f) {
+            std::vector<MotBox> boxes;
+            for (const MotBox& g : s.gt) {
+                if (g.frame == f + 1) {
+                    boxes.push_back(g);
+                }
+            }
+            REQUIRE(boxes.size() == 2);
+            std::vector<Detection> d;
+            const bool overlap = box_iou(boxes[0], boxes[1]) > 0;
+            hidden_frames += overlap ? 1 : 0;
+            for (const MotBox& g : boxes) {
+                if (!(overlap && g.id == 2)) { // walker 2 is the farther one
+                    d.push_back(Detection {g.left_px, g.top_px, g.width_px, g.height_px, 1});
+                }
+            }
+            REQUIRE(tracker.process(view_of(s.frames[f]), d.data(), static_cast<int>(d.size()), &why));
+            for (int i = 0; i < tracker.track_count(); ++i) {
+                ids.push_back(tracker.tracks()[i].id);
+            }
+        }
+        CHECK(hidden_frames > p.max_missed_frames + 1);
+        std::sort(ids.begin(), ids.end());
+        const auto identities = std::unique(ids.begin(), ids.end()) - ids.begin();
+        CHECK(identities == (max_occluded > 0 ? 2 : 3));
     }
 }
 
