@@ -51,6 +51,22 @@ double gaussian_overlap(double m1x, double m1y, double v1x, double v1y, double m
     return std::exp(-db);
 }
 
+// A detection's box, and its foot point (bottom centre) in the image.
+Box2 detection_box(const Detection& d)
+{
+    Box2 b;
+    b.half_w_px = 0.5 * d.width_px;
+    b.half_h_px = 0.5 * d.height_px;
+    b.cx_px = d.left_px + b.half_w_px;
+    b.cy_px = d.top_px + b.half_h_px;
+    return b;
+}
+
+cv::Point2d detection_foot(const Detection& d)
+{
+    return {d.left_px + 0.5 * d.width_px, d.top_px + d.height_px};
+}
+
 // The area two boxes share (0 when apart).
 double intersection_area(const Box2& a, const Box2& b)
 {
@@ -225,15 +241,11 @@ void MultiTargetTracker::birth(const Detection& d)
     if (!slot) {
         return;
     }
-    Box2 b;
-    b.half_w_px = 0.5 * d.width_px;
-    b.half_h_px = 0.5 * d.height_px;
-    b.cx_px = d.left_px + b.half_w_px;
-    b.cy_px = d.top_px + b.half_h_px;
-    if (!region_histogram(bins_, p_.colour, b, slot->reference.data())) {
+    if (!region_histogram(bins_, p_.colour, detection_box(d), slot->reference.data())) {
         return;
     }
-    const cv::Point2d z = to_ground(d.left_px + 0.5 * d.width_px, d.top_px + d.height_px);
+    const cv::Point2d foot = detection_foot(d);
+    const cv::Point2d z = to_ground(foot.x, foot.y);
     Target& t = *slot;
     t.alive = true;
     t.confirmed = p_.confirm_frames <= 1;
@@ -349,9 +361,11 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det, bool means
         vy += dy * dy / N;
     }
     double alpha = 0;
-    cv::Point2d z;
+    cv::Point2d foot; // the detection's, in the image
+    cv::Point2d z; // and on the ground
     if (det) {
-        z = to_ground(det->left_px + 0.5 * det->width_px, det->top_px + det->height_px);
+        foot = detection_foot(*det);
+        z = to_ground(foot.x, foot.y);
         alpha = p_.alpha_max * gaussian_overlap(z.x, z.y, dvar, dvar, mx, my, vx, vy);
     }
     const int nb = p_.colour.bins();
@@ -455,8 +469,8 @@ void MultiTargetTracker::step_target(Target& t, const Detection* det, bool means
         q.log_w = -p_.lambda * d2 + log_normal2(x - m_x, y - m_y, var) - log_q; // eq. 14 (eq. 2 without mean-shift)
         if (det && p_.detection_likelihood_px > 0) {
             const cv::Point2d f = to_image(x, y);
-            const double du = f.x - (det->left_px + 0.5 * det->width_px);
-            const double dv = f.y - (det->top_px + det->height_px);
+            const double du = f.x - foot.x;
+            const double dv = f.y - foot.y;
             q.log_w -= 0.5 * (du * du + dv * dv) / (p_.detection_likelihood_px * p_.detection_likelihood_px);
         }
         max_log_w = std::max(max_log_w, q.log_w);
@@ -549,11 +563,7 @@ double MultiTargetTracker::occluded_fraction(int i) const
 
 double MultiTargetTracker::max_track_iou(const Detection& d) const
 {
-    Box2 a;
-    a.half_w_px = 0.5 * d.width_px;
-    a.half_h_px = 0.5 * d.height_px;
-    a.cx_px = d.left_px + a.half_w_px;
-    a.cy_px = d.top_px + a.half_h_px;
+    const Box2 a = detection_box(d);
     double worst = 0;
     for (const Target& t : targets_) {
         if (!t.alive) {
@@ -611,14 +621,20 @@ bool MultiTargetTracker::process(
     const int n = std::clamp(detection_count, 0, p_.max_detections);
     for (int j = 0; j < n; ++j) {
         dets_[j] = detections[j];
-        det_ground_[j] = to_ground(dets_[j].left_px + 0.5 * dets_[j].width_px, dets_[j].top_px + dets_[j].height_px);
+        const cv::Point2d foot = detection_foot(dets_[j]);
+        det_ground_[j] = to_ground(foot.x, foot.y);
+    }
+    // The estimates' boxes before this frame's updates: for the removal and the occlusion test.
+    for (int i = 0; i < p_.max_targets; ++i) {
+        est_box_[i] = estimate_box(targets_[i]);
     }
     // Removal first (the paper's step 1): large spread, no support, or out of the image.
-    for (Target& t : targets_) {
+    for (int i = 0; i < p_.max_targets; ++i) {
+        Target& t = targets_[i];
         if (!t.alive) {
             continue;
         }
-        const Box2 b = estimate_box(t);
+        const Box2& b = est_box_[i];
         const bool outside = b.cx_px < 0 || b.cx_px >= p_.image_width || b.cy_px < 0 || b.cy_px >= p_.image_height;
         const bool unsupported = t.missed_visible > p_.max_missed_frames ||
             t.missed > std::max(p_.max_missed_frames, p_.max_occluded_frames);
@@ -628,9 +644,6 @@ bool MultiTargetTracker::process(
     }
     associate(n);
     // Occlusion from the estimates before this frame's updates, the same for every target.
-    for (int i = 0; i < p_.max_targets; ++i) {
-        est_box_[i] = estimate_box(targets_[i]);
-    }
     for (int i = 0; i < p_.max_targets; ++i) {
         const double occ = targets_[i].alive ? occluded_fraction(i) : 0.0;
         targets_[i].occluded = occ >= p_.occluded_min_fraction;

@@ -202,7 +202,7 @@ private:
     std::vector<int> det_track_; // per detection: target index or -1 (outside all gates)
     std::vector<int> track_det_; // per target: detection index or -1
     std::vector<uint8_t> meanshift_; // per target: mean-shift this frame (not occluded)
-    std::vector<Box2> est_box_; // per target: the previous frame's estimate's box, for the occlusion test
+    std::vector<Box2> est_box_; // per target: the previous frame's estimate's box (removal, occlusion test)
     std::vector<cv::Point2d> det_ground_;
     std::vector<Detection> dets_;
     std::vector<double> cdf_;

@@ -51,6 +51,23 @@ TrackerParams params_for(const synth::SynthSequence& s, const synth::SynthParams
     return p;
 }
 
+// The ground-truth rows of frame index f (0-based), and a ground-truth box as an exact detection.
+std::vector<MotBox> gt_at(const synth::SynthSequence& s, int f)
+{
+    std::vector<MotBox> boxes;
+    for (const MotBox& g : s.gt) {
+        if (g.frame == f + 1) {
+            boxes.push_back(g);
+        }
+    }
+    return boxes;
+}
+
+Detection exact_detection(const MotBox& g)
+{
+    return Detection {g.left_px, g.top_px, g.width_px, g.height_px, 1};
+}
+
 // Runs the tracker over the sequence and returns its output as MOTChallenge result rows.
 std::vector<MotBox> run(const synth::SynthSequence& s, const TrackerParams& p)
 {
@@ -292,10 +309,8 @@ TEST_CASE("a new track is reported once confirmed; a false detection never is")
         REQUIRE(tracker.configure(p, &why));
         for (int f = 0; f < 8; ++f) {
             std::vector<Detection> d;
-            for (const MotBox& g : s.gt) {
-                if (g.frame == f + 1) {
-                    d.push_back(Detection {g.left_px, g.top_px, g.width_px, g.height_px, 1});
-                }
+            for (const MotBox& g : gt_at(s, f)) {
+                d.push_back(exact_detection(g));
             }
             const std::size_t walkers = d.size();
             if (f == 1) {
@@ -342,11 +357,13 @@ TEST_CASE("a person inside another's gate gets a track of their own")
         constexpr int kFrames = 10;
         for (int f = 0; f < kFrames; ++f) {
             std::vector<Detection> d;
-            for (const MotBox& g : s.gt) {
-                if (g.frame == f + 1 && g.id == 1) {
-                    d.push_back(Detection {g.left_px, g.top_px, g.width_px, g.height_px, 1});
+            for (const MotBox& g : gt_at(s, f)) {
+                if (g.id == 1) {
+                    d.push_back(exact_detection(g));
                     if (f >= 3) {
-                        d.push_back(Detection {g.left_px + 1.2 * g.width_px, g.top_px, g.width_px, g.height_px, 1});
+                        Detection beside = exact_detection(g);
+                        beside.left_px += 1.2 * g.width_px;
+                        d.push_back(beside);
                     }
                 }
             }
@@ -376,19 +393,14 @@ TEST_CASE("a track hidden behind a nearer one waits for its person")
         std::vector<int> ids;
         int hidden_frames = 0;
         for (int f = 0; f < sp.frames; ++f) {
-            std::vector<MotBox> boxes;
-            for (const MotBox& g : s.gt) {
-                if (g.frame == f + 1) {
-                    boxes.push_back(g);
-                }
-            }
+            const std::vector<MotBox> boxes = gt_at(s, f);
             REQUIRE(boxes.size() == 2);
             std::vector<Detection> d;
             const bool overlap = box_iou(boxes[0], boxes[1]) > 0;
             hidden_frames += overlap ? 1 : 0;
             for (const MotBox& g : boxes) {
                 if (!(overlap && g.id == 2)) { // walker 2 is the farther one
-                    d.push_back(Detection {g.left_px, g.top_px, g.width_px, g.height_px, 1});
+                    d.push_back(exact_detection(g));
                 }
             }
             REQUIRE(tracker.process(view_of(s.frames[f]), d.data(), static_cast<int>(d.size()), &why));
